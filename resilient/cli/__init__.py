@@ -1,0 +1,3 @@
+"""The ``resilient`` command line: run, check, bundle, report, sweep, replay."""
+
+__all__: list[str] = []

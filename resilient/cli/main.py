@@ -1,0 +1,49 @@
+"""Entry point of the ``resilient`` command.
+
+Each subcommand lives in its own module of this package, which defines
+``register(subparsers)``: it adds its parser and sets ``func`` to a callable
+``func(args) -> int`` (the exit code). Modules are imported only when the
+command line is built, so ``import resilient`` stays light.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+__all__ = ["main", "build_parser", "SUBCOMMAND_MODULES"]
+
+#: Subcommand modules, in the order ``resilient --help`` lists them.
+SUBCOMMAND_MODULES = ("run", "check", "bundle", "report", "sweep")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser with every available subcommand registered."""
+    from resilient import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="resilient",
+        description="Attack-resilient multi-robot consensus on the Robotarium: dry-run, check, bundle, report, sweep.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in SUBCOMMAND_MODULES:
+        module = importlib.import_module(f"resilient.cli.{name}")
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return its exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help()
+        return 2
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
