@@ -1,0 +1,346 @@
+"""Benchmark of rps.utilities.barrier_certificates against the testbed's formulation.
+
+For N in 4, 8, 16, 20, 24, 50 robots, a closed-loop consensus run (robots
+spread in the arena at 0.3 m or more, driven toward their centroid at up to
+0.2 m/s behind our unicycle certificate with boundary) is recorded; every
+step's state and nominal command is then replayed, in order, through
+
+* ours: ``create_si_barrier_certificate()`` (SI points and SI nominal of the
+  run) and ``create_uni_barrier_certificate_with_boundary()`` (poses and
+  unicycle nominal of the run), each a complete call with its argument checks;
+* the reference: the same QP built the way the testbed builds it (Python loops
+  filling dense A and b, ``cvxopt.solvers.qp`` with reltol = feastol = 1e-2,
+  maxiters = 50), written here from the formulas.
+
+Both see the same inputs in the same run. Reported per certificate and N:
+per-call median/min/max (ms), the ratio reference/ours of the medians, and
+each one's largest error (m/s, on the SI velocities) against the exact
+solution (quadprog, every row kept), plus the share of calls in which the
+certificate changed the nominal command by more than 1e-6 m/s.
+
+``--dryrun`` instead times a 24-robot, 60 s headless dry run on our
+``rps.robotarium`` with the unicycle certificate with boundary and reports the
+share of wall time spent in the certificate.
+
+Run: ``python bench/barrier.py [--quick] [--json PATH] [--dryrun]``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+import warnings
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _timing import Column, benchmark_parser, environment, print_table, time_per_call, write_json  # noqa: E402
+
+from rps.utilities.barrier_certificates import (  # noqa: E402
+    create_si_barrier_certificate,
+    create_uni_barrier_certificate_with_boundary,
+)
+
+__all__ = ["testbed_si", "testbed_uni_with_boundary", "exact_solution", "record_run", "main"]
+
+NS = (4, 8, 16, 20, 24, 50)
+DT = 0.033
+ARENA = (-1.6, 1.6, -1.0, 1.0)
+# Defaults of the two certificates (V2).
+SI = dict(safety_radius=0.15, barrier_gain=100.0, magnitude_limit=0.2)
+UNI = dict(safety_radius=0.12, barrier_gain=150.0, projection_distance=0.03, velocity_magnitude_limit=0.2)
+
+
+# ----------------------------------------------------- testbed-style reference
+def _cvxopt_qp(H, f, A, b):
+    from cvxopt import matrix, solvers
+
+    opts = {"show_progress": False, "reltol": 1e-2, "feastol": 1e-2, "maxiters": 50}
+    return np.array(solvers.qp(H, matrix(f), matrix(A), matrix(b), options=opts)["x"]).ravel()
+
+
+def testbed_si_rows(x, safety_radius=0.15, barrier_gain=100.0, magnitude_limit=0.2):
+    """A, b of the SI certificate built with the testbed's loops (first polygon row at full limit)."""
+    N = x.shape[1]
+    A = np.zeros((N * (N - 1) // 2 + 8 * N, 2 * N))
+    b = np.zeros(A.shape[0])
+    count = 0
+    for i in range(N - 1):
+        for j in range(i + 1, N):
+            error = x[:2, i] - x[:2, j]
+            h = (error[0] * error[0] + error[1] * error[1]) - safety_radius**2
+            A[count, (2 * i, 2 * i + 1)] = -2 * error
+            A[count, (2 * j, 2 * j + 1)] = 2 * error
+            b[count] = barrier_gain * h**3
+            count += 1
+    for i in range(N):
+        for k in range(8):
+            A[count, (2 * i, 2 * i + 1)] = [math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)]
+            b[count] = magnitude_limit if k == 0 else magnitude_limit * math.cos(math.pi / 8)
+            count += 1
+    return A, b
+
+
+def testbed_si(dxi, x, **kw):
+    """The testbed's way: loops for A and b, then cvxopt at reltol = feastol = 1e-2, 50 iterations."""
+    from cvxopt import matrix, sparse
+
+    N = dxi.shape[1]
+    if N < 2:
+        return dxi.copy()
+    A, b = testbed_si_rows(x, **kw)
+    H = sparse(matrix(2 * np.identity(2 * N)))
+    f = -2 * np.reshape(dxi, 2 * N, order="F")
+    return np.reshape(_cvxopt_qp(H, f, A, b), (2, N), order="F")
+
+
+def testbed_uni_rows(p, safety_radius, barrier_gain, magnitude_limit, boundary=ARENA):
+    """A, b of the SI certificate with boundary at SI points ``p`` (testbed loops, cos(pi/8) polygon)."""
+    N = p.shape[1]
+    A = np.zeros((N * (N - 1) // 2 + 12 * N, 2 * N))
+    b = np.zeros(A.shape[0])
+    count = 0
+    for i in range(N - 1):
+        for j in range(i + 1, N):
+            diff = p[:, i] - p[:, j]
+            h = np.sum(np.square(diff)) - safety_radius**2
+            A[count, (2 * i, 2 * i + 1)] = -2 * diff
+            A[count, (2 * j, 2 * j + 1)] = 2 * diff
+            b[count] = barrier_gain * np.power(h, 3)
+            count += 1
+    for k in range(N):
+        for a in range(8):
+            A[count, (2 * k, 2 * k + 1)] = [math.cos(a * math.pi / 4), math.sin(a * math.pi / 4)]
+            b[count] = magnitude_limit * math.cos(math.pi / 8)
+            count += 1
+    for k in range(N):
+        A[count, (2 * k, 2 * k + 1)] = np.array([0, 1])
+        b[count] = 0.4 * barrier_gain * (boundary[3] - safety_radius / 2 - p[1, k]) ** 3
+        count += 1
+        A[count, (2 * k, 2 * k + 1)] = -np.array([0, 1])
+        b[count] = 0.4 * barrier_gain * (-boundary[2] - safety_radius / 2 + p[1, k]) ** 3
+        count += 1
+        A[count, (2 * k, 2 * k + 1)] = np.array([1, 0])
+        b[count] = 0.4 * barrier_gain * (boundary[1] - safety_radius / 2 - p[0, k]) ** 3
+        count += 1
+        A[count, (2 * k, 2 * k + 1)] = -np.array([1, 0])
+        b[count] = 0.4 * barrier_gain * (-boundary[0] - safety_radius / 2 + p[0, k]) ** 3
+        count += 1
+    return A, b
+
+
+def _uni_maps(x, d):
+    c, s = np.cos(x[2]), np.sin(x[2])
+    p = x[:2] + d * np.vstack([c, s])
+    to_si = lambda dxu: np.vstack([c * dxu[0] - d * s * dxu[1], s * dxu[0] + d * c * dxu[1]])  # noqa: E731
+    to_uni = lambda dxi: np.vstack([c * dxi[0] + s * dxi[1], (-s * dxi[0] + c * dxi[1]) / d])  # noqa: E731
+    return p, to_si, to_uni
+
+
+def testbed_uni_with_boundary(dxu, x, safety_radius=0.12, barrier_gain=150.0, projection_distance=0.03,
+                              velocity_magnitude_limit=0.2):
+    """Unicycle certificate with boundary the testbed's way (map, loops, cvxopt, map back)."""
+    from cvxopt import matrix, sparse
+
+    N = dxu.shape[1]
+    p, to_si, to_uni = _uni_maps(x, projection_distance)
+    dxi = to_si(dxu)
+    A, b = testbed_uni_rows(p, safety_radius + 2 * projection_distance, barrier_gain, velocity_magnitude_limit)
+    H = sparse(matrix(2 * np.identity(2 * N)))
+    f = -2 * np.reshape(dxi, 2 * N, order="F")
+    return to_uni(np.reshape(_cvxopt_qp(H, f, A, b), (2, N), order="F"))
+
+
+def exact_solution(u_hat, A, b):
+    """Exact ``argmin ||u - u_hat||^2, A u <= b`` (quadprog, every row), u_hat (2, N) -> (2, N)."""
+    import quadprog
+
+    N = u_hat.shape[1]
+    v = np.reshape(u_hat, 2 * N, order="F")
+    return np.reshape(quadprog.solve_qp(2 * np.eye(2 * N), 2 * v, -A.T, -b, 0)[0], (2, N), order="F")
+
+
+# ------------------------------------------------------------ configurations
+def initial_poses(rng, n, spacing=0.3, margin=0.2):
+    """Poses (3, N) spread in the arena, SI points at least ``spacing`` apart."""
+    pts = []
+    while len(pts) < n:
+        q = rng.uniform([ARENA[0] + margin, ARENA[2] + margin], [ARENA[1] - margin, ARENA[3] - margin])
+        if all(np.hypot(*(q - o)) >= spacing for o in pts):
+            pts.append(q)
+    p = np.array(pts).T
+    theta = rng.uniform(-np.pi, np.pi, n)
+    return np.vstack([p, theta])
+
+
+def record_run(n, steps, rng):
+    """States and commands of a consensus run behind our certificate.
+
+    Returns ``(uni_inputs, si_inputs)``: per step ``(dxu, poses)`` and
+    ``(dxi, si_points)``, with the nominal toward the centroid (gain 1/s,
+    clipped at 0.2 m/s) plus a small random component, as a consensus
+    protocol does when the team gathers.
+    """
+    d = UNI["projection_distance"]
+    cert = create_uni_barrier_certificate_with_boundary(**UNI)
+    x = initial_poses(rng, n)
+    uni, si = [], []
+    for _ in range(steps):
+        p, to_si, to_uni = _uni_maps(x, d)
+        dxi = (p.mean(axis=1, keepdims=True) - p) + rng.normal(0, 0.03, (2, n))
+        norms = np.linalg.norm(dxi, axis=0)
+        dxi = dxi * np.minimum(1.0, 0.2 / np.maximum(norms, 1e-12))
+        dxu = to_uni(dxi)
+        uni.append((dxu, x.copy()))
+        si.append((dxi, p))
+        safe = cert(dxu, x)
+        x = x.copy()
+        x[0] += DT * safe[0] * np.cos(x[2])
+        x[1] += DT * safe[0] * np.sin(x[2])
+        x[2] = np.angle(np.exp(1j * (x[2] + DT * safe[1])))
+    return uni, si
+
+
+# ------------------------------------------------------------------- bench
+def _bench_certificate(name, ours, reference, inputs, rows_of, to_si):
+    out_ours, out_ref = [], []
+    t_ours = time_per_call(ours, inputs, collect=out_ours)
+    t_ref = time_per_call(reference, inputs, collect=out_ref)
+    err_ours = err_ref = 0.0
+    changed = 0
+    for (nominal, state), a, r in zip(inputs, out_ours, out_ref):
+        u_hat = to_si(nominal, state)
+        A, b = rows_of(state)
+        exact = exact_solution(u_hat, A, b)
+        err_ours = max(err_ours, float(np.max(np.abs(to_si(a, state) - exact))))
+        err_ref = max(err_ref, float(np.max(np.abs(to_si(r, state) - exact))))
+        changed += int(np.max(np.abs(exact - u_hat)) > 1e-6)
+    return {
+        "certificate": name,
+        "N": inputs[0][0].shape[1],
+        "calls": len(inputs),
+        "active_share": changed / len(inputs),
+        "ours_ms": t_ours.median_ms,
+        "ours_min_ms": t_ours.min_ms,
+        "ours_max_ms": t_ours.max_ms,
+        "reference_ms": t_ref.median_ms,
+        "reference_min_ms": t_ref.min_ms,
+        "reference_max_ms": t_ref.max_ms,
+        "ratio": t_ref.median_ms / t_ours.median_ms,
+        "ours_max_err": err_ours,
+        "reference_max_err": err_ref,
+    }
+
+
+def run_benchmark(ns=NS, steps=200, seed=0):
+    """Rows of the benchmark table (see the module docstring)."""
+    rng = np.random.default_rng(seed)
+    d = UNI["projection_distance"]
+    r_uni = UNI["safety_radius"] + 2 * d
+    rows = []
+    for n in ns:
+        uni_inputs, si_inputs = record_run(n, steps, rng)
+        # Fresh certificates: the recording run must not warm-start the timed one.
+        ours_si = create_si_barrier_certificate(**SI)
+        ours_uni = create_uni_barrier_certificate_with_boundary(**UNI)
+        rows.append(_bench_certificate(
+            "si", ours_si, testbed_si, si_inputs,
+            rows_of=lambda x: testbed_si_rows(x, **SI),
+            to_si=lambda v, x: v,
+        ))
+
+        def uni_to_si(v, x):
+            return _uni_maps(x, d)[1](v)
+
+        rows.append(_bench_certificate(
+            "uni_boundary", ours_uni, testbed_uni_with_boundary, uni_inputs,
+            rows_of=lambda x: testbed_uni_rows(_uni_maps(x, d)[0], r_uni, UNI["barrier_gain"],
+                                               UNI["velocity_magnitude_limit"]),
+            to_si=uni_to_si,
+        ))
+    return rows
+
+
+COLUMNS = [
+    Column("certificate", "certificate"),
+    Column("N", "N", "d"),
+    Column("active_share", "active", ".0%"),
+    Column("ours_ms", "ours ms", ".3f"),
+    Column("ours_min_ms", "min", ".3f"),
+    Column("ours_max_ms", "max", ".3f"),
+    Column("reference_ms", "ref ms", ".2f"),
+    Column("reference_min_ms", "min", ".2f"),
+    Column("reference_max_ms", "max", ".2f"),
+    Column("ratio", "ratio", ".1f"),
+    Column("ours_max_err", "ours err", ".1e"),
+    Column("reference_max_err", "ref err", ".1e"),
+]
+
+
+# ------------------------------------------------------------------ dry run
+def dry_run(n=24, seconds=60.0, seed=0):
+    """Wall time of a headless ``n``-robot dry run on our rps, and the part spent in the certificate."""
+    os.environ.setdefault("RPS_HEADLESS", "1")
+    os.environ.setdefault("RPS_REALTIME", "0")
+    import rps.robotarium as robotarium
+    from rps.utilities.controllers import create_si_position_controller
+    from rps.utilities.transformations import create_si_to_uni_dynamics_with_backwards_motion, create_si_to_uni_mapping
+
+    rng = np.random.default_rng(seed)
+    x0 = initial_poses(rng, n, spacing=0.3)
+    r = robotarium.Robotarium(number_of_robots=n, show_figure=False, initial_conditions=x0,
+                              sim_in_real_time=False, skip_initialization=True)
+    cert = create_uni_barrier_certificate_with_boundary()
+    ctrl = create_si_position_controller(velocity_magnitude_limit=0.2)
+    si_to_uni = create_si_to_uni_dynamics_with_backwards_motion()
+    _, uni_to_si_states = create_si_to_uni_mapping(projection_distance=0.03)
+    # Goals: the robots' own start points, mirrored through the centre (every robot crosses the team).
+    goals = -x0[:2] * 0.8
+    steps = int(round(seconds / DT))
+    t_cert = 0.0
+    t0 = time.perf_counter()
+    for k in range(steps):
+        x = r.get_poses()
+        dxi = ctrl(uni_to_si_states(x), goals if (k // 600) % 2 == 0 else x0[:2])
+        dxu = si_to_uni(dxi, x)
+        tc = time.perf_counter()
+        dxu = cert(dxu, x)
+        t_cert += time.perf_counter() - tc
+        r.set_velocities(np.arange(n), dxu)
+        r.step()
+    wall = time.perf_counter() - t0
+    return {"N": n, "steps": steps, "wall_s": wall, "certificate_s": t_cert, "certificate_share": t_cert / wall,
+            "ms_per_step": 1e3 * wall / steps, "certificate_ms_per_step": 1e3 * t_cert / steps}
+
+
+def main(argv=None) -> int:
+    parser = benchmark_parser(__doc__.split("\n\n")[0])
+    parser.add_argument("--dryrun", action="store_true", help="time a 24-robot 60 s dry run instead")
+    parser.add_argument("--steps", type=int, default=200, help="recorded steps per N (default 200)")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    warnings.simplefilter("error", category=RuntimeWarning)  # a failed certificate would spoil the numbers
+    if args.dryrun:
+        row = dry_run(seconds=15.0 if args.quick else 60.0, seed=args.seed)
+        print_table([row], [Column("N", "N", "d"), Column("steps", "steps", "d"), Column("wall_s", "wall s", ".2f"),
+                            Column("certificate_s", "certificate s", ".2f"),
+                            Column("certificate_share", "share", ".1%"), Column("ms_per_step", "ms/step", ".2f"),
+                            Column("certificate_ms_per_step", "cert ms/step", ".3f")],
+                    title="Dry run, unicycle certificate with boundary")
+        if args.json:
+            write_json(args.json, [row])
+        return 0
+    steps = 40 if args.quick else args.steps
+    rows = run_benchmark(steps=steps, seed=args.seed)
+    env = environment()
+    print_table(rows, COLUMNS, title=(f"Barrier certificates, {steps} consecutive steps of a consensus run per N "
+                                      f"(numpy {env['numpy']}, cvxopt {env['cvxopt']}, {env['cpu_count']} cpus)"))
+    if args.json:
+        write_json(args.json, rows)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,847 @@
+"""Pre-flight check of a Robotarium script before it is submitted to the testbed.
+
+Two parts, each finding named, given a severity and located (file, line):
+
+*Static* (reads the source, runs nothing):
+
+- imports the testbed cannot satisfy: anything outside the standard library,
+  the testbed's package list (``resilient/data/testbed_libraries.txt``, a copy
+  of the project's ``shared/testbed/libraries.txt``), ``rps`` (only the
+  modules of the official V2 layout) and files that travel with the script
+  (sibling modules of the script's folder, checked in turn, or modules
+  embedded by ``resilient bundle``). cvxpy and filterpy are not on the testbed;
+  ``resilient`` itself is not either (bundle the script). Imports guarded by
+  ``try: ... except ImportError`` are reported as warnings;
+- V1 (legacy) names of the Robotarium API and positional ``Robotarium(...)``
+  arguments, each a blocker (V1 no longer runs on the testbed);
+- no ``debug()`` call;
+- a robot count outside 1-20 when it is known statically (a literal, a
+  module-level constant, or the columns of a literal ``initial_conditions``);
+- reading standard input (the testbed has none).
+
+*Dynamic* (a dry run on our ``rps`` through :mod:`resilient.runner`):
+collisions and boundary exits (errors), actuator-limit warnings (warning),
+a run longer than 900 s or a loop that does not end within 900 s of simulated
+time (error), the script raising (error), and the per-step compute time
+against the testbed's 0.5 s stop limit (error at or above 0.5 s, warning
+above half of it or when the median step is slower than ``TIME_STEP``).
+
+A script is *ready* when no finding has severity ``"error"``.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import json
+import os
+import re
+import sys
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+__all__ = [
+    "Finding",
+    "CheckReport",
+    "TESTBED_MAX_ROBOTS",
+    "TESTBED_MAX_DURATION_S",
+    "TESTBED_STOP_LIMIT_S",
+    "V1_NAMES",
+    "RPS_V2_MODULES",
+    "testbed_packages",
+    "testbed_import_names",
+    "static_findings",
+    "dynamic_findings",
+    "check_script",
+]
+
+TESTBED_MAX_ROBOTS = 20
+#: Longest experiment the testbed runs (s); about 27,000 steps of 0.033 s.
+TESTBED_MAX_DURATION_S = 900.0
+#: Robots stop when no command arrives within this time (s).
+TESTBED_STOP_LIMIT_S = 0.5
+_TIME_STEP_S = 0.033
+
+#: V1 name -> V2 replacement (``robotarium-api.md``, table "V1 names").
+V1_NAMES: dict[str, str] = {
+    "call_at_scripts_end": "r.debug()",
+    "create_single_integrator_barrier_certificate": "create_si_barrier_certificate",
+    "create_single_integrator_barrier_certificate_with_boundary": "create_si_barrier_certificate_with_boundary",
+    "create_unicycle_barrier_certificate": "create_uni_barrier_certificate",
+    "create_unicycle_barrier_certificate_with_boundary": "create_uni_barrier_certificate_with_boundary",
+    "create_uni_to_si_dynamics": "create_uni_to_si_mapping",
+    "create_clf_unicycle_position_controller": "create_uni_position_controller (a different law)",
+    "create_clf_unicycle_pose_controller": "create_pose_controller_clf",
+    "create_hybrid_unicycle_pose_controller": "create_pose_controller_hybrid",
+    "generate_initial_conditions": "generate_random_poses",
+    "at_pose": "create_at_pose(...)",
+    "at_position": "create_at_position(...)",
+    "cycle_GL": "cycleGL",
+    "determine_marker_size": "(no replacement; use determine_font_size for text)",
+}
+
+#: Modules of the testbed's own ``rps`` (the official V2 layout). Our ``rps``
+#: has more (``rps.errors``, ``rps.compat``): they are not on the testbed.
+RPS_V2_MODULES = frozenset(
+    {
+        "rps",
+        "rps.robotarium",
+        "rps.robotarium_abc",
+        "rps.utilities",
+        *(
+            f"rps.utilities.{m}"
+            for m in ("barrier_certificates", "controllers", "transformations", "graph", "misc", "sensors")
+        ),
+    }
+)
+
+# Distribution name -> import name where they differ (for testbed_libraries.txt).
+_IMPORT_NAMES = {
+    "opencv-python": "cv2",
+    "scikit-learn": "sklearn",
+    "pyyaml": "yaml",
+    "pillow": "PIL",
+    "python-dateutil": "dateutil",
+    "gtsam-develop": "gtsam",
+    "fonttools": "fontTools",
+    "pyocclient": "owncloud",
+    "cuda-bindings": "cuda",
+    "cuda-pathfinder": "cuda",
+    "importlib-metadata": "importlib_metadata",
+    "typing-extensions": "typing_extensions",
+    "gym-notices": "gym_notices",
+}
+
+_NOT_ON_TESTBED_HINTS = {
+    "cvxpy": "cvxpy is not on the testbed: use the barrier certificates of rps.utilities, or cvxopt/scipy",
+    "filterpy": "filterpy is not on the testbed: `resilient bundle` embeds the parts of it that resilient uses",
+    "resilient": "resilient is not on the testbed: upload the single file written by `resilient bundle SCRIPT -o DIR`",
+}
+
+#: Name of the dict literal by which :mod:`resilient.bundle` embeds module sources.
+BUNDLE_MODULES_NAME = "_RESILIENT_BUNDLE_MODULES"
+
+
+@dataclasses.dataclass(frozen=True)
+class Finding:
+    """One result of the check.
+
+    Attributes
+    ----------
+    code : str
+        Kind of finding, e.g. ``"import-not-on-testbed"``, ``"v1-name"``,
+        ``"missing-debug"``, ``"robot-count"``, ``"collision"``.
+    severity : str
+        ``"error"`` (blocks submission), ``"warning"`` or ``"info"``.
+    message : str
+        What was found and what to do.
+    file : str
+        The file it is in (the script or a companion module).
+    line : int or None
+        1-based line number, ``None`` when the finding has no place in the source.
+    """
+
+    code: str
+    severity: str
+    message: str
+    file: str
+    line: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.severity not in ("error", "warning", "info"):
+            raise ValueError(f"severity: expected 'error', 'warning' or 'info', got {self.severity!r}")
+
+    def format(self) -> str:
+        """``file:line: severity [code] message`` (the form compilers and editors understand)."""
+        where = f"{self.file}:{self.line}" if self.line is not None else self.file
+        return f"{where}: {self.severity} [{self.code}] {self.message}"
+
+
+@dataclasses.dataclass(frozen=True)
+class CheckReport:
+    """All findings on one script, with the dry run's validation numbers when it ran.
+
+    Attributes
+    ----------
+    script : str
+        The checked script.
+    findings : tuple of Finding
+        Sorted by file and line.
+    dry_run : dict or None
+        The dry run's summary (see :func:`resilient.runner.summarize`), or None.
+    """
+
+    script: str
+    findings: tuple[Finding, ...]
+    dry_run: dict[str, Any] | None = None
+
+    @property
+    def ready(self) -> bool:
+        """True when no finding is an error."""
+        return not any(f.severity == "error" for f in self.findings)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-compatible dict (``--json`` output)."""
+        return {
+            "script": self.script,
+            "ready": self.ready,
+            "findings": [dataclasses.asdict(f) for f in self.findings],
+            "dry_run": self.dry_run,
+        }
+
+    def format_text(self) -> str:
+        """Human-readable report, one finding a line, then the verdict."""
+        lines = [f.format() for f in self.findings]
+        n_err = sum(f.severity == "error" for f in self.findings)
+        n_warn = sum(f.severity == "warning" for f in self.findings)
+        if self.ready:
+            lines.append(f"{self.script}: ready for the testbed ({n_warn} warning(s))")
+        else:
+            lines.append(f"{self.script}: NOT ready for the testbed: {n_err} error(s), {n_warn} warning(s)")
+        return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- packages
+
+
+def _data_file() -> Path:
+    return Path(__file__).with_name("data") / "testbed_libraries.txt"
+
+
+@lru_cache(maxsize=None)
+def testbed_packages(path: str | None = None) -> dict[str, str]:
+    """Return the testbed's packages as ``{distribution name: version}``.
+
+    Parameters
+    ----------
+    path : str, optional
+        A ``libraries.txt`` of ``name==version`` lines; default the copy
+        shipped in ``resilient/data/testbed_libraries.txt``.
+    """
+    text = Path(path or _data_file()).read_text(encoding="utf-8")
+    out: dict[str, str] = {}
+    for raw in text.splitlines():
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        name, _, version = line.partition("==")
+        out[name.strip()] = version.strip()
+    return out
+
+
+# Extra top-level import names some distributions install besides their own.
+_EXTRA_IMPORT_NAMES = {"matplotlib": ("mpl_toolkits", "pylab"), "pyyaml": ("_yaml",), "setuptools": ("pkg_resources",)}
+
+
+@lru_cache(maxsize=None)
+def testbed_import_names(path: str | None = None) -> frozenset[str]:
+    """Top-level import names the testbed's packages provide (``scikit-learn`` -> ``sklearn`` ...)."""
+    names = set()
+    for dist in testbed_packages(path):
+        key = dist.lower().replace("_", "-")
+        if key in _IMPORT_NAMES:
+            names.add(_IMPORT_NAMES[key])
+        elif key.startswith("nvidia-"):
+            names.add("nvidia")
+        else:
+            names.add(key.replace("-", "_"))
+        names.update(_EXTRA_IMPORT_NAMES.get(key, ()))
+    return frozenset(names)
+
+
+# ----------------------------------------------------------------------------- AST helpers
+
+
+def _guarded_lines(tree: ast.AST) -> set[int]:
+    """Line numbers of statements inside ``try`` blocks that catch ImportError (or broader)."""
+    out: set[int] = set()
+    catching = {"ImportError", "ModuleNotFoundError", "Exception", "BaseException"}
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Try):
+            continue
+        caught = False
+        for h in node.handlers:
+            if h.type is None:
+                caught = True
+            else:
+                types = h.type.elts if isinstance(h.type, ast.Tuple) else [h.type]
+                caught |= any(isinstance(t, ast.Name) and t.id in catching for t in types)
+        if caught:
+            for stmt in node.body:
+                for sub in ast.walk(stmt):
+                    if hasattr(sub, "lineno"):
+                        out.add(sub.lineno)
+    return out
+
+
+def _type_checking_lines(tree: ast.AST) -> set[int]:
+    """Line numbers inside ``if TYPE_CHECKING:`` blocks (never executed)."""
+    out: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If):
+            t = node.test
+            if (isinstance(t, ast.Name) and t.id == "TYPE_CHECKING") or (
+                isinstance(t, ast.Attribute) and t.attr == "TYPE_CHECKING"
+            ):
+                for stmt in node.body:
+                    for sub in ast.walk(stmt):
+                        if hasattr(sub, "lineno"):
+                            out.add(sub.lineno)
+    return out
+
+
+def _module_level_nodes(tree: ast.Module) -> set[int]:
+    """``id()`` of the import nodes executed at import time (module body, if/try/with blocks; not in defs)."""
+    out: set[int] = set()
+
+    def visit(stmts: Iterable[ast.stmt]) -> None:
+        for s in stmts:
+            if isinstance(s, (ast.Import, ast.ImportFrom)):
+                out.add(id(s))
+            elif isinstance(s, (ast.If, ast.Try, ast.With, ast.For, ast.While)):
+                for field in ("body", "orelse", "finalbody"):
+                    visit(getattr(s, field, None) or [])
+                for h in getattr(s, "handlers", None) or []:
+                    visit(h.body)
+
+    visit(tree.body)
+    return out
+
+
+def _imports(tree: ast.AST) -> Iterable[tuple[str, int, int, list[str]]]:
+    """Yield ``(module, level, line, names)`` for every import, including ``importlib.import_module("x")``."""
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name, 0, node.lineno, []
+        elif isinstance(node, ast.ImportFrom):
+            yield node.module or "", node.level, node.lineno, [a.name for a in node.names]
+        elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant):
+            f = node.func
+            dyn = (isinstance(f, ast.Attribute) and f.attr == "import_module") or (
+                isinstance(f, ast.Name) and f.id in ("__import__", "import_module")
+            )
+            if dyn and isinstance(node.args[0].value, str) and not node.args[0].value.startswith("."):
+                yield node.args[0].value, 0, node.lineno, []
+
+
+def _bundle_modules(tree: ast.Module) -> dict[str, str] | None:
+    """Embedded ``{module name: source}`` of a file written by ``resilient bundle``, or None."""
+    for node in tree.body:
+        if (
+            isinstance(node, ast.Assign)
+            and len(node.targets) == 1
+            and isinstance(node.targets[0], ast.Name)
+            and node.targets[0].id == BUNDLE_MODULES_NAME
+        ):
+            try:
+                value = ast.literal_eval(node.value)
+            except ValueError:
+                return None
+            if isinstance(value, dict):
+                # Values are (is_package, filename, source) tuples; keep the source.
+                return {str(k): v[-1] for k, v in value.items() if isinstance(v, tuple) and isinstance(v[-1], str)}
+    return None
+
+
+def _module_constants(tree: ast.Module) -> dict[str, Any]:
+    """Module-level ``NAME = <constant expression>`` values, evaluated where possible."""
+    env: dict[str, Any] = {}
+    for node in tree.body:
+        targets: list[ast.expr] = []
+        value = None
+        if isinstance(node, ast.Assign):
+            targets, value = node.targets, node.value
+        elif isinstance(node, ast.AnnAssign) and node.value is not None:
+            targets, value = [node.target], node.value
+        for t in targets:
+            if isinstance(t, ast.Name):
+                v = _static_value(value, env)
+                if v is _UNKNOWN:
+                    env.pop(t.id, None)
+                else:
+                    env[t.id] = v
+    return env
+
+
+_UNKNOWN = object()
+
+
+def _static_value(node: ast.expr | None, env: Mapping[str, Any]) -> Any:
+    """Value of a constant expression (literals, known names, + - * // %, len(), np.array(...)), else _UNKNOWN."""
+    if node is None:
+        return _UNKNOWN
+    try:
+        return ast.literal_eval(node)
+    except (ValueError, TypeError, SyntaxError, MemoryError, RecursionError):
+        pass
+    if isinstance(node, ast.Name):
+        return env.get(node.id, _UNKNOWN)
+    if isinstance(node, ast.BinOp):
+        a, b = _static_value(node.left, env), _static_value(node.right, env)
+        if isinstance(a, int) and isinstance(b, int) and not isinstance(a, bool) and not isinstance(b, bool):
+            ops = {ast.Add: int.__add__, ast.Sub: int.__sub__, ast.Mult: int.__mul__, ast.FloorDiv: int.__floordiv__}
+            op = ops.get(type(node.op))
+            if op is not None and not (isinstance(node.op, ast.FloorDiv) and b == 0):
+                return op(a, b)
+        return _UNKNOWN
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        v = _static_value(node.operand, env)
+        return -v if isinstance(v, int) and not isinstance(v, bool) else _UNKNOWN
+    if isinstance(node, ast.Call) and len(node.args) == 1 and not node.keywords:
+        f = node.func
+        name = f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else ""
+        arg = _static_value(node.args[0], env)
+        if name == "len" and isinstance(arg, (list, tuple)):
+            return len(arg)
+        if name in ("array", "asarray") and isinstance(arg, (list, tuple)):
+            return _Matrix(arg)
+    return _UNKNOWN
+
+
+class _Matrix:
+    """A literal nested list seen through ``np.array(...)`` (only its shape is used)."""
+
+    def __init__(self, rows: Sequence[Any]):
+        self.rows = rows
+
+    @property
+    def columns(self) -> int | None:
+        rows = self.rows
+        if rows and all(isinstance(r, (list, tuple)) for r in rows):
+            widths = {len(r) for r in rows}
+            return widths.pop() if len(widths) == 1 else None
+        return None
+
+
+def _defined_names(tree: ast.AST) -> set[str]:
+    """Names the script defines itself (assignments, defs, non-rps imports): not V1 uses."""
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+            names.add(node.id)
+        elif isinstance(node, ast.arg):
+            names.add(node.arg)
+        elif isinstance(node, ast.ImportFrom) and not (node.module or "").startswith("rps"):
+            names.update(a.asname or a.name for a in node.names)
+    return names
+
+
+def _is_robotarium_call(node: ast.AST) -> bool:
+    if not isinstance(node, ast.Call):
+        return False
+    f = node.func
+    return (isinstance(f, ast.Name) and f.id == "Robotarium") or (isinstance(f, ast.Attribute) and f.attr == "Robotarium")
+
+
+# ----------------------------------------------------------------------------- static check
+
+
+def _sibling_module(folder: Path, name: str) -> Path | None:
+    top = name.split(".")[0]
+    for cand in (folder / f"{top}.py", folder / top / "__init__.py"):
+        if cand.is_file():
+            return cand
+    return None
+
+
+def _classify_imports(
+    tree: ast.Module,
+    file: str,
+    folder: Path,
+    travelling: Mapping[str, str],
+    libraries: frozenset[str],
+    seen: set[Path],
+    is_main: bool,
+    lenient_nested: bool = False,
+) -> list[Finding]:
+    findings: list[Finding] = []
+    guarded = _guarded_lines(tree)
+    skip = _type_checking_lines(tree)
+    top_ids = _module_level_nodes(tree)
+    module_level = {n.lineno for n in ast.walk(tree) if id(n) in top_ids}
+    stdlib = set(sys.stdlib_module_names)
+    for module, level, line, names in _imports(tree):
+        if line in skip:
+            continue
+        severity = "warning" if line in guarded else "error"
+        nested = lenient_nested and line not in module_level
+        if nested:
+            severity = "warning"
+        if level:
+            if is_main:
+                findings.append(
+                    Finding("relative-import", "error", "relative import in a main file (it is not inside a package)", file, line)
+                )
+            continue
+        top = module.split(".")[0]
+        if not top or top == "__future__" or top in stdlib:
+            continue
+        if top == "rps":
+            if module not in RPS_V2_MODULES:
+                findings.append(
+                    Finding(
+                        "rps-module-not-on-testbed",
+                        severity,
+                        f"{module} is not a module of the testbed's rps (V2 layout: {', '.join(sorted(RPS_V2_MODULES))})",
+                        file,
+                        line,
+                    )
+                )
+            elif module == "rps":
+                bad = [n for n in names if f"rps.{n}" not in RPS_V2_MODULES and n != "*"]
+                for n in bad:
+                    findings.append(
+                        Finding("rps-module-not-on-testbed", severity, f"rps.{n} is not a module of the testbed's rps", file, line)
+                    )
+            continue
+        if module in travelling or top in travelling:
+            continue
+        if top in libraries:
+            continue
+        sibling = _sibling_module(folder, module)
+        if sibling is not None and top != "resilient":
+            sub = sibling.resolve()
+            findings.append(
+                Finding(
+                    "companion-module",
+                    "info",
+                    f"imports {top} from {sibling.name}, which must be uploaded with the main file "
+                    "(or use `resilient bundle` to make one file)",
+                    file,
+                    line,
+                )
+            )
+            if sub not in seen:
+                seen.add(sub)
+                findings.extend(_static_file(sub, travelling, libraries, seen, is_main=False))
+            continue
+        hint = _NOT_ON_TESTBED_HINTS.get(top, f"{top} is not in the testbed's package list and does not travel with the script")
+        code = "needs-bundle" if top == "resilient" else "import-not-on-testbed"
+        if nested:
+            hint += " (imported inside a function of an embedded module: fails only if that function runs)"
+        elif severity == "warning":
+            hint += " (guarded by try/except ImportError: the script must work without it)"
+        findings.append(Finding(code, severity, hint, file, line))
+    return findings
+
+
+def _v1_findings(tree: ast.Module, file: str) -> list[Finding]:
+    findings: list[Finding] = []
+    defined = _defined_names(tree)
+    reported: set[tuple[int, str]] = set()
+
+    def add(name: str, line: int) -> None:
+        if (line, name) not in reported:
+            reported.add((line, name))
+            findings.append(
+                Finding("v1-name", "error", f"V1 name {name}: it does not run on the testbed; use {V1_NAMES[name]}", file, line)
+            )
+
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("rps"):
+            for a in node.names:
+                if a.name in V1_NAMES:
+                    add(a.name, node.lineno)
+        elif isinstance(node, ast.Attribute) and node.attr in V1_NAMES:
+            add(node.attr, node.lineno)
+        elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Load) and node.id in V1_NAMES and node.id not in defined:
+            add(node.id, node.lineno)
+        if _is_robotarium_call(node) and node.args:  # type: ignore[union-attr]
+            findings.append(
+                Finding(
+                    "v1-positional",
+                    "error",
+                    "Robotarium(...) with positional arguments is the V1 form; V2 takes keyword arguments "
+                    "(number_of_robots=..., show_figure=..., initial_conditions=..., sim_in_real_time=...)",
+                    file,
+                    node.lineno,
+                )
+            )
+    return findings
+
+
+def _robot_count_findings(tree: ast.Module, file: str) -> list[Finding]:
+    findings: list[Finding] = []
+    env = _module_constants(tree)
+    for node in ast.walk(tree):
+        if not _is_robotarium_call(node):
+            continue
+        assert isinstance(node, ast.Call)
+        kw = {k.arg: k.value for k in node.keywords if k.arg}
+        count_node = kw.get("number_of_robots", node.args[0] if node.args else None)
+        n = _static_value(count_node, env) if count_node is not None else -1
+        if n == -1 or n is _UNKNOWN:
+            ic = kw.get("initial_conditions", node.args[3] if len(node.args) > 3 else None)
+            m = _static_value(ic, env) if ic is not None else _UNKNOWN
+            n = m.columns if isinstance(m, _Matrix) and m.columns else _UNKNOWN
+        if isinstance(n, int) and not isinstance(n, bool) and not 1 <= n <= TESTBED_MAX_ROBOTS:
+            extra = " (the testbed's own simulator also fails above 22)" if n > 22 else ""
+            findings.append(
+                Finding(
+                    "robot-count",
+                    "error",
+                    f"{n} robots: the testbed runs 1 to {TESTBED_MAX_ROBOTS}{extra}",
+                    file,
+                    node.lineno,
+                )
+            )
+    return findings
+
+
+def _debug_findings(tree: ast.Module, file: str) -> list[Finding]:
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)]
+    if any(c.func.attr == "debug" for c in calls):  # type: ignore[attr-defined]
+        return []
+    ctor = next((n.lineno for n in ast.walk(tree) if _is_robotarium_call(n)), None)
+    return [
+        Finding(
+            "missing-debug",
+            "error",
+            "no r.debug() call: the testbed's scripts must end with r.debug()",
+            file,
+            ctor,
+        )
+    ]
+
+
+def _misc_findings(tree: ast.Module, file: str) -> list[Finding]:
+    findings = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "input":
+            findings.append(Finding("reads-stdin", "error", "input(): the testbed has no standard input", file, node.lineno))
+    if not any(_is_robotarium_call(n) for n in ast.walk(tree)):
+        findings.append(Finding("no-robotarium", "warning", "no Robotarium(...) is created in this file", file, None))
+    return findings
+
+
+def _static_file(
+    path: Path, travelling: Mapping[str, str], libraries: frozenset[str], seen: set[Path], *, is_main: bool
+) -> list[Finding]:
+    file = str(path)
+    try:
+        source = path.read_text(encoding="utf-8")
+        tree = ast.parse(source, filename=file)
+    except SyntaxError as exc:
+        return [Finding("syntax-error", "error", f"does not parse: {exc.msg}", file, exc.lineno)]
+    except (OSError, UnicodeDecodeError) as exc:
+        return [Finding("unreadable", "error", f"cannot read: {exc}", file, None)]
+    return _static_tree(tree, file, path.parent, travelling, libraries, seen, is_main=is_main)
+
+
+def _static_tree(
+    tree: ast.Module,
+    file: str,
+    folder: Path,
+    travelling: Mapping[str, str],
+    libraries: frozenset[str],
+    seen: set[Path],
+    *,
+    is_main: bool,
+) -> list[Finding]:
+    embedded = _bundle_modules(tree) if is_main else None
+    travel = dict(travelling)
+    findings: list[Finding] = []
+    if embedded:
+        travel.update(embedded)
+        for name, source in sorted(embedded.items()):
+            try:
+                sub = ast.parse(source, filename=f"{file}::{name}")
+            except SyntaxError as exc:
+                findings.append(Finding("syntax-error", "error", f"embedded module {name} does not parse: {exc.msg}", file, None))
+                continue
+            findings += _classify_imports(
+                sub, f"{file}::{name}", folder, travel, libraries, seen, is_main=False, lenient_nested=True
+            )
+    findings += _classify_imports(tree, file, folder, travel, libraries, seen, is_main=is_main)
+    findings += _v1_findings(tree, file)
+    if is_main:
+        findings += _robot_count_findings(tree, file)
+        findings += _debug_findings(tree, file)
+        findings += _misc_findings(tree, file)
+    return findings
+
+
+def static_findings(
+    script: str | os.PathLike[str],
+    *,
+    travelling: Sequence[str] = (),
+    libraries_file: str | os.PathLike[str] | None = None,
+) -> list[Finding]:
+    """Static findings on ``script`` and on the companion modules it imports.
+
+    Parameters
+    ----------
+    script : path-like
+        The main file.
+    travelling : sequence of str
+        Extra module names that will be uploaded with the script (besides
+        its sibling files, which are found and checked automatically).
+    libraries_file : path-like, optional
+        A ``libraries.txt`` to check against instead of the shipped copy.
+    """
+    path = Path(script)
+    if not path.is_file():
+        raise FileNotFoundError(f"script: no such file {path}")
+    libraries = testbed_import_names(str(libraries_file) if libraries_file else None)
+    seen = {path.resolve()}
+    findings = _static_file(path, {m: "" for m in travelling}, libraries, seen, is_main=True)
+    return _sorted(findings)
+
+
+def _sorted(findings: Iterable[Finding]) -> list[Finding]:
+    return sorted(findings, key=lambda f: (f.file, f.line if f.line is not None else 0, f.code))
+
+
+# ----------------------------------------------------------------------------- dynamic check
+
+
+def _first_line(path: Path, pattern: str) -> int | None:
+    """Line of the first call matching ``pattern`` (e.g. ``.step(``) to locate dry-run findings."""
+    try:
+        for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            if re.search(pattern, line.split("#", 1)[0]):
+                return i
+    except OSError:
+        pass
+    return None
+
+
+def dynamic_findings(summary: Mapping[str, Any], script: str | os.PathLike[str]) -> list[Finding]:
+    """Findings from a dry run's summary (:func:`resilient.runner.summarize`).
+
+    Collisions and boundary exits are located at the script's first
+    ``.step()`` call, compute-time findings likewise, the end of the run
+    (exception, duration) at the ``debug()`` call or the file.
+    """
+    path = Path(script)
+    file = str(path)
+    step_line = _first_line(path, r"\.step\(\s*\)")
+    debug_line = _first_line(path, r"\.debug\(\s*\)")
+    out: list[Finding] = []
+    errors = summary.get("errors") or {}
+    first = summary.get("first_error_step")
+    at = f" (first at step {first})" if first is not None else ""
+    if summary.get("step_limit_hit"):
+        out.append(
+            Finding(
+                "no-termination",
+                "error",
+                f"the loop did not end within {TESTBED_MAX_DURATION_S:.0f} s of simulated time "
+                f"({summary.get('steps')} steps); the testbed stops experiments there",
+                file,
+                step_line,
+            )
+        )
+    elif summary.get("timed_out"):
+        out.append(Finding("no-termination", "error", "the dry run did not finish within its wall-clock timeout", file, step_line))
+    n = int(errors.get("robots_too_close", 0) or 0)
+    if n:
+        out.append(Finding("collision", "error", f"{n} collision count(s): robots closer than the collision diameter{at}", file, step_line))
+    n = int(errors.get("robots_outside_boundaries", 0) or 0)
+    if n:
+        out.append(Finding("boundary", "error", f"{n} step(s) with a robot outside the arena boundaries{at}", file, step_line))
+    n = int(errors.get("exceeded_actuator_limits", 0) or 0)
+    if n:
+        frac = summary.get("actuator_limit_fraction")
+        pct = f" ({100 * frac:.1f} % of steps)" if isinstance(frac, (int, float)) else ""
+        out.append(
+            Finding("actuator-limit", "warning", f"{n} step(s) with wheel speeds over the actuator limits{pct}", file, step_line)
+        )
+    sim = summary.get("sim_time_s")
+    if isinstance(sim, (int, float)) and sim > TESTBED_MAX_DURATION_S and not summary.get("step_limit_hit"):
+        out.append(
+            Finding("duration", "error", f"runs {sim:.1f} s; the testbed allows at most {TESTBED_MAX_DURATION_S:.0f} s", file, debug_line)
+        )
+    rc = summary.get("returncode")
+    if rc not in (0, None) and not summary.get("step_limit_hit") and not summary.get("timed_out"):
+        exc = summary.get("exception") or f"exit status {rc}"
+        out.append(Finding("script-error", "error", f"the dry run failed: {exc}", file, summary.get("exception_line")))
+    comp = summary.get("step_compute_s") or {}
+    mx, med = comp.get("max"), comp.get("median")
+    if isinstance(mx, (int, float)):
+        if mx >= TESTBED_STOP_LIMIT_S:
+            out.append(
+                Finding(
+                    "step-compute",
+                    "error",
+                    f"slowest step computes {mx:.3f} s: robots stop when no command comes within {TESTBED_STOP_LIMIT_S} s",
+                    file,
+                    step_line,
+                )
+            )
+        elif mx >= TESTBED_STOP_LIMIT_S / 2:
+            out.append(
+                Finding(
+                    "step-compute",
+                    "warning",
+                    f"slowest step computes {mx:.3f} s, near the testbed's {TESTBED_STOP_LIMIT_S} s stop limit",
+                    file,
+                    step_line,
+                )
+            )
+    if isinstance(med, (int, float)) and med > _TIME_STEP_S:
+        out.append(
+            Finding(
+                "step-compute",
+                "warning",
+                f"median step computes {med:.3f} s, slower than TIME_STEP ({_TIME_STEP_S} s): the testbed runs slower than real time",
+                file,
+                step_line,
+            )
+        )
+    if summary.get("verdict") is None and rc == 0:
+        out.append(Finding("no-validation", "warning", "the dry run gave no validation report (no Robotarium stepped?)", file, None))
+    return out
+
+
+def check_script(
+    script: str | os.PathLike[str],
+    *,
+    dynamic: bool = True,
+    out_dir: str | os.PathLike[str] | None = None,
+    seed: int | None = None,
+    timeout_s: float | None = 600.0,
+    travelling: Sequence[str] = (),
+    libraries_file: str | os.PathLike[str] | None = None,
+) -> CheckReport:
+    """Run the static check and (unless ``dynamic=False``) a dry run; return every finding.
+
+    Parameters
+    ----------
+    script : path-like
+        The main file to submit.
+    dynamic : bool
+        Also dry-run the script on our ``rps`` (headless, no pacing), stopped
+        after 900 s of simulated time.
+    out_dir : path-like, optional
+        Working directory of the dry run (default: a temporary folder, removed after).
+    seed : int, optional
+        Passed to the script as ``RESILIENT_SEED``.
+    timeout_s : float or None
+        Wall-clock limit of the dry run (s).
+    travelling, libraries_file
+        See :func:`static_findings`.
+    """
+    path = Path(script)
+    findings = static_findings(path, travelling=travelling, libraries_file=libraries_file)
+    dry: dict[str, Any] | None = None
+    if dynamic and not any(f.code == "syntax-error" for f in findings):
+        import tempfile
+
+        from . import runner
+
+        opts = runner.RunOptions(seed=seed, timeout_s=timeout_s, max_sim_time_s=TESTBED_MAX_DURATION_S, echo=False, figures=False)
+        if out_dir is None:
+            with tempfile.TemporaryDirectory(prefix="resilient-check-") as tmp:
+                result = runner.run_script(path, tmp, opts)
+                dry = runner.summarize(result)
+        else:
+            result = runner.run_script(path, out_dir, opts)
+            dry = runner.summarize(result)
+        findings += dynamic_findings(dry, path)
+    return CheckReport(script=str(path), findings=tuple(_sorted(findings)), dry_run=dry)
+

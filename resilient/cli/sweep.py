@@ -1,0 +1,204 @@
+"""``resilient sweep`` (the Monte Carlo study) and ``resilient replay`` (one run of it again).
+
+Both subcommands are registered by :func:`register`; the work is done by
+:mod:`resilient.sweep`. Bad options are refused by argparse with the option
+named (exit status 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Callable
+
+__all__ = ["register", "run_sweep_command", "run_replay_command"]
+
+_ATTACKS = ("deception", "dos", "hybrid")
+_DEFENCES = ("none", "wmsr", "switching")
+
+
+def _split(text: str) -> list[str]:
+    parts = [p.strip() for p in text.split(",")]
+    if not parts or any(not p for p in parts):
+        raise argparse.ArgumentTypeError(f"expected a comma-separated list without empty items, got {text!r}")
+    if len(set(parts)) != len(parts):
+        raise argparse.ArgumentTypeError(f"expected distinct values, got {text!r}")
+    return parts
+
+
+def _sizes(text: str) -> tuple[int, ...]:
+    out = []
+    for p in _split(text):
+        try:
+            n = int(p)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected team sizes as integers, got {p!r}") from None
+        if n < 2:
+            raise argparse.ArgumentTypeError(f"expected team sizes N >= 2 (consensus needs two robots), got N = {n}")
+        out.append(n)
+    return tuple(out)
+
+
+def _fractions(text: str) -> tuple[float, ...]:
+    out = []
+    for p in _split(text):
+        try:
+            f = float(p)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected fractions as numbers, got {p!r}") from None
+        if not 0.0 <= f <= 1.0:
+            raise argparse.ArgumentTypeError(f"expected compromised fractions in [0, 1], got {p}")
+        out.append(f)
+    return tuple(out)
+
+
+def _choices(choices: tuple[str, ...], what: str) -> Callable[[str], tuple[str, ...]]:
+    def parse(text: str) -> tuple[str, ...]:
+        parts = _split(text)
+        bad = [p for p in parts if p not in choices]
+        if bad:
+            raise argparse.ArgumentTypeError(f"unknown {what} {bad[0]!r} (choose from {', '.join(choices)})")
+        return tuple(parts)
+
+    return parse
+
+
+def _int(low: int, what: str) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what} as an integer, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"expected {what} >= {low}, got {value}")
+        return value
+
+    return parse
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a duration in seconds, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a positive finite duration in seconds, got {text}")
+    return value
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``sweep`` and ``replay`` subcommands to ``subparsers``."""
+    p = subparsers.add_parser(
+        "sweep",
+        help="run the Monte Carlo study (parallel, resumable, on Dask if asked)",
+        description=(
+            "Run the paper's Monte Carlo grid: team sizes x compromised fractions x attacks x defences, "
+            "RUNS runs each, batched in lock-step over local processes or a Dask cluster. Writes "
+            "DIR/config.json, DIR/runs.csv (one row per run), DIR/summary.csv (rates with 95%% Wilson "
+            "intervals) and DIR/figures/. Kill it at any moment and rerun with --resume."
+        ),
+    )
+    p.add_argument("--sizes", type=_sizes, default=(8, 12, 16, 20, 24), metavar="N,N,...",
+                   help="team sizes (default 8,12,16,20,24)")
+    p.add_argument("--fractions", type=_fractions, default=(0.25, 0.5, 0.75), metavar="F,F,...",
+                   help="compromised fractions in [0, 1] (default 0.25,0.5,0.75)")
+    p.add_argument("--attacks", type=_choices(_ATTACKS, "attack"), default=_ATTACKS, metavar="A,A,...",
+                   help="attack kinds among deception,dos,hybrid (default all)")
+    p.add_argument("--defences", type=_choices(_DEFENCES, "defence"), default=_DEFENCES, metavar="D,D,...",
+                   help="defences among none,wmsr,switching (default all)")
+    p.add_argument("--runs", type=_int(1, "runs per cell"), default=1000, help="runs per cell (default 1000)")
+    p.add_argument("--seed", type=_int(0, "the root seed"), default=0, help="root seed (default 0)")
+    engine = p.add_mutually_exclusive_group()
+    engine.add_argument("--workers", type=_int(1, "workers"), default=None, metavar="K",
+                        help="local worker processes (default: the cores of this machine; 1 = in this process)")
+    engine.add_argument("--dask", default=None, metavar="ADDRESS",
+                        help="run on a Dask cluster: 'local' for a LocalCluster, or a scheduler address "
+                             "(needs the optional extra: pip install 'resilient-robotarium[dask]')")
+    p.add_argument("--out", type=Path, default=Path("runs/sweep"), metavar="DIR",
+                   help="output directory (default runs/sweep)")
+    p.add_argument("--resume", action="store_true", help="continue the sweep in DIR, skipping finished runs")
+    p.add_argument("--barrier", action="store_true",
+                   help="unicycles behind the barrier certificate (consensus judged against the centroid)")
+    p.add_argument("--batch-size", type=_int(1, "the batch size"), default=None, metavar="B",
+                   help="runs per task (default: by N, to bound memory); never changes results")
+    p.add_argument("--max-duration", type=_seconds, default=None, metavar="S",
+                   help="longest simulated time of a run, s (default 60)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run_sweep_command)
+
+    r = subparsers.add_parser(
+        "replay",
+        help="rerun one run of a sweep from its seed and draw its figures",
+        description=(
+            "Rerun the run KEY of the sweep in DIR (its seed and DIR/config.json), check it against its "
+            "row of runs.csv, and draw its trajectories, phi and detection statistics."
+        ),
+    )
+    r.add_argument("dir", type=Path, metavar="DIR", help="a sweep directory")
+    r.add_argument("key", metavar="KEY", help="a run key of DIR/runs.csv, e.g. n8_f0.25_dos_switching_r17")
+    r.add_argument("--out", type=Path, default=None, metavar="FIGDIR",
+                   help="where to write the figures and the trace (default DIR/replay/KEY)")
+    r.set_defaults(func=run_replay_command)
+
+
+def _error(command: str, message: str) -> int:
+    print(f"resilient {command}: error: {message}", file=sys.stderr)
+    return 2
+
+
+def run_sweep_command(args: argparse.Namespace) -> int:
+    """Run ``resilient sweep``; return the exit status."""
+    from resilient import sweep
+
+    kwargs = dict(
+        sizes=args.sizes, fractions=args.fractions, attacks=args.attacks, defences=args.defences,
+        runs=args.runs, seed=args.seed, barrier=args.barrier,
+    )
+    if args.max_duration is not None:
+        kwargs["max_duration_s"] = args.max_duration
+    try:
+        config = sweep.SweepConfig(**kwargs)
+    except (TypeError, ValueError) as exc:
+        return _error("sweep", str(exc))
+    try:
+        result = sweep.run_sweep(
+            config,
+            args.out,
+            resume=args.resume,
+            workers=args.workers,
+            dask=args.dask,
+            batch_size=args.batch_size,
+            progress=not args.no_progress,
+        )
+    except KeyboardInterrupt:
+        print(
+            f"resilient sweep: interrupted; finished runs are kept in {args.out / 'runs.csv'}; "
+            "rerun the same command with --resume to continue",
+            file=sys.stderr,
+        )
+        return 130
+    except (FileExistsError, sweep.ConfigMismatchError, sweep.SweepLockedError, sweep.DaskUnavailableError) as exc:
+        return _error("sweep", str(exc))
+    print(
+        f"{result.total_runs} runs ({result.new_runs} now, {result.skipped_runs} resumed) in "
+        f"{result.wall_s:.1f} s -> {result.out / 'runs.csv'}, {result.out / 'summary.csv'}"
+    )
+    for path in result.figures:
+        print(path)
+    return 0
+
+
+def run_replay_command(args: argparse.Namespace) -> int:
+    """Run ``resilient replay``; return the exit status."""
+    from resilient import sweep
+
+    try:
+        replay = sweep.replay(args.dir, args.key, out=args.out)
+    except (FileNotFoundError, ValueError, KeyError) as exc:
+        return _error("replay", str(exc))
+    if not replay.matches:
+        print(f"resilient replay: warning: {replay.mismatch}", file=sys.stderr)
+    for path in replay.files:
+        print(path)
+    return 0

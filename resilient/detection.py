@@ -1,0 +1,501 @@
+"""Attack detection and classification, per robot, from local evidence only.
+
+Three statistics per robot ``i`` and step ``k`` (all ``(..., N)`` arrays):
+
+**Type 1, residual CUSUM** (deception onset). ``z_k = r_k' S^-1 r_k`` is
+chi-square with m degrees of freedom without attack (mean m = 2)::
+
+    S_k = max(0, S_{k-1} + z_k - b),   alarm when S_k > tau, then S_k = 0.
+
+It is updated on fresh samples only: a stale sample is not an innovation
+(its residual says nothing new), so DoS cannot drive the type-1 statistic.
+The paper's version has no ``b`` and grows without bound under no attack.
+A constant bias is absorbed by the filter in about ``1/K = 10`` steps, so
+this statistic only sees the onset transient; hence:
+
+**Type 1, DoA consistency** (persistent deception evidence). Robot ``i``
+measures the bearing ``beta_ij`` to each neighbour ``j`` (physical layer:
+true bearing plus noise) and receives ``j``'s claimed position ``c_j``. If
+``i``'s own claim ``c_i`` were wrong by ``a``, the measured bearing line from
+``c_j`` would miss ``c_i - a`` by the perpendicular offset
+``e_ij(a) = n_ij . (c_j - c_i + a)`` (``n_ij`` the unit normal of the
+bearing), with standard deviation ``sigma_ij^2 = (doa_sigma rho_ij)^2 +
+2 claim_sigma^2``. With the capped cost
+``J(a) = sum_j min(e_ij(a)^2 / sigma_ij^2, c^2)`` (a neighbour whose
+offset exceeds ``c`` sigmas costs ``c^2`` whatever it claims: one liar), robot
+``i`` compares two explanations of what it sees:
+
+* "I am honest": ``J(0)`` - every inconsistent neighbour is a liar;
+* "my own position is off by a": ``min_a J(a) + c^2`` - I am the liar (one
+  more ``c^2``), plus the neighbours the shift does not explain.
+
+The per-step evidence ``g_i = max(0, J(0) - min_a J(a) - c^2)`` is positive
+only when the shift explains the bearings with at least one liar fewer than
+honesty does (parsimony; ties go to "honest"). ``min_a`` is found by
+trimmed least squares (``doa_iterations`` passes from the least-squares fit
+and from the previous step's shift). A compromised robot with two or more
+honest neighbours in different directions gets ``g ~ (k_honest - 1) c^2``
+per step; an honest robot gets ``g = 0`` as long as one neighbour is honest
+(liars with independent biases agree on at most one common shift from two
+of them). A CUSUM ``D_k = max(0, D_{k-1} + g_k - b_doa)`` with alarm at
+``tau_doa`` (then reset) turns it into alarms that recur while the attack
+lasts and stop when it ends.
+
+**Type 2, Bernoulli CUSUM** (DoS). ``z_k = 1`` if the sample is stale::
+
+    G_k = max(0, G_{k-1} + z_k ln(mu1/mu0) + (1 - z_k) ln((1-mu1)/(1-mu0))),
+    alarm when G_k > h, then G_k = 0.
+
+**Classification and flags.** A residual-CUSUM or DoA alarm is deception
+evidence; a Bernoulli alarm is DoS evidence. A flag type is *live* for
+``hold_s`` after its last alarm, so a flag stays up while alarms recur (the
+attack lasts) and clears ``hold_s`` after they stop. The robot's own flag
+(int8) is 2 (DoS) if DoS evidence is live, else 1 (deception) if deception
+evidence is live, else 0. DoS wins a tie because stale samples are observed
+directly (sequence numbers), whereas a deception symptom (a lagging claim)
+can be a side effect of stale data.
+
+This module runs on the testbed: standard library and numpy only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, NamedTuple, Sequence
+
+import numpy as np
+
+from ._validate import as_float_array, check_int, check_real
+
+__all__ = [
+    "DetectionConfig",
+    "DetectorState",
+    "Detection",
+    "FLAG_NONE",
+    "FLAG_DECEPTION",
+    "FLAG_DOS",
+    "init_detector_state",
+    "detect",
+    "normalised_residual",
+    "cusum_update",
+    "bernoulli_increments",
+    "doa_evidence",
+]
+
+FLAG_NONE, FLAG_DECEPTION, FLAG_DOS = 0, 1, 2
+_FAR = np.iinfo(np.int64).max // 4
+
+
+@dataclasses.dataclass(frozen=True)
+class DetectionConfig:
+    """Thresholds and parameters of the detectors.
+
+    The defaults are chosen from the tables measured by ``bench/detection.py``
+    (``docs/detection.md`` quotes them): false alarms at most 1 per robot per
+    27,000 steps, and the shortest detection delay under that constraint.
+
+    Parameters
+    ----------
+    cusum_bias : float
+        ``b`` of the residual CUSUM (dimensionless, units of ``z``; the mean of ``z`` is m = 2).
+    cusum_threshold : float
+        ``tau`` of the residual CUSUM.
+    mu0 : float
+        Nominal probability of a stale sample (link loss without attack).
+    mu1 : float
+        Stale probability the Bernoulli CUSUM is tuned to detect (> mu0).
+    bernoulli_threshold : float
+        ``h`` of the Bernoulli CUSUM (nats).
+    doa_sigma_rad : float
+        DoA noise assumed by the consistency check (rad); the channel's 0.1.
+    claim_sigma_m : float
+        Standard deviation per axis of a broadcast estimate (m); ``sqrt(P_post)``
+        of the default model is 0.031.
+    doa_cap : float
+        ``c``: offsets beyond ``c`` sigmas count as one inconsistent neighbour.
+    doa_bias : float
+        ``b_doa`` of the DoA CUSUM (units of ``c^2``-scaled evidence).
+    doa_threshold : float
+        ``tau_doa`` of the DoA CUSUM.
+    doa_iterations : int
+        Trimmed least-squares passes per start.
+    hold_s : float
+        Flag clear time: a flag type stays live this long after its last alarm (s).
+    """
+
+    cusum_bias: float = 8.0
+    cusum_threshold: float = 30.0
+    mu0: float = 0.05
+    mu1: float = 0.3
+    bernoulli_threshold: float = 12.0
+    doa_sigma_rad: float = 0.1
+    claim_sigma_m: float = 0.031
+    doa_cap: float = 3.0
+    doa_bias: float = 2.0
+    doa_threshold: float = 30.0
+    doa_iterations: int = 2
+    hold_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_real("cusum_bias", self.cusum_bias, low=0.0)
+        check_real("cusum_threshold", self.cusum_threshold, low=0.0, low_open=True)
+        mu0 = check_real("mu0", self.mu0, low=0.0, high=1.0, low_open=True, high_open=True)
+        mu1 = check_real("mu1", self.mu1, low=0.0, high=1.0, low_open=True, high_open=True)
+        if mu1 <= mu0:
+            raise ValueError(f"mu1: expected a stale rate above mu0 = {mu0}, got {mu1}")
+        check_real("bernoulli_threshold", self.bernoulli_threshold, low=0.0, low_open=True)
+        check_real("doa_sigma_rad", self.doa_sigma_rad, low=0.0, low_open=True, high=math.pi)
+        check_real("claim_sigma_m", self.claim_sigma_m, low=0.0, low_open=True)
+        check_real("doa_cap", self.doa_cap, low=0.0, low_open=True)
+        check_real("doa_bias", self.doa_bias, low=0.0)
+        check_real("doa_threshold", self.doa_threshold, low=0.0, low_open=True)
+        check_int("doa_iterations", self.doa_iterations, low=0, high=20)
+        check_real("hold_s", self.hold_s, low=0.0, low_open=True)
+
+    @property
+    def llr_stale(self) -> float:
+        """Bernoulli CUSUM increment of a stale sample, ``ln(mu1/mu0)`` (nats)."""
+        return math.log(self.mu1 / self.mu0)
+
+    @property
+    def llr_fresh(self) -> float:
+        """Bernoulli CUSUM increment of a fresh sample, ``ln((1-mu1)/(1-mu0))`` (nats, negative)."""
+        return math.log((1.0 - self.mu1) / (1.0 - self.mu0))
+
+
+class DetectorState(NamedTuple):
+    """Per-robot detector memory (arrays ``(..., N)`` unless noted).
+
+    Attributes
+    ----------
+    cusum, bernoulli, doa : ndarray of float
+        ``S``, ``G``, ``D`` after the last step.
+    shift : ndarray, shape (..., N, 2)
+        Last own-position shift found by the DoA check (m).
+    since_deception, since_dos : ndarray of int64
+        Steps since the last deception / DoS alarm.
+    hold_steps : int
+        ``hold_s`` in steps.
+    """
+
+    cusum: np.ndarray
+    bernoulli: np.ndarray
+    doa: np.ndarray
+    shift: np.ndarray
+    since_deception: np.ndarray
+    since_dos: np.ndarray
+    hold_steps: int
+
+
+class Detection(NamedTuple):
+    """What the detectors say at one step (per-robot arrays ``(..., N)``).
+
+    Attributes
+    ----------
+    z : ndarray
+        Normalised residual ``r' S^-1 r`` (0 on stale steps).
+    cusum : ndarray
+        Residual CUSUM ``S_k``.
+    bernoulli : ndarray
+        Bernoulli CUSUM ``G_k``.
+    doa : ndarray
+        DoA CUSUM ``D_k``.
+    doa_evidence : ndarray
+        Per-step DoA evidence ``g_k``.
+    shift : ndarray, shape (..., N, 2)
+        Own-position shift that best explains the bearings (m).
+    alarm_cusum, alarm_doa : ndarray of bool
+        Type-1 threshold crossings this step, by statistic.
+    alarm_deception : ndarray of bool
+        ``alarm_cusum | alarm_doa``.
+    alarm_dos : ndarray of bool
+        Bernoulli threshold crossing this step.
+    flag : ndarray of int8
+        Own flag: 0 none, 1 deception, 2 DoS (module docstring).
+    tau, h, tau_doa : float
+        Thresholds in force (for logs and plots).
+    """
+
+    z: np.ndarray
+    cusum: np.ndarray
+    bernoulli: np.ndarray
+    doa: np.ndarray
+    doa_evidence: np.ndarray
+    shift: np.ndarray
+    alarm_cusum: np.ndarray
+    alarm_doa: np.ndarray
+    alarm_deception: np.ndarray
+    alarm_dos: np.ndarray
+    flag: np.ndarray
+    tau: float
+    h: float
+    tau_doa: float
+
+
+def _check_config(config: Any) -> DetectionConfig:
+    if not isinstance(config, DetectionConfig):
+        raise TypeError(f"config: expected a DetectionConfig, got {type(config).__name__}")
+    return config
+
+
+def init_detector_state(
+    config: DetectionConfig,
+    batch_shape: Sequence[int] | int | None,
+    n_robots: int,
+    *,
+    dt: float = 0.033,
+) -> DetectorState:
+    """Return the detectors' state before the first step.
+
+    Parameters
+    ----------
+    config : DetectionConfig
+    batch_shape : tuple of int, int or None
+        ``()`` or ``None`` for one run, ``(B,)`` (or ``B``) for a batch.
+    n_robots : int
+    dt : float
+        Control step (s), to turn ``hold_s`` into steps.
+    """
+    config = _check_config(config)
+    if batch_shape is None:
+        batch_shape = ()
+    elif isinstance(batch_shape, (int, np.integer)):
+        batch_shape = (check_int("batch_shape", batch_shape, low=0),)
+    else:
+        batch_shape = tuple(check_int(f"batch_shape[{i}]", b, low=0) for i, b in enumerate(batch_shape))
+    n = check_int("n_robots", n_robots, low=1)
+    dt = check_real("dt", dt, low=0.0, low_open=True)
+    lead = batch_shape + (n,)
+    return DetectorState(
+        cusum=np.zeros(lead),
+        bernoulli=np.zeros(lead),
+        doa=np.zeros(lead),
+        shift=np.zeros(lead + (2,)),
+        since_deception=np.full(lead, _FAR, np.int64),
+        since_dos=np.full(lead, _FAR, np.int64),
+        hold_steps=max(1, int(round(config.hold_s / dt))),
+    )
+
+
+# -- the statistics as pure functions (also used by the benchmark's threshold tables) --
+
+
+def normalised_residual(r: np.ndarray, S_inv: np.ndarray) -> np.ndarray:
+    """``z = r' S^-1 r`` over the last axis: ``(..., N, m), (m, m) -> (..., N)``."""
+    return np.einsum("...i,ij,...j->...", r, S_inv, r)
+
+
+def cusum_update(
+    statistic: np.ndarray, increment: np.ndarray, threshold: float | np.ndarray, active: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """One CUSUM step ``max(0, s + increment)``, alarm when above ``threshold``, then reset to 0.
+
+    Parameters
+    ----------
+    statistic, increment : ndarray, same shape
+        Previous statistic and this step's increment (already minus the bias).
+    threshold : float or ndarray broadcasting to it
+    active : ndarray of bool, optional
+        Where False the statistic is left unchanged and cannot alarm.
+
+    Returns
+    -------
+    statistic, alarm : ndarray
+    """
+    s = np.maximum(0.0, statistic + increment)
+    if active is not None:
+        s = np.where(active, s, statistic)
+    alarm = s > threshold
+    if active is not None:
+        alarm &= active
+    return np.where(alarm, 0.0, s), alarm
+
+
+def bernoulli_increments(config: DetectionConfig, stale: np.ndarray) -> np.ndarray:
+    """Log-likelihood-ratio increments of the Bernoulli CUSUM for a stale mask (nats)."""
+    return np.where(stale, config.llr_stale, config.llr_fresh)
+
+
+def _solve2(M00, M01, M11, v0, v1):
+    det = M00 * M11 - M01 * M01
+    return (M11 * v0 - M01 * v1) / det, (M00 * v1 - M01 * v0) / det
+
+
+def doa_evidence(
+    config: DetectionConfig,
+    bearings: np.ndarray,
+    claimed: np.ndarray,
+    adjacency: np.ndarray,
+    shift_prev: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-step DoA evidence ``g`` that each robot's own claim is off (module docstring).
+
+    Parameters
+    ----------
+    config : DetectionConfig
+    bearings : ndarray, shape (..., N, N)
+        Measured bearing from i to j (rad).
+    claimed : ndarray, shape (..., N, 2)
+        Broadcast positions (m).
+    adjacency : ndarray of bool, shape (..., N, N)
+        ``[i, j]``: i measured j's bearing and received its claim this step.
+    shift_prev : ndarray, shape (..., N, 2), optional
+        Previous shift, a second starting point of the search.
+
+    Returns
+    -------
+    g : ndarray, shape (..., N)
+        Evidence (dimensionless, >= 0).
+    shift : ndarray, shape (..., N, 2)
+        Best own shift ``a`` (m); 0 where no shift beats honesty.
+    """
+    c2 = config.doa_cap**2
+    d = claimed[..., None, :, :] - claimed[..., :, None, :]  # [i, j] = c_j - c_i
+    nx, ny = -np.sin(bearings), np.cos(bearings)
+    eps = nx * d[..., 0] + ny * d[..., 1]
+    rho2 = d[..., 0] ** 2 + d[..., 1] ** 2
+    w = adjacency / (config.doa_sigma_rad**2 * rho2 + 2.0 * config.claim_sigma_m**2)
+    wxx, wxy, wyy = w * nx * nx, w * nx * ny, w * ny * ny
+    ridge = 1.0  # 1/m^2, tiny against one neighbour's ~200/m^2: keeps a single line or none solvable
+
+    def cost(ax, ay):
+        e = eps + nx * ax[..., None] + ny * ay[..., None]
+        q = w * e * e
+        return np.where(adjacency, np.minimum(q, c2), 0.0).sum(-1), q
+
+    def fit(mask):
+        wm = np.where(mask, 1.0, 0.0)
+        M00 = (wxx * wm).sum(-1) + ridge
+        M01 = (wxy * wm).sum(-1)
+        M11 = (wyy * wm).sum(-1) + ridge
+        we = w * eps * wm
+        ax, ay = _solve2(M00, M01, M11, -(we * nx).sum(-1), -(we * ny).sum(-1))
+        return ax, ay
+
+    def refine(ax, ay):
+        for _ in range(config.doa_iterations):
+            _, q = cost(ax, ay)
+            ax, ay = fit(adjacency & (q < c2))
+        return ax, ay
+
+    j0, _ = cost(np.zeros(eps.shape[:-1]), np.zeros(eps.shape[:-1]))
+    starts = [fit(adjacency)]
+    if shift_prev is not None:
+        starts.append((shift_prev[..., 0], shift_prev[..., 1]))
+    best_j = None
+    for ax, ay in starts:
+        ax, ay = refine(ax, ay)
+        j, _ = cost(ax, ay)
+        if best_j is None:
+            best_j, bx, by = j, ax, ay
+        else:
+            better = j < best_j
+            best_j = np.where(better, j, best_j)
+            bx, by = np.where(better, ax, bx), np.where(better, ay, by)
+    g = np.maximum(0.0, j0 - best_j - c2)
+    shift = np.stack([bx, by], axis=-1)
+    shift = np.where((g > 0.0)[..., None], shift, 0.0)
+    return g, shift
+
+
+def _check_state(state: Any) -> DetectorState:
+    if not isinstance(state, DetectorState):
+        raise TypeError(f"state: expected a DetectorState (init_detector_state), got {type(state).__name__}")
+    return state
+
+
+def detect(
+    config: DetectionConfig,
+    state: DetectorState,
+    r: np.ndarray,
+    S_inv: np.ndarray,
+    stale: np.ndarray,
+    bearings: np.ndarray,
+    claimed: np.ndarray,
+    adjacency: np.ndarray,
+) -> tuple[DetectorState, Detection]:
+    """Run every detector for one step and classify.
+
+    Parameters
+    ----------
+    config : DetectionConfig
+    state : DetectorState
+    r : array_like, shape (..., N, m)
+        Residuals (m).
+    S_inv : array_like, shape (m, m)
+        Inverse innovation covariance (1/m^2).
+    stale : array_like of bool, shape (..., N)
+        Stale-sample mask of this step.
+    bearings : array_like, shape (..., N, N)
+        Measured DoA from i to j (rad), the physical layer of this step.
+    claimed : array_like, shape (..., N, 2)
+        Positions the robots broadcast (their estimates, m).
+    adjacency : array_like of bool, shape (..., N, N)
+        ``[i, j]``: j is i's neighbour (bearing measured and claim received); diagonal ignored.
+
+    Returns
+    -------
+    state : DetectorState
+    detection : Detection
+    """
+    config = _check_config(config)
+    state = _check_state(state)
+    lead = state.cusum.shape
+    r = as_float_array("r", r)
+    if r.shape[:-1] != lead:
+        raise ValueError(f"r: expected shape {lead + ('m',)}, got {r.shape}")
+    S_inv = as_float_array("S_inv", S_inv, shape=(r.shape[-1], r.shape[-1]))
+    stale = np.asarray(stale)
+    if stale.dtype != bool or stale.shape != lead:
+        raise ValueError(f"stale: expected a bool array of shape {lead}, got {stale.dtype} {stale.shape}")
+    n = lead[-1]
+    bearings = as_float_array("bearings", bearings)
+    if bearings.shape != lead + (n,):
+        raise ValueError(f"bearings: expected shape {lead + (n,)}, got {bearings.shape}")
+    claimed = as_float_array("claimed", claimed)
+    if claimed.shape != lead + (2,):
+        raise ValueError(f"claimed: expected shape {lead + (2,)}, got {claimed.shape}")
+    adjacency = np.asarray(adjacency)
+    if adjacency.dtype != bool or adjacency.shape != lead + (n,):
+        raise ValueError(f"adjacency: expected a bool array of shape {lead + (n,)}, got {adjacency.dtype} {adjacency.shape}")
+    adjacency = adjacency & ~np.eye(n, dtype=bool)
+
+    fresh = ~stale
+    z = np.where(fresh, normalised_residual(r, S_inv), 0.0)
+    cusum, alarm_cusum = cusum_update(state.cusum, z - config.cusum_bias, config.cusum_threshold, fresh)
+    bern, alarm_dos = cusum_update(state.bernoulli, bernoulli_increments(config, stale), config.bernoulli_threshold)
+    g, shift = doa_evidence(config, bearings, claimed, adjacency, state.shift)
+    doa, alarm_doa = cusum_update(state.doa, g - config.doa_bias, config.doa_threshold)
+
+    alarm_dec = alarm_cusum | alarm_doa
+    since_dec = np.where(alarm_dec, 0, np.minimum(state.since_deception + 1, _FAR))
+    since_dos = np.where(alarm_dos, 0, np.minimum(state.since_dos + 1, _FAR))
+    hold = state.hold_steps
+    flag = np.where(since_dos < hold, FLAG_DOS, np.where(since_dec < hold, FLAG_DECEPTION, FLAG_NONE)).astype(np.int8)
+    new = DetectorState(
+        cusum=cusum,
+        bernoulli=bern,
+        doa=doa,
+        shift=shift,
+        since_deception=since_dec,
+        since_dos=since_dos,
+        hold_steps=hold,
+    )
+    det = Detection(
+        z=z,
+        cusum=cusum,
+        bernoulli=bern,
+        doa=doa,
+        doa_evidence=g,
+        shift=shift,
+        alarm_cusum=alarm_cusum,
+        alarm_doa=alarm_doa,
+        alarm_deception=alarm_dec,
+        alarm_dos=alarm_dos,
+        flag=flag,
+        tau=float(config.cusum_threshold),
+        h=float(config.bernoulli_threshold),
+        tau_doa=float(config.doa_threshold),
+    )
+    return new, det

@@ -1,0 +1,381 @@
+"""The paper's figures and a results summary from an experiment log.
+
+Works on any log of :mod:`resilient.logs`, from a dry run or back from the
+testbed. Figures (the panels of the paper's Figs. 2-5), each saved as PNG
+and PDF:
+
+``a_trajectories``
+    true trajectories of the single-integrator points, start (open circle),
+    attack onsets (a cross on the attacked robot's path, labelled D for
+    deception, S for DoS) and final positions (filled), the arena boundary,
+    the consensus point (centroid) with the 0.4 m circle of the criterion;
+``b_detection``
+    the detector statistics (CUSUM ``S_k``, Bernoulli CUSUM ``G_k``, DoA
+    statistic) per robot against their thresholds, alarm times as markers,
+    attack windows shaded (red deception, blue DoS);
+``c_phi``
+    ``phi`` per robot with the 0.4 m line and the attack windows;
+``d_modes``
+    the protocol each robot ran at each step (P0, P1, P2 leader/follower).
+
+Drawing uses :class:`matplotlib.figure.Figure` objects only (no pyplot
+state), so it is safe headless and inside other programs. matplotlib is
+imported when a figure is drawn, not when this module is imported.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Sequence
+
+import numpy as np
+
+from .logs import KIND_DECEPTION, KIND_DOS, Log, load_log
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "CONSENSUS_TOL_M",
+    "CONSENSUS_HOLD_S",
+    "summarize_log",
+    "plot_trajectories",
+    "plot_detection",
+    "plot_phi",
+    "plot_modes",
+    "draw_all",
+    "report",
+]
+
+#: The paper's consensus distance (m) and how long it must hold at the end (s).
+CONSENSUS_TOL_M = 0.4
+CONSENSUS_HOLD_S = 1.0
+_KIND_NAMES = {KIND_DECEPTION: "deception", KIND_DOS: "dos"}
+_KIND_COLORS = {KIND_DECEPTION: "tab:red", KIND_DOS: "tab:blue"}
+_KIND_LETTER = {KIND_DECEPTION: "D", KIND_DOS: "S"}
+_MODE_NAMES = ("P0", "P1", "P2 leader", "P2 follower")
+_BOUNDARIES = (-1.6, 1.6, -1.0, 1.0)
+
+
+# ----------------------------------------------------------------------------- numbers
+
+
+def _criterion_of(log: Log) -> str:
+    """Consensus criterion a log is judged by: centroid when collision avoidance was on (SPEC packing check)."""
+    crit = log.meta.get("consensus_criterion")
+    if crit in ("centroid", "pairwise"):
+        return crit
+    return "centroid" if log.meta.get("collision_avoidance", True) else "pairwise"
+
+
+def summarize_log(log: Log, *, tol: float = CONSENSUS_TOL_M, hold_s: float = CONSENSUS_HOLD_S) -> dict[str, Any]:
+    """Results of one logged run: consensus, detections, false alarms.
+
+    Parameters
+    ----------
+    log : Log
+        A loaded log.
+    tol : float
+        Consensus distance (m).
+    hold_s : float
+        The criterion must hold over the last ``hold_s`` seconds (and
+        ``time_to_consensus_s`` is when it started holding for good).
+
+    Returns
+    -------
+    dict
+        ``scenario``, ``defence``, ``consensus`` (bool), ``consensus_criterion``
+        ("centroid": every robot within ``tol`` of the centroid of the true
+        positions, used with collision avoidance on; "pairwise": every pair
+        within ``tol``), ``consensus_tol_m``, ``time_to_consensus_s`` (None if
+        not reached), ``max_pairwise_final_m``, ``max_centroid_distance_final_m``,
+        ``attacked`` (0-based ids), ``detections`` (per attacked robot id, a
+        list with one entry per attack window: ``type`` the attack,
+        ``detected_type`` the first flag raised after onset or None,
+        ``correct``, ``delay_s``), ``all_detected_correctly``, ``false_alarms``
+        (flag raisings on robots outside their attack windows) and
+        ``false_alarms_per_robot_minute``.
+    """
+    from . import metrics
+
+    x = np.asarray(log["x"], dtype=np.float64)
+    dt = log.dt
+    crit = _criterion_of(log)
+    reached = bool(metrics.consensus_reached(x, dt, tol=tol, hold_s=hold_s, criterion=crit))
+    ttc = metrics.time_to_consensus(x, dt, tol=tol, hold_s=hold_s, criterion=crit) if reached else None
+    centroid = x.mean(axis=-2, keepdims=True)
+    out: dict[str, Any] = {
+        "scenario": log.meta.get("scenario"),
+        "defence": log.meta.get("defence"),
+        "consensus": reached,
+        "consensus_criterion": crit,
+        "consensus_tol_m": tol,
+        "consensus_hold_s": hold_s,
+        "time_to_consensus_s": None if ttc is None or not np.isfinite(ttc) else round(float(ttc), 3),
+        "max_pairwise_final_m": round(float(metrics.pairwise_max(x[-1])), 4),
+        "max_centroid_distance_final_m": round(float(np.linalg.norm(x[-1] - centroid[-1], axis=-1).max()), 4),
+        "mean_phi_final_m": round(float(np.asarray(log["phi"])[-1].mean()), 4),
+    }
+    out.update(_detections(log))
+    return out
+
+
+def _detections(log: Log) -> dict[str, Any]:
+    flag = np.asarray(log["flag"])
+    t = log.t
+    k_steps, n = flag.shape
+    in_window = np.zeros((k_steps, n), dtype=bool)
+    detections: dict[str, list[dict[str, Any]]] = {}
+    for robot in log.attacked:
+        entries = []
+        for kind, start, end in log.windows_of(int(robot)):
+            kind = int(kind)
+            live = (t >= start) & (t < end)
+            in_window[live, robot] = True
+            after = np.nonzero((t >= start) & (flag[:, robot] != 0))[0]
+            if after.size:
+                k0 = int(after[0])
+                got = int(flag[k0, robot])
+                # The first flag of the right type after onset gives the delay.
+                right = np.nonzero((t >= start) & (flag[:, robot] == kind))[0]
+                delay = float(t[right[0]] - start) if right.size else None
+                entries.append(
+                    {
+                        "type": _KIND_NAMES[kind],
+                        "onset_s": round(float(start), 3),
+                        "detected_type": _KIND_NAMES.get(got),
+                        "correct": got == kind,
+                        "delay_s": None if delay is None else round(delay, 3),
+                    }
+                )
+            else:
+                entries.append(
+                    {"type": _KIND_NAMES[kind], "onset_s": round(float(start), 3), "detected_type": None, "correct": False, "delay_s": None}
+                )
+        detections[str(int(robot))] = entries
+    # A false alarm is a flag raised (0 -> nonzero) on a robot outside its attack windows.
+    raised = np.zeros_like(flag, dtype=bool)
+    raised[0] = flag[0] != 0
+    raised[1:] = (flag[1:] != 0) & (flag[:-1] == 0)
+    false = int(np.count_nonzero(raised & ~in_window))
+    minutes = k_steps * log.dt / 60.0
+    return {
+        "attacked": [int(r) for r in log.attacked],
+        "detections": detections,
+        "all_detected_correctly": bool(detections) and all(e["correct"] for v in detections.values() for e in v),
+        "false_alarms": false,
+        "false_alarms_per_robot_minute": round(false / (n * minutes), 4) if minutes > 0 else None,
+    }
+
+
+# ----------------------------------------------------------------------------- figures
+
+
+def _figure(figsize: tuple[float, float]) -> "Figure":
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=figsize, layout="constrained")
+
+
+def _colors(n: int) -> list[Any]:
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10" if n <= 10 else "tab20"]
+    return [cmap(i % cmap.N) for i in range(n)]
+
+
+def _shade_windows(ax: "Axes", log: Log) -> None:
+    """Shade each distinct attack window once (overlapping robots share a window), one legend entry per kind."""
+    seen: set[tuple[int, float, float]] = set()
+    labelled: set[int] = set()
+    t_end = float(log.t[-1]) if log.n_steps else 0.0
+    for _robot, kind, start, end in log["attack_windows"]:
+        key = (int(kind), float(start), float(end))
+        if key in seen:
+            continue
+        seen.add(key)
+        label = None if key[0] in labelled else f"{_KIND_NAMES[key[0]]} attack"
+        labelled.add(key[0])
+        ax.axvspan(start, min(end, t_end), color=_KIND_COLORS[key[0]], alpha=0.12, lw=0, label=label)
+
+
+def plot_trajectories(log: Log, ax: "Axes | None" = None) -> "Figure":
+    """Trajectories with start, attack onsets, final positions and the consensus circle (paper Figs. 2-5 a)."""
+    fig = _figure((6.4, 4.4)) if ax is None else ax.figure
+    ax = ax or fig.add_subplot()
+    x = log["x"]
+    n = log.n_robots
+    colors = _colors(n)
+    xmin, xmax, ymin, ymax = _BOUNDARIES
+    ax.plot([xmin, xmax, xmax, xmin, xmin], [ymin, ymin, ymax, ymax, ymin], color="0.6", lw=1)
+    attacked = set(int(r) for r in log.attacked)
+    for i in range(n):
+        ls = "--" if i in attacked else "-"
+        ax.plot(x[:, i, 0], x[:, i, 1], ls, color=colors[i], lw=1.2, label=f"robot {i}" + (" (attacked)" if i in attacked else ""))
+        ax.plot(*x[0, i], "o", mfc="none", color=colors[i], ms=6)
+        ax.plot(*x[-1, i], "o", color=colors[i], ms=7, mec="k", mew=0.5)
+        for kind, start, _ in log.windows_of(i):
+            k = int(np.searchsorted(log.t, start))
+            if k < log.n_steps:
+                ax.plot(*x[k, i], "x", color="k", ms=8, mew=1.5)
+                ax.annotate(_KIND_LETTER[int(kind)], x[k, i], textcoords="offset points", xytext=(4, 4), fontsize=8)
+    c = x[-1].mean(axis=0)
+    from matplotlib.patches import Circle
+
+    ax.add_patch(Circle(c, CONSENSUS_TOL_M, fill=False, ls=":", color="k", lw=1))
+    ax.plot(*c, "+", color="k", ms=10)
+    ax.set_aspect("equal")
+    ax.set_xlim(xmin - 0.05, xmax + 0.05)
+    ax.set_ylim(ymin - 0.05, ymax + 0.05)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    title = log.meta.get("scenario") or (log.path.stem if log.path else "")
+    ax.set_title(f"{title}: trajectories (x: attack onset; circle: {CONSENSUS_TOL_M} m around the centroid)", fontsize=9)
+    ax.legend(fontsize=6, ncol=2, loc="upper right", framealpha=0.7)
+    return fig
+
+
+def plot_detection(log: Log) -> "Figure":
+    """Detector statistics against thresholds, alarms marked, attack windows shaded (paper Figs. 3-5 b)."""
+    fig = _figure((7.0, 6.4))
+    axes = fig.subplots(3, 1, sharex=True)
+    t = log.t
+    colors = _colors(log.n_robots)
+    panels = (
+        ("cusum", "cusum", "alarm_deception", "CUSUM $S_k$ (deception)"),
+        ("bernoulli", "bernoulli", "alarm_dos", "Bernoulli CUSUM $G_k$ (DoS)"),
+        ("doa", "doa", None, "DoA consistency"),
+    )
+    for ax, (key, thr_name, alarm_key, label) in zip(axes, panels):
+        stat = log[key]
+        thr = log.threshold(thr_name)
+        _shade_windows(ax, log)
+        for i in range(log.n_robots):
+            ax.plot(t, stat[:, i], color=colors[i], lw=0.9, label=f"robot {i}")
+            if alarm_key is not None:
+                hits = np.nonzero(log[alarm_key][:, i])[0]
+                if hits.size:
+                    ax.plot(t[hits], stat[hits, i], "v", color=colors[i], ms=4)
+        if np.allclose(thr, thr[:1, :1], equal_nan=True):
+            ax.axhline(float(thr[0, 0]), color="k", ls="--", lw=1, label="threshold")
+        else:
+            for i in range(log.n_robots):
+                ax.plot(t, thr[:, i], color=colors[i], ls="--", lw=0.7)
+        finite = stat[np.isfinite(stat)]
+        top = max(float(np.nanmax(thr)) * 3 if np.isfinite(thr).any() else 1.0, 1e-9)
+        if finite.size and finite.max() > top:
+            ax.set_ylim(bottom=min(0.0, float(finite.min())), top=top)  # keep the threshold readable
+        ax.set_ylabel(label, fontsize=8)
+    axes[0].legend(fontsize=6, ncol=4, loc="upper left", framealpha=0.7)
+    axes[-1].set_xlabel("time (s)")
+    axes[0].set_title("detector statistics (markers: alarms; shaded: attack windows)", fontsize=9)
+    return fig
+
+
+def plot_phi(log: Log, ax: "Axes | None" = None) -> "Figure":
+    """``phi`` per robot with the 0.4 m line and the attack windows (paper Figs. 3-5 c)."""
+    fig = _figure((6.4, 3.6)) if ax is None else ax.figure
+    ax = ax or fig.add_subplot()
+    colors = _colors(log.n_robots)
+    _shade_windows(ax, log)
+    phi = log["phi"]
+    for i in range(log.n_robots):
+        ax.plot(log.t, phi[:, i], color=colors[i], lw=1, label=f"robot {i}")
+    ax.plot(log.t, phi.mean(axis=1), color="k", lw=1.6, label="team mean")
+    ax.axhline(CONSENSUS_TOL_M, color="k", ls="--", lw=1, label=f"{CONSENSUS_TOL_M} m")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(r"$\phi_{k,i}$ (m)")
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize=6, ncol=3, framealpha=0.7)
+    ax.set_title(r"performance $\phi = \|\hat x - x\| + \|\bar x - x\|$", fontsize=9)
+    return fig
+
+
+def plot_modes(log: Log) -> "Figure":
+    """The protocol each robot ran over time (P0, P1, P2 leader, P2 follower), attack windows outlined."""
+    from matplotlib.colors import ListedColormap
+
+    fig = _figure((6.4, 0.6 + 0.3 * log.n_robots))
+    ax = fig.add_subplot()
+    mode = np.asarray(log["mode"], dtype=float).T
+    cmap = ListedColormap(["0.92", "tab:red", "tab:green", "tab:blue"])
+    t_end = float(log.t[-1] + log.dt) if log.n_steps else log.dt
+    im = ax.imshow(mode, aspect="auto", interpolation="nearest", cmap=cmap, vmin=-0.5, vmax=3.5, extent=(0, t_end, log.n_robots - 0.5, -0.5))
+    for robot, kind, start, end in log["attack_windows"]:
+        ax.plot([start, min(end, t_end)], [robot, robot], color="k", lw=2, solid_capstyle="butt")
+    cb = fig.colorbar(im, ax=ax, ticks=range(4))
+    cb.ax.set_yticklabels(_MODE_NAMES, fontsize=7)
+    ax.set_yticks(range(log.n_robots))
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("robot")
+    ax.set_title("protocol per robot (black bars: attack windows)", fontsize=9)
+    return fig
+
+
+_FIGURES = (
+    ("a_trajectories", plot_trajectories),
+    ("b_detection", plot_detection),
+    ("c_phi", plot_phi),
+    ("d_modes", plot_modes),
+)
+
+
+def draw_all(
+    log: Log,
+    out_dir: str | os.PathLike[str],
+    *,
+    formats: Sequence[str] = ("png", "pdf"),
+    dpi: int = 150,
+) -> list[Path]:
+    """Draw every figure of ``log`` into ``out_dir`` as ``<log stem>_<panel>.<format>``; return the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = log.path.stem if log.path is not None else str(log.meta.get("scenario") or "log")
+    paths = []
+    for name, draw in _FIGURES:
+        fig = draw(log)
+        for fmt in formats:
+            p = out / f"{stem}_{name}.{fmt}"
+            fig.savefig(p, dpi=dpi)
+            paths.append(p)
+    return paths
+
+
+def report(
+    log_or_dir: str | os.PathLike[str],
+    out_dir: str | os.PathLike[str] | None = None,
+    *,
+    formats: Sequence[str] = ("png", "pdf"),
+) -> list[tuple[Path, list[Path], dict[str, Any]]]:
+    """Draw the figures and summarise every log in a file or folder.
+
+    Parameters
+    ----------
+    log_or_dir : path-like
+        One ``.npz`` log, or a folder whose logs are all reported.
+    out_dir : path-like, optional
+        Where figures go; default the log's folder.
+
+    Returns
+    -------
+    list of (log path, figure paths, summary)
+    """
+    from .logs import find_logs
+
+    src = Path(log_or_dir)
+    if src.is_dir():
+        paths = find_logs(src)
+        if not paths:
+            raise FileNotFoundError(f"log_or_dir: no resilient log (.npz) in {src}")
+    elif src.is_file():
+        paths = [src]
+    else:
+        raise FileNotFoundError(f"log_or_dir: no such file or folder {src}")
+    results = []
+    for p in paths:
+        log = load_log(p)
+        figs = draw_all(log, out_dir if out_dir is not None else p.parent, formats=formats)
+        results.append((p, figs, summarize_log(log)))
+    return results

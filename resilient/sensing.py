@@ -1,0 +1,265 @@
+"""The sensor layer and the physical (radio) layer.
+
+* :func:`measure` - the position sensor ``y = C x + v``, ``v ~ N(0, R)``
+  (stream ``"measurement"``), applied to the true single-integrator points.
+* :func:`bearings` - direction of arrival (DoA) of robot ``j``'s signal
+  measured at robot ``i``: the true bearing plus ``N(0, doa_sigma_rad^2)``
+  noise (stream ``"doa"``).
+* :func:`received_power` - received signal strength of ``j`` at ``i``:
+  log-distance path loss with log-normal shadowing (stream ``"rss"``),
+  ``RSS = C0 - 10 n log10(max(s d, 1)) + X``, ``X ~ N(0, shadowing_db^2)``,
+  ``P = 1e-3 * 10^(RSS / 10)`` W.
+* :func:`physical_measurements` - both of the above, drawn once per step, so
+  the detector's DoA check and protocol P1 use the same measured bearings.
+
+The physical layer is computed from the *true* positions: an attacker that
+corrupts the position data cannot change where a radio signal comes from.
+
+Arrays: positions ``(..., N, 2)``; pairwise ``(..., N, N)`` with ``[i, j]``
+what robot ``i`` measures about robot ``j``. The diagonal (a robot about
+itself) is not a measurement: it is set to 0 rad / 0 W.
+
+This module runs on the testbed: standard library and numpy only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import numpy as np
+
+from ._validate import as_float_array, check_real
+from .model import LTIModel
+from .streams import Streams
+
+__all__ = [
+    "ChannelConfig",
+    "PhysicalMeasurements",
+    "measure",
+    "true_bearings",
+    "bearings",
+    "received_power",
+    "physical_measurements",
+    "wrap_angle",
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class ChannelConfig:
+    """Radio channel of the physical layer (SPEC: "Protocol 1").
+
+    Parameters
+    ----------
+    doa_sigma_rad : float
+        Standard deviation of the DoA measurement noise (rad); 0.1 per SPEC.
+    c0_dbm : float
+        Received power at the reference distance (dBm); -20 per SPEC.
+    path_loss_exponent : float
+        Log-distance path-loss exponent n; 3 per SPEC.
+    shadowing_db : float
+        Standard deviation of log-normal shadowing (dB); 4 per SPEC.
+    distance_scale : float
+        Scale s from arena metres to radio metres, ``d_radio = s d``; 50 per SPEC
+        (the arena is small: without it all links would be at the reference distance).
+    p_tau_w : float
+        Received-power threshold of the weights ``1 / (P - P_tau)`` (W); 1e-13 per SPEC.
+    """
+
+    doa_sigma_rad: float = 0.1
+    c0_dbm: float = -20.0
+    path_loss_exponent: float = 3.0
+    shadowing_db: float = 4.0
+    distance_scale: float = 50.0
+    p_tau_w: float = 1e-13
+
+    def __post_init__(self) -> None:
+        check_real("doa_sigma_rad", self.doa_sigma_rad, low=0.0, high=np.pi)
+        check_real("c0_dbm", self.c0_dbm, low=-200.0, high=100.0)
+        check_real("path_loss_exponent", self.path_loss_exponent, low=0.0, low_open=True, high=10.0)
+        check_real("shadowing_db", self.shadowing_db, low=0.0, high=40.0)
+        check_real("distance_scale", self.distance_scale, low=0.0, low_open=True)
+        check_real("p_tau_w", self.p_tau_w, low=0.0)
+
+
+class PhysicalMeasurements(NamedTuple):
+    """One step of the physical layer.
+
+    Attributes
+    ----------
+    bearings : ndarray, shape (..., N, N)
+        Measured DoA from robot i to robot j (rad, in (-pi, pi]).
+    power : ndarray, shape (..., N, N)
+        Received power of j at i (W).
+    """
+
+    bearings: np.ndarray
+    power: np.ndarray
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Wrap angles (rad) to (-pi, pi]."""
+    out = np.mod(np.asarray(a, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
+    return np.where(out == -np.pi, np.pi, out)
+
+
+def _check_layout(name: str, x: np.ndarray, streams: Streams, width: int | None) -> tuple[int, ...]:
+    """Check ``x`` is ``(N, width)`` for a single run or ``(B, N, width)`` for a batch; return its leading shape."""
+    want_ndim = 2 if streams.batch is None else 3
+    if x.ndim != want_ndim or (width is not None and x.shape[-1] != width):
+        lead = "" if streams.batch is None else f"{streams.batch}, "
+        w = "any" if width is None else str(width)
+        raise ValueError(f"{name}: expected shape ({lead}N, {w}) to match the streams, got {x.shape}")
+    if streams.batch is not None and x.shape[0] != streams.batch:
+        raise ValueError(f"{name}: expected {streams.batch} runs on axis 0 (the streams' batch), got {x.shape[0]}")
+    return x.shape[:-1]
+
+
+def _check_streams(streams: object) -> Streams:
+    if not isinstance(streams, Streams):
+        raise TypeError(f"streams: expected a resilient.streams.Streams, got {type(streams).__name__}")
+    return streams
+
+
+def _check_channel(channel: object) -> ChannelConfig:
+    if not isinstance(channel, ChannelConfig):
+        raise TypeError(f"channel: expected a ChannelConfig, got {type(channel).__name__}")
+    return channel
+
+
+def measure(x: np.ndarray, model: LTIModel, streams: Streams) -> np.ndarray:
+    """Position sensor: ``y = C x + v`` with ``v ~ N(0, R)`` (stream ``"measurement"``).
+
+    Parameters
+    ----------
+    x : array_like, shape (N, n) or (B, N, n)
+        True states (m), batch axis present iff ``streams`` is a batch.
+    model : LTIModel
+    streams : Streams
+
+    Returns
+    -------
+    ndarray, shape (..., N, m)
+        Measurements (m).
+    """
+    if not isinstance(model, LTIModel):
+        raise TypeError(f"model: expected an LTIModel, got {type(model).__name__}")
+    streams = _check_streams(streams)
+    x = as_float_array("x", x)
+    _check_layout("x", x, streams, model.n)
+    n_robots = x.shape[-2]
+    z = streams.normal("measurement", (n_robots, model.m))
+    L = _chol(model.R)
+    return x @ model.C.T + z @ L.T
+
+
+def _chol(R: np.ndarray) -> np.ndarray:
+    # Diagonal R (the default) gets an exact square root so noise is sqrt(r) * z bit for bit.
+    if np.count_nonzero(R - np.diag(np.diagonal(R))) == 0:
+        return np.diag(np.sqrt(np.diagonal(R)))
+    return np.linalg.cholesky(R)
+
+
+def true_bearings(x_true: np.ndarray) -> np.ndarray:
+    """Noise-free bearing from robot i to robot j (rad), ``atan2(y_j - y_i, x_j - x_i)``.
+
+    Parameters
+    ----------
+    x_true : array_like, shape (..., N, 2)
+
+    Returns
+    -------
+    ndarray, shape (..., N, N)
+        Diagonal set to 0.
+    """
+    x = as_float_array("x_true", x_true, trailing=(None, 2), min_ndim=2)
+    d = x[..., None, :, :] - x[..., :, None, :]  # [i, j] = x_j - x_i
+    th = np.arctan2(d[..., 1], d[..., 0])
+    n = x.shape[-2]
+    th[..., np.arange(n), np.arange(n)] = 0.0
+    return th
+
+
+def bearings(x_true: np.ndarray, streams: Streams, channel: ChannelConfig = ChannelConfig()) -> np.ndarray:
+    """Measured DoA from robot i to robot j: true bearing + ``N(0, doa_sigma_rad^2)`` (stream ``"doa"``).
+
+    Parameters
+    ----------
+    x_true : array_like, shape (N, 2) or (B, N, 2)
+        True positions (m).
+    streams : Streams
+    channel : ChannelConfig
+
+    Returns
+    -------
+    ndarray, shape (..., N, N)
+        Bearings (rad) in (-pi, pi]; diagonal 0.
+    """
+    return physical_measurements(x_true, streams, channel, power=False).bearings
+
+
+def received_power(x_true: np.ndarray, streams: Streams, channel: ChannelConfig = ChannelConfig()) -> np.ndarray:
+    """Received power of robot j's signal at robot i (W), log-distance path loss with shadowing (stream ``"rss"``).
+
+    Parameters
+    ----------
+    x_true : array_like, shape (N, 2) or (B, N, 2)
+        True positions (m).
+    streams : Streams
+    channel : ChannelConfig
+
+    Returns
+    -------
+    ndarray, shape (..., N, N)
+        Power (W); diagonal 0.
+    """
+    return physical_measurements(x_true, streams, channel, doa=False).power
+
+
+def physical_measurements(
+    x_true: np.ndarray,
+    streams: Streams,
+    channel: ChannelConfig = ChannelConfig(),
+    *,
+    doa: bool = True,
+    power: bool = True,
+) -> PhysicalMeasurements:
+    """Draw one step of the physical layer: DoA bearings and received power.
+
+    Parameters
+    ----------
+    x_true : array_like, shape (N, 2) or (B, N, 2)
+        True positions (m).
+    streams : Streams
+        Draws from ``"doa"`` and ``"rss"`` (one ``(N, N)`` normal each per call).
+    channel : ChannelConfig
+    doa, power : bool
+        Compute (and draw) only the parts needed; the other field is ``None``.
+
+    Returns
+    -------
+    PhysicalMeasurements
+    """
+    streams = _check_streams(streams)
+    channel = _check_channel(channel)
+    x = as_float_array("x_true", x_true)
+    _check_layout("x_true", x, streams, 2)
+    n = x.shape[-2]
+    diag = (np.arange(n), np.arange(n))
+    d = x[..., None, :, :] - x[..., :, None, :]
+    beta = None
+    pw = None
+    if doa:
+        th = np.arctan2(d[..., 1], d[..., 0]) + channel.doa_sigma_rad * streams.normal("doa", (n, n))
+        beta = wrap_angle(th)
+        beta[..., diag[0], diag[1]] = 0.0
+    if power:
+        dist = np.hypot(d[..., 0], d[..., 1])
+        rss = (
+            channel.c0_dbm
+            - 10.0 * channel.path_loss_exponent * np.log10(np.maximum(channel.distance_scale * dist, 1.0))
+            + channel.shadowing_db * streams.normal("rss", (n, n))
+        )
+        pw = 1e-3 * 10.0 ** (rss / 10.0)
+        pw[..., diag[0], diag[1]] = 0.0
+    return PhysicalMeasurements(bearings=beta, power=pw)

@@ -1,0 +1,289 @@
+"""Wrappers around a Robotarium-like object: the sensor layer and the attack layer for scripts.
+
+An experiment script builds ``r = robotarium.Robotarium(...)`` and wraps it::
+
+    r = AttackLayer(SensorLayer(r, model, rng), schedule, rng2, safety=uni_barrier_cert)
+
+and then uses ``r`` exactly like the Robotarium object, on the testbed and in
+a dry run alike. The wrappers call the same pure functions as the batched
+path (:func:`resilient.sensing.measure`, :func:`resilient.attacks.attack_measurements`,
+:func:`resilient.attacks.attack_commands`), transposing at the ``3 x N``
+boundary.
+
+* :class:`RobotariumWrapper` forwards explicitly (no ``__getattr__`` magic):
+  ``get_poses``, ``set_velocities``, ``step``, ``debug``, the sensor getters,
+  ``number_of_robots`` and the ARobotarium constants; ``.unwrapped`` is the
+  innermost object and ``.physical_poses`` the true ``3 x N`` poses of the
+  last ``get_poses``, for the barrier certificate and the physical channel.
+* :class:`SensorLayer` adds ``v ~ N(0, R)`` to the position rows of
+  ``get_poses`` (the testbed's poses are the truth for the model).
+* :class:`AttackLayer` corrupts ``get_poses`` (deception bias, DoS stale
+  sample), exposes ``.stale``, and in ``set_velocities`` substitutes the last
+  delivered command on stale steps. Whenever it changed anything in a step it
+  re-applies ``safety(dxu, physical_poses)`` to the whole command, so an
+  attack never bypasses the barrier certificate. In a step where it changed
+  nothing, commands pass through untouched (an unattacked run is bit-for-bit
+  the unwrapped one).
+
+A script must give its own barrier certificate ``r.physical_poses`` (not the
+measured poses): the certificate protects bodies, which are where they are.
+
+This module runs on the testbed: standard library and numpy only.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import numpy as np
+
+from ._validate import as_float_array, check_generator
+from .attacks import AttackPlan, AttackSchedule, attack_commands, attack_measurements, init_attack_state
+from .model import LTIModel
+from .sensing import measure
+from .streams import Streams
+
+__all__ = ["RobotariumWrapper", "SensorLayer", "AttackLayer", "ROBOTARIUM_CONSTANTS"]
+
+#: ARobotarium class constants forwarded by every wrapper.
+ROBOTARIUM_CONSTANTS = (
+    "TIME_STEP",
+    "MAX_LINEAR_VELOCITY",
+    "ROBOT_DIAMETER",
+    "WHEEL_RADIUS",
+    "BASE_LENGTH",
+    "COLLISION_DIAMETER",
+    "COLLISION_OFFSET",
+    "BOUNDARIES",
+    "CENTER_OFFSET",
+    "MAX_WHEEL_VELOCITY",
+    "MAX_ANGULAR_VELOCITY",
+    "DISTANCE_SENSOR_RANGE",
+    "DISTANCE_SENSOR_ERROR",
+    "DISTANCE_SENSOR_DROPOUT_PROB",
+    "DISTANCE_SENSOR_OUTLIER_PROB",
+    "DISTANCE_SENSORS_ORIENTATION",
+    "ENCODER_COUNTS_PER_REVOLUTION",
+    "MOTOR_GEAR_RATIO",
+    "ENCODER_NOISE_STD",
+)
+
+Safety = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+class RobotariumWrapper:
+    """Base wrapper: explicit forwarding to ``env`` (a Robotarium or another wrapper).
+
+    Parameters
+    ----------
+    env : object
+        Has ``get_poses``, ``set_velocities``, ``step``, ``debug`` and ``number_of_robots``.
+    """
+
+    def __init__(self, env: Any):
+        for name in ("get_poses", "set_velocities", "step", "debug"):
+            if not callable(getattr(env, name, None)):
+                raise TypeError(f"env: expected a Robotarium-like object with {name}(), got {type(env).__name__}")
+        self.env = env
+        self._physical: np.ndarray | None = None
+
+    # -- identity -----------------------------------------------------------
+    @property
+    def unwrapped(self) -> Any:
+        """The innermost (Robotarium) object."""
+        env = self.env
+        while isinstance(env, RobotariumWrapper):
+            env = env.env
+        return env
+
+    @property
+    def number_of_robots(self) -> int:
+        """N."""
+        return int(self.env.number_of_robots)
+
+    @property
+    def physical_poses(self) -> np.ndarray:
+        """True ``3 x N`` poses of the last :meth:`get_poses` (a copy)."""
+        if isinstance(self.env, RobotariumWrapper):
+            return self.env.physical_poses
+        if self._physical is None:
+            raise RuntimeError("physical_poses: call get_poses() first")
+        return self._physical.copy()
+
+    def __getattr__(self, name: str) -> Any:
+        # Only the ARobotarium constants (and the figure handles scripts draw on) are forwarded
+        # implicitly; everything else is an explicit method or property above.
+        if name in ROBOTARIUM_CONSTANTS or name in ("_fig", "_axes_handle", "figure", "axes", "show_figure"):
+            return getattr(self.__dict__["env"], name)
+        raise AttributeError(f"{type(self).__name__} has no attribute {name!r}")
+
+    # -- the Robotarium API ------------------------------------------------
+    def get_poses(self) -> np.ndarray:
+        """``3 x N`` poses as this layer delivers them."""
+        poses = self.env.get_poses()
+        if not isinstance(self.env, RobotariumWrapper):
+            self._physical = np.array(poses, dtype=float, copy=True)
+        return poses
+
+    def set_velocities(self, ids: Any, velocities: np.ndarray) -> Any:
+        """Forward unicycle commands ``2 x len(ids)``."""
+        return self.env.set_velocities(ids, velocities)
+
+    def step(self) -> Any:
+        """Advance one TIME_STEP."""
+        return self.env.step()
+
+    def debug(self) -> Any:
+        """The Robotarium's end-of-script report."""
+        return self.env.debug()
+
+    def get_distances(self) -> np.ndarray:
+        return self.env.get_distances()
+
+    def get_distance_endpoints(self) -> np.ndarray:
+        return self.env.get_distance_endpoints()
+
+    def get_accelerations(self) -> np.ndarray:
+        return self.env.get_accelerations()
+
+    def get_orientations(self) -> np.ndarray:
+        return self.env.get_orientations()
+
+    def get_magnetic_fields(self) -> np.ndarray:
+        return self.env.get_magnetic_fields()
+
+    def get_gyros(self) -> np.ndarray:
+        return self.env.get_gyros()
+
+    def get_encoders(self) -> np.ndarray:
+        return self.env.get_encoders()
+
+    def robot_colormap(self) -> Any:
+        return self.env.robot_colormap()
+
+
+class SensorLayer(RobotariumWrapper):
+    """Adds the measurement noise ``v ~ N(0, R)`` to the position rows of ``get_poses``.
+
+    Parameters
+    ----------
+    env : Robotarium-like
+    model : LTIModel
+        Its ``R`` (and ``C``) define the sensor; the wrapper measures positions, so
+        ``model.n == model.m == 2``.
+    rng : numpy.random.Generator
+        Seeds the ``"measurement"`` stream.
+    """
+
+    def __init__(self, env: Any, model: LTIModel, rng: np.random.Generator):
+        super().__init__(env)
+        if not isinstance(model, LTIModel):
+            raise TypeError(f"model: expected an LTIModel, got {type(model).__name__}")
+        if model.n != 2 or model.m != 2:
+            raise ValueError(f"model: expected a planar position model (n = m = 2), got n = {model.n}, m = {model.m}")
+        self.model = model
+        self.streams = Streams(check_generator("rng", rng))
+
+    def get_poses(self) -> np.ndarray:
+        poses = np.array(super().get_poses(), dtype=float, copy=True)
+        poses[:2] = measure(poses[:2].T, self.model, self.streams).T
+        return poses
+
+
+class AttackLayer(RobotariumWrapper):
+    """Deception and DoS on what the script reads (``get_poses``) and commands (``set_velocities``).
+
+    Parameters
+    ----------
+    env : Robotarium-like
+        Usually a :class:`SensorLayer`.
+    schedule : AttackSchedule or AttackPlan
+        Compiled with ``env.TIME_STEP`` if a schedule.
+    rng : numpy.random.Generator
+        Seeds the ``"attack"`` and ``"dos"`` streams.
+    safety : callable or None
+        ``safety(dxu 2 x N, poses 3 x N) -> 2 x N``, the barrier certificate
+        re-applied (with the physical poses) whenever the attack changed
+        something in a step. Pass ``None`` explicitly to disable it.
+    link_loss : float
+        Nominal loss rate of the link, when ``schedule`` is a schedule.
+
+    Attributes
+    ----------
+    stale : ndarray, shape (N,), bool
+        Which robots' samples of the last ``get_poses`` were stale.
+    k : int
+        Steps delivered so far (the current step index after a ``get_poses``).
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        schedule: AttackSchedule | AttackPlan,
+        rng: np.random.Generator,
+        safety: Safety | None,
+        *,
+        link_loss: float = 0.0,
+    ):
+        super().__init__(env)
+        n = self.number_of_robots
+        if isinstance(schedule, AttackSchedule):
+            plan = schedule.compile(n, float(getattr(env, "TIME_STEP", 0.033)), link_loss=link_loss)
+        elif isinstance(schedule, AttackPlan):
+            plan = schedule
+        else:
+            raise TypeError(f"schedule: expected an AttackSchedule or AttackPlan, got {type(schedule).__name__}")
+        if plan.batch_shape != () or plan.n_robots != n:
+            raise ValueError(f"schedule: expected a single-run plan for {n} robots, got batch {plan.batch_shape}, N = {plan.n_robots}")
+        if safety is not None and not callable(safety):
+            raise TypeError(f"safety: expected a callable safety(dxu, poses) or None, got {type(safety).__name__}")
+        self.plan = plan
+        self.safety = safety
+        self.streams = Streams(check_generator("rng", rng))
+        self._state = init_attack_state(plan, n_outputs=3, n_inputs=2)
+        self._k = -1
+        self._stale = np.zeros(n, bool)
+        self._tampered = False
+        self._dxu = np.zeros((2, n))
+
+    @property
+    def k(self) -> int:
+        return self._k
+
+    @property
+    def stale(self) -> np.ndarray:
+        return self._stale.copy()
+
+    def get_poses(self) -> np.ndarray:
+        clean = np.array(super().get_poses(), dtype=float, copy=True)
+        self._k += 1
+        y_a, stale, self._state = attack_measurements(self.plan, self._k, clean.T, self._state, self.streams)
+        self._stale = stale
+        out = y_a.T
+        self._tampered = bool(stale.any() or not np.array_equal(out, clean))
+        if not self._tampered:
+            return clean
+        out = out.copy()
+        out[2] = np.arctan2(np.sin(out[2]), np.cos(out[2]))
+        return out
+
+    def set_velocities(self, ids: Any, velocities: np.ndarray) -> Any:
+        n = self.number_of_robots
+        vel = as_float_array("velocities", velocities, ndim=2)
+        idx = np.arange(n)[np.asarray(ids, dtype=np.intp).ravel()] if np.size(ids) else np.zeros(0, np.intp)
+        if vel.shape != (2, idx.size):
+            raise ValueError(f"velocities: expected shape (2, {idx.size}) for {idx.size} ids, got {vel.shape}")
+        cmd = self._dxu.copy()
+        cmd[:, idx] = vel
+        k = max(self._k, 0)
+        u_a, self._state = attack_commands(self.plan, k, cmd.T, self._state, self._stale)
+        dxu = u_a.T
+        changed = not np.array_equal(dxu, cmd)
+        if (changed or self._tampered) and self.safety is not None:
+            # The certificate sees the true poses and the command the robots will actually execute.
+            dxu = np.asarray(self.safety(dxu.copy(), self.physical_poses), dtype=float)
+        if not (changed or self._tampered):
+            self._dxu = cmd
+            return self.env.set_velocities(ids, velocities)
+        self._dxu = dxu
+        return self.env.set_velocities(np.arange(n), dxu)

@@ -1,0 +1,182 @@
+"""Maps between single-integrator (SI) and unicycle velocities and states (Robotarium V2 API).
+
+Arrays use the Robotarium layout: poses ``3 x N`` ``[x; y; theta]`` (m, rad),
+SI positions/velocities ``2 x N`` (m, m/s), unicycle velocities ``2 x N``
+``[v; omega]`` (m/s, rad/s). Every factory returns a vectorised function
+(no loop over robots); returned arrays are new (inputs are never modified,
+unlike the official ``si_to_uni_states``, which wrote into its argument).
+
+V1 name kept for old scripts (warns once): ``create_uni_to_si_dynamics``.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Tuple
+
+import numpy as np
+
+from rps._checks import check_array, check_real, describe
+from rps.errors import ArgumentError
+
+__all__ = [
+    "create_si_to_uni_dynamics",
+    "create_si_to_uni_dynamics_with_backwards_motion",
+    "create_si_to_uni_mapping",
+    "create_uni_to_si_mapping",
+    # V1 (legacy) name, re-exported from rps.compat
+    "create_uni_to_si_dynamics",
+]
+
+ArrayFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def _pair(dx_name: str, dx: np.ndarray, st_name: str, states: np.ndarray, st_rows: tuple) -> tuple:
+    dx = check_array(dx_name, dx, (2, None))
+    if not isinstance(states, np.ndarray) or states.ndim != 2 or states.shape[0] not in st_rows:
+        rows = " or ".join(str(r) for r in st_rows)
+        raise ArgumentError(f"{st_name}: expected an ndarray of shape ({rows}, N), got {describe(states)}")
+    states = check_array(st_name, states, (states.shape[0], None))
+    if states.shape[1] != dx.shape[1]:
+        raise ArgumentError(
+            f"{st_name}: expected {dx.shape[1]} columns (one per column of {dx_name}), got shape {states.shape}"
+        )
+    return dx, states
+
+
+def create_si_to_uni_dynamics(linear_velocity_gain=1, angular_velocity_limit=np.pi) -> ArrayFn:
+    """Map SI velocities to unicycle velocities by steering towards the desired direction.
+
+    ``v = gain * (h . dxi)`` and ``omega = limit * atan2(h_perp . dxi, h . dxi) / (pi/2)``
+    with ``h = [cos theta, sin theta]`` and ``h_perp = [-sin theta, cos theta]``.
+
+    Parameters
+    ----------
+    linear_velocity_gain : float
+        Gain on the heading component of ``dxi`` (dimensionless), > 0.
+    angular_velocity_limit : float
+        Turn rate for a desired direction 90 degrees off the heading (rad/s), > 0.
+
+    Returns
+    -------
+    callable
+        ``f(dxi, states) -> dxu``: ``dxi`` ``2 x N`` (m/s), ``states`` ``3 x N``
+        poses, ``dxu`` ``2 x N`` ``[v; omega]``.
+    """
+    gain = check_real("linear_velocity_gain", linear_velocity_gain, 0.0, strict_low=True)
+    limit = check_real("angular_velocity_limit", angular_velocity_limit, 0.0, strict_low=True)
+
+    def si_to_uni_dyn(dxi: np.ndarray, states: np.ndarray) -> np.ndarray:
+        dxi, states = _pair("dxi", dxi, "states", states, (3,))
+        c, s = np.cos(states[2]), np.sin(states[2])
+        along = c * dxi[0] + s * dxi[1]
+        across = -s * dxi[0] + c * dxi[1]
+        return np.vstack((gain * along, limit * np.arctan2(across, along) / (np.pi / 2)))
+
+    return si_to_uni_dyn
+
+
+def create_si_to_uni_dynamics_with_backwards_motion(linear_velocity_gain=1, angular_velocity_limit=np.pi) -> ArrayFn:
+    """Like :func:`create_si_to_uni_dynamics`, but drive backwards when ``dxi`` points behind the robot.
+
+    When the desired direction is more than 90 degrees off the heading, ``v``
+    is negative and the robot turns its back (heading ``theta + pi``) towards
+    ``dxi``, so it never turns more than 90 degrees.
+
+    Parameters
+    ----------
+    linear_velocity_gain : float
+        Gain on the heading component of ``dxi``, > 0.
+    angular_velocity_limit : float
+        Turn rate for a 90 degree heading error (rad/s), > 0.
+
+    Returns
+    -------
+    callable
+        ``f(dxi 2xN, states 3xN) -> dxu 2xN``.
+    """
+    gain = check_real("linear_velocity_gain", linear_velocity_gain, 0.0, strict_low=True)
+    limit = check_real("angular_velocity_limit", angular_velocity_limit, 0.0, strict_low=True)
+
+    def si_to_uni_dyn(dxi: np.ndarray, states: np.ndarray) -> np.ndarray:
+        dxi, states = _pair("dxi", dxi, "states", states, (3,))
+        c, s = np.cos(states[2]), np.sin(states[2])
+        along = c * dxi[0] + s * dxi[1]
+        across = -s * dxi[0] + c * dxi[1]
+        back = along < 0
+        # Backwards: the reversed heading -h has perpendicular -h_perp.
+        sign = np.where(back, -1.0, 1.0)
+        omega = limit * np.arctan2(sign * across, sign * along) / (np.pi / 2)
+        return np.vstack((gain * along, omega))
+
+    return si_to_uni_dyn
+
+
+def _projection(projection_distance) -> float:
+    return check_real("projection_distance", projection_distance, 0.0, strict_low=True)
+
+
+def create_si_to_uni_mapping(projection_distance=0.05) -> Tuple[ArrayFn, Callable[[np.ndarray], np.ndarray]]:
+    """Exact map from the velocity of the point ``projection_distance`` ahead of each robot to ``[v; omega]``.
+
+    ``[v; omega] = [[1, 0], [0, 1/d]] R(-theta) dxi``.
+
+    Parameters
+    ----------
+    projection_distance : float
+        Distance ``d`` of the SI point ahead of the pose (m), > 0.
+
+    Returns
+    -------
+    si_to_uni_dyn : callable
+        ``f(dxi 2xN, states 3xN) -> dxu 2xN``.
+    uni_to_si_states : callable
+        ``g(states 3xN) -> 2xN``: the SI points ``[x; y] + d [cos theta; sin theta]``.
+    """
+    d = _projection(projection_distance)
+
+    def si_to_uni_dyn(dxi: np.ndarray, states: np.ndarray) -> np.ndarray:
+        dxi, states = _pair("dxi", dxi, "states", states, (3,))
+        c, s = np.cos(states[2]), np.sin(states[2])
+        return np.vstack((c * dxi[0] + s * dxi[1], (-s * dxi[0] + c * dxi[1]) / d))
+
+    def uni_to_si_states(states: np.ndarray) -> np.ndarray:
+        states = check_array("states", states, (3, None))
+        return states[:2] + d * np.vstack((np.cos(states[2]), np.sin(states[2])))
+
+    return si_to_uni_dyn, uni_to_si_states
+
+
+def create_uni_to_si_mapping(projection_distance=0.05) -> Tuple[ArrayFn, ArrayFn]:
+    """The inverse pair of :func:`create_si_to_uni_mapping`.
+
+    Parameters
+    ----------
+    projection_distance : float
+        Distance ``d`` of the SI point ahead of the pose (m), > 0.
+
+    Returns
+    -------
+    uni_to_si_dyn : callable
+        ``f(dxu 2xN, states 3xN) -> dxi 2xN``: ``dxi = R(theta) [[1, 0], [0, d]] dxu``.
+    si_to_uni_states : callable
+        ``g(uni_states 3xN, si_states 2xN) -> 3xN``: poses whose SI points are
+        ``si_states`` with the headings of ``uni_states`` (a new array).
+    """
+    d = _projection(projection_distance)
+
+    def uni_to_si_dyn(dxu: np.ndarray, states: np.ndarray) -> np.ndarray:
+        dxu, states = _pair("dxu", dxu, "states", states, (3,))
+        c, s = np.cos(states[2]), np.sin(states[2])
+        w = d * dxu[1]
+        return np.vstack((c * dxu[0] - s * w, s * dxu[0] + c * w))
+
+    def si_to_uni_states(uni_states: np.ndarray, si_states: np.ndarray) -> np.ndarray:
+        si_states, uni_states = _pair("si_states", si_states, "uni_states", uni_states, (3,))
+        out = uni_states.copy()
+        out[:2] = si_states - d * np.vstack((np.cos(uni_states[2]), np.sin(uni_states[2])))
+        return out
+
+    return uni_to_si_dyn, si_to_uni_states
+
+
+from rps.compat import create_uni_to_si_dynamics  # noqa: E402  (V1 name, importable from here as in V1)

@@ -1,0 +1,106 @@
+"""The .npz log schema: round trip, validation errors naming the key, no pickle."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from resilient import logs
+from resilient.logs import LogFormatError, LogRecorder, load_log, save_log
+
+from _cli_helpers import make_log
+
+
+def _arrays(path: Path) -> dict:
+    with np.load(path, allow_pickle=False) as f:
+        return {k: f[k] for k in f.files}
+
+
+def test_round_trip_keeps_every_array_and_json(synthetic_log: Path) -> None:
+    log = load_log(synthetic_log)
+    assert log.n_robots == 3 and log.n_steps == 300 and log.dt == pytest.approx(0.033)
+    assert log.meta["schema"] == logs.SCHEMA_NAME and log.meta["version"] == logs.SCHEMA_VERSION
+    assert log.config == {"note": "synthetic"}
+    np.testing.assert_allclose(log.t, np.arange(300) * 0.033)
+    assert log["flag"].dtype == np.int8 and log["stale"].dtype == np.bool_
+    assert list(log.attacked) == [1, 2]
+    assert log.windows_of(1).tolist() == [[1.0, 2.0, np.inf]]
+    assert log.threshold("cusum").shape == (300, 3)
+    # Readable with numpy alone, no resilient: JSON strings and plain arrays.
+    raw = _arrays(synthetic_log)
+    assert json.loads(str(raw["meta"]))["n_robots"] == 3
+    assert all(a.dtype != object for a in raw.values())
+
+
+def test_find_logs_and_is_log(tmp_path: Path, synthetic_log: Path) -> None:
+    np.savez(tmp_path / "other.npz", a=np.zeros(3))
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    assert logs.find_logs(tmp_path) == [synthetic_log]
+    assert not logs.is_log(tmp_path / "other.npz") and not logs.is_log(tmp_path / "junk.npz")
+
+
+@pytest.mark.parametrize(
+    "edit, key",
+    [
+        (lambda a: a.pop("phi"), "phi"),
+        (lambda a: a.__setitem__("x", a["x"][:, :2]), "x"),
+        (lambda a: a.__setitem__("flag", a["flag"].astype(np.float64)), "flag"),
+        (lambda a: a.__setitem__("bogus", np.zeros(2)), "bogus"),
+        (lambda a: a["x_hat"].__setitem__((5, 1, 0), np.nan), "x_hat"),
+        (lambda a: a.__setitem__("attack_windows", np.zeros((1, 3))), "attack_windows"),
+        (lambda a: a.__setitem__("meta", np.asarray("{not json")), "meta"),
+    ],
+)
+def test_validation_names_the_key(synthetic_log: Path, edit, key: str) -> None:
+    arrays = _arrays(synthetic_log)
+    edit(arrays)
+    with pytest.raises(LogFormatError, match=rf"^{key}:"):
+        logs.validate_arrays(arrays)
+
+
+def test_newer_schema_version_is_refused(tmp_path: Path, synthetic_log: Path) -> None:
+    arrays = _arrays(synthetic_log)
+    meta = json.loads(str(arrays["meta"]))
+    meta["version"] = logs.SCHEMA_VERSION + 1
+    arrays["meta"] = np.asarray(json.dumps(meta))
+    np.savez(tmp_path / "future.npz", **arrays)
+    with pytest.raises(LogFormatError, match="newer than this reader"):
+        load_log(tmp_path / "future.npz")
+
+
+def test_extra_keys_allowed_with_prefix_and_pickles_refused(tmp_path: Path, synthetic_log: Path) -> None:
+    arrays = _arrays(synthetic_log)
+    arrays["extra_note"] = np.asarray("hello")
+    path = save_log(tmp_path / "extra", arrays)
+    assert path.suffix == ".npz" and str(load_log(path)["extra_note"]) == "hello"
+    arrays["extra_obj"] = np.array([{"a": 1}], dtype=object)
+    np.savez(tmp_path / "pickled.npz", **arrays)
+    with pytest.raises(LogFormatError):
+        load_log(tmp_path / "pickled.npz")
+
+
+def test_recorder_refuses_inconsistent_steps_and_unknown_keys() -> None:
+    rec = LogRecorder(2, 0.033)
+    rec.record(phi=np.zeros(2))
+    with pytest.raises(ValueError, match="same keys"):
+        rec.record(phi=np.zeros(2), mode=np.zeros(2))
+    with pytest.raises(ValueError, match="^speed:"):
+        LogRecorder(2, 0.033).record(speed=np.zeros(2))
+    with pytest.raises(ValueError, match="n_robots"):
+        LogRecorder(0, 0.033)
+
+
+def test_save_is_atomic_on_failure(tmp_path: Path) -> None:
+    rec = LogRecorder(2, 0.033)
+    rec.record(phi=np.zeros(2))
+    with pytest.raises(LogFormatError):  # most required keys are missing
+        rec.save(tmp_path / "bad.npz", meta={}, config={}, schedule={}, thresholds={"cusum": 1, "bernoulli": 1, "doa": 1}, attack_windows=[])
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_converging_log_without_metrics_module_still_loads(tmp_path: Path) -> None:
+    path = make_log(tmp_path / "still.npz", converge=False)
+    assert load_log(path)["x"].shape == (300, 3, 2)
