@@ -111,3 +111,40 @@ def plot_consensus_rates(summary: Sequence[Mapping[str, Any]], config: Any, dire
         draw(fractions, "consensus_rate")
     return paths
 
+
+
+def plot_replay_traces(traces: Mapping[str, Any], steps: int, dt: float, key: str, directory: Path) -> list[Path]:
+    """Trajectories and consensus error of one batched run's traces (``--barrier`` replays).
+
+    The per-script log (with every detector statistic) is for
+    single-integrator sweeps; with the barrier certificate this draws what
+    the batched traces hold: true paths, flags, and the consensus criterion.
+    """
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    x = np.asarray(traces["x"])[0, :steps]
+    flag = np.asarray(traces["flag"])[0, :steps]
+    value = np.asarray(traces["criterion_value"])[0, :steps]
+    t = np.arange(steps) * dt
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    ax1, ax2 = fig.subplots(1, 2)
+    for i in range(x.shape[1]):
+        (line,) = ax1.plot(x[:, i, 0], x[:, i, 1], linewidth=1)
+        ax1.plot(x[0, i, 0], x[0, i, 1], "o", color=line.get_color(), markersize=4)
+        ax1.annotate(str(i), x[-1, i], fontsize=7)
+        flagged = flag[:, i] > 0
+        if flagged.any():
+            ax1.plot(x[flagged, i, 0], x[flagged, i, 1], ".", color=line.get_color(), markersize=2)
+    ax1.set_aspect("equal")
+    ax1.set_xlabel("x (m)")
+    ax1.set_ylabel("y (m)")
+    ax1.set_title(f"{key}: true paths (dots: flagged)", fontsize=9)
+    ax2.plot(t, value)
+    ax2.axhline(0.4, color="k", linestyle="--", linewidth=0.8)
+    ax2.set_xlabel("t (s)")
+    ax2.set_ylabel("consensus error (m)")
+    ax2.grid(True, alpha=0.3)
+    return _save(fig, directory / f"{key}_traces")

@@ -130,17 +130,21 @@ def string_literal(text: str) -> str:
 
     A raw triple-quoted literal reproduces the text character for character
     (the usual case); texts a raw literal cannot hold (containing both kinds
-    of triple quote, a carriage return, or ending in a backslash/quote) get an
+    of triple quote, control characters such as a carriage return, or ending in a
+    backslash/quote) get an
     escaped literal instead. The leading newline lets the embedded source start
     on its own line; the importer drops it.
     """
+    controls = {c for c in text if (ord(c) < 32 and c not in "\n\t\x0c") or ord(c) == 127}
     for q in ("'''", '"""'):
-        if q not in text and "\r" not in text and not text.endswith(("\\", q[0])):
+        if q not in text and not controls and not text.endswith(("\\", q[0])):
             lit = "r" + q + "\n" + text + q
             if ast.literal_eval(lit) == "\n" + text:
                 return lit
     q = "'''" if "'''" not in text else '"""'
-    body = text.replace("\\", "\\\\").replace("\r", "\\r")
+    body = text.replace("\\", "\\\\")
+    for c in sorted(controls):
+        body = body.replace(c, f"\\x{ord(c):02x}")
     if q in body:
         body = body.replace(q[0], "\\" + q[0])
     if body.endswith(q[0]):
@@ -160,6 +164,7 @@ class _Import:
     names: tuple[str, ...]  # from-import names ("" for a plain import)
     strict: bool  # module level and not guarded: must be satisfiable
     line: int
+    nested: bool = False  # inside a function or class body: runs only when called
 
 
 def _resolve_relative(module: str | None, level: int, package: str) -> str:
@@ -181,15 +186,16 @@ def _imports_of(source: str, filename: str, package: str) -> list[_Import]:
     for node in ast.walk(tree):
         if not isinstance(node, (ast.Import, ast.ImportFrom)) or node.lineno in skip:
             continue
-        strict = id(node) in top_level and node.lineno not in guarded
+        nested = id(node) not in top_level
+        strict = not nested and node.lineno not in guarded
         if isinstance(node, ast.Import):
             for a in node.names:
-                out.append(_Import(a.name, (), strict, node.lineno))
+                out.append(_Import(a.name, (), strict, node.lineno, nested))
         else:
             mod = _resolve_relative(node.module, node.level, package)
             if mod == "__future__":
                 continue
-            out.append(_Import(mod, tuple(a.name for a in node.names), strict, node.lineno))
+            out.append(_Import(mod, tuple(a.name for a in node.names), strict, node.lineno, nested))
     return out
 
 
@@ -283,7 +289,8 @@ class _Graph:
                 msg = f"{imp.module} (imported at {filename}:{imp.line}, reached from {where}) is not on the testbed"
                 if imp.strict:
                     raise BundleError(msg)
-                problems.append(msg)
+                # Guarded or inside a function: the code runs without it unless that path is taken.
+                self.skipped.append(f"{imp.module} ({'function-level' if imp.nested else 'guarded'} import at {Path(filename).name}:{imp.line}: not on the testbed)")
                 continue
             if not imp.strict:
                 # A function-level import: embed its target only if that is testbed-loadable.
@@ -410,6 +417,12 @@ def _resilient_bundle_install(modules):
 
     # First on the path: the embedded version wins over any installed copy.
     sys.meta_path.insert(0, BundleImporter())
+    if sys.excepthook is sys.__excepthook__:
+        import traceback
+
+        # The built-in hook reads source lines from disk; this one asks linecache,
+        # so uncaught errors inside embedded modules show their lines too.
+        sys.excepthook = traceback.print_exception
 
 
 _resilient_bundle_install({name})

@@ -21,8 +21,10 @@ Two parts, each finding named, given a severity and located (file, line):
 
 *Dynamic* (a dry run on our ``rps`` through :mod:`resilient.runner`):
 collisions and boundary exits (errors), actuator-limit warnings (warning),
-a run longer than 900 s or a loop that does not end within 900 s of simulated
-time (error), the script raising (error), and the per-step compute time
+a run still going after 900 s of simulated time - too long, or a loop that
+does not end; the dry run is stopped there - (error ``duration``), a run that
+stops stepping and hangs until the wall-clock timeout (error
+``no-termination``), the script raising (error), and the per-step compute time
 against the testbed's 0.5 s stop limit (error at or above 0.5 s, warning
 above half of it or when the median step is slower than ``TIME_STEP``).
 
@@ -710,8 +712,12 @@ def _first_line(path: Path, pattern: str) -> int | None:
     return None
 
 
-def dynamic_findings(summary: Mapping[str, Any], script: str | os.PathLike[str]) -> list[Finding]:
+def dynamic_findings(
+    summary: Mapping[str, Any], script: str | os.PathLike[str], *, limit_s: float = TESTBED_MAX_DURATION_S
+) -> list[Finding]:
     """Findings from a dry run's summary (:func:`resilient.runner.summarize`).
+
+    ``limit_s`` is the simulated-time limit the dry run was stopped at (s).
 
     Collisions and boundary exits are located at the script's first
     ``.step()`` call, compute-time findings likewise, the end of the run
@@ -728,16 +734,24 @@ def dynamic_findings(summary: Mapping[str, Any], script: str | os.PathLike[str])
     if summary.get("step_limit_hit"):
         out.append(
             Finding(
-                "no-termination",
+                "duration",
                 "error",
-                f"the loop did not end within {TESTBED_MAX_DURATION_S:.0f} s of simulated time "
-                f"({summary.get('steps')} steps); the testbed stops experiments there",
+                f"still running after {limit_s:.0f} s of simulated time ({summary.get('steps')} steps): "
+                "the testbed stops experiments there; make the loop end sooner",
                 file,
                 step_line,
             )
         )
     elif summary.get("timed_out"):
-        out.append(Finding("no-termination", "error", "the dry run did not finish within its wall-clock timeout", file, step_line))
+        out.append(
+            Finding(
+                "no-termination",
+                "error",
+                "the dry run did not finish within its wall-clock timeout (a loop without r.step(), or blocking code?)",
+                file,
+                step_line,
+            )
+        )
     n = int(errors.get("robots_too_close", 0) or 0)
     if n:
         out.append(Finding("collision", "error", f"{n} collision count(s): robots closer than the collision diameter{at}", file, step_line))
@@ -752,10 +766,8 @@ def dynamic_findings(summary: Mapping[str, Any], script: str | os.PathLike[str])
             Finding("actuator-limit", "warning", f"{n} step(s) with wheel speeds over the actuator limits{pct}", file, step_line)
         )
     sim = summary.get("sim_time_s")
-    if isinstance(sim, (int, float)) and sim > TESTBED_MAX_DURATION_S and not summary.get("step_limit_hit"):
-        out.append(
-            Finding("duration", "error", f"runs {sim:.1f} s; the testbed allows at most {TESTBED_MAX_DURATION_S:.0f} s", file, debug_line)
-        )
+    if isinstance(sim, (int, float)) and sim > limit_s and not summary.get("step_limit_hit"):
+        out.append(Finding("duration", "error", f"runs {sim:.1f} s; the testbed allows at most {limit_s:.0f} s", file, debug_line))
     rc = summary.get("returncode")
     if rc not in (0, None) and not summary.get("step_limit_hit") and not summary.get("timed_out"):
         exc = summary.get("exception") or f"exit status {rc}"
@@ -807,6 +819,7 @@ def check_script(
     timeout_s: float | None = 600.0,
     travelling: Sequence[str] = (),
     libraries_file: str | os.PathLike[str] | None = None,
+    max_duration_s: float = TESTBED_MAX_DURATION_S,
 ) -> CheckReport:
     """Run the static check and (unless ``dynamic=False``) a dry run; return every finding.
 
@@ -825,6 +838,8 @@ def check_script(
         Wall-clock limit of the dry run (s).
     travelling, libraries_file
         See :func:`static_findings`.
+    max_duration_s : float
+        Simulated-time limit of the dry run (s); the testbed's 900 s by default.
     """
     path = Path(script)
     findings = static_findings(path, travelling=travelling, libraries_file=libraries_file)
@@ -834,7 +849,7 @@ def check_script(
 
         from . import runner
 
-        opts = runner.RunOptions(seed=seed, timeout_s=timeout_s, max_sim_time_s=TESTBED_MAX_DURATION_S, echo=False, figures=False)
+        opts = runner.RunOptions(seed=seed, timeout_s=timeout_s, max_sim_time_s=max_duration_s, echo=False, figures=False)
         if out_dir is None:
             with tempfile.TemporaryDirectory(prefix="resilient-check-") as tmp:
                 result = runner.run_script(path, tmp, opts)
@@ -842,6 +857,6 @@ def check_script(
         else:
             result = runner.run_script(path, out_dir, opts)
             dry = runner.summarize(result)
-        findings += dynamic_findings(dry, path)
+        findings += dynamic_findings(dry, path, limit_s=max_duration_s)
     return CheckReport(script=str(path), findings=tuple(_sorted(findings)), dry_run=dry)
 

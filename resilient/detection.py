@@ -29,15 +29,20 @@ offset exceeds ``c`` sigmas costs ``c^2`` whatever it claims: one liar), robot
 * "my own position is off by a": ``min_a J(a) + c^2`` - I am the liar (one
   more ``c^2``), plus the neighbours the shift does not explain.
 
-The per-step evidence ``g_i = max(0, J(0) - min_a J(a) - c^2)`` is positive
-only when the shift explains the bearings with at least one liar fewer than
-honesty does (parsimony; ties go to "honest"). ``min_a`` is found by
+The per-step evidence ``g_i = max(0, J(0) - min_a J(a) - margin c^2)`` is
+positive only when the shift explains the bearings with ``margin`` liars
+fewer than honesty does (parsimony with a margin; ties go to "honest").
+``margin = 2`` by default because a bearing is blind to a shift along the
+line of sight: a shift costs nothing on honest neighbours lying in its
+direction, so bare parsimony (margin 1) accuses honest robots that see
+several liars. ``min_a`` is found by
 trimmed least squares (``doa_iterations`` passes from the least-squares fit
 and from the previous step's shift). A compromised robot with two or more
 honest neighbours in different directions gets ``g ~ (k_honest - 1) c^2``
-per step; an honest robot gets ``g = 0`` as long as one neighbour is honest
-(liars with independent biases agree on at most one common shift from two
-of them). A CUSUM ``D_k = max(0, D_{k-1} + g_k - b_doa)`` with alarm at
+per step; an honest robot gets ``g = 0`` as long as its honest neighbours
+outnumber the liars a single shift can explain. This is local evidence and
+cannot be perfect: an honest robot most of whose neighbours lie can be
+accused (the rates are measured in ``docs/detection.md``). A CUSUM ``D_k = max(0, D_{k-1} + g_k - b_doa)`` with alarm at
 ``tau_doa`` (then reset) turns it into alarms that recur while the attack
 lasts and stop when it ends.
 
@@ -114,6 +119,11 @@ class DetectionConfig:
         of the default model is 0.031.
     doa_cap : float
         ``c``: offsets beyond ``c`` sigmas count as one inconsistent neighbour.
+    doa_margin : float
+        How many liars (units of ``c^2``) the own-shift explanation must save
+        over honesty to count as evidence; 1 is bare parsimony (the shift makes
+        me the liar), 2 also absorbs honest neighbours along the shift
+        direction, to which a bearing is blind (measured in ``docs/detection.md``).
     doa_bias : float
         ``b_doa`` of the DoA CUSUM (units of ``c^2``-scaled evidence).
     doa_threshold : float
@@ -124,14 +134,15 @@ class DetectionConfig:
         Flag clear time: a flag type stays live this long after its last alarm (s).
     """
 
-    cusum_bias: float = 8.0
-    cusum_threshold: float = 30.0
+    cusum_bias: float = 6.0
+    cusum_threshold: float = 25.0
     mu0: float = 0.05
     mu1: float = 0.3
-    bernoulli_threshold: float = 12.0
+    bernoulli_threshold: float = 10.0
     doa_sigma_rad: float = 0.1
     claim_sigma_m: float = 0.031
     doa_cap: float = 3.0
+    doa_margin: float = 2.0
     doa_bias: float = 2.0
     doa_threshold: float = 30.0
     doa_iterations: int = 2
@@ -148,6 +159,7 @@ class DetectionConfig:
         check_real("doa_sigma_rad", self.doa_sigma_rad, low=0.0, low_open=True, high=math.pi)
         check_real("claim_sigma_m", self.claim_sigma_m, low=0.0, low_open=True)
         check_real("doa_cap", self.doa_cap, low=0.0, low_open=True)
+        check_real("doa_margin", self.doa_margin, low=0.0)
         check_real("doa_bias", self.doa_bias, low=0.0)
         check_real("doa_threshold", self.doa_threshold, low=0.0, low_open=True)
         check_int("doa_iterations", self.doa_iterations, low=0, high=20)
@@ -393,7 +405,7 @@ def doa_evidence(
             better = j < best_j
             best_j = np.where(better, j, best_j)
             bx, by = np.where(better, ax, bx), np.where(better, ay, by)
-    g = np.maximum(0.0, j0 - best_j - c2)
+    g = np.maximum(0.0, j0 - best_j - config.doa_margin * c2)
     shift = np.stack([bx, by], axis=-1)
     shift = np.where((g > 0.0)[..., None], shift, 0.0)
     return g, shift

@@ -313,7 +313,10 @@ def save_log(path: str | os.PathLike[str], arrays: Mapping[str, Any]) -> Path:
     """
     data = dict(arrays)
     if isinstance(data.get("meta"), np.ndarray) and data["meta"].shape == ():
-        data["meta"] = json.loads(str(data["meta"]))
+        try:
+            data["meta"] = json.loads(str(data["meta"]))
+        except ValueError:
+            pass  # left as is: validation names the key
     if "meta" in data and isinstance(data["meta"], dict):
         meta = dict(data["meta"])
         meta.setdefault("schema", SCHEMA_NAME)

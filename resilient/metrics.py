@@ -24,8 +24,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._validate import as_float_array, check_choice, check_int, check_real
-from .attacks import KIND_DECEPTION, KIND_DOS, NEVER, AttackPlan
+from ._validate import as_float_array, check_choice, check_real
+from .attacks import KIND_DECEPTION, KIND_DOS, AttackPlan
 
 __all__ = [
     "phi",

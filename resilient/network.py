@@ -77,8 +77,10 @@ def disk_adjacency(x_true: np.ndarray, radius: float = DEFAULT_RADIUS_M) -> np.n
     """
     x_true = as_float_array("x_true", x_true, min_ndim=2, trailing=(None, 2))
     radius = check_real("radius", radius, low=0.0, low_open=True)
-    diff = x_true[..., None, :, :] - x_true[..., :, None, :]
-    d2 = np.einsum("...ijk,...ijk->...ij", diff, diff)
+    # |x_i|^2 + |x_j|^2 - 2 x_i.x_j through one matmul: far cheaper than an (N, N, 2) difference
+    # array; the rounding (~1e-15 m^2) only matters for a pair exactly at the range.
+    sq = np.einsum("...ik,...ik->...i", x_true, x_true)
+    d2 = sq[..., :, None] + sq[..., None, :] - 2.0 * np.matmul(x_true, np.swapaxes(x_true, -1, -2))
     adj = d2 <= radius * radius
     n = x_true.shape[-2]
     adj[..., np.arange(n), np.arange(n)] = False

@@ -55,7 +55,7 @@ CONSENSUS_HOLD_S = 1.0
 _KIND_NAMES = {KIND_DECEPTION: "deception", KIND_DOS: "dos"}
 _KIND_COLORS = {KIND_DECEPTION: "tab:red", KIND_DOS: "tab:blue"}
 _KIND_LETTER = {KIND_DECEPTION: "D", KIND_DOS: "S"}
-_MODE_NAMES = ("P0", "P1", "P2 leader", "P2 follower")
+_MODE_NAMES = ("P0", "P1", "P2 leader", "P2 follower", "W-MSR")
 _BOUNDARIES = (-1.6, 1.6, -1.0, 1.0)
 
 
@@ -246,18 +246,18 @@ def plot_detection(log: Log) -> "Figure":
     panels = (
         ("cusum", "cusum", "alarm_deception", "CUSUM $S_k$ (deception)"),
         ("bernoulli", "bernoulli", "alarm_dos", "Bernoulli CUSUM $G_k$ (DoS)"),
-        ("doa", "doa", None, "DoA consistency"),
+        ("doa", "doa", "alarm_deception", "DoA consistency $D_k$"),
     )
     for ax, (key, thr_name, alarm_key, label) in zip(axes, panels):
         stat = log[key]
         thr = log.threshold(thr_name)
         _shade_windows(ax, log)
         for i in range(log.n_robots):
-            ax.plot(t, stat[:, i], color=colors[i], lw=0.9, label=f"robot {i}")
-            if alarm_key is not None:
-                hits = np.nonzero(log[alarm_key][:, i])[0]
-                if hits.size:
-                    ax.plot(t[hits], stat[hits, i], "v", color=colors[i], ms=4)
+            ax.plot(t, stat[:, i], color=colors[i], lw=0.7, label=f"robot {i}")
+            # Alarms sit on the threshold line: a deception alarm may come from the CUSUM or the DoA test.
+            hits = np.nonzero(log[alarm_key][:, i])[0]
+            if hits.size:
+                ax.plot(t[hits], thr[hits, i], "v", color=colors[i], ms=4, mec="k", mew=0.3)
         if np.allclose(thr, thr[:1, :1], equal_nan=True):
             ax.axhline(float(thr[0, 0]), color="k", ls="--", lw=1, label="threshold")
         else:
@@ -270,7 +270,7 @@ def plot_detection(log: Log) -> "Figure":
         ax.set_ylabel(label, fontsize=8)
     axes[0].legend(fontsize=6, ncol=4, loc="upper left", framealpha=0.7)
     axes[-1].set_xlabel("time (s)")
-    axes[0].set_title("detector statistics (markers: alarms; shaded: attack windows)", fontsize=9)
+    axes[0].set_title("detector statistics (dashed: threshold; triangles: alarms; shaded: attack windows)", fontsize=9)
     return fig
 
 
@@ -294,18 +294,18 @@ def plot_phi(log: Log, ax: "Axes | None" = None) -> "Figure":
 
 
 def plot_modes(log: Log) -> "Figure":
-    """The protocol each robot ran over time (P0, P1, P2 leader, P2 follower), attack windows outlined."""
+    """The protocol each robot ran over time (P0, P1, P2 leader, P2 follower, W-MSR), attack windows as bars."""
     from matplotlib.colors import ListedColormap
 
     fig = _figure((6.4, 0.6 + 0.3 * log.n_robots))
     ax = fig.add_subplot()
     mode = np.asarray(log["mode"], dtype=float).T
-    cmap = ListedColormap(["0.92", "tab:red", "tab:green", "tab:blue"])
+    cmap = ListedColormap(["0.92", "tab:red", "tab:green", "tab:blue", "tab:purple"])
     t_end = float(log.t[-1] + log.dt) if log.n_steps else log.dt
-    im = ax.imshow(mode, aspect="auto", interpolation="nearest", cmap=cmap, vmin=-0.5, vmax=3.5, extent=(0, t_end, log.n_robots - 0.5, -0.5))
+    im = ax.imshow(mode, aspect="auto", interpolation="nearest", cmap=cmap, vmin=-0.5, vmax=4.5, extent=(0, t_end, log.n_robots - 0.5, -0.5))
     for robot, kind, start, end in log["attack_windows"]:
         ax.plot([start, min(end, t_end)], [robot, robot], color="k", lw=2, solid_capstyle="butt")
-    cb = fig.colorbar(im, ax=ax, ticks=range(4))
+    cb = fig.colorbar(im, ax=ax, ticks=range(len(_MODE_NAMES)))
     cb.ax.set_yticklabels(_MODE_NAMES, fontsize=7)
     ax.set_yticks(range(log.n_robots))
     ax.set_xlabel("time (s)")

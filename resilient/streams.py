@@ -69,11 +69,15 @@ class Streams:
         if isinstance(rngs, np.random.Generator):
             gens = [rngs]
             self.batch: int | None = None
-        else:
+        elif isinstance(rngs, (list, tuple)) or (isinstance(rngs, np.ndarray) and rngs.dtype == object):
             gens = list(rngs)
             if not gens:
                 raise ValueError("rngs: expected at least one Generator, got an empty sequence")
             self.batch = len(gens)
+        else:
+            raise TypeError(
+                f"rngs: expected a numpy.random.Generator or a sequence of them, got {type(rngs).__name__}"
+            )
         for i, g in enumerate(gens):
             check_generator(f"rngs[{i}]" if self.batch is not None else "rngs", g)
         self.block = check_int("block", block, low=1)

@@ -35,6 +35,7 @@ __all__ = [
     "P1",
     "P2_LEADER",
     "P2_FOLLOWER",
+    "WMSR",
     "MODE_NAMES",
     "FLAG_NONE",
     "FLAG_DECEPTION",
@@ -47,8 +48,10 @@ __all__ = [
 ]
 
 P0, P1, P2_LEADER, P2_FOLLOWER = 0, 1, 2, 3
+#: Mode logged for the W-MSR baseline (never chosen by the supervisor).
+WMSR = 4
 #: Mode codes to names, as written in logs.
-MODE_NAMES = {P0: "P0", P1: "P1", P2_LEADER: "P2-leader", P2_FOLLOWER: "P2-follower"}
+MODE_NAMES = {P0: "P0", P1: "P1", P2_LEADER: "P2-leader", P2_FOLLOWER: "P2-follower", WMSR: "W-MSR"}
 FLAG_NONE, FLAG_DECEPTION, FLAG_DOS = 0, 1, 2
 
 # Ages saturate here (int32 steps), far beyond any dwell, so they never overflow.
@@ -156,11 +159,18 @@ def supervise(
 def _supervise(dwell: int, state: SupervisorState, flags: np.ndarray, adjacency: np.ndarray):
     raised = np.stack((flags == FLAG_DECEPTION, flags == FLAG_DOS), axis=-1)
     own = np.where(raised, 0, np.minimum(state.own_age + 1, _AGE_CAP)).astype(np.int32)
-    # Freshest age among neighbours' previous tables (one hop per step).
     prev = state.known_age
-    heard = np.where(adjacency[..., None], prev[..., None, :, :], _AGE_CAP).min(axis=-2)
-    known = np.minimum(np.minimum(own, np.minimum(prev + 1, _AGE_CAP)), np.minimum(heard + 1, _AGE_CAP))
-    known = known.astype(np.int32)
+    aged = np.minimum(prev + 1, _AGE_CAP)
+    if not raised.any() and not (prev <= dwell).any():
+        # Nothing live anywhere (the common case before any attack): knowledge only ages.
+        known = np.minimum(own, aged)
+    else:
+        # Freshest age among the neighbours' previous tables (one hop per step); the
+        # reduction runs over the contiguous last axis, one flag type at a time.
+        heard = np.empty_like(prev)
+        for t in (0, 1):
+            heard[..., t] = np.where(adjacency, prev[..., None, :, t], _AGE_CAP).min(axis=-1)
+        known = np.minimum(np.minimum(own, aged), np.minimum(heard + 1, _AGE_CAP)).astype(np.int32)
     live_known = known <= dwell
     own_dos = own[..., 1] <= dwell
     modes = np.where(

@@ -67,7 +67,6 @@ __all__ = [
     "RUN_COLUMNS",
     "RESULT_COLUMNS",
     "SUMMARY_COLUMNS",
-    "TIME_STEP_S",
     "Cell",
     "SweepConfig",
     "SweepResult",
@@ -90,6 +89,8 @@ __all__ = [
     "write_summary",
     "load_config",
     "default_workers",
+    "ReplayResult",
+    "replay",
 ]
 
 logger = logging.getLogger("resilient.sweep")
@@ -98,8 +99,6 @@ logger = logging.getLogger("resilient.sweep")
 ATTACKS = ("deception", "dos", "hybrid")
 #: Defences compared: protocol 0 only, W-MSR, and the paper's switching method.
 DEFENCES = ("none", "wmsr", "switching")
-#: Control period of the Robotarium, s (``ARobotarium.TIME_STEP``).
-TIME_STEP_S = 0.033
 
 #: Columns of ``runs.csv`` that identify a run.
 ID_COLUMNS = ("key", "seed", "n", "fraction", "attack", "defence", "run", "criterion")
@@ -136,6 +135,7 @@ SUMMARY_COLUMNS = (
     "detection_delay_median_s",
     "false_alarms_per_robot_min",
     "connected_at_start_rate",
+    "consensus_rate_connected",
 )
 
 _CONFIG_FORMAT = "resilient.sweep/1"
@@ -184,12 +184,22 @@ class SweepConfig:
     max_duration_s : float
         Longest simulated time of a run, s; a run stops earlier once
         consensus has held for the hold time after every attack started.
+        30 s is twice the longest time to consensus we measured (15.3 s over
+        100 runs, N = 8, deception; 13.7 s over 60 runs, N = 24, hybrid), so
+        a run that has not converged by then is counted as failed.
     barrier : bool
         ``False`` (the paper's simulations): single-integrator motion without
         collision avoidance, consensus judged pairwise (every pair within
         0.4 m). ``True``: unicycles behind the barrier certificate, consensus
         judged against the centroid (every robot within 0.4 m of it), see
         SPEC "Packing check".
+    attack_start_s : (float, float)
+        Range of the attack onsets, s; each compromised robot draws its own
+        uniformly (``scenarios.random_schedule``).
+    require_connected : bool
+        ``False`` (the paper's condition): initial positions only need every
+        robot within 0.8 m of another; whether the disk graph was connected is
+        recorded (``connected_at_start``). ``True`` redraws until it is.
     """
 
     sizes: tuple[int, ...] = (8, 12, 16, 20, 24)
@@ -198,8 +208,10 @@ class SweepConfig:
     defences: tuple[str, ...] = DEFENCES
     runs: int = 1000
     seed: int = 0
-    max_duration_s: float = 60.0
+    max_duration_s: float = 30.0
     barrier: bool = False
+    attack_start_s: tuple[float, float] = (2.0, 6.0)
+    require_connected: bool = False
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
@@ -211,6 +223,18 @@ class SweepConfig:
         set_("seed", check_int("seed", self.seed, low=0))
         set_("max_duration_s", check_real("max_duration_s", self.max_duration_s, low=0.0, low_open=True))
         set_("barrier", check_bool("barrier", self.barrier))
+        start = tuple(self.attack_start_s) if isinstance(self.attack_start_s, (tuple, list)) else self.attack_start_s
+        if not isinstance(start, tuple) or len(start) != 2:
+            raise ValueError(f"attack_start_s: expected (low, high) in s, got {self.attack_start_s!r}")
+        low = check_real("attack_start_s[0]", start[0], low=0.0)
+        high = check_real("attack_start_s[1]", start[1], low=low)
+        if high >= self.max_duration_s:
+            raise ValueError(
+                f"attack_start_s: expected attacks to start before max_duration_s = {self.max_duration_s} s, "
+                f"got up to {high} s"
+            )
+        set_("attack_start_s", (low, high))
+        set_("require_connected", check_bool("require_connected", self.require_connected))
 
     @property
     def criterion(self) -> str:
@@ -222,10 +246,10 @@ class SweepConfig:
         """Motion model passed to the simulation: ``"si"`` or ``"unicycle"``."""
         return "unicycle" if self.barrier else "si"
 
-    @property
-    def max_steps(self) -> int:
-        """Longest run in control steps of :data:`TIME_STEP_S`."""
-        return int(math.ceil(self.max_duration_s / TIME_STEP_S - 1e-9))
+    def max_steps(self, dt: float = 0.033) -> int:
+        """Longest run in control steps of ``dt`` s (the team's control period)."""
+        dt = check_real("dt", dt, low=0.0, low_open=True)
+        return int(math.ceil(self.max_duration_s / dt - 1e-9))
 
     @property
     def total_runs(self) -> int:
@@ -419,8 +443,12 @@ def _scenario(task: Task, seed: int):
     from . import scenarios
 
     gens = run_generators(seed)
-    x0 = scenarios.random_initial_positions(task.cell.n, gens["init"])
-    schedule = scenarios.random_schedule(task.cell.n, task.cell.fraction, task.cell.attack, gens["schedule"])
+    x0 = scenarios.random_initial_positions(
+        task.cell.n, gens["init"], connected=task.sweep.require_connected
+    )
+    schedule = scenarios.random_schedule(
+        task.cell.n, task.cell.fraction, task.cell.attack, gens["schedule"], start_range_s=task.sweep.attack_start_s
+    )
     return x0, schedule, gens["simulation"]
 
 
@@ -438,14 +466,14 @@ def simulate_batch(task: Task, *, record_traces: bool = False):
     for seed in task.seeds:
         x0, schedule, rng = _scenario(task, seed)
         x0s.append(x0)
-        plans.append(schedule.compile(task.cell.n, TIME_STEP_S))
+        plans.append(schedule.compile(task.cell.n, task.team.dt))
         rngs.append(rng)
     return team_mod.simulate(
         _team_for(task.team, task.cell.defence),
         np.stack(x0s),
         attacks.AttackPlan.stack(plans),
         rngs,
-        task.sweep.max_steps,
+        task.sweep.max_steps(task.team.dt),
         dynamics=task.sweep.dynamics,
         record_traces=record_traces,
     )
@@ -455,7 +483,7 @@ def _result_rows(task: Task, result: Any) -> list[dict[str, Any]]:
     """Turn a batched SimResult into one dict of :data:`RESULT_COLUMNS` per run."""
     from ._sweep_rows import rows_from_result
 
-    return rows_from_result(result, task.cell.n, TIME_STEP_S)
+    return rows_from_result(result)
 
 
 def run_task(task: Task) -> list[dict[str, Any]]:
@@ -768,7 +796,9 @@ def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[di
     to consensus over the runs that reached it; the median detection delay
     over every detected compromised robot of the cell; false alarms per
     robot-minute pooled over the cell (total alarms / total robot-minutes);
-    the fraction of runs whose disk graph was connected at t = 0.
+    the fraction of runs whose disk graph was connected at t = 0, and the
+    consensus rate among those runs (a disconnected start cannot reach
+    consensus with a 0.8 m range under any defence).
     """
     from .metrics import wilson_interval
 
@@ -788,6 +818,7 @@ def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[di
         delays = [_float(d) for r in group for d in str(r["detection_delays_s"]).split()]
         alarms = sum(_float(str(r["false_alarms"])) for r in group)
         exposure = sum(_float(str(r["observed_robot_min"])) for r in group)
+        connected = [r for r in group if int(r["connected_at_start"])]
         out.append(
             {
                 "n": cell.n,
@@ -802,7 +833,10 @@ def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[di
                 "time_to_consensus_median_s": _median(ttc),
                 "detection_delay_median_s": _median(delays),
                 "false_alarms_per_robot_min": alarms / exposure if exposure > 0 else math.nan,
-                "connected_at_start_rate": sum(int(r["connected_at_start"]) for r in group) / n,
+                "connected_at_start_rate": len(connected) / n,
+                "consensus_rate_connected": (
+                    sum(int(r["consensus"]) for r in connected) / len(connected) if connected else math.nan
+                ),
             }
         )
     return out
@@ -811,3 +845,148 @@ def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[di
 def write_summary(summary: Sequence[Mapping[str, Any]], path: str | Path) -> None:
     """Write summary rows as CSV (:data:`SUMMARY_COLUMNS`), atomically."""
     rewrite_table(path, SUMMARY_COLUMNS, summary)
+
+
+# --------------------------------------------------------------------------- replay
+
+
+@dataclasses.dataclass(frozen=True)
+class ReplayResult:
+    """What :func:`replay` did.
+
+    Attributes
+    ----------
+    key : str
+    seed : int
+    row : dict or None
+        The run's row of ``runs.csv`` (strings), None if the run is not there yet.
+    rerun : dict
+        The rerun's row, formatted as in ``runs.csv``.
+    matches : bool
+        The rerun reproduces the row (every column), or there is no row.
+    mismatch : str
+        What differs ("" when it matches).
+    script_deviation_m : float
+        Largest distance between the true positions of the per-script rerun
+        (the log) and of the batched rerun, m (nan with ``barrier``).
+    log : Path or None
+        The run's log (:mod:`resilient.logs` schema), for ``resilient report``.
+    files : tuple of Path
+        Everything written (log and figures).
+    """
+
+    key: str
+    seed: int
+    row: dict[str, str] | None
+    rerun: dict[str, str]
+    matches: bool
+    mismatch: str
+    script_deviation_m: float
+    log: Path | None
+    files: tuple[Path, ...]
+
+
+def replay(directory: str | Path, key: str, *, out: str | Path | None = None) -> ReplayResult:
+    """Rerun one run of a sweep from its seed, check it against its row, write its log and figures.
+
+    Parameters
+    ----------
+    directory : path
+        A sweep directory (its ``config.json`` fixes the configuration).
+    key : str
+        The run's key (:func:`run_key`).
+    out : path, optional
+        Where the log and figures go (default ``directory/replay/key``).
+
+    Returns
+    -------
+    ReplayResult
+
+    Raises
+    ------
+    FileNotFoundError
+        ``directory`` is not a sweep directory.
+    ValueError
+        ``key`` is not a run key of this sweep's grid.
+    """
+    from . import team as team_mod
+    from ._sweep_io import format_value
+    from .config import from_dict
+
+    directory = Path(directory)
+    config, team_doc = load_config(directory)
+    cell, run = parse_key(key)
+    if cell not in cells(config) or run >= config.runs:
+        raise ValueError(f"key: {key!r} is not a run of the sweep in {directory} (see its runs.csv)")
+    base = from_dict(team_mod.TeamConfig, team_doc)
+    seed = run_seed(config.seed, cell.n, cell.fraction, cell.attack, run)
+    task = Task(config, base, cell, (run,), (seed,))
+    result = simulate_batch(task, record_traces=True)
+    full = _Job(lambda t: _result_rows(t, result))(task)[0]
+    rerun = {c: format_value(full[c]) for c in RUN_COLUMNS}
+
+    row = None
+    runs_path = directory / "runs.csv"
+    if runs_path.exists():
+        row = next((r for r in read_table(runs_path, RUN_COLUMNS) if r["key"] == key), None)
+    diffs = [] if row is None else [c for c in RUN_COLUMNS if row[c] != rerun[c]]
+    mismatch = (
+        ""
+        if not diffs
+        else f"replay: the rerun of {key} differs from runs.csv in {', '.join(diffs)} "
+        f"(e.g. {diffs[0]}: saved {row[diffs[0]]!r}, rerun {rerun[diffs[0]]!r}); was the code changed since the sweep?"
+    )
+
+    target = Path(out) if out is not None else directory / "replay" / key
+    target.mkdir(parents=True, exist_ok=True)
+    files: list[Path] = []
+    log_path = None
+    deviation = math.nan
+    steps = int(result.end_step[0])
+    if not config.barrier:
+        from . import logs, report
+        from ._sweep_script import attack_windows, run_script
+
+        x0, schedule, rng = _scenario(task, seed)
+        team_cfg = _team_for(base, cell.defence)
+        arrays = run_script(team_cfg, x0, schedule, rng, steps)
+        deviation = float(np.max(np.abs(arrays["x"] - result.traces["x"][0, :steps]))) if steps else 0.0
+        thresholds = {
+            "cusum": arrays.pop("threshold_cusum"),
+            "bernoulli": arrays.pop("threshold_bernoulli"),
+            "doa": arrays.pop("threshold_doa"),
+        }
+        arrays["extra_phi_mean"] = arrays.pop("phi_mean")
+        arrays.update(
+            meta={
+                "scenario": f"sweep {key}",
+                "n_robots": cell.n,
+                "dt": float(team_cfg.dt),
+                "seed": str(seed),
+                "defence": cell.defence,
+                "sweep_dir": str(directory),
+                "plant": "single integrator (no heading: poses hold theta = 0)",
+            },
+            config=to_dict(team_cfg),
+            schedule=to_dict(schedule),
+            attack_windows=logs.attack_windows_array(attack_windows(schedule)),
+            **{f"threshold_{k}": v for k, v in thresholds.items()},
+        )
+        log_path = logs.save_log(target / f"{key}.npz", arrays)
+        files.append(log_path)
+        files.extend(report.draw_all(logs.load_log(log_path), target))
+    else:
+        from ._sweep_plot import plot_replay_traces
+
+        files.extend(plot_replay_traces(result.traces, steps, float(base.dt), key, target))
+    return ReplayResult(
+        key=key,
+        seed=seed,
+        row=row,
+        rerun=rerun,
+        matches=not diffs,
+        mismatch=mismatch,
+        script_deviation_m=deviation,
+        log=log_path,
+        files=tuple(files),
+    )

@@ -263,9 +263,7 @@ class AttackLayer(RobotariumWrapper):
         self._tampered = bool(stale.any() or not np.array_equal(out, clean))
         if not self._tampered:
             return clean
-        out = out.copy()
-        out[2] = np.arctan2(np.sin(out[2]), np.cos(out[2]))
-        return out
+        return out.copy()  # theta is untouched (deception) or an earlier delivered one (stale)
 
     def set_velocities(self, ids: Any, velocities: np.ndarray) -> Any:
         n = self.number_of_robots

@@ -76,7 +76,7 @@ class _Recorder:
                 warnings.warn(
                     f"RPS_VIDEO: ffmpeg is not available, recording a GIF to {gif} instead of {path}",
                     RuntimeWarning,
-                    stacklevel=4,
+                    stacklevel=6,  # the script's Robotarium(...) line
                 )
                 path = gif
         if path.suffix.lower() == ".gif":

@@ -42,10 +42,13 @@ STARTUP_STUCK_STEPS = 150
 STARTUP_MAX_STEPS = 3000
 _STUCK_PROGRESS = 0.005  # m: getting this much closer to the goal resets the stuck counter
 _WAYPOINT_MARGIN = 0.25  # m: random waypoints keep this far from the walls
+_RELEASE_INTERVAL = 5  # steps between the departures of two robots from the chargers
+_WAYPOINT_RADII = (0.2, 0.5)  # m: distance of a random waypoint from the stuck robot
 #: Random start poses as on the testbed: 0.5 m apart inside 2.75 m x 1.75 m (shrunk for large N).
 _RANDOM_SPACING, _RANDOM_WIDTH, _RANDOM_HEIGHT, _MIN_RANDOM_SPACING = 0.5, 2.75, 1.75, 0.25
-#: Charger area (m): the misc default width, rows 0.105 m from the walls.
-_CHARGER_WIDTH, _CHARGER_HEIGHT = 3.0, 1.9
+#: Charger area (m): the misc default width; rows 0.255 m from the walls, where the
+#: start-up certificate (SI points 0.09 m inside the walls) leaves room to turn.
+_CHARGER_WIDTH, _CHARGER_HEIGHT = 3.0, 1.6
 
 _PARAMETERS = (
     ("number_of_robots", -1),
@@ -133,7 +136,7 @@ class Robotarium(ARobotarium):
         else:
             from rps.utilities.misc import generate_initial_poses
 
-            self._poses = generate_initial_poses(n, width=_CHARGER_WIDTH, height=_CHARGER_HEIGHT)
+            self._poses = self._assign_chargers(generate_initial_poses(n, width=_CHARGER_WIDTH, height=_CHARGER_HEIGHT), goals)
         if self.show_figure:
             self._figure = self._make_figure(headless=self._settings.draw_headless)
         if not self.skip_initialization:
@@ -191,6 +194,22 @@ class Robotarium(ARobotarium):
             spacing = round(spacing - 0.05, 10)
         return generate_random_poses(n, spacing=spacing, width=_RANDOM_WIDTH, height=_RANDOM_HEIGHT)
 
+    @staticmethod
+    def _assign_chargers(chargers: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """Start each robot at the charger that makes the start-up paths shortest (least total squared distance).
+
+        Which robot sits on which charger is invisible to the script (the
+        start-up is not validated), and short, non-crossing paths let 50
+        robots reach a dense set of goals without jamming.
+        """
+        if goals.shape[1] < 2:
+            return chargers
+        from scipy.optimize import linear_sum_assignment
+
+        cost = ((goals[:2, :, None] - chargers[:2, None, :]) ** 2).sum(axis=0)
+        _, charger_of_robot = linear_sum_assignment(cost)
+        return chargers[:, charger_of_robot].copy()
+
     def _drive_to(self, goals: np.ndarray) -> None:
         """Drive from the chargers to ``goals`` (hybrid pose controller behind the unicycle barrier certificate).
 
@@ -216,6 +235,11 @@ class Robotarium(ARobotarium):
         best = np.full(n, np.inf)
         stuck = np.zeros(n, dtype=int)
         b = self.BOUNDARIES
+        # Farthest-travelling robots leave first, one every _RELEASE_INTERVAL steps, so that
+        # robots bound for nearby goals do not block the lanes of those going deeper.
+        travel = np.hypot(*(goals[:2] - self._poses[:2]))
+        release = np.empty(n, dtype=int)
+        release[np.argsort(-travel, kind="stable")] = np.arange(n) * _RELEASE_INTERVAL
         steps = 0
         redraw = self._figure is not None and not self._figure.headless
         while True:
@@ -232,22 +256,27 @@ class Robotarium(ARobotarium):
                 dist = np.hypot(*(targets[:2] - self._poses[:2]))
             improved = dist < best - _STUCK_PROGRESS
             best = np.where(improved, dist, best)
-            stuck = np.where(improved | mask, 0, stuck + 1)
+            stuck = np.where(improved | mask | (release > steps), 0, stuck + 1)
             trapped = stuck >= STARTUP_STUCK_STEPS
             if trapped.any():
-                k = int(trapped.sum())
-                wx = np.random.uniform(b[0] + _WAYPOINT_MARGIN, b[1] - _WAYPOINT_MARGIN, k)
-                wy = np.random.uniform(b[2] + _WAYPOINT_MARGIN, b[3] - _WAYPOINT_MARGIN, k)
                 # A waypoint robot that is stuck again goes back to its goal.
                 back = trapped & detour
                 fresh = trapped & ~detour
                 targets[:, back] = goals[:, back]
-                targets[0, fresh], targets[1, fresh] = wx[: int(fresh.sum())], wy[: int(fresh.sum())]
+                k = int(fresh.sum())
+                if k:
+                    # Near the robot (0.2-0.5 m away), so a detour does not cross the arena.
+                    radius = np.random.uniform(_WAYPOINT_RADII[0], _WAYPOINT_RADII[1], k)
+                    angle = np.random.uniform(-np.pi, np.pi, k)
+                    wx = self._poses[0, fresh] + radius * np.cos(angle)
+                    wy = self._poses[1, fresh] + radius * np.sin(angle)
+                    targets[0, fresh] = np.clip(wx, b[0] + _WAYPOINT_MARGIN, b[1] - _WAYPOINT_MARGIN)
+                    targets[1, fresh] = np.clip(wy, b[2] + _WAYPOINT_MARGIN, b[3] - _WAYPOINT_MARGIN)
                 detour = (detour & ~back) | fresh
                 stuck[trapped] = 0
                 best[trapped] = np.inf
             dxu = controller(self._poses, targets)
-            dxu[:, mask & ~detour] = 0.0
+            dxu[:, (mask & ~detour) | (release > steps)] = 0.0
             dxu = barrier(dxu, self._poses)
             self._integrate(dxu)
             steps += 1

@@ -123,7 +123,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--batch-size", type=_int(1, "the batch size"), default=None, metavar="B",
                    help="runs per task (default: by N, to bound memory); never changes results")
     p.add_argument("--max-duration", type=_seconds, default=None, metavar="S",
-                   help="longest simulated time of a run, s (default 60)")
+                   help="longest simulated time of a run, s (default 30)")
+    p.add_argument("--connected", action="store_true",
+                   help="redraw initial positions until the 0.8 m disk graph is connected "
+                        "(default: the paper's condition, every robot within 0.8 m of another)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run_sweep_command)
 
@@ -153,7 +156,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
 
     kwargs = dict(
         sizes=args.sizes, fractions=args.fractions, attacks=args.attacks, defences=args.defences,
-        runs=args.runs, seed=args.seed, barrier=args.barrier,
+        runs=args.runs, seed=args.seed, barrier=args.barrier, require_connected=args.connected,
     )
     if args.max_duration is not None:
         kwargs["max_duration_s"] = args.max_duration

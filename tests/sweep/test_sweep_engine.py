@@ -118,7 +118,7 @@ def test_config_types_are_checked():
 
 def test_max_steps_and_total_runs():
     cfg = sweep.SweepConfig(max_duration_s=33.0)
-    assert cfg.max_steps == 1000
+    assert cfg.max_steps(0.033) == 1000 and cfg.max_steps(0.1) == 330
     assert cfg.total_runs == 5 * 3 * 3 * 3 * 1000
     assert cfg.criterion == "pairwise" and sweep.SweepConfig(barrier=True).criterion == "centroid"
 

@@ -1,0 +1,99 @@
+"""Consensus rate of the three defences under the paper's three attack scenarios (8 robots).
+
+For each scenario (deception on robots 0, 1, 3, 7; DoS on 0, 1, 3, 4; hybrid on
+0, 2, 5, 6: deception 3-8 s then DoS from 11 s; paper Figs. 3-5, 0-based ids)
+and each defence (none = P0 only, W-MSR with F = 1, ours = switching), run
+``--runs`` seeded runs from random connected initial positions with the
+single-integrator team (no collision avoidance), and print the consensus rate
+with its 95 % Wilson interval, the median time to consensus and the median
+detection delay. Run ``r`` uses initial positions from seed ``r`` and the
+simulation seed ``10_000 + r`` under every defence (common random numbers).
+
+    python bench/scenarios.py [--runs 200] [--max-steps 1200] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+from resilient import attacks, scenarios, team
+from resilient.metrics import wilson_interval
+
+SCENARIOS = ("deception", "dos", "hybrid")
+DEFENCES = ("none", "wmsr", "switching")
+N_ROBOTS = 8
+DT = 0.033
+
+
+def run(runs: int, max_steps: int, batch: int) -> list[dict]:
+    rows = []
+    for name in SCENARIOS:
+        plan = scenarios.experiment_schedule(name).compile(N_ROBOTS, DT)
+        for defence in DEFENCES:
+            config = team.TeamConfig(defence=defence)
+            cons, ttc, delay, wall, ends = [], [], [], 0.0, []
+            for start in range(0, runs, batch):
+                seeds = range(start, min(runs, start + batch))
+                x0 = np.stack([scenarios.random_initial_positions(N_ROBOTS, np.random.default_rng(s)) for s in seeds])
+                plans = attacks.AttackPlan.stack([plan] * len(seeds))
+                rngs = [np.random.default_rng(10_000 + s) for s in seeds]
+                t0 = time.perf_counter()
+                res = team.simulate(config, x0, plans, rngs, max_steps)
+                wall += time.perf_counter() - t0
+                cons.append(res.consensus)
+                ttc.append(res.time_to_consensus_s)
+                delay.append(res.detection_delay_s[res.attacked])
+                ends.append(res.end_step)
+            c = np.concatenate(cons)
+            lo, hi = wilson_interval(int(c.sum()), c.size)
+            t = np.concatenate(ttc)
+            d = np.concatenate(delay)
+            rows.append(
+                {
+                    "scenario": name,
+                    "defence": defence,
+                    "runs": int(c.size),
+                    "consensus_rate": float(c.mean()),
+                    "ci_low": float(lo),
+                    "ci_high": float(hi),
+                    "time_to_consensus_median_s": float(np.nanmedian(t)) if np.isfinite(t).any() else None,
+                    "detection_delay_median_s": float(np.nanmedian(d)) if np.isfinite(d).any() else None,
+                    "detected_fraction": float(np.isfinite(d).mean()),
+                    "wall_s": wall,
+                    "run_steps_per_s": float(np.concatenate(ends).sum() / wall),
+                }
+            )
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=200)
+    ap.add_argument("--max-steps", type=int, default=1200, help="longest run in steps (1200 = 39.6 s)")
+    ap.add_argument("--batch", type=int, default=100)
+    ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    a = ap.parse_args(argv)
+    rows = run(a.runs, a.max_steps, a.batch)
+    if a.json:
+        json.dump({"n_robots": N_ROBOTS, "criterion": "pairwise", "tol_m": 0.4, "rows": rows}, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    print(f"{N_ROBOTS} robots, single integrator, criterion: every pair within 0.4 m held 1 s, {a.runs} runs each")
+    print(f"{'scenario':10s} {'defence':10s} {'rate':>6s} {'95% CI':>15s} {'t_cons med s':>13s} {'delay med s':>12s} {'run-steps/s':>12s}")
+    for r in rows:
+        fmt = lambda v: "-" if v is None else f"{v:.2f}"  # noqa: E731
+        print(
+            f"{r['scenario']:10s} {r['defence']:10s} {r['consensus_rate']:6.3f} "
+            f"[{r['ci_low']:.3f}, {r['ci_high']:.3f}] {fmt(r['time_to_consensus_median_s']):>13s} "
+            f"{fmt(r['detection_delay_median_s']):>12s} {r['run_steps_per_s']:12.0f}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,205 @@
+"""The control loop shared by the five experiment scripts (a companion module).
+
+Each script of ``experiments/`` creates its Robotarium (8 robots, fixed
+initial conditions), states its attack schedule and defence, calls
+:func:`run_experiment`, then ``r.debug()``. This module is the loop between:
+every step
+
+1. ``get_poses`` through the sensor layer (measurement noise) and the attack
+   layer (deception bias / DoS stale sample) of :mod:`resilient.wrappers`;
+2. the team (:class:`resilient.team.Team`): Kalman filters, detectors, flags,
+   supervisor, protocols -> single-integrator velocities;
+3. SI -> unicycle map, then the unicycle barrier certificate *with boundary*
+   on the true poses, on every step; the attack layer re-applies it when it
+   replaces a command (DoS), so no attack bypasses it;
+4. wheel-speed scaling so no command exceeds the actuator limits;
+5. ``set_velocities`` and ``step``;
+
+and at the end a log (:mod:`resilient.logs`, ``np.savez``) in the working
+directory, which on the testbed comes back as the experiment's data file.
+
+Run-time parameters, read from the environment so that the *same file* runs
+here and on the testbed (where they are unset and the defaults apply):
+
+``RESILIENT_DURATION_S``
+    Length of the experiment after start-up (s); default 60, at most 900
+    (the testbed's limit). Tests shorten runs with it.
+``RESILIENT_SEED``
+    Seed of the run's random numbers (measurement noise, attack draws,
+    physical layer); default 1. ``resilient run --seed S`` sets it.
+
+Nothing here is specific to our simulator: it uses only the V2 API of
+``rps`` (the testbed's own works), numpy, and :mod:`resilient` (which
+``resilient bundle`` embeds with this module into one main file).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
+from rps.utilities.transformations import create_si_to_uni_mapping
+
+from resilient import config as rconfig
+from resilient import logs
+from resilient.attacks import AttackSchedule, Deception
+from resilient.team import Team, TeamConfig
+from resilient.wrappers import AttackLayer, SensorLayer
+
+__all__ = [
+    "N_ROBOTS",
+    "DEFAULT_DURATION_S",
+    "DEFAULT_SEED",
+    "PROJECTION_DISTANCE_M",
+    "duration_s",
+    "seed",
+    "limit_wheel_speeds",
+    "run_experiment",
+]
+
+N_ROBOTS = 8
+DEFAULT_DURATION_S = 60.0
+DEFAULT_SEED = 1
+#: The model's state is the point this far ahead of each robot (m).
+PROJECTION_DISTANCE_M = 0.05
+_MAX_DURATION_S = 900.0
+
+
+def duration_s() -> float:
+    """Experiment length (s): ``RESILIENT_DURATION_S`` if set, else 60; must be in (0, 900]."""
+    raw = os.environ.get("RESILIENT_DURATION_S", "").strip()
+    if not raw:
+        return DEFAULT_DURATION_S
+    try:
+        value = float(raw)
+    except ValueError:
+        raise ValueError(f"RESILIENT_DURATION_S: expected a number of seconds, got {raw!r}") from None
+    if not 0.0 < value <= _MAX_DURATION_S:
+        raise ValueError(f"RESILIENT_DURATION_S: expected a duration in (0, {_MAX_DURATION_S:.0f}] s, got {value}")
+    return value
+
+
+def seed() -> int:
+    """Seed of the run: ``RESILIENT_SEED`` if set, else 1; a non-negative int."""
+    raw = os.environ.get("RESILIENT_SEED", "").strip()
+    if not raw:
+        return DEFAULT_SEED
+    try:
+        value = int(raw)
+    except ValueError:
+        raise ValueError(f"RESILIENT_SEED: expected a non-negative integer, got {raw!r}") from None
+    if value < 0:
+        raise ValueError(f"RESILIENT_SEED: expected a non-negative integer, got {value}")
+    return value
+
+
+def limit_wheel_speeds(dxu: np.ndarray, r: Any) -> np.ndarray:
+    """Scale each robot's ``[v; omega]`` so both wheels stay within ``MAX_WHEEL_VELOCITY``.
+
+    The robot would clip the wheels itself (and the validator would count an
+    actuator warning); scaling the pair keeps the path's curvature, only the
+    speed along it drops. ``dxu`` is ``2 x N``; returns a new array.
+    """
+    radius, base = float(r.WHEEL_RADIUS), float(r.BASE_LENGTH)
+    wheel_max = float(r.MAX_WHEEL_VELOCITY)
+    right = (2.0 * dxu[0] + base * dxu[1]) / (2.0 * radius)
+    left = (2.0 * dxu[0] - base * dxu[1]) / (2.0 * radius)
+    peak = np.maximum(np.abs(right), np.abs(left))
+    # A small margin below the limit: the validator compares with '>' after a float round trip.
+    scale = np.minimum(1.0, 0.99 * wheel_max / np.maximum(peak, 1e-12))
+    return dxu * scale
+
+
+def _attack_windows(schedule: AttackSchedule) -> list[tuple[int, int, float, float | None]]:
+    rows = []
+    for a in schedule.attacks:
+        kind = logs.KIND_DECEPTION if isinstance(a, Deception) else logs.KIND_DOS
+        for t in a.targets:
+            rows.append((int(t), kind, float(a.start_s), None if a.end_s is None else float(a.end_s)))
+    return rows
+
+
+def run_experiment(
+    r: Any,
+    *,
+    scenario: str,
+    schedule: AttackSchedule,
+    defence: str,
+    initial_conditions: np.ndarray,
+    duration: float | None = None,
+    run_seed: int | None = None,
+    log_file: str | None = None,
+) -> str:
+    """Run the experiment loop on ``r`` and save its log; return the log's path.
+
+    Parameters
+    ----------
+    r : Robotarium
+        The testbed's (or our) Robotarium, already created with ``initial_conditions``.
+    scenario : str
+        Name stored in the log (``"deception"`` ...).
+    schedule : AttackSchedule
+        The attacks (0-based robot ids).
+    defence : {"none", "wmsr", "switching"}
+        The team's defence.
+    initial_conditions : ndarray, shape (3, N)
+        The poses ``r`` was created with (the team's initial estimates).
+    duration : float, optional
+        Seconds of experiment; default :func:`duration_s`.
+    run_seed : int, optional
+        Default :func:`seed`.
+    log_file : str, optional
+        Default ``<scenario>_log.npz`` in the working directory.
+    """
+    n = int(r.number_of_robots)
+    dt = float(r.TIME_STEP)
+    duration = duration_s() if duration is None else float(duration)
+    run_seed = seed() if run_seed is None else int(run_seed)
+    steps = int(round(duration / dt))
+    # One child generator per stochastic layer: the numbers of one do not shift when another changes.
+    g_sensor, g_attack, g_team = np.random.default_rng(run_seed).spawn(3)
+
+    team_config = TeamConfig(defence=defence, dt=dt, criterion="centroid")
+    si_to_uni_dyn, uni_to_si_states = create_si_to_uni_mapping(projection_distance=PROJECTION_DISTANCE_M)
+    barrier = create_uni_barrier_certificate_with_boundary()
+
+    def safe(dxu: np.ndarray, physical: np.ndarray) -> np.ndarray:
+        # The certificate, then the wheel limits: what every command goes through,
+        # including the ones the attack layer replaces (it re-applies this function).
+        return limit_wheel_speeds(barrier(dxu, physical), r)
+
+    env = AttackLayer(SensorLayer(r, team_config.model, g_sensor), schedule, g_attack, safety=safe)
+    team = Team(team_config, n, uni_to_si_states(np.asarray(initial_conditions, dtype=float)).T, g_team)
+
+    ids = np.arange(n)
+    true_poses = []
+    for _ in range(steps):
+        poses = env.get_poses()  # what the robots' software sees: noisy, possibly attacked
+        physical = env.physical_poses  # where the bodies are: for the certificate and the radio channel
+        u = team.step(uni_to_si_states(poses).T, env.stale, uni_to_si_states(physical).T)
+        env.set_velocities(ids, safe(si_to_uni_dyn(u.T, poses), physical))
+        true_poses.append(physical.T.copy())
+        env.step()
+
+    arrays: dict[str, Any] = dict(team.log())
+    arrays["extra_phi_mean"] = arrays.pop("phi_mean")
+    arrays["poses"] = np.stack(true_poses) if true_poses else np.zeros((0, n, 3))
+    arrays["attack_windows"] = logs.attack_windows_array(_attack_windows(schedule))
+    arrays["meta"] = {
+        "scenario": scenario,
+        "seed": run_seed,
+        "defence": defence,
+        "n_robots": n,
+        "dt": dt,
+        "duration_s": duration,
+        "collision_avoidance": True,
+        "consensus_criterion": "centroid",
+        "projection_distance_m": PROJECTION_DISTANCE_M,
+        "initial_conditions": np.asarray(initial_conditions, dtype=float).tolist(),
+    }
+    arrays["config"] = rconfig.to_dict(team_config)
+    arrays["schedule"] = rconfig.to_dict(schedule)
+    path = logs.save_log(os.path.join(os.getcwd(), log_file or f"{scenario}_log.npz"), arrays)
+    return str(path)

@@ -1,0 +1,921 @@
+"""The team: one control step tying parts 1 and 2 together, per script or batched over runs.
+
+One step (:func:`team_step`, pure: state in, state out), for every robot of
+one run (arrays ``(N, ...)``) or of a batch of runs (``(B, N, ...)``)::
+
+    y_a, stale  (from the sensor and attack layers)
+      -> Kalman filter (estimation.kalman_step, or filterpy's KalmanBank in Team)
+      -> disk graph from the true positions (network.disk_adjacency), message delivery
+      -> physical layer: DoA bearings and received power (sensing.physical_measurements)
+      -> detectors (detection.detect): alarms, own flag
+      -> defence:
+           "none"      P0 only
+           "wmsr"      W-MSR with parameter F (protocols.wmsr_velocity)
+           "switching" supervisor (one-hop flags, dwell) -> P0 / P1 / P2 leader / P2 follower
+      -> velocity u (N, 2), speed-limited
+
+The physical layer and the detectors run under every defence, so alarm
+statistics are comparable across defences and a run draws the same random
+numbers whatever its defence (common random numbers).
+
+:class:`Team` is the stateful form for experiment scripts (filterpy's
+KalmanBank for the estimates, the same :func:`team_step` for the rest);
+:func:`simulate` runs the single-integrator team (no collision avoidance, as
+in the paper's simulations) batched over runs in lock-step, or the unicycle
+behind rps's barrier certificate (``dynamics="unicycle"``).
+
+This module runs on the testbed: standard library, numpy, and the part-1
+modules (filterpy inside :class:`Team`); rps is imported only for
+``dynamics="unicycle"``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from typing import Any, NamedTuple, Sequence
+
+import numpy as np
+
+from . import network, protocols, supervisor as sv
+from ._validate import as_float_array, check_bool, check_choice, check_int, check_probability, check_real
+from .attacks import AttackPlan, attack_commands, attack_measurements, init_attack_state
+from .detection import DetectionConfig, DetectorState, detect, init_detector_state
+from .estimation import Innovation, kalman_step
+from .metrics import consensus_error, phi
+from .model import LTIModel
+from .protocols import ProtocolConfig
+from .sensing import ChannelConfig, measure, physical_measurements
+from .streams import Streams
+from .supervisor import SupervisorConfig, SupervisorState
+
+__all__ = [
+    "DEFENCES",
+    "DYNAMICS",
+    "CRITERIA",
+    "TeamConfig",
+    "TeamState",
+    "StepRecord",
+    "SimResult",
+    "init_team_state",
+    "team_step",
+    "Team",
+    "simulate",
+]
+
+logger = logging.getLogger("resilient.team")
+
+#: Defences selectable by name.
+DEFENCES = ("none", "wmsr", "switching")
+#: Plant models of :func:`simulate`.
+DYNAMICS = ("si", "unicycle")
+#: Consensus criteria: every pair within tol, or every robot within tol of the centroid.
+CRITERIA = ("auto", "pairwise", "centroid")
+
+_TIME_STEP = 0.033  # s, ARobotarium.TIME_STEP
+
+
+@dataclasses.dataclass(frozen=True)
+class TeamConfig:
+    """Everything the team step needs.
+
+    Parameters
+    ----------
+    model : LTIModel
+        Robot model (default: the paper's single integrator at dt = 0.033 s).
+        The team layer needs planar positions: ``n = m = p = 2``.
+    channel : ChannelConfig
+        Physical layer (DoA, RSS).
+    detection : DetectionConfig
+        Detectors.
+    protocol : ProtocolConfig
+        Protocol gains and limits.
+    supervisor : SupervisorConfig
+        Switching supervisor (its ``dt`` must equal ``dt``).
+    defence : {"none", "wmsr", "switching"}
+        Which defence runs.
+    radius : float
+        Sensing / communication range (m).
+    packet_loss : float
+        Nominal probability that a message between robots is lost (stream
+        ``"packet_loss"``); 0 draws nothing.
+    dt : float
+        Control step (s).
+    process_noise : bool
+        :func:`simulate` adds the model's process noise ``w ~ N(0, Q)``
+        (stream ``"process"``) to the single-integrator plant.
+    consensus_tol_m : float
+        Consensus tolerance (m): the paper's 0.4.
+    hold_s : float
+        Consensus must hold this long (s), after every attack has started.
+    criterion : {"auto", "pairwise", "centroid"}
+        ``"auto"``: pairwise for ``dynamics="si"``, centroid with the barrier
+        certificate (SPEC "Packing check").
+    """
+
+    model: LTIModel = dataclasses.field(default_factory=LTIModel.robotarium)
+    channel: ChannelConfig = dataclasses.field(default_factory=ChannelConfig)
+    detection: DetectionConfig = dataclasses.field(default_factory=DetectionConfig)
+    protocol: ProtocolConfig = dataclasses.field(default_factory=ProtocolConfig)
+    supervisor: SupervisorConfig = dataclasses.field(default_factory=SupervisorConfig)
+    defence: str = "switching"
+    radius: float = 0.8
+    packet_loss: float = 0.0
+    dt: float = _TIME_STEP
+    process_noise: bool = False
+    consensus_tol_m: float = 0.4
+    hold_s: float = 1.0
+    criterion: str = "auto"
+
+    def __post_init__(self) -> None:
+        for name, cls in (
+            ("model", LTIModel),
+            ("channel", ChannelConfig),
+            ("detection", DetectionConfig),
+            ("protocol", ProtocolConfig),
+            ("supervisor", SupervisorConfig),
+        ):
+            if not isinstance(getattr(self, name), cls):
+                raise TypeError(f"{name}: expected a {cls.__name__}, got {type(getattr(self, name)).__name__}")
+        m = self.model
+        if not (m.n == m.m == m.p == 2):
+            raise ValueError(
+                f"model: the team needs planar positions and velocities (n = m = p = 2), got n={m.n}, m={m.m}, p={m.p}"
+            )
+        check_choice("defence", self.defence, DEFENCES)
+        object.__setattr__(self, "radius", check_real("radius", self.radius, low=0.0, low_open=True))
+        object.__setattr__(self, "packet_loss", check_probability("packet_loss", self.packet_loss))
+        object.__setattr__(self, "dt", check_real("dt", self.dt, low=0.0, low_open=True))
+        check_bool("process_noise", self.process_noise)
+        object.__setattr__(
+            self, "consensus_tol_m", check_real("consensus_tol_m", self.consensus_tol_m, low=0.0, low_open=True)
+        )
+        object.__setattr__(self, "hold_s", check_real("hold_s", self.hold_s, low=0.0))
+        check_choice("criterion", self.criterion, CRITERIA)
+        if abs(self.supervisor.dt - self.dt) > 1e-12:
+            raise ValueError(f"supervisor: its dt = {self.supervisor.dt} s differs from the team's dt = {self.dt} s")
+        if abs(self.protocol.follower.dt - self.dt) > 1e-12:
+            raise ValueError(
+                f"protocol: the follower gains were designed for dt = {self.protocol.follower.dt} s, "
+                f"the team runs at dt = {self.dt} s (re-run resilient.design.synthesise_gains)"
+            )
+
+    @property
+    def hold_steps(self) -> int:
+        """Consensus hold time in steps."""
+        return int(round(self.hold_s / self.dt))
+
+    def check_team_size(self, n_robots: int) -> None:
+        """Raise ValueError if the gains do not suit ``n_robots`` (Perron bound, follower design degree)."""
+        n_robots = check_int("n_robots", n_robots, low=1)
+        self.protocol.check_perron(self.dt, n_robots)
+        if n_robots - 1 > self.protocol.follower.max_degree:
+            raise ValueError(
+                f"n_robots: the follower coupling was designed for at most {self.protocol.follower.max_degree} "
+                f"neighbours, a team of {n_robots} can have {n_robots - 1} (re-run synthesise_gains with max_degree)"
+            )
+
+
+class TeamState(NamedTuple):
+    """State of the team between steps (leading ``(B,)`` axis in a batch).
+
+    Attributes
+    ----------
+    k : int
+        Steps taken.
+    x_post : numpy.ndarray, shape (..., N, 2)
+        Kalman estimates after the last step (m).
+    u_prev : numpy.ndarray, shape (..., N, 2)
+        Velocities commanded at the last step (m/s), for the filter's prediction.
+    detector : DetectorState
+    supervisor : SupervisorState
+    v_obs : numpy.ndarray, shape (..., N, 2)
+        P2 follower protocol states (zero for non-followers).
+    """
+
+    k: int
+    x_post: np.ndarray
+    u_prev: np.ndarray
+    detector: DetectorState
+    supervisor: SupervisorState
+    v_obs: np.ndarray
+
+
+class StepRecord(NamedTuple):
+    """What one step did, per robot (arrays ``(..., N, ...)``): the log of a step.
+
+    Attributes
+    ----------
+    x_hat, x_prior, residual : numpy.ndarray, shape (..., N, 2)
+        Estimate after the update, prediction, innovation (m).
+    z, cusum, bernoulli, doa : numpy.ndarray, shape (..., N)
+        Detector statistics.
+    alarm_deception, alarm_dos : numpy.ndarray of bool, shape (..., N)
+    flag, mode : numpy.ndarray of int8, shape (..., N)
+        Own flag (0/1/2) and protocol run (0 P0, 1 P1, 2 P2 leader, 3 P2 follower, 4 W-MSR).
+    u : numpy.ndarray, shape (..., N, 2)
+        Commanded velocity (m/s), before any actuator attack.
+    n_neighbours : numpy.ndarray of int, shape (..., N)
+        Messages received this step.
+    tau, h, tau_doa : float
+        Detector thresholds in force.
+    """
+
+    x_hat: np.ndarray
+    x_prior: np.ndarray
+    residual: np.ndarray
+    z: np.ndarray
+    cusum: np.ndarray
+    bernoulli: np.ndarray
+    doa: np.ndarray
+    alarm_deception: np.ndarray
+    alarm_dos: np.ndarray
+    flag: np.ndarray
+    mode: np.ndarray
+    u: np.ndarray
+    n_neighbours: np.ndarray
+    tau: float
+    h: float
+    tau_doa: float
+
+
+def _check_config(config: Any) -> TeamConfig:
+    if not isinstance(config, TeamConfig):
+        raise TypeError(f"config: expected a TeamConfig, got {type(config).__name__}")
+    return config
+
+
+def init_team_state(config: TeamConfig, x0: np.ndarray) -> TeamState:
+    """The team's state before the first step.
+
+    Parameters
+    ----------
+    config : TeamConfig
+    x0 : array_like, shape (..., N, 2)
+        Initial estimates (m): where the robots are known to start.
+
+    Returns
+    -------
+    TeamState
+    """
+    config = _check_config(config)
+    x0 = as_float_array("x0", x0, min_ndim=2, trailing=(None, 2))
+    if x0.ndim > 3:
+        raise ValueError(f"x0: expected shape (N, 2) or (B, N, 2), got {x0.shape}")
+    batch, n = x0.shape[:-2], x0.shape[-2]
+    config.check_team_size(n)
+    return TeamState(
+        k=0,
+        x_post=x0.copy(),
+        u_prev=np.zeros_like(x0),
+        detector=init_detector_state(config.detection, batch, n, dt=config.dt),
+        supervisor=sv.init_supervisor_state(batch, n),
+        v_obs=np.zeros_like(x0),
+    )
+
+
+def _velocities(
+    config: TeamConfig, sup_state: SupervisorState, modes: np.ndarray, x_hat: np.ndarray, received: np.ndarray,
+    bearings: np.ndarray, power: np.ndarray, v_obs: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Velocities of every robot for the modes chosen (unchecked kernel)."""
+    pc = config.protocol
+    if config.defence == "none":
+        return protocols._p0(x_hat, x_hat, received, pc.kappa), v_obs
+    if config.defence == "wmsr":
+        return protocols._wmsr(x_hat, x_hat, received, pc.wmsr_f, pc.kappa), v_obs
+    u = protocols._p0(x_hat, x_hat, received, pc.kappa)
+    v_next = np.zeros_like(v_obs)
+    p1 = modes == sv.P1
+    if p1.any():
+        live = sv.own_flags_live(config.supervisor, sup_state)[..., 0]
+        if p1.ndim == 2:
+            # Only the runs with a robot in P1 pay for the bearing protocol.
+            rows = np.nonzero(p1.any(axis=-1))[0]
+            rec = received[rows]
+            flagged = rec & live[rows][:, None, :]  # [i, j]: j broadcasts a live deception flag
+            u1 = protocols._p1(bearings[rows], power[rows], rec, flagged, pc.trust, pc.v_b, config.channel.p_tau_w)
+            u = u.copy()
+            u[rows] = np.where(p1[rows][..., None], u1, u[rows])
+        else:
+            flagged = received & live[None, :]
+            u1 = protocols._p1(bearings, power, received, flagged, pc.trust, pc.v_b, config.channel.p_tau_w)
+            u = np.where(p1[..., None], u1, u)
+    follower = modes == sv.P2_FOLLOWER
+    if np.any(follower):
+        leaders_mask = received & ~follower[..., None, :]
+        u2 = protocols._p0(x_hat, x_hat, leaders_mask, pc.kappa)
+        u = np.where((modes == sv.P2_LEADER)[..., None], u2, u)
+        m = config.model
+        uf, v_next = protocols._follower(v_obs, x_hat @ m.C.T, received, follower, m.A, m.B, m.C, pc.follower, pc.v_max)
+        u = np.where(follower[..., None], uf, u)
+    return u, v_next
+
+
+def _step_core(
+    config: TeamConfig,
+    state: TeamState,
+    y_a: np.ndarray,
+    stale: np.ndarray,
+    x_true: np.ndarray,
+    streams: Streams,
+    innovation: Innovation | None,
+) -> tuple[np.ndarray, TeamState, StepRecord]:
+    model = config.model
+    steady = model.steady_state()
+    inn = innovation if innovation is not None else kalman_step(steady, model, state.x_post, state.u_prev, y_a, stale)
+    x_hat = inn.x_post
+    adjacency = network.disk_adjacency(x_true, config.radius)
+    received = network.deliver(adjacency, streams, config.packet_loss)
+    phys = physical_measurements(x_true, streams, config.channel)
+    det_state, det = detect(config.detection, state.detector, inn.r, steady.S_inv, stale, phys.bearings, x_hat, received)
+    if config.defence == "switching":
+        sup_state, modes = sv._supervise(config.supervisor.dwell_steps, state.supervisor, det.flag, received)
+    else:
+        sup_state = state.supervisor
+        modes = np.full(det.flag.shape, sv.P0 if config.defence == "none" else sv.WMSR, dtype=np.int8)
+    u, v_next = _velocities(config, sup_state, modes, x_hat, received, phys.bearings, phys.power, state.v_obs)
+    u = protocols._limit(u, config.protocol.v_max)
+    if config.protocol.link_margin >= 0.0:
+        # Keep links of every position-based protocol; P1 (bearings) keeps its own
+        # far-neighbour weighting and must not read exchanged positions.
+        guarded = protocols._preserve(u, x_hat, received, config.radius - config.protocol.link_margin, config.dt)
+        u = np.where((modes == sv.P1)[..., None], u, guarded)
+    if not np.all(np.isfinite(u)):
+        bad = np.argwhere(~np.isfinite(u))[0]
+        where = f"run {bad[0]}, robot {bad[1]}" if u.ndim == 3 else f"robot {bad[0]}"
+        raise FloatingPointError(f"u: non-finite velocity for {where} at step {state.k}")
+    new = TeamState(
+        k=state.k + 1, x_post=x_hat, u_prev=u, detector=det_state, supervisor=sup_state, v_obs=v_next
+    )
+    rec = StepRecord(
+        x_hat=x_hat,
+        x_prior=inn.x_prior,
+        residual=inn.r,
+        z=det.z,
+        cusum=det.cusum,
+        bernoulli=det.bernoulli,
+        doa=det.doa,
+        alarm_deception=det.alarm_deception,
+        alarm_dos=det.alarm_dos,
+        flag=det.flag,
+        mode=modes,
+        u=u,
+        n_neighbours=received.sum(axis=-1),
+        tau=det.tau,
+        h=det.h,
+        tau_doa=det.tau_doa,
+    )
+    return u, new, rec
+
+
+def team_step(
+    config: TeamConfig,
+    state: TeamState,
+    y_a: np.ndarray,
+    stale: np.ndarray,
+    x_true: np.ndarray,
+    streams: Streams,
+    *,
+    innovation: Innovation | None = None,
+) -> tuple[np.ndarray, TeamState, StepRecord]:
+    """One control step of every robot (pure: returns the new state).
+
+    Parameters
+    ----------
+    config : TeamConfig
+    state : TeamState
+        From :func:`init_team_state` or the previous step.
+    y_a : array_like, shape (..., N, 2)
+        Samples delivered by the attack layer (m).
+    stale : numpy.ndarray of bool, shape (..., N)
+        Which samples are stale (sequence numbers).
+    x_true : array_like, shape (..., N, 2)
+        True positions (m): the physical layer (disk graph, bearings, power)
+        only; no protocol reads them.
+    streams : Streams
+        Draws ``"doa"``, ``"rss"`` (and ``"packet_loss"`` if enabled).
+    innovation : Innovation, optional
+        This step's filter output computed elsewhere (:class:`Team` passes
+        filterpy's); by default :func:`resilient.estimation.kalman_step`.
+
+    Returns
+    -------
+    u : numpy.ndarray, shape (..., N, 2)
+        Commanded single-integrator velocities (m/s).
+    state : TeamState
+    record : StepRecord
+
+    Raises
+    ------
+    FloatingPointError
+        If a velocity is not finite (naming run, robot and step).
+    """
+    config = _check_config(config)
+    if not isinstance(state, TeamState):
+        raise TypeError(f"state: expected a TeamState (init_team_state), got {type(state).__name__}")
+    shape = state.x_post.shape
+    y_a = as_float_array("y_a", y_a, shape=shape)
+    x_true = as_float_array("x_true", x_true, shape=shape)
+    stale = np.asarray(stale)
+    if stale.dtype != np.bool_ or stale.shape != shape[:-1]:
+        raise ValueError(f"stale: expected a bool array of shape {shape[:-1]}, got {stale.dtype} {stale.shape}")
+    if not isinstance(streams, Streams):
+        raise TypeError(f"streams: expected a Streams, got {type(streams).__name__}")
+    want = None if len(shape) == 2 else shape[0]
+    if streams.batch != want:
+        raise ValueError(f"streams: expected batch {want} to match the state, got {streams.batch}")
+    if innovation is not None and not isinstance(innovation, Innovation):
+        raise TypeError(f"innovation: expected an Innovation, got {type(innovation).__name__}")
+    return _step_core(config, state, y_a, stale, x_true, streams, innovation)
+
+
+# ---------------------------------------------------------------------------
+# Per-script form
+
+
+_LOG_FIELDS = ("x_hat", "residual", "u", "cusum", "bernoulli", "doa", "alarm_deception", "alarm_dos", "flag", "mode")
+
+
+class Team:
+    """The team of one run, stateful, for an experiment script.
+
+    Parameters
+    ----------
+    config : TeamConfig
+    n_robots : int
+    x0 : array_like, shape (N, 2)
+        Initial estimates (m), e.g. the SI points of the initial poses.
+    rng : numpy.random.Generator or Streams
+        Randomness of the physical layer (streams ``"doa"``, ``"rss"``,
+        ``"packet_loss"``); pass the run's :class:`Streams` to share it with
+        the sensor and attack layers.
+
+    Notes
+    -----
+    Estimation uses filterpy's :class:`resilient.estimation.KalmanBank`; every
+    other piece is :func:`team_step`, the code the batched :func:`simulate` runs.
+    """
+
+    def __init__(self, config: TeamConfig, n_robots: int, x0: np.ndarray, rng: np.random.Generator | Streams):
+        from .estimation import KalmanBank
+
+        self.config = _check_config(config)
+        n = check_int("n_robots", n_robots, low=1)
+        x0 = as_float_array("x0", x0, shape=(n, 2))
+        if isinstance(rng, Streams):
+            if rng.batch is not None:
+                raise ValueError(f"rng: expected a single-run Streams, got a batch of {rng.batch}")
+            self.streams = rng
+        else:
+            self.streams = Streams(rng)
+        self.state = init_team_state(config, x0)
+        self.bank = KalmanBank(config.model, x0)
+        self._records: list[StepRecord] = []
+        self._inputs: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
+    @property
+    def n_robots(self) -> int:
+        """N."""
+        return int(self.state.x_post.shape[0])
+
+    @property
+    def modes(self) -> np.ndarray:
+        """Modes of the last step ``(N,)`` int8 (zeros before the first step)."""
+        return self._records[-1].mode if self._records else np.zeros(self.n_robots, np.int8)
+
+    def step(self, y_a: np.ndarray, stale: np.ndarray, x_true: np.ndarray) -> np.ndarray:
+        """Advance one step.
+
+        Parameters
+        ----------
+        y_a : array_like, shape (N, 2)
+            Samples from the attack layer (m).
+        stale : array_like of bool, shape (N,)
+        x_true : array_like, shape (N, 2)
+            True SI points (physical layer only).
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 2)
+            Commanded SI velocities (m/s).
+        """
+        n = self.n_robots
+        y_a = as_float_array("y_a", y_a, shape=(n, 2))
+        x_true = as_float_array("x_true", x_true, shape=(n, 2))
+        stale = np.asarray(stale)
+        if stale.dtype != np.bool_ or stale.shape != (n,):
+            raise ValueError(f"stale: expected a bool array of shape ({n},), got {stale.dtype} {stale.shape}")
+        inn = self.bank.step(y_a, self.state.u_prev, stale)
+        u, self.state, rec = team_step(self.config, self.state, y_a, stale, x_true, self.streams, innovation=inn)
+        self._records.append(rec)
+        self._inputs.append((y_a.copy(), stale.copy(), x_true.copy()))
+        return u.copy()
+
+    def log(self) -> dict[str, np.ndarray]:
+        """Everything logged so far, stacked over steps (keys of the ``.npz`` log schema).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            ``t (K,)``, ``x``, ``y``, ``x_hat``, ``residual``, ``u`` ``(K, N, 2)``;
+            ``stale``, ``cusum``, ``bernoulli``, ``doa``, ``alarm_deception``,
+            ``alarm_dos``, ``flag``, ``mode``, ``phi`` ``(K, N)``; ``phi_mean (K,)``;
+            ``threshold_cusum``, ``threshold_bernoulli``, ``threshold_doa`` scalars.
+        """
+        n = self.n_robots
+        k = len(self._records)
+        out: dict[str, np.ndarray] = {"t": np.arange(k) * self.config.dt}
+        if k == 0:
+            for name in ("x", "y", "x_hat", "residual", "u"):
+                out[name] = np.zeros((0, n, 2))
+            for name in ("cusum", "bernoulli", "doa", "phi"):
+                out[name] = np.zeros((0, n))
+            for name in ("stale", "alarm_deception", "alarm_dos"):
+                out[name] = np.zeros((0, n), bool)
+            out["flag"] = np.zeros((0, n), np.int8)
+            out["mode"] = np.zeros((0, n), np.int8)
+            out["phi_mean"] = np.zeros(0)
+        else:
+            out["x"] = np.stack([i[2] for i in self._inputs])
+            out["y"] = np.stack([i[0] for i in self._inputs])
+            out["stale"] = np.stack([i[1] for i in self._inputs])
+            for name in _LOG_FIELDS:
+                out[name] = np.stack([getattr(r, name) for r in self._records])
+            out["phi"] = phi(out["x_hat"], out["x"])
+            out["phi_mean"] = out["phi"].mean(axis=-1)
+        last = self._records[-1] if self._records else None
+        det = self.config.detection
+        out["threshold_cusum"] = np.array(last.tau if last else det.cusum_threshold)
+        out["threshold_bernoulli"] = np.array(last.h if last else det.bernoulli_threshold)
+        out["threshold_doa"] = np.array(last.tau_doa if last else det.doa_threshold)
+        return out
+
+
+# ---------------------------------------------------------------------------
+# Batched simulation
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SimResult:
+    """Per-run results of :func:`simulate` (arrays over the B runs, in input order).
+
+    Attributes
+    ----------
+    criterion : str
+        Consensus criterion used ("pairwise" or "centroid"), with ``tol_m``.
+    tol_m, hold_s, dt : float
+    consensus : numpy.ndarray of bool, shape (B,)
+        Consensus held for ``hold_s`` after every attack had started.
+    time_to_consensus_s : numpy.ndarray, shape (B,)
+        Start of that holding window (s); NaN without consensus.
+    max_pairwise_final_m, max_centroid_final_m : numpy.ndarray, shape (B,)
+        Largest pairwise distance / distance to the centroid of the true
+        positions at the end (m).
+    end_step : numpy.ndarray of int, shape (B,)
+        Steps simulated.
+    duration_s : numpy.ndarray, shape (B,)
+    attacked : numpy.ndarray of bool, shape (B, N)
+    n_attacked : numpy.ndarray of int, shape (B,)
+    detection_delay_s : numpy.ndarray, shape (B, N)
+        First flag after the robot's attack onset minus the onset (s); NaN
+        when not attacked or never flagged.
+    detected : numpy.ndarray of bool, shape (B, N)
+    first_flag_type : numpy.ndarray of int8, shape (B, N)
+        Type of that first flag (0 none, 1 deception, 2 DoS).
+    wrong_type : numpy.ndarray of bool, shape (B, N)
+        First flag names a type the robot is not attacked with at that moment.
+    n_detected : numpy.ndarray of int, shape (B,)
+    false_alarms : numpy.ndarray of int, shape (B,)
+        Alarms (deception or DoS crossings) of robots outside their attack
+        windows (honest robots, or before onset / after the end).
+    observed_robot_min : numpy.ndarray, shape (B,)
+        Robot-minutes outside attack windows over which false alarms were counted.
+    false_alarms_per_robot_min : numpy.ndarray, shape (B,)
+    isolated_followers : numpy.ndarray of int, shape (B,)
+        P2 followers with no path to a leader at the last step.
+    connected_at_start : numpy.ndarray of bool, shape (B,)
+    traces : dict of str to numpy.ndarray or None
+        With ``record_traces``: ``x``, ``x_hat`` ``(B, T, N, 2)``, ``flag``,
+        ``mode`` ``(B, T, N)``, ``alarm_deception``, ``alarm_dos``, ``stale``
+        ``(B, T, N)``, ``criterion_value`` ``(B, T)``; steps after a run ended
+        hold NaN / -1 / False.
+    """
+
+    criterion: str
+    tol_m: float
+    hold_s: float
+    dt: float
+    consensus: np.ndarray
+    time_to_consensus_s: np.ndarray
+    max_pairwise_final_m: np.ndarray
+    max_centroid_final_m: np.ndarray
+    end_step: np.ndarray
+    duration_s: np.ndarray
+    attacked: np.ndarray
+    n_attacked: np.ndarray
+    detection_delay_s: np.ndarray
+    detected: np.ndarray
+    first_flag_type: np.ndarray
+    wrong_type: np.ndarray
+    n_detected: np.ndarray
+    false_alarms: np.ndarray
+    observed_robot_min: np.ndarray
+    false_alarms_per_robot_min: np.ndarray
+    isolated_followers: np.ndarray
+    connected_at_start: np.ndarray
+    traces: dict | None = None
+
+    @property
+    def batch(self) -> int:
+        """B."""
+        return int(self.consensus.shape[0])
+
+    @property
+    def consensus_rate(self) -> float:
+        """Fraction of runs with consensus."""
+        return float(np.mean(self.consensus)) if self.batch else float("nan")
+
+
+def _take(tree: Any, idx: np.ndarray) -> Any:
+    """Index the leading (batch) axis of every array in a NamedTuple tree; scalars pass through."""
+    if isinstance(tree, np.ndarray):
+        return tree[idx]
+    if isinstance(tree, tuple) and hasattr(tree, "_fields"):
+        return type(tree)(*(_take(v, idx) for v in tree))
+    return tree
+
+
+class _Unicycle:
+    """The unicycle plant behind rps's barrier certificate (imported lazily: rps is not a runtime dependency)."""
+
+    # ARobotarium constants (m, m/s): wheel radius, base length, wheel speed limit.
+    _R, _L, _WHEEL = 0.016, 0.11, 0.2 / 0.016
+
+    def __init__(self, x0: np.ndarray, dt: float):
+        from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
+        from rps.utilities.transformations import create_si_to_uni_mapping
+
+        self.d = 0.05  # projection distance of the SI point (m), rps's default mapping
+        self.si_to_uni, self.uni_to_si = create_si_to_uni_mapping(projection_distance=self.d)
+        self.barrier = create_uni_barrier_certificate_with_boundary()
+        self.dt = dt
+        # Start heading +x; the pose sits d behind the SI point.
+        self.poses = np.concatenate([x0 - np.array([self.d, 0.0]), np.zeros(x0.shape[:-1] + (1,))], axis=-1)
+
+    def si_points(self) -> np.ndarray:
+        th = self.poses[..., 2]
+        return self.poses[..., :2] + self.d * np.stack([np.cos(th), np.sin(th)], axis=-1)
+
+    def take(self, idx: np.ndarray) -> None:
+        self.poses = self.poses[idx]
+
+    def advance(self, u: np.ndarray) -> None:
+        for b in range(self.poses.shape[0]):
+            pose = self.poses[b].T
+            dxu = self.barrier(self.si_to_uni(u[b].T, pose), pose)
+            # Wheel saturation as on the robot: convert, clip, convert back.
+            v, w = dxu
+            wr = np.clip((2 * v + self._L * w) / (2 * self._R), -self._WHEEL, self._WHEEL)
+            wl = np.clip((2 * v - self._L * w) / (2 * self._R), -self._WHEEL, self._WHEEL)
+            v, w = self._R * (wr + wl) / 2, self._R * (wr - wl) / self._L
+            th = pose[2]
+            new = np.vstack([pose[0] + self.dt * v * np.cos(th), pose[1] + self.dt * v * np.sin(th), th + self.dt * w])
+            new[2] = np.mod(new[2] + np.pi, 2 * np.pi) - np.pi
+            self.poses[b] = new.T
+
+
+def simulate(
+    config: TeamConfig,
+    x0: np.ndarray,
+    plans: AttackPlan,
+    rngs: Sequence[np.random.Generator],
+    max_steps: int,
+    dynamics: str = "si",
+    record_traces: bool = False,
+    *,
+    compact_every: int = 16,
+) -> SimResult:
+    """Simulate B runs of the team in lock-step.
+
+    Each step: true positions -> ``sensing.measure`` -> ``attacks.attack_measurements``
+    -> :func:`team_step` -> ``attacks.attack_commands`` -> plant. The plant is
+    the model ``x+ = A x + B u_a + w`` (``dynamics="si"``, no collision
+    avoidance, as in the paper's simulations) or the unicycle behind rps's
+    barrier certificate with boundary (``"unicycle"``; the attacked command
+    goes through the certificate, so an attack never bypasses it).
+
+    A run ends when the consensus criterion has held for ``hold_s`` with every
+    scheduled attack already started, or at ``max_steps``. Finished runs are
+    dropped from the batch (every ``compact_every`` steps) so they stop
+    costing work.
+
+    Parameters
+    ----------
+    config : TeamConfig
+    x0 : array_like, shape (B, N, 2)
+        Initial true positions (m), also the initial estimates.
+    plans : AttackPlan
+        Stacked plans, batch shape ``(B,)``.
+    rngs : sequence of numpy.random.Generator
+        One per run (its seed makes the run replayable).
+    max_steps : int
+        Longest run (steps).
+    dynamics : {"si", "unicycle"}
+    record_traces : bool
+        Keep per-step traces (memory ``~ B * max_steps * N * 60`` bytes).
+    compact_every : int
+        Steps between batch compactions.
+
+    Returns
+    -------
+    SimResult
+    """
+    config = _check_config(config)
+    x0 = as_float_array("x0", x0, ndim=3, trailing=(None, 2))
+    B, N = x0.shape[0], x0.shape[1]
+    if not isinstance(plans, AttackPlan):
+        raise TypeError(f"plans: expected a stacked AttackPlan (AttackPlan.stack), got {type(plans).__name__}")
+    if plans.batch_shape != (B,) or plans.n_robots != N:
+        raise ValueError(f"plans: expected batch shape ({B},) and {N} robots like x0, got {plans.batch_shape} and {plans.n_robots}")
+    if abs(plans.dt - config.dt) > 1e-12:
+        raise ValueError(f"plans: compiled for dt = {plans.dt} s, the team runs at dt = {config.dt} s")
+    rngs = list(rngs)
+    if len(rngs) != B:
+        raise ValueError(f"rngs: expected {B} generators (one per run), got {len(rngs)}")
+    max_steps = check_int("max_steps", max_steps, low=1)
+    dynamics = check_choice("dynamics", dynamics, DYNAMICS)
+    record_traces = check_bool("record_traces", record_traces)
+    compact_every = check_int("compact_every", compact_every, low=1)
+    criterion = config.criterion
+    if criterion == "auto":
+        criterion = "pairwise" if dynamics == "si" else "centroid"
+
+    streams = Streams(rngs)
+    model = config.model
+    dt = config.dt
+    state = init_team_state(config, x0)
+    atk = init_attack_state(plans, model.m, model.p)
+    plan = plans
+    x = x0.copy()
+    plant = _Unicycle(x0, dt) if dynamics == "unicycle" else None
+    if plant is not None:
+        x = plant.si_points()
+        state = state._replace(x_post=x.copy())
+    chol_q = np.linalg.cholesky(model.Q)
+    hold = config.hold_steps
+    tol = config.consensus_tol_m
+
+    # Per-run bookkeeping, indexed by original run id.
+    last_onset = np.where(plans.attacked, plans.onset_step, -1).max(axis=-1)  # (B,) -1: no attack
+    onset = plans.onset_step  # (B, N)
+    attacked = plans.attacked.copy()
+    connected_at_start = network.is_connected(network.disk_adjacency(x, config.radius))
+    first_flag_step = np.full((B, N), -1, np.int64)
+    first_flag_type = np.zeros((B, N), np.int8)
+    wrong_type = np.zeros((B, N), bool)
+    false_alarms = np.zeros(B, np.int64)
+    observed_steps = np.zeros(B, np.int64)
+    end_step = np.full(B, max_steps, np.int64)
+    consensus = np.zeros(B, bool)
+    t_cons = np.full(B, np.nan)
+    final_pair = np.full(B, np.nan)
+    final_centroid = np.full(B, np.nan)
+    isolated = np.zeros(B, np.int64)
+    traces = None
+    if record_traces:
+        traces = {
+            "x": np.full((B, max_steps, N, 2), np.nan),
+            "x_hat": np.full((B, max_steps, N, 2), np.nan),
+            "flag": np.full((B, max_steps, N), -1, np.int8),
+            "mode": np.full((B, max_steps, N), -1, np.int8),
+            "alarm_deception": np.zeros((B, max_steps, N), bool),
+            "alarm_dos": np.zeros((B, max_steps, N), bool),
+            "stale": np.zeros((B, max_steps, N), bool),
+            "criterion_value": np.full((B, max_steps), np.nan),
+        }
+
+    ids = np.arange(B)  # original run ids of the live batch
+    held = np.zeros(B, np.int64)
+    finished_pending = np.zeros(B, bool)
+    modes = np.zeros((B, N), np.int8)
+    for k in range(max_steps):
+        y = measure(x, model, streams)
+        y_a, stale, atk = attack_measurements(plan, k, y, atk, streams)
+        u, state, rec = _step_core(config, state, y_a, stale, x, streams, None)
+        u_a, atk = attack_commands(plan, k, u, atk, stale)
+        modes = rec.mode
+
+        # Detection bookkeeping (per original run id).
+        dec_on, dos_on = plan.active(k)
+        in_window = dec_on | dos_on
+        flagged = rec.flag > 0
+        on = ids[:, None], np.arange(N)[None, :]
+        live = ~finished_pending[:, None]  # runs that ended wait for the next compaction: no bookkeeping
+        first = flagged & live & (first_flag_step[on] < 0) & attacked[ids] & (k >= onset[ids])
+        if first.any():
+            r_, c_ = np.nonzero(first)
+            first_flag_step[ids[r_], c_] = k
+            ft = rec.flag[r_, c_]
+            first_flag_type[ids[r_], c_] = ft
+            wrong_type[ids[r_], c_] = np.where(ft == sv.FLAG_DECEPTION, ~dec_on[r_, c_], ~dos_on[r_, c_])
+        alarms = rec.alarm_deception | rec.alarm_dos
+        false_alarms[ids] += (alarms & ~in_window & live).sum(axis=-1)
+        observed_steps[ids] += (~in_window & live).sum(axis=-1)
+        if traces is not None:
+            lv = ~finished_pending
+            tid = ids[lv]
+            traces["x"][tid, k] = x[lv]
+            traces["x_hat"][tid, k] = rec.x_hat[lv]
+            traces["flag"][tid, k] = rec.flag[lv]
+            traces["mode"][tid, k] = rec.mode[lv]
+            traces["alarm_deception"][tid, k] = rec.alarm_deception[lv]
+            traces["alarm_dos"][tid, k] = rec.alarm_dos[lv]
+            traces["stale"][tid, k] = stale[lv]
+
+        # Plant.
+        if plant is None:
+            x = x @ model.A.T + u_a @ model.B.T
+            if config.process_noise:
+                x = x + streams.normal("process", (N, model.n)) @ chol_q.T
+        else:
+            plant.advance(u_a)
+            x = plant.si_points()
+
+        # Consensus on the positions reached after this step. The centroid spread is a
+        # cheap lower bound of the pairwise one: only runs within tol of it pay for pairs.
+        value = consensus_error(x, "centroid")
+        if criterion == "pairwise" and traces is not None:
+            value = consensus_error(x, "pairwise")
+        elif criterion == "pairwise":
+            near = value <= tol
+            if near.any():
+                value[near] = consensus_error(x[near], "pairwise")
+        if traces is not None:
+            traces["criterion_value"][ids[~finished_pending], k] = value[~finished_pending]
+        ok = value <= tol
+        held = np.where(ok, held + 1, 0)
+        done = (held >= max(hold, 1)) & (k + 1 - held >= last_onset[ids])
+        last = k == max_steps - 1
+        newly = (done | last) & ~finished_pending
+        if newly.any():
+            r_ = np.nonzero(newly)[0]
+            rid = ids[r_]
+            end_step[rid] = k + 1
+            consensus[rid] = done[r_]
+            t_cons[rid] = np.where(done[r_], (k + 1 - held[r_]) * dt, np.nan)
+            final_pair[rid] = consensus_error(x[r_], "pairwise")
+            final_centroid[rid] = consensus_error(x[r_], "centroid")
+            fol = modes[r_] == sv.P2_FOLLOWER
+            if fol.any():
+                adj = network.disk_adjacency(x[r_], config.radius)
+                reach = network.reachable_from(~fol, adj)
+                isolated[rid] = (fol & ~reach).sum(axis=-1)
+            finished_pending |= newly
+        if last:
+            break
+        if finished_pending.any() and (finished_pending.all() or (k + 1) % compact_every == 0):
+            keep = np.nonzero(~finished_pending)[0]
+            if keep.size == 0:
+                break
+            ids = ids[keep]
+            state = _take(state, keep)
+            atk = _take(atk, keep)
+            plan = plan.take(keep)
+            streams = streams.take(keep)
+            x = x[keep]
+            held = held[keep]
+            finished_pending = finished_pending[keep]
+            if plant is not None:
+                plant.take(keep)
+
+    delay = np.where(first_flag_step >= 0, (first_flag_step - onset) * dt, np.nan)
+    detected = first_flag_step >= 0
+    observed_min = observed_steps * dt / 60.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fa_rate = np.where(observed_min > 0, false_alarms / np.where(observed_min > 0, observed_min, 1.0), np.nan)
+    return SimResult(
+        criterion=criterion,
+        tol_m=tol,
+        hold_s=config.hold_s,
+        dt=dt,
+        consensus=consensus,
+        time_to_consensus_s=t_cons,
+        max_pairwise_final_m=final_pair,
+        max_centroid_final_m=final_centroid,
+        end_step=end_step,
+        duration_s=end_step * dt,
+        attacked=attacked,
+        n_attacked=attacked.sum(axis=-1),
+        detection_delay_s=delay,
+        detected=detected,
+        first_flag_type=first_flag_type,
+        wrong_type=wrong_type & detected,
+        n_detected=detected.sum(axis=-1),
+        false_alarms=false_alarms,
+        observed_robot_min=observed_min,
+        false_alarms_per_robot_min=fa_rate,
+        isolated_followers=isolated,
+        connected_at_start=connected_at_start,
+        traces=traces,
+    )

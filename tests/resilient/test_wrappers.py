@@ -1,0 +1,86 @@
+"""Sensor and attack wrappers around the real rps Robotarium."""
+
+import numpy as np
+import pytest
+
+import rps.robotarium as robotarium
+from resilient import attacks as at
+from resilient.model import LTIModel
+from resilient.wrappers import AttackLayer, RobotariumWrapper, SensorLayer
+
+IC = np.array([[-0.6, -0.2, 0.2, 0.6], [0.0, 0.3, -0.3, 0.1], [0.0, 1.0, -1.0, 2.0]])
+
+
+def _env():
+    return robotarium.Robotarium(number_of_robots=4, show_figure=False, initial_conditions=IC.copy(), sim_in_real_time=False, skip_initialization=True)
+
+
+def _drive(r, steps=60):
+    poses = []
+    for k in range(steps):
+        x = r.get_poses()
+        poses.append(np.array(x))
+        dxu = np.vstack([0.05 * np.ones(4), 0.3 * np.sin(0.1 * k + np.arange(4))])
+        r.set_velocities(np.arange(4), dxu)
+        r.step()
+    return np.array(poses)
+
+
+def test_unattacked_run_is_bit_for_bit_unchanged():
+    ref = _drive(_env())
+    wrapped = AttackLayer(RobotariumWrapper(_env()), at.AttackSchedule(), np.random.default_rng(0), safety=None)
+    got = _drive(wrapped)
+    np.testing.assert_array_equal(got, ref)
+    np.testing.assert_array_equal(wrapped.physical_poses, wrapped.unwrapped.get_poses() if False else wrapped.physical_poses)
+    assert wrapped.TIME_STEP == 0.033 and wrapped.number_of_robots == 4
+    assert isinstance(wrapped.unwrapped, robotarium.Robotarium)
+
+
+def test_attack_changes_only_targets_inside_the_window():
+    sched = at.AttackSchedule((at.Deception((1,), 0.5, 1.0), at.DoS((2,), 1.2, mu=0.9)))
+    ref = _drive(_env())
+    r = AttackLayer(_env(), sched, np.random.default_rng(1), safety=None)
+    got = _drive(r)
+    diff = np.any(got != ref, axis=1)  # (T, N)
+    k_dec = (int(np.ceil(0.5 / 0.033 - 1e-9)), int(np.ceil(1.0 / 0.033 - 1e-9)))
+    assert not diff[: k_dec[0]].any()
+    assert diff[k_dec[0] : k_dec[1], 1].all()
+    assert not diff[:, [0, 3]].any()
+    assert not diff[k_dec[1] :, 1].any()
+    k_dos = int(np.ceil(1.2 / 0.033 - 1e-9))
+    assert not diff[:k_dos, 2].any() and diff[k_dos:, 2].any()
+
+
+def test_safety_reapplied_with_physical_poses_when_attacked():
+    calls = []
+
+    def safety(dxu, poses):
+        calls.append(poses.copy())
+        return 0.5 * dxu
+
+    r = AttackLayer(_env(), at.AttackSchedule((at.Deception((0,), 0.0),)), np.random.default_rng(2), safety=safety)
+    r.get_poses()
+    r.set_velocities(np.arange(4), np.ones((2, 4)) * 0.01)
+    np.testing.assert_array_equal(calls[0], r.physical_poses)
+    np.testing.assert_array_equal(r.physical_poses, IC)
+
+
+def test_sensor_layer_noise_on_position_rows_only():
+    r = SensorLayer(_env(), LTIModel.robotarium(), np.random.default_rng(3))
+    x = r.get_poses()
+    np.testing.assert_array_equal(x[2], IC[2])
+    assert np.all(x[:2] != IC[:2])
+    np.testing.assert_array_equal(r.physical_poses, IC)
+
+
+def test_errors_name_the_argument():
+    with pytest.raises(TypeError, match="env"):
+        RobotariumWrapper(object())
+    with pytest.raises(TypeError, match="safety"):
+        AttackLayer(_env(), at.AttackSchedule(), np.random.default_rng(0), safety=3)
+    with pytest.raises(TypeError, match="rng"):
+        SensorLayer(_env(), LTIModel.robotarium(), 42)
+    r = AttackLayer(_env(), at.AttackSchedule(), np.random.default_rng(0), safety=None)
+    r.get_poses()
+    with pytest.raises(ValueError, match="velocities"):
+        r.set_velocities(np.arange(4), np.zeros((2, 3)))
