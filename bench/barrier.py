@@ -15,8 +15,8 @@ step's state and nominal command is then replayed, in order, through
 Both see the same inputs in the same run. Reported per certificate and N:
 per-call median/min/max (ms), the ratio reference/ours of the medians, and
 each one's largest error (m/s, on the SI velocities) against the exact
-solution (quadprog, every row kept), plus the share of calls in which the
-certificate changed the nominal command by more than 1e-6 m/s.
+solution (quadprog, every row kept), plus the share of calls in which at
+least one pair row is active at the exact solution.
 
 ``--dryrun`` instead times a 24-robot, 60 s headless dry run on our
 ``rps.robotarium`` with the unicycle certificate with boundary and reports the
@@ -164,12 +164,20 @@ def exact_solution(u_hat, A, b):
 
 # ------------------------------------------------------------ configurations
 def initial_poses(rng, n, spacing=0.3, margin=0.2):
-    """Poses (3, N) spread in the arena, SI points at least ``spacing`` apart."""
+    """Poses (3, N) spread in the arena, points at least ``min(spacing, 0.75 sqrt(area / N))`` apart."""
+    lo = np.array([ARENA[0] + margin, ARENA[2] + margin])
+    hi = np.array([ARENA[1] - margin, ARENA[3] - margin])
+    # Random sequential packing fills about half the area: shrink the spacing for large teams.
+    spacing = min(spacing, 0.75 * math.sqrt(float(np.prod(hi - lo)) / n))
     pts = []
-    while len(pts) < n:
-        q = rng.uniform([ARENA[0] + margin, ARENA[2] + margin], [ARENA[1] - margin, ARENA[3] - margin])
+    for _ in range(200000):
+        if len(pts) == n:
+            break
+        q = rng.uniform(lo, hi)
         if all(np.hypot(*(q - o)) >= spacing for o in pts):
             pts.append(q)
+    else:
+        raise RuntimeError(f"could not place {n} robots {spacing:.2f} m apart")
     p = np.array(pts).T
     theta = rng.uniform(-np.pi, np.pi, n)
     return np.vstack([p, theta])
@@ -209,19 +217,21 @@ def _bench_certificate(name, ours, reference, inputs, rows_of, to_si):
     t_ours = time_per_call(ours, inputs, collect=out_ours)
     t_ref = time_per_call(reference, inputs, collect=out_ref)
     err_ours = err_ref = 0.0
-    changed = 0
+    pair_active = 0
     for (nominal, state), a, r in zip(inputs, out_ours, out_ref):
         u_hat = to_si(nominal, state)
         A, b = rows_of(state)
         exact = exact_solution(u_hat, A, b)
         err_ours = max(err_ours, float(np.max(np.abs(to_si(a, state) - exact))))
         err_ref = max(err_ref, float(np.max(np.abs(to_si(r, state) - exact))))
-        changed += int(np.max(np.abs(exact - u_hat)) > 1e-6)
+        n = u_hat.shape[1]
+        slack = A[: n * (n - 1) // 2] @ np.reshape(exact, 2 * n, order="F") - b[: n * (n - 1) // 2]
+        pair_active += int(np.any(slack > -1e-9))
     return {
         "certificate": name,
         "N": inputs[0][0].shape[1],
         "calls": len(inputs),
-        "active_share": changed / len(inputs),
+        "pair_active_share": pair_active / len(inputs),
         "ours_ms": t_ours.median_ms,
         "ours_min_ms": t_ours.min_ms,
         "ours_max_ms": t_ours.max_ms,
@@ -241,6 +251,7 @@ def run_benchmark(ns=NS, steps=200, seed=0):
     r_uni = UNI["safety_radius"] + 2 * d
     rows = []
     for n in ns:
+        print(f"N = {n} ...", file=sys.stderr, flush=True)
         uni_inputs, si_inputs = record_run(n, steps, rng)
         # Fresh certificates: the recording run must not warm-start the timed one.
         ours_si = create_si_barrier_certificate(**SI)
@@ -266,7 +277,7 @@ def run_benchmark(ns=NS, steps=200, seed=0):
 COLUMNS = [
     Column("certificate", "certificate"),
     Column("N", "N", "d"),
-    Column("active_share", "active", ".0%"),
+    Column("pair_active_share", "pair rows active", ".0%"),
     Column("ours_ms", "ours ms", ".3f"),
     Column("ours_min_ms", "min", ".3f"),
     Column("ours_max_ms", "max", ".3f"),

@@ -41,6 +41,7 @@ STARTUP_STUCK_STEPS = 150
 #: Start-up steps after which the robots not yet in place are put there directly (with a warning).
 STARTUP_MAX_STEPS = 3000
 _STUCK_PROGRESS = 0.005  # m: getting this much closer to the goal resets the stuck counter
+_STUCK_TURN_WEIGHT = 0.05  # m/rad: turning 0.1 rad towards the goal heading counts as 5 mm of progress
 _WAYPOINT_MARGIN = 0.25  # m: random waypoints keep this far from the walls
 _RELEASE_INTERVAL = 5  # steps between the departures of two robots from the chargers
 _WAYPOINT_RADII = (0.2, 0.5)  # m: distance of a random waypoint from the stuck robot
@@ -213,8 +214,9 @@ class Robotarium(ARobotarium):
     def _drive_to(self, goals: np.ndarray) -> None:
         """Drive from the chargers to ``goals`` (hybrid pose controller behind the unicycle barrier certificate).
 
-        Not validated. A robot that has not got 5 mm closer to its goal for
-        STARTUP_STUCK_STEPS steps drives to a random waypoint first; after
+        Not validated. A robot that has not got 5 mm closer to its goal (or
+        turned 0.1 rad closer to its heading) for STARTUP_STUCK_STEPS steps
+        drives to a random waypoint 0.2-0.5 m away first; after
         STARTUP_MAX_STEPS the robots still away are placed directly (warning).
         """
         from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
@@ -254,8 +256,11 @@ class Robotarium(ARobotarium):
                 detour &= ~reached
                 best[reached] = np.inf
                 dist = np.hypot(*(targets[:2] - self._poses[:2]))
-            improved = dist < best - _STUCK_PROGRESS
-            best = np.where(improved, dist, best)
+            # Progress counts turning too: a robot turning in place at its goal is not stuck.
+            heading = np.abs(np.arctan2(np.sin(targets[2] - self._poses[2]), np.cos(targets[2] - self._poses[2])))
+            progress = dist + _STUCK_TURN_WEIGHT * heading
+            improved = progress < best - _STUCK_PROGRESS
+            best = np.where(improved, progress, best)
             stuck = np.where(improved | mask | (release > steps), 0, stuck + 1)
             trapped = stuck >= STARTUP_STUCK_STEPS
             if trapped.any():

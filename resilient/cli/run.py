@@ -33,7 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Execute ``resilient run``; exit 0 when the script ran and rps found no errors, 1 otherwise."""
+    """Execute ``resilient run``; exit 0 when the script ran and rps found no errors, 1 otherwise, 2 for bad usage."""
     from resilient import runner
 
     if not args.script.is_file():
@@ -53,7 +53,9 @@ def run(args: argparse.Namespace) -> int:
     summary = runner.summarize(result, figures=opts.figures)
     path = runner.write_summary(summary, result.out_dir)
     print(_one_line(summary, path))
-    ok = result.returncode == 0 and summary.get("verdict") in ("ok", "warnings")
+    # Exit 0 when the script ran through and rps found no collision or boundary error
+    # (a script without a Robotarium has no verdict: only its exit status counts).
+    ok = result.returncode == 0 and summary.get("verdict") != "errors"
     return 0 if ok else 1
 
 

@@ -87,6 +87,19 @@ def _seconds(text: str) -> float:
     return value
 
 
+def _window(text: str) -> tuple[float, float]:
+    parts = _split(text) if "," in text else [text]
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"expected LOW,HIGH in seconds, got {text!r}")
+    try:
+        low, high = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LOW,HIGH in seconds, got {text!r}") from None
+    if not (0.0 <= low <= high < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected 0 <= LOW <= HIGH (s), got {text!r}")
+    return low, high
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``sweep`` and ``replay`` subcommands to ``subparsers``."""
     p = subparsers.add_parser(
@@ -124,6 +137,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="runs per task (default: by N, to bound memory); never changes results")
     p.add_argument("--max-duration", type=_seconds, default=None, metavar="S",
                    help="longest simulated time of a run, s (default 30)")
+    p.add_argument("--attack-start", type=_window, default=None, metavar="LOW,HIGH",
+                   help="range of the attack onsets, s; each compromised robot draws its own (default 2,6)")
     p.add_argument("--connected", action="store_true",
                    help="redraw initial positions until the 0.8 m disk graph is connected "
                         "(default: the paper's condition, every robot within 0.8 m of another)")
@@ -160,6 +175,8 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     )
     if args.max_duration is not None:
         kwargs["max_duration_s"] = args.max_duration
+    if args.attack_start is not None:
+        kwargs["attack_start_s"] = args.attack_start
     try:
         config = sweep.SweepConfig(**kwargs)
     except (TypeError, ValueError) as exc:

@@ -456,6 +456,16 @@ def _kkt_solve(A: np.ndarray, b: np.ndarray, u_hat: np.ndarray, S: list):
     return u_hat - 0.5 * (AS.T @ lam), lam
 
 
+def _tri(L: np.ndarray, v: np.ndarray, trans: int = 0) -> np.ndarray:
+    """Solve ``L x = v`` (``trans=0``) or ``L' x = v`` (``trans=1``), ``L`` lower triangular."""
+    from scipy.linalg.lapack import dtrtrs  # LAPACK directly: a few microseconds per call
+
+    x, info = dtrtrs(L, v, lower=1, trans=trans)
+    if info != 0:
+        raise np.linalg.LinAlgError("singular triangular factor")
+    return x
+
+
 def dual_active_set(
     A: np.ndarray,
     b: np.ndarray,
@@ -465,6 +475,13 @@ def dual_active_set(
     max_iter: Optional[int] = None,
 ):
     """Projection of ``u_hat`` on ``{u : A u <= b}`` (Goldfarb-Idnani, Hessian ``2 I``).
+
+    The method keeps a set ``S`` of active rows with multipliers
+    ``lam >= 0`` and ``u = u_hat - A_S' lam / 2`` optimal for the rows of
+    ``S`` alone; it adds the most violated row (after dividing by the row
+    norm), moving ``u`` in the null space of ``A_S`` and dropping rows whose
+    multiplier reaches zero first. The Cholesky factor of ``A_S A_S'`` is
+    updated by one row per addition, so an addition costs ``O(|S|^2 + m k)``.
 
     Parameters
     ----------
@@ -493,34 +510,42 @@ def dual_active_set(
     zero_rows = norms <= 0.0
     if np.any(zero_rows & (b < 0.0)):
         return None  # 0 <= b < 0: two points coincide inside the safety radius
-    safe_norms = np.where(zero_rows, 1.0, norms)
+    inv_norms = np.where(zero_rows, 0.0, 1.0 / np.where(zero_rows, 1.0, norms))
     tol = PRIMAL_TOL * (1.0 + np.abs(b))
 
     # Warm start: an active set whose equality optimum has lam >= 0 is a valid
     # Goldfarb-Idnani starting point (the optimum of the QP over those rows).
     S = list(dict.fromkeys(start))
     lam = np.zeros(0)
-    u = u_hat.copy()
+    L = np.zeros((0, 0))
     while S:
-        res = _kkt_solve(A, b, u_hat, S)
-        if res is None:
+        AS = A[S]
+        try:
+            L = np.linalg.cholesky(AS @ AS.T)
+        except np.linalg.LinAlgError:
             S = []
             break
-        u, lam = res
+        if np.diag(L).min() < 1e-7 * max(1.0, np.diag(L).max()):
+            S = []  # nearly dependent rows: start cold
+            break
+        lam = _tri(L, _tri(L, 2.0 * (AS @ u_hat - b[S])), trans=1)
         if lam.min() >= 0.0:
             break
         del S[int(np.argmin(lam))]
-    if not S:
-        u, lam = u_hat.copy(), np.zeros(0)
+    if S:
+        u = u_hat - 0.5 * (A[S].T @ lam)
+    else:
+        u, lam, L = u_hat.copy(), np.zeros(0), np.zeros((0, 0))
 
     s = A @ u - b
     it = 0
     while True:
-        viol = np.where(zero_rows, -np.inf, (s - tol) / safe_norms)
+        viol = (s - tol) * inv_norms
         p = int(np.argmax(viol))
         if viol[p] <= 0.0:
             break
         a = A[p]
+        aa = float(a @ a)
         lam_p = 0.0
         while True:
             it += 1
@@ -528,18 +553,17 @@ def dual_active_set(
                 return None
             if S:
                 AS = A[S]
-                G = AS @ AS.T
                 w = AS @ a
-                try:
-                    delta = -np.linalg.solve(G, w)
-                except np.linalg.LinAlgError:
-                    return None
+                l = _tri(L, w)
+                r2 = aa - float(l @ l)
+                delta = -_tri(L, l, trans=1)
                 z = -0.5 * (a + AS.T @ delta)
             else:
-                delta = np.zeros(0)
+                w = l = delta = np.zeros(0)
+                r2 = aa
                 z = -0.5 * a
-            curv = -(a @ z)  # = |P a|^2 / 2 with P the projector on null(A_S)
-            t1 = s[p] / curv if curv > 1e-14 * (a @ a) else np.inf
+            # a' z = -r2 / 2, r2 = |a|^2 - w' G^-1 w the part of a outside span(A_S).
+            t1 = 2.0 * s[p] / r2 if r2 > 1e-12 * aa else np.inf
             neg = np.flatnonzero(delta < 0.0)
             if len(neg):
                 ratios = lam[neg] / -delta[neg]
@@ -555,11 +579,22 @@ def dual_active_set(
             lam = lam + t * delta
             lam_p += t
             if t1 <= t2:
+                k = len(S)
+                L_new = np.zeros((k + 1, k + 1))
+                L_new[:k, :k] = L
+                L_new[k, :k] = l
+                L_new[k, k] = math.sqrt(r2)
+                L = L_new
                 S.append(p)
                 lam = np.append(lam, lam_p)
                 break
             del S[block]
             lam = np.delete(lam, block)
+            if S:
+                AS = A[S]
+                L = np.linalg.cholesky(AS @ AS.T)
+            else:
+                L = np.zeros((0, 0))
 
     # Independent final re-solve on the active set, then the KKT check.
     res = _kkt_solve(A, b, u_hat, S)

@@ -319,10 +319,11 @@ def create_pose_controller_hybrid(
 
     A robot drives (norm-clamped proportional SI law through
     :func:`~rps.utilities.transformations.create_si_to_uni_dynamics`) until it
-    is within ``position_error - position_epsilon`` of its goal, then turns
-    in place at ``omega = clip(angular_velocity_limit * e / (pi/2))`` until its
+    is within ``position_error - position_epsilon`` of its goal, then turns in
+    place at ``omega = clip(angular_velocity_limit * e / (pi/2))`` until its
     heading error ``e`` is within ``rotation_error``; it drives again if it
-    drifts beyond ``position_error``. The approach state is kept between calls.
+    drifts beyond ``position_error`` (hysteresis). The approach state is kept
+    between calls.
 
     Parameters
     ----------

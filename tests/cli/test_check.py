@@ -32,7 +32,7 @@ GOOD = HEADER + textwrap.dedent(
     """\
     from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
     N = 4
-    r = robotarium.Robotarium(number_of_robots=N, show_figure=False, sim_in_real_time=False,
+    r = robotarium.Robotarium(number_of_robots=N, show_figure=False, sim_in_real_time=False, skip_initialization=True,
                               initial_conditions=np.array([[-0.6, -0.2, 0.2, 0.6], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]))
     safe = create_uni_barrier_certificate_with_boundary()
     for k in range(60):
@@ -75,7 +75,8 @@ def test_static_findings_each_kind_with_line(tmp_path: Path) -> None:
         """,
     )
     found = static_findings(script)
-    errors = _codes(found)
+    main_file = [f for f in found if f.file == str(script)]
+    errors = _codes(main_file)
     assert errors["import-not-on-testbed"] == [2]
     assert errors["v1-name"] == [4, 15, 16]
     assert errors["rps-module-not-on-testbed"] == [6]
@@ -84,12 +85,12 @@ def test_static_findings_each_kind_with_line(tmp_path: Path) -> None:
     assert errors["robot-count"] == [14]
     assert errors["missing-debug"] == [14]
     assert errors["reads-stdin"] == [17]
-    warnings = _codes(found, "warning")
+    warnings = _codes(main_file, "warning")
     assert warnings["import-not-on-testbed"] == [11]  # guarded; torchvision is on the testbed
     # The companion module travels with the script and is checked too.
     comp = [f for f in found if f.file.endswith("companion.py")]
     assert [(f.code, f.line) for f in comp] == [("import-not-on-testbed", 1)]
-    assert _codes(found, "info")["companion-module"] == [7]
+    assert _codes(main_file, "info")["companion-module"] == [7]
 
 
 @pytest.mark.parametrize(
@@ -120,38 +121,38 @@ def test_good_script_is_ready_after_a_dry_run(tmp_path: Path) -> None:
 
 
 def _loop(body: str, n: int = 2, steps: int = 40, ic: str = "[[-0.5, 0.5], [0.0, 0.0], [0.0, 3.1416]]") -> str:
-    return HEADER + textwrap.dedent(
-        f"""\
-        import time
-        r = robotarium.Robotarium(number_of_robots={n}, show_figure=False, sim_in_real_time=False, initial_conditions=np.array({ic}))
-        for k in range({steps}):
-            x = r.get_poses()
-        {textwrap.indent(textwrap.dedent(body), "    ")}
-            r.step()
-        r.debug()
-        """
-    )
+    lines = [
+        "import time",
+        f"r = robotarium.Robotarium(number_of_robots={n}, show_figure=False, sim_in_real_time=False, skip_initialization=True, initial_conditions=np.array({ic}))",
+        f"for k in range({steps}):",
+        "    x = r.get_poses()",
+        *("    " + line for line in body.splitlines()),
+        "    r.step()",
+        "r.debug()",
+    ]
+    return HEADER + "\n".join(lines) + "\n"
 
 
 DYNAMIC_CASES = {
     # two robots facing each other at 1 m, driven head-on without a certificate
-    "collision": (_loop("r.set_velocities(np.arange(2), np.array([[0.2, 0.2], [0.0, 0.0]]))", steps=150), "error", 7),
+    "collision": (_loop("r.set_velocities(np.arange(2), np.array([[0.2, 0.2], [0.0, 0.0]]))", steps=150), "error", "r.step()"),
     # one robot driven out of the arena
-    "boundary": (_loop("r.set_velocities(np.arange(1), np.array([[0.2], [0.0]]))", n=1, steps=200, ic="[[1.3], [0.0], [0.0]]"), "error", 7),
+    "boundary": (_loop("r.set_velocities(np.arange(1), np.array([[0.2], [0.0]]))", n=1, steps=200, ic="[[1.3], [0.0], [0.0]]"), "error", "r.step()"),
     # wheel speeds over the limit
-    "actuator-limit": (_loop("r.set_velocities(np.arange(2), np.array([[0.5, 0.0], [0.0, 0.0]]))", steps=5), "warning", 7),
+    "actuator-limit": (_loop("r.set_velocities(np.arange(2), np.array([[0.5, 0.0], [0.0, 0.0]]))", steps=5), "warning", "r.step()"),
     # a loop that never ends: stopped at the (shortened) simulated-time limit
-    "duration": (_loop("r.set_velocities(np.arange(2), np.zeros((2, 2)))", steps=10**9), "error", 7),
+    "duration": (_loop("r.set_velocities(np.arange(2), np.zeros((2, 2)))", steps=10**9), "error", "r.step()"),
     # the script raises
-    "script-error": (_loop("if k == 3:\n    raise RuntimeError('boom')"), "error", 6),
+    "script-error": (_loop("if k == 3:\n    raise RuntimeError('boom')"), "error", "raise RuntimeError"),
     # one slow step, past half the 0.5 s stop limit
-    "step-compute": (_loop("if k == 2:\n    time.sleep(0.3)", steps=5), "warning", 7),
+    "step-compute": (_loop("if k == 2:\n    time.sleep(0.3)", steps=5), "warning", "r.step()"),
 }
 
 
 @pytest.mark.parametrize("code", sorted(DYNAMIC_CASES))
 def test_dynamic_findings(tmp_path: Path, code: str) -> None:
-    text, severity, line = DYNAMIC_CASES[code]
+    text, severity, where = DYNAMIC_CASES[code]
+    line = next(i for i, l in enumerate(text.splitlines(), 1) if where in l)  # where the finding must point
     report = check_script(_write(tmp_path, text), timeout_s=120, max_duration_s=3.0)
     hits = [f for f in report.findings if f.code == code]
     assert hits, report.format_text()

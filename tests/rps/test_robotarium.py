@@ -306,13 +306,13 @@ def test_startup_reaches_initial_conditions(n):
     from rps.utilities.misc import create_at_pose, generate_initial_poses
 
     np.random.seed(10 + n)
-    if n <= 8:
+    if n <= 20:
         r = robotarium.Robotarium(number_of_robots=n)  # random poses
         ic = r.initial_conditions
     else:
-        # Near the chargers (fast): rows pulled 8 % towards the centre (up to 0.12 m), turned by up to 1 rad.
+        # Near the chargers (fast): rows pulled 4 % towards the centre (up to 0.06 m), turned by up to 1 rad.
         ch = generate_initial_poses(n, width=robotarium._CHARGER_WIDTH, height=robotarium._CHARGER_HEIGHT)
-        ic = np.vstack((0.92 * ch[0], ch[1], ch[2] + np.random.uniform(-1, 1, n)))
+        ic = np.vstack((0.96 * ch[0], ch[1], ch[2] + np.random.uniform(-1, 1, n)))
         r = robotarium.Robotarium(number_of_robots=n, initial_conditions=ic)
     rep = r.validation_report()
     assert rep["startup"]["robots_placed_directly"] == []

@@ -56,6 +56,7 @@ def test_every_option_is_parsed():
         (["--batch-size", "0"], "--batch-size", "0"),
         (["--max-duration", "-1"], "--max-duration", "-1"),
         (["--max-duration", "inf"], "--max-duration", "inf"),
+        (["--attack-start", "3,1"], "--attack-start", "3,1"),
         (["--workers", "2", "--dask", "local"], "--dask", "not allowed"),
     ],
 )

@@ -1,0 +1,158 @@
+"""Dry-run wall time of the five experiment scripts, ours against the testbed-style certificate.
+
+Each experiment of ``experiments/`` is dry-run the way ``resilient run`` does
+it (a subprocess, headless, no real-time pacing, no figures), so the wall
+time counts everything a user waits for: interpreter start, imports, rps's
+start-up drive to the initial poses, the experiment's steps and the log.
+Reported per experiment: steps, simulated time, wall time (median over
+``--repeat`` runs, with min/max), the wall time of rps's validated steps
+alone, the real-time factor ``sim_time / wall_time`` and the script's median
+per-step compute time.
+
+Where it applies (every experiment uses the unicycle certificate with
+boundary), the same script is also run with that certificate replaced by the
+official-style reference of ``bench/barrier.py`` (``testbed_uni_with_boundary``:
+Python loops filling dense A, b and ``cvxopt.solvers.qp``, as the testbed's
+own simulator does), in the same session, so the two columns compare like
+with like.
+
+Target (issue 6): an 8-robot, 60 s experiment dry-runs in <= 2 s wall on
+this machine.
+
+Run: ``python bench/dryrun.py [--quick] [--repeat N] [--no-reference] [--json PATH]``;
+``--json`` writes ``{"experiments": [{"script", "variant", "sim_time_s",
+"wall_time_s", "realtime_factor", ...}], "meta": {...}}``.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+import tempfile
+import textwrap
+from pathlib import Path
+
+from _timing import Column, benchmark_parser, environment, print_table
+
+from resilient import runner
+from resilient.config import atomic_write_text
+
+ROOT = Path(__file__).resolve().parents[1]
+EXPERIMENTS = ("no_attack", "undefended", "deception", "dos", "hybrid")
+TARGET_WALL_S = 2.0
+
+_REFERENCE_DRIVER = '''\
+"""Run {script} with the unicycle certificate with boundary replaced by the testbed-style reference."""
+import runpy
+import sys
+
+sys.path.insert(0, {bench!r})
+sys.path.insert(0, {experiments!r})
+import rps.utilities.barrier_certificates as bc
+from barrier import testbed_uni_with_boundary
+
+
+def create_uni_barrier_certificate_with_boundary(
+    safety_radius=0.12, barrier_gain=150.0, projection_distance=0.03, velocity_magnitude_limit=0.2, boundary_points=None
+):
+    def certificate(dxu, x, obstacles=None):
+        return testbed_uni_with_boundary(dxu, x, safety_radius, barrier_gain, projection_distance, velocity_magnitude_limit)
+
+    return certificate
+
+
+bc.create_uni_barrier_certificate_with_boundary = create_uni_barrier_certificate_with_boundary
+sys.argv = [{script!r}]
+runpy.run_path({script!r}, run_name="__main__")
+'''
+
+
+def _one(script: Path, out: Path, duration_s: float) -> dict:
+    opts = runner.RunOptions(echo=False, figures=False, timeout_s=1800.0, env=(("RESILIENT_DURATION_S", repr(duration_s)),))
+    return runner.summarize(runner.run_script(script, out, opts))
+
+
+def _row(name: str, variant: str, runs: list[dict]) -> dict:
+    walls = [r["wall_time_s"] for r in runs]
+    last = runs[-1]
+    wall = statistics.median(walls)
+    sim = last.get("sim_time_s") or 0.0
+    comp = last.get("step_compute_s") or {}
+    return {
+        "script": f"experiments/{name}.py",
+        "variant": variant,
+        "steps": last.get("steps"),
+        "sim_time_s": sim,
+        "wall_time_s": round(wall, 3),
+        "wall_min_s": round(min(walls), 3),
+        "wall_max_s": round(max(walls), 3),
+        "rps_wall_time_s": None if last.get("rps_wall_time_s") is None else round(last["rps_wall_time_s"], 3),
+        "realtime_factor": round(sim / wall, 2) if wall > 0 else None,
+        "step_compute_median_ms": None if comp.get("median") is None else round(1e3 * comp["median"], 3),
+        "verdict": last.get("verdict"),
+        "consensus": last.get("consensus"),
+        "repeats": len(runs),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = benchmark_parser(__doc__.split("\n\n")[0])
+    parser.add_argument("--repeat", type=int, default=1, help="runs per experiment and variant (median reported)")
+    parser.add_argument("--duration", type=float, default=60.0, help="experiment length (s), via RESILIENT_DURATION_S")
+    parser.add_argument("--no-reference", action="store_true", help="skip the testbed-style certificate runs")
+    parser.add_argument("--only", action="append", choices=EXPERIMENTS, help="run only these experiments (repeatable)")
+    args = parser.parse_args(argv)
+    duration = 10.0 if args.quick else args.duration
+    names = tuple(args.only or EXPERIMENTS)
+    variants = ["ours"] + ([] if args.no_reference or args.quick else ["reference"])
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="bench-dryrun-") as tmp:
+        tmp_path = Path(tmp)
+        for name in names:
+            script = ROOT / "experiments" / f"{name}.py"
+            for variant in variants:
+                target = script
+                if variant == "reference":
+                    target = tmp_path / f"reference_{name}.py"
+                    target.write_text(
+                        _REFERENCE_DRIVER.format(script=str(script), bench=str(ROOT / "bench"), experiments=str(script.parent))
+                    )
+                runs = [_one(target, tmp_path / f"{name}-{variant}-{i}", duration) for i in range(max(1, args.repeat))]
+                rows.append(_row(name, variant, runs))
+                print(f"  {name:<11s} {variant:<9s} wall {rows[-1]['wall_time_s']:.2f} s", file=sys.stderr)
+    print_table(
+        rows,
+        [
+            Column("script", "script"),
+            Column("variant", "certificate"),
+            Column("steps", "steps", "d"),
+            Column("sim_time_s", "sim s", ".1f"),
+            Column("wall_time_s", "wall s", ".2f"),
+            Column("wall_min_s", "min", ".2f"),
+            Column("wall_max_s", "max", ".2f"),
+            Column("rps_wall_time_s", "steps wall s", ".2f"),
+            Column("realtime_factor", "x real time", ".1f"),
+            Column("step_compute_median_ms", "step ms", ".2f"),
+            Column("verdict", "verdict"),
+            Column("consensus", "consensus"),
+        ],
+        title=f"Dry runs of the experiments ({duration:.0f} s each, headless, no pacing; wall includes start-up)",
+    )
+    ours = [r for r in rows if r["variant"] == "ours"]
+    if duration == 60.0 and ours:
+        worst = max(r["wall_time_s"] for r in ours)
+        verdict = "met" if worst <= TARGET_WALL_S else "NOT met"
+        print(f"\ntarget: 8 robots, 60 s dry run <= {TARGET_WALL_S} s wall: {verdict} (slowest experiment {worst:.2f} s)")
+    for r in ours:
+        ref = next((x for x in rows if x["script"] == r["script"] and x["variant"] == "reference"), None)
+        if ref:
+            print(f"{r['script']}: reference/ours wall = {ref['wall_time_s'] / r['wall_time_s']:.2f}")
+    if args.json:
+        payload = {"experiments": rows, "meta": {**environment(), "duration_s": duration, "repeat": args.repeat}}
+        atomic_write_text(args.json, json.dumps(payload, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

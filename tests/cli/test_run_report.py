@@ -1,0 +1,145 @@
+"""`resilient run` and `resilient report`: the runner's contract and the summary/figures from a log."""
+
+from __future__ import annotations
+
+import json
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from resilient import logs, report, runner
+from resilient.cli.main import main
+
+from _cli_helpers import make_log
+
+
+def _script(folder: Path, body: str, name: str = "plain.py") -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    path.write_text(textwrap.dedent(body))
+    return path
+
+
+def test_runs_like_python_script_with_out_dir_as_cwd(tmp_path: Path) -> None:
+    src = tmp_path / "src"
+    _script(src, "VALUE = 41\n", "companion.py")
+    script = _script(
+        src,
+        """\
+        import os, sys
+        import companion
+        assert __name__ == "__main__"
+        print("argv0", os.path.basename(sys.argv[0]), "path0", sys.path[0])
+        print("seed", os.environ.get("RESILIENT_SEED"), "headless", os.environ.get("RPS_HEADLESS"), "realtime", os.environ.get("RPS_REALTIME"))
+        open("written.txt", "w").write(str(companion.VALUE + 1))
+        """,
+    )
+    out = tmp_path / "out"
+    result = runner.run_script(script, out, runner.RunOptions(seed=5, echo=False))
+    assert result.returncode == 0 and not result.timed_out
+    assert (out / "written.txt").read_text() == "42"
+    text = (out / runner.STDOUT_FILE).read_text()
+    assert f"argv0 plain.py path0 {src}" in text
+    assert "seed 5 headless 1 realtime 0" in text
+    s = runner.summarize(result)
+    assert s["verdict"] is None and s["log"] is None and s["returncode"] == 0 and s["wall_time_s"] > 0
+
+
+def test_exception_and_exit_status_are_reported(tmp_path: Path) -> None:
+    script = _script(tmp_path, "x = 1\nraise ValueError('bad value')\n")
+    s = runner.summarize(runner.run_script(script, tmp_path / "o1", runner.RunOptions(echo=False)))
+    assert s["returncode"] == 1 and s["exception"] == "ValueError: bad value" and s["exception_line"] == 2
+    script = _script(tmp_path, "import sys\nsys.exit(7)\n", "exit.py")
+    assert runner.run_script(script, tmp_path / "o2", runner.RunOptions(echo=False)).returncode == 7
+
+
+def test_wall_clock_timeout_kills_the_script(tmp_path: Path) -> None:
+    script = _script(tmp_path, "import time\ntime.sleep(60)\n")
+    result = runner.run_script(script, tmp_path / "o", runner.RunOptions(echo=False, timeout_s=1.5))
+    assert result.timed_out and result.returncode != 0 and result.wall_time_s < 30
+
+
+def test_default_out_dir_is_fresh(tmp_path: Path) -> None:
+    a = runner.default_out_dir("experiments/deception.py", tmp_path)
+    a.mkdir()
+    b = runner.default_out_dir("experiments/deception.py", tmp_path)
+    assert a.name.startswith("deception-") and b != a and not b.exists()
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [({"seed": -1}, "seed"), ({"timeout_s": 0.0}, "timeout_s"), ({"realtime": 1}, "realtime"), ({"env": (("A", 1),)}, "env")],
+)
+def test_run_options_refuse_bad_values(kwargs: dict, name: str) -> None:
+    with pytest.raises((TypeError, ValueError), match=rf"^{name}"):
+        runner.RunOptions(**kwargs)
+
+
+def test_summarize_log_consensus_detections_false_alarms(synthetic_log: Path) -> None:
+    s = report.summarize_log(logs.load_log(synthetic_log))
+    assert s["consensus"] is True and s["consensus_criterion"] == "centroid"
+    # Robots move linearly to the centroid in 5 s; the farthest starts d0 from it.
+    x0 = np.array([[-0.5, 0.0], [0.5, 0.0], [0.0, 0.5]])
+    d0 = np.linalg.norm(x0 - x0.mean(axis=0), axis=1).max()
+    assert s["time_to_consensus_s"] == pytest.approx(np.ceil(5.0 * (1 - 0.4 / d0) / 0.033) * 0.033, abs=1e-6)
+    assert s["attacked"] == [1, 2]
+    (d1,) = s["detections"]["1"]
+    assert d1 == {"type": "deception", "onset_s": 2.0, "detected_type": "deception", "correct": True, "delay_s": pytest.approx(1.0, abs=0.034)}
+    (d2,) = s["detections"]["2"]
+    # First flagged with the wrong type at 5 s, the right one at 6 s.
+    assert d2["detected_type"] == "deception" and d2["correct"] is False and d2["delay_s"] == pytest.approx(2.0, abs=0.034)
+    assert s["all_detected_correctly"] is False
+    assert s["false_alarms"] == 1  # robot 0's DoS flag at 1 s
+
+
+def test_summarize_log_without_consensus(tmp_path: Path) -> None:
+    s = report.summarize_log(logs.load_log(make_log(tmp_path / "apart.npz", converge=False)))
+    assert s["consensus"] is False and s["time_to_consensus_s"] is None
+    x0 = np.array([[-0.5, 0.0], [0.5, 0.0], [0.0, 0.5]])
+    assert s["max_centroid_distance_final_m"] == pytest.approx(np.linalg.norm(x0 - x0.mean(axis=0), axis=1).max(), abs=1e-4)
+
+
+def test_report_cli_draws_png_and_pdf(tmp_path: Path, synthetic_log: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["report", str(synthetic_log.parent), "-o", str(tmp_path / "figs"), "--json"]) == 0
+    (entry,) = json.loads(capsys.readouterr().out)
+    figs = [Path(f) for f in entry["figures"]]
+    names = {f.name for f in figs}
+    for panel in ("a_trajectories", "b_detection", "c_phi", "d_modes"):
+        assert {f"synthetic_log_{panel}.png", f"synthetic_log_{panel}.pdf"} <= names
+    for f in figs:
+        head = f.read_bytes()[:8]
+        assert head.startswith(b"\x89PNG") or head.startswith(b"%PDF")
+    assert entry["summary"]["consensus"] is True
+
+
+def test_report_cli_refuses_a_folder_without_logs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["report", str(tmp_path)]) == 1
+    assert "no resilient log" in capsys.readouterr().err
+
+
+def test_run_cli_writes_summary_for_a_rps_script(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    script = _script(
+        tmp_path / "src",
+        """\
+        import numpy as np
+        import rps.robotarium as robotarium
+        r = robotarium.Robotarium(number_of_robots=2, show_figure=True, sim_in_real_time=True, skip_initialization=True,
+                                  initial_conditions=np.array([[-0.5, 0.5], [0.0, 0.0], [0.0, 0.0]]))
+        for _ in range(30):
+            r.get_poses()
+            r.set_velocities(np.arange(2), np.zeros((2, 2)))
+            r.step()
+        r.debug()
+        """,
+    )
+    out = tmp_path / "run"
+    assert main(["run", str(script), "--out", str(out), "--quiet"]) == 0
+    s = json.loads((out / runner.SUMMARY_FILE).read_text())
+    for key in ("script", "n_robots", "steps", "sim_time_s", "wall_time_s", "verdict", "errors"):
+        assert key in s
+    assert s["n_robots"] == 2 and s["steps"] == 30 and s["verdict"] == "ok" and s["log"] is None
+    assert s["sim_time_s"] == pytest.approx(30 * 0.033)
+    assert set(s["errors"]) == {"robots_too_close", "robots_outside_boundaries", "exceeded_actuator_limits"}
+    assert "summary:" in capsys.readouterr().out
