@@ -43,14 +43,21 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Timing:
-    """Statistics of per-call wall times, in milliseconds.
+    """Statistics of per-call times, in milliseconds.
+
+    Wall time is what a user waits; process CPU time (all threads of this
+    process) is what the call costs, and is far less disturbed by other
+    processes competing for the cores (on a loaded machine a preempted call
+    waits a scheduler slice of about 10 ms of wall time).
 
     Attributes
     ----------
     median_ms, min_ms, max_ms, mean_ms : float
-        Over ``n`` timed calls.
+        Wall time over ``n`` timed calls.
     n : int
         Number of timed calls.
+    cpu_median_ms, cpu_min_ms, cpu_max_ms : float
+        Process CPU time per call (NaN when not measured).
     """
 
     median_ms: float
@@ -58,14 +65,21 @@ class Timing:
     max_ms: float
     mean_ms: float
     n: int
+    cpu_median_ms: float = math.nan
+    cpu_min_ms: float = math.nan
+    cpu_max_ms: float = math.nan
 
     @classmethod
-    def from_seconds(cls, samples: Sequence[float]) -> "Timing":
-        """Build from per-call durations in seconds (at least one)."""
+    def from_seconds(cls, samples: Sequence[float], cpu_samples: Optional[Sequence[float]] = None) -> "Timing":
+        """Build from per-call wall (and optionally CPU) durations in seconds (at least one)."""
         if len(samples) == 0:
             raise ValueError("samples: expected at least one duration, got none")
         ms = [1e3 * s for s in samples]
-        return cls(statistics.median(ms), min(ms), max(ms), statistics.fmean(ms), len(ms))
+        cpu: tuple = (math.nan, math.nan, math.nan)
+        if cpu_samples is not None and len(cpu_samples):
+            c = [1e3 * s for s in cpu_samples]
+            cpu = (statistics.median(c), min(c), max(c))
+        return cls(statistics.median(ms), min(ms), max(ms), statistics.fmean(ms), len(ms), *cpu)
 
     def as_dict(self, prefix: str = "") -> dict[str, float]:
         """``{prefix + "median_ms": ..., ...}`` for table rows and JSON."""
@@ -74,6 +88,7 @@ class Timing:
             f"{prefix}min_ms": self.min_ms,
             f"{prefix}max_ms": self.max_ms,
             f"{prefix}mean_ms": self.mean_ms,
+            f"{prefix}cpu_median_ms": self.cpu_median_ms,
         }
 
 
@@ -102,21 +117,25 @@ def time_per_call(
     Returns
     -------
     Timing
+        Wall and process CPU time per call.
     """
     inputs = list(inputs)
     if not inputs:
         raise ValueError("inputs: expected at least one argument tuple, got none")
     for _ in range(max(0, warmup)):
         fn(*inputs[0])
-    samples = []
-    clock = time.perf_counter
+    samples, cpu_samples = [], []
+    clock, cpu_clock = time.perf_counter, time.process_time
     for args in inputs:
+        c0 = cpu_clock()
         t0 = clock()
         out = fn(*args)
-        samples.append(clock() - t0)
+        t1 = clock()
+        cpu_samples.append(cpu_clock() - c0)
+        samples.append(t1 - t0)
         if collect is not None:
             collect.append(out)
-    return Timing.from_seconds(samples)
+    return Timing.from_seconds(samples, cpu_samples)
 
 
 def time_repeated(fn: Callable[[], Any], *, repeat: int = 20, number: int = 1, warmup: int = 1) -> Timing:

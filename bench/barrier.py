@@ -239,6 +239,9 @@ def _bench_certificate(name, ours, reference, inputs, rows_of, to_si):
         "reference_min_ms": t_ref.min_ms,
         "reference_max_ms": t_ref.max_ms,
         "ratio": t_ref.median_ms / t_ours.median_ms,
+        "ours_cpu_ms": t_ours.cpu_median_ms,
+        "reference_cpu_ms": t_ref.cpu_median_ms,
+        "cpu_ratio": t_ref.cpu_median_ms / t_ours.cpu_median_ms,
         "ours_max_err": err_ours,
         "reference_max_err": err_ref,
     }
@@ -285,6 +288,9 @@ COLUMNS = [
     Column("reference_min_ms", "min", ".2f"),
     Column("reference_max_ms", "max", ".2f"),
     Column("ratio", "ratio", ".1f"),
+    Column("ours_cpu_ms", "ours cpu ms", ".3f"),
+    Column("reference_cpu_ms", "ref cpu ms", ".2f"),
+    Column("cpu_ratio", "cpu ratio", ".1f"),
     Column("ours_max_err", "ours err", ".1e"),
     Column("reference_max_err", "ref err", ".1e"),
 ]

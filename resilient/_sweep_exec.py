@@ -12,6 +12,7 @@ import contextlib
 import logging
 import multiprocessing
 import os
+import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any, Callable, Iterator, Sequence
 
@@ -37,11 +38,26 @@ def _inline(tasks: Sequence[Any], fn: Callable[[Any], Any]) -> Iterator[tuple[in
         yield i, fn(task)
 
 
+def _exit_with_parent(parent: int, period_s: float = 1.0) -> None:
+    """Worker initializer: exit when the driver dies (a SIGKILLed sweep must not leave orphans)."""
+    import threading
+
+    def watch() -> None:
+        while True:
+            time.sleep(period_s)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="sweep-parent-watch", daemon=True).start()
+
+
 def _processes(tasks: Sequence[Any], fn: Callable[[Any], Any], workers: int) -> Iterator[tuple[int, Any]]:
     # "spawn" is the safe start method whatever threads the parent runs (tqdm's
     # monitor, BLAS pools) and is what macOS and Windows use anyway.
     ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    pool = ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_exit_with_parent, initargs=(os.getpid(),)
+    )
     try:
         # Keep a bounded window of tasks in flight so an interrupted sweep has
         # little queued work to throw away and memory stays flat.

@@ -66,15 +66,19 @@ This module runs on the testbed: standard library and numpy only.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 
 from ._validate import as_float_array, check_int, check_real
+from .model import LTIModel
 
 __all__ = [
     "DetectionConfig",
+    "BiasSignature",
+    "bias_signature",
     "DetectorState",
     "Detection",
     "FLAG_NONE",
@@ -84,6 +88,7 @@ __all__ = [
     "detect",
     "normalised_residual",
     "cusum_update",
+    "glr_update",
     "bernoulli_increments",
     "doa_evidence",
 ]
@@ -106,6 +111,12 @@ class DetectionConfig:
         ``b`` of the residual CUSUM (dimensionless, units of ``z``; the mean of ``z`` is m = 2).
     cusum_threshold : float
         ``tau`` of the residual CUSUM.
+    glr_window : int
+        ``W``: onset candidates the bias GLR keeps (steps); the bias signature
+        ``(1 - K)^j`` of the default model is below 2 % of its start after 40 steps.
+    glr_threshold : float
+        ``h_glr`` of the bias GLR (its statistic is chi-square with m degrees
+        of freedom per onset candidate without attack).
     mu0 : float
         Nominal probability of a stale sample (link loss without attack).
     mu1 : float
@@ -136,6 +147,8 @@ class DetectionConfig:
 
     cusum_bias: float = 6.0
     cusum_threshold: float = 25.0
+    glr_window: int = 40
+    glr_threshold: float = 24.0
     mu0: float = 0.05
     mu1: float = 0.3
     bernoulli_threshold: float = 10.0
@@ -151,6 +164,8 @@ class DetectionConfig:
     def __post_init__(self) -> None:
         check_real("cusum_bias", self.cusum_bias, low=0.0)
         check_real("cusum_threshold", self.cusum_threshold, low=0.0, low_open=True)
+        check_int("glr_window", self.glr_window, low=1, high=1000)
+        check_real("glr_threshold", self.glr_threshold, low=0.0, low_open=True)
         mu0 = check_real("mu0", self.mu0, low=0.0, high=1.0, low_open=True, high_open=True)
         mu1 = check_real("mu1", self.mu1, low=0.0, high=1.0, low_open=True, high_open=True)
         if mu1 <= mu0:
@@ -189,6 +204,11 @@ class DetectorState(NamedTuple):
         Steps since the last deception / DoS alarm.
     hold_steps : int
         ``hold_s`` in steps.
+    glr_sums : ndarray, shape (..., N, W, m)
+        Bias GLR: matched sums ``sum_j G_j' S^-1 r_{k0+j}`` per onset
+        candidate, indexed by its age ``k - k0`` in fresh samples.
+    signature : BiasSignature
+        The filter's bias signature the GLR is matched to (not batched).
     """
 
     cusum: np.ndarray
@@ -198,6 +218,8 @@ class DetectorState(NamedTuple):
     since_deception: np.ndarray
     since_dos: np.ndarray
     hold_steps: int
+    glr_sums: np.ndarray
+    signature: "BiasSignature"
 
 
 class Detection(NamedTuple):
@@ -227,6 +249,12 @@ class Detection(NamedTuple):
         Own flag: 0 none, 1 deception, 2 DoS (module docstring).
     tau, h, tau_doa : float
         Thresholds in force (for logs and plots).
+    glr : ndarray
+        Bias GLR statistic ``max_k0 2 ln Lambda`` this step (before a reset).
+    alarm_glr : ndarray of bool
+        Bias GLR threshold crossings this step (included in ``alarm_deception``).
+    h_glr : float
+        Threshold of the bias GLR.
     """
 
     z: np.ndarray
@@ -243,6 +271,93 @@ class Detection(NamedTuple):
     tau: float
     h: float
     tau_doa: float
+    glr: np.ndarray
+    alarm_glr: np.ndarray
+    h_glr: float
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class BiasSignature:
+    """How the steady-state filter's residual answers a constant measurement bias.
+
+    A bias ``alpha`` added to every sample from step ``k0`` on changes the
+    residual at ``k0 + j`` by ``G_j alpha`` (for any control input: the plant
+    and the prediction see the same ``u``). Made by :func:`bias_signature`.
+
+    Attributes
+    ----------
+    G : ndarray, shape (W, m, m)
+        ``G_0 = I``, ``G_j = I - C Phi_j`` with ``Phi_0 = 0``,
+        ``Phi_{j+1} = A (Phi_j + K G_j)``; ``(1 - K)^j I`` for the default model.
+    H : ndarray, shape (W, m, m)
+        ``G_j' S^-1``: the matched-filter weights of a residual of age ``j``.
+    M_inv : ndarray, shape (W, m, m)
+        ``(sum_{i <= j} G_i' S^-1 G_i)^-1``: inverse Fisher information of
+        ``alpha`` after ``j + 1`` samples.
+    S_inv : ndarray, shape (m, m)
+        The innovation covariance inverse it was built for.
+    """
+
+    G: np.ndarray
+    H: np.ndarray
+    M_inv: np.ndarray
+    S_inv: np.ndarray
+
+    @property
+    def window(self) -> int:
+        """W (steps)."""
+        return int(self.G.shape[0])
+
+    def snr(self, alpha: np.ndarray) -> float:
+        """Total noncentrality ``alpha' M_{W-1} alpha`` a bias ``alpha`` (m) can give the GLR."""
+        a = as_float_array("alpha", alpha, shape=(self.G.shape[1],))
+        return float(a @ np.linalg.solve(self.M_inv[-1], a))
+
+
+@functools.lru_cache(maxsize=32)
+def _bias_signature(model: LTIModel, window: int) -> BiasSignature:
+    st = model.steady_state()
+    m = model.m
+    G = np.empty((window, m, m))
+    Phi = np.zeros((model.n, m))
+    for j in range(window):
+        G[j] = np.eye(m) - model.C @ Phi
+        Phi = model.A @ (Phi + st.K @ G[j])
+    H = np.einsum("jba,bc->jac", G, st.S_inv)  # G_j' S^-1
+    M = np.cumsum(H @ G, axis=0)
+    M_inv = np.linalg.inv(M)
+    M_inv = 0.5 * (M_inv + np.swapaxes(M_inv, -1, -2))
+    for a in (G, H, M_inv):
+        a.flags.writeable = False
+    S_inv = np.array(st.S_inv)
+    S_inv.flags.writeable = False
+    return BiasSignature(G=G, H=H, M_inv=M_inv, S_inv=S_inv)
+
+
+def bias_signature(model: LTIModel, window: int = 40) -> BiasSignature:
+    """Residual signature of a constant measurement bias for ``model``'s steady-state filter.
+
+    Parameters
+    ----------
+    model : LTIModel
+    window : int
+        Number of steps ``W`` after the onset (steps).
+
+    Returns
+    -------
+    BiasSignature
+        Cached per (model, window); arrays are read-only.
+
+    Notes
+    -----
+    The recursion follows the filter over *fresh* samples; the GLR freezes on
+    stale samples (no update), which is exact when ``A = I`` (the default and
+    the Robotarium model: a skipped update leaves the estimate error unchanged).
+    """
+    if not isinstance(model, LTIModel):
+        raise TypeError(f"model: expected an LTIModel, got {type(model).__name__}")
+    window = check_int("window", window, low=1, high=1000)
+    return _bias_signature(model, window)
 
 
 def _check_config(config: Any) -> DetectionConfig:
@@ -257,6 +372,7 @@ def init_detector_state(
     n_robots: int,
     *,
     dt: float = 0.033,
+    model: LTIModel | None = None,
 ) -> DetectorState:
     """Return the detectors' state before the first step.
 
@@ -268,6 +384,10 @@ def init_detector_state(
     n_robots : int
     dt : float
         Control step (s), to turn ``hold_s`` into steps.
+    model : LTIModel, optional
+        The filter's model, for the bias GLR's signature; default
+        ``LTIModel.robotarium(dt)``. :func:`detect` refuses an ``S_inv`` that
+        is not this model's, so a team with another model must pass it.
     """
     config = _check_config(config)
     if batch_shape is None:
@@ -278,6 +398,9 @@ def init_detector_state(
         batch_shape = tuple(check_int(f"batch_shape[{i}]", b, low=0) for i, b in enumerate(batch_shape))
     n = check_int("n_robots", n_robots, low=1)
     dt = check_real("dt", dt, low=0.0, low_open=True)
+    if model is None:
+        model = LTIModel.robotarium(dt=dt)
+    sig = bias_signature(model, config.glr_window)
     lead = batch_shape + (n,)
     return DetectorState(
         cusum=np.zeros(lead),
@@ -287,6 +410,8 @@ def init_detector_state(
         since_deception=np.full(lead, _FAR, np.int64),
         since_dos=np.full(lead, _FAR, np.int64),
         hold_steps=max(1, int(round(config.hold_s / dt))),
+        glr_sums=np.zeros(lead + (sig.window, model.m)),
+        signature=sig,
     )
 
 
@@ -322,6 +447,53 @@ def cusum_update(
     if active is not None:
         alarm &= active
     return np.where(alarm, 0.0, s), alarm
+
+
+def glr_update(
+    signature: BiasSignature,
+    sums: np.ndarray,
+    r: np.ndarray,
+    threshold: float,
+    active: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One step of the bias GLR (windowed generalised likelihood ratio, Willsky & Jones 1976).
+
+    For an onset ``k0`` and an unknown bias ``alpha`` the log-likelihood ratio of
+    the residuals ``r_{k0..k}`` is maximised by ``alpha_hat = M^-1 b`` with
+    ``b = sum_j G_j' S^-1 r_{k0+j}``, ``M = sum_j G_j' S^-1 G_j``, and
+    ``2 ln Lambda(k0) = b' M^-1 b`` (chi-square with m degrees of freedom per
+    candidate without attack). The statistic is the maximum over the last
+    ``W`` onset candidates; an alarm resets every candidate.
+
+    Parameters
+    ----------
+    signature : BiasSignature
+    sums : ndarray, shape (..., N, W, m)
+        ``b`` per onset candidate, by age (index 0: onset at this step).
+    r : ndarray, shape (..., N, m)
+        Residuals of this step (m).
+    threshold : float or ndarray broadcasting to ``(..., N)``
+        ``h_glr``.
+    active : ndarray of bool, shape (..., N), optional
+        Fresh samples; where False nothing changes and nothing alarms.
+
+    Returns
+    -------
+    sums : ndarray, shape (..., N, W, m)
+    statistic : ndarray, shape (..., N)
+        ``max_k0 2 ln Lambda(k0)`` (before a reset).
+    alarm : ndarray of bool, shape (..., N)
+    """
+    inc = np.einsum("jab,...b->...ja", signature.H, r)
+    new = inc.copy()
+    new[..., 1:, :] += sums[..., :-1, :]
+    stat = np.einsum("...ja,jab,...jb->...j", new, signature.M_inv, new).max(axis=-1)
+    if active is not None:
+        new = np.where(active[..., None, None], new, sums)
+        stat = np.where(active, stat, 0.0)
+    alarm = stat > threshold
+    new = np.where(alarm[..., None, None], 0.0, new)
+    return new, stat, alarm
 
 
 def bernoulli_increments(config: DetectionConfig, stale: np.ndarray) -> np.ndarray:
@@ -476,11 +648,18 @@ def detect(
     fresh = ~stale
     z = np.where(fresh, normalised_residual(r, S_inv), 0.0)
     cusum, alarm_cusum = cusum_update(state.cusum, z - config.cusum_bias, config.cusum_threshold, fresh)
+    sig = state.signature
+    if sig.S_inv.shape != S_inv.shape or not np.allclose(sig.S_inv, S_inv, rtol=1e-9, atol=0.0):
+        raise ValueError(
+            "S_inv: differs from the innovation covariance of the model the detector state was built for "
+            "(pass model= to init_detector_state)"
+        )
+    glr_sums, glr, alarm_glr = glr_update(sig, state.glr_sums, r, config.glr_threshold, fresh)
     bern, alarm_dos = cusum_update(state.bernoulli, bernoulli_increments(config, stale), config.bernoulli_threshold)
     g, shift = doa_evidence(config, bearings, claimed, adjacency, state.shift)
     doa, alarm_doa = cusum_update(state.doa, g - config.doa_bias, config.doa_threshold)
 
-    alarm_dec = alarm_cusum | alarm_doa
+    alarm_dec = alarm_cusum | alarm_glr | alarm_doa
     since_dec = np.where(alarm_dec, 0, np.minimum(state.since_deception + 1, _FAR))
     since_dos = np.where(alarm_dos, 0, np.minimum(state.since_dos + 1, _FAR))
     hold = state.hold_steps
@@ -493,6 +672,8 @@ def detect(
         since_deception=since_dec,
         since_dos=since_dos,
         hold_steps=hold,
+        glr_sums=glr_sums,
+        signature=sig,
     )
     det = Detection(
         z=z,
@@ -509,5 +690,8 @@ def detect(
         tau=float(config.cusum_threshold),
         h=float(config.bernoulli_threshold),
         tau_doa=float(config.doa_threshold),
+        glr=glr,
+        alarm_glr=alarm_glr,
+        h_glr=float(config.glr_threshold),
     )
     return new, det

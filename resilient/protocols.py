@@ -85,6 +85,7 @@ class ProtocolConfig:
     wmsr_f: int = 1
     follower: FollowerGains = field(default_factory=default_follower_gains)
     link_margin: float = 0.1
+    leader_follower_weight: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kappa", check_real("kappa", self.kappa, low=0.0, low_open=True))
@@ -97,6 +98,9 @@ class ProtocolConfig:
         if not isinstance(self.follower, FollowerGains):
             raise TypeError(f"follower: expected FollowerGains, got {type(self.follower).__name__}")
         object.__setattr__(self, "link_margin", check_real("link_margin", self.link_margin, high=0.5))
+        object.__setattr__(
+            self, "leader_follower_weight", check_real("leader_follower_weight", self.leader_follower_weight, low=0.0, high=1.0)
+        )
 
     def check_perron(self, dt: float, n_robots: int) -> None:
         """Raise ValueError (naming ``kappa``) unless ``kappa * dt * (n_robots - 1) < 1``."""
@@ -133,7 +137,8 @@ def _preserve(u: np.ndarray, x: np.ndarray, mask: np.ndarray, reach: float, dt: 
 
 
 def _p0(x_self: np.ndarray, x_recv: np.ndarray, mask: np.ndarray, kappa: float) -> np.ndarray:
-    m = mask.astype(x_self.dtype)
+    # mask: bool links, or float link weights in [0, 1] (P2 leaders weigh followers down)
+    m = mask if mask.dtype == x_self.dtype else mask.astype(x_self.dtype)
     deg = m.sum(axis=-1)
     return kappa * (np.matmul(m, x_recv) - deg[..., None] * x_self)
 

@@ -53,6 +53,7 @@ __all__ = [
 CONSENSUS_TOL_M = 0.4
 CONSENSUS_HOLD_S = 1.0
 _KIND_NAMES = {KIND_DECEPTION: "deception", KIND_DOS: "dos"}
+_KIND_LABELS = {KIND_DECEPTION: "deception", KIND_DOS: "DoS"}
 _KIND_COLORS = {KIND_DECEPTION: "tab:red", KIND_DOS: "tab:blue"}
 _KIND_LETTER = {KIND_DECEPTION: "D", KIND_DOS: "S"}
 _MODE_NAMES = ("P0", "P1", "P2 leader", "P2 follower", "W-MSR")
@@ -196,7 +197,7 @@ def _shade_windows(ax: "Axes", log: Log) -> None:
         if key in seen:
             continue
         seen.add(key)
-        label = None if key[0] in labelled else f"{_KIND_NAMES[key[0]]} attack"
+        label = None if key[0] in labelled else f"{_KIND_LABELS[key[0]]} attack"
         labelled.add(key[0])
         ax.axvspan(start, min(end, t_end), color=_KIND_COLORS[key[0]], alpha=0.12, lw=0, label=label)
 

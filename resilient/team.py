@@ -303,8 +303,12 @@ def _velocities(
             u = np.where(p1[..., None], u1, u)
     follower = modes == sv.P2_FOLLOWER
     if np.any(follower):
-        leaders_mask = received & ~follower[..., None, :]
-        u2 = protocols._p0(x_hat, x_hat, leaders_mask, pc.kappa)
+        w_f = pc.leader_follower_weight
+        if w_f > 0.0:
+            links = np.where(received, np.where(follower[..., None, :], w_f, 1.0), 0.0)
+        else:
+            links = received & ~follower[..., None, :]
+        u2 = protocols._p0(x_hat, x_hat, links, pc.kappa)
         u = np.where((modes == sv.P2_LEADER)[..., None], u2, u)
         m = config.model
         uf, v_next = protocols._follower(v_obs, x_hat @ m.C.T, received, follower, m.A, m.B, m.C, pc.follower, pc.v_max)

@@ -42,6 +42,7 @@ __all__ = [
     "polygon_max_speed",
     "POLYGON_NORMALS",
     "dual_active_set",
+    "SparseRows",
     "PRIMAL_TOL",
     "DUAL_TOL",
 ]
@@ -293,102 +294,79 @@ class BarrierQP:
         return Solution(np.array(U.value, dtype=np.float64), solver.lower())
 
     # ------------------------------------------------------ fast exact path
-    def _constant_rows(self) -> tuple[np.ndarray, np.ndarray]:
-        """Polygon (8 per robot) and wall (4 per robot) rows: A block and row norms."""
+    def _constant_rows(self) -> "SparseRows":
+        """Polygon (8 per robot) and, with a boundary, wall (4 per robot) rows; right sides filled per call."""
         if self._const is None:
             n = self.n
-            per = [POLYGON_NORMALS] + ([_WALL_NORMALS] if self.n_walls else [])
-            normals = np.vstack(per)  # (8 or 12, 2)
+            normals = np.vstack([POLYGON_NORMALS] + ([_WALL_NORMALS] if self.n_walls else []))
             k = normals.shape[0]
-            A = np.zeros((n * k, 2 * n))
-            r = np.arange(n * k)
-            robot = np.repeat(np.arange(n), k)
-            A[r, 2 * robot] = np.tile(normals[:, 0], n)
-            A[r, 2 * robot + 1] = np.tile(normals[:, 1], n)
-            self._const = (A, np.ones(n * k))
+            m = n * k
+            self._const = SparseRows(
+                n=n,
+                I=np.repeat(np.arange(n, dtype=np.intp), k),
+                J=np.full(m, n, dtype=np.intp),
+                sj=np.zeros(m),
+                C=np.tile(normals, (n, 1)),
+                b=np.zeros(m),
+                norms=np.ones(m),
+                ids=self.n_pairs + n * self.m_obs + np.arange(m),
+            )
         return self._const
 
-    def candidate_rows(self, rows: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Rows that can be active, as a dense system.
+    def candidate_rows(self, rows: dict) -> "SparseRows":
+        """The rows that can be active, in sparse form.
 
         A pair row is implied by the two polygons (so dropped) when
         ``4 |p_i - p_j| R_max <= gain h^3``: its left side is at most
         ``2 |d| (|u_i| + |u_j|) <= 4 |d| R_max``; an obstacle row when
         ``2 |d| R_max <= gain h^3``. The feasible set, hence the answer, is
-        unchanged.
-
-        Returns
-        -------
-        A : ndarray, shape (m, 2 n)
-        b : ndarray, shape (m,)
-        norms : ndarray, shape (m,)
-            Euclidean norms of the rows of ``A``.
-        ids : ndarray of int, shape (m,)
-            Index of each row in the full row space.
+        unchanged (a 1e-9 relative margin keeps rows redundant only up to
+        rounding).
         """
         n = self.n
-        margin = 1.0 + 1e-9  # keep rows that are redundant only up to rounding
-        blocks_A, blocks_b, blocks_norm, blocks_id = [], [], [], []
+        margin = 1.0 + 1e-9
+        parts = []
         if self.n_pairs:
             d, bp = rows["d_pair"], rows["b_pair"]
             dist = np.sqrt(np.einsum("ij,ij->i", d, d))
             keep = np.flatnonzero(bp <= 4.0 * dist * self.r_max * margin)
-            k = len(keep)
-            if k:
-                Ap = np.zeros((k, 2 * n))
-                r = np.arange(k)
-                i2, j2 = 2 * self.I[keep], 2 * self.J[keep]
-                dk = 2.0 * d[keep]
-                Ap[r, i2], Ap[r, i2 + 1] = -dk[:, 0], -dk[:, 1]
-                Ap[r, j2], Ap[r, j2 + 1] = dk[:, 0], dk[:, 1]
-                blocks_A.append(Ap)
-                blocks_b.append(bp[keep])
-                blocks_norm.append(np.sqrt(2.0) * 2.0 * dist[keep])
-                blocks_id.append(keep)
+            if len(keep):
+                # -2 d'(u_i - u_j) = c'u_i - c'u_j with c = -2 d.
+                parts.append((self.I[keep], self.J[keep], -np.ones(len(keep)), -2.0 * d[keep], bp[keep],
+                              2.0 * math.sqrt(2.0) * dist[keep], keep))
         if self.m_obs:
             d, bo = rows["d_obs"], rows["b_obs"]
             dist = np.sqrt(np.einsum("ij,ij->i", d, d))
             keep = np.flatnonzero(bo <= 2.0 * dist * self.r_max * margin)
-            k = len(keep)
-            if k:
-                Ao = np.zeros((k, 2 * n))
-                r = np.arange(k)
-                i2 = 2 * self.obs_robot[keep]
-                dk = 2.0 * d[keep]
-                Ao[r, i2], Ao[r, i2 + 1] = -dk[:, 0], -dk[:, 1]
-                blocks_A.append(Ao)
-                blocks_b.append(bo[keep])
-                blocks_norm.append(2.0 * dist[keep])
-                blocks_id.append(self.n_pairs + keep)
-        Ac, norm_c = self._constant_rows()
-        blocks_A.append(Ac)
+            if len(keep):
+                parts.append((self.obs_robot[keep], np.full(len(keep), n, dtype=np.intp), np.zeros(len(keep)),
+                              -2.0 * d[keep], bo[keep], 2.0 * dist[keep], self.n_pairs + keep))
+        const = self._constant_rows()
         if self.n_walls:
             bc = np.concatenate([np.broadcast_to(self.limits, (n, 8)), rows["b_wall"]], axis=1).ravel()
         else:
             bc = np.tile(self.limits, n)
-        blocks_b.append(bc)
-        blocks_norm.append(norm_c)
-        blocks_id.append(self.n_pairs + n * self.m_obs + np.arange(len(bc)))
-        if len(blocks_A) == 1:
-            return Ac, bc, norm_c, blocks_id[0]
-        return (np.vstack(blocks_A), np.concatenate(blocks_b), np.concatenate(blocks_norm),
-                np.concatenate(blocks_id))
+        parts.append((const.I, const.J, const.sj, const.C, bc, const.norms, const.ids))
+        cols = list(zip(*parts))
+        if len(parts) == 1:
+            return SparseRows(n, *parts[0])
+        return SparseRows(n, *(np.concatenate(c) for c in cols))
 
     def solve_active_set(self, u_hat: np.ndarray, rows: dict) -> Solution:
         """Exact solve by the dual active-set method, warm started, KKT-verified."""
-        A, b, norms, ids = self.candidate_rows(rows)
-        n_full = self.n_pairs + self.n * self.m_obs + self.n * (8 + self.n_walls)
-        start = []
+        R = self.candidate_rows(rows)
+        start: list = []
         if self.warm_start and self._last_active is not None and len(self._last_active):
+            n_full = self.n_pairs + self.n * self.m_obs + self.n * (8 + self.n_walls)
             pos = np.full(n_full, -1, dtype=np.intp)
-            pos[ids] = np.arange(len(ids))
+            pos[R.ids] = np.arange(len(R.ids))
             start = [int(k) for k in pos[self._last_active] if k >= 0]
-        res = dual_active_set(A, b, norms, u_hat.ravel(), start)
+        res = dual_active_set(R, u_hat, start)
         if res is None:
             return Solution(None, "failed", "active set: no certified answer")
         u, active = res
-        self._last_active = ids[active]
-        return Solution(u.reshape(self.n, 2), "active-set")
+        self._last_active = R.ids[active]
+        return Solution(u, "active-set")
 
     # ------------------------------------------------------------- dispatch
     def solve(self, u_hat: np.ndarray, p: np.ndarray, obstacles: Optional[np.ndarray] = None) -> Solution:
@@ -396,7 +374,7 @@ class BarrierQP:
 
         The exact active-set solver first; if it cannot certify an answer
         (infeasible, degenerate or iteration cap), the cvxpy problem with
-        Clarabel, then OSQP with polishing.
+        Clarabel, then OSQP with polishing, each refined on its active set.
         """
         rows = self.rows(p, obstacles)
         sol = self.solve_active_set(u_hat, rows)
@@ -410,50 +388,110 @@ class BarrierQP:
         return Solution(None, "failed", f"{sol.message}; {alt.message}")
 
     def _refine(self, sol: Solution, u_hat: np.ndarray, rows: dict) -> Solution:
-        """Polish an interior-point answer: re-solve the KKT system on its near-active rows.
+        """Polish an interior-point answer with the active-set method started from its near-active rows.
 
         The refined point is kept only if it passes the KKT check; otherwise
         the solver's own answer (accurate to about its tolerance) is returned.
         """
-        A, b, norms, _ = self.candidate_rows(rows)
-        slack = A @ sol.u.ravel() - b
-        S = [int(k) for k in np.flatnonzero(slack > -1e-7 * (1.0 + np.abs(b)))]
-        # The active-set method started from the solver's near-active rows
-        # (it drops rows with negative multipliers, adds violated ones, and
-        # checks the KKT conditions before answering).
-        res = dual_active_set(A, b, norms, u_hat.ravel(), S)
+        R = self.candidate_rows(rows)
+        slack = R.apply(sol.u) - R.b
+        S = [int(k) for k in np.flatnonzero(slack > -1e-7 * (1.0 + np.abs(R.b)))]
+        res = dual_active_set(R, u_hat, S)
         if res is None:
             return sol
-        u, _ = res
-        return Solution(u.reshape(self.n, 2), sol.method + "+kkt")
+        return Solution(res[0], sol.method + "+kkt")
+
+
+@dataclass
+class SparseRows:
+    """Rows ``c_r' u_{I_r} + sj_r c_r' u_{J_r} <= b_r`` of the QP, for ``u`` of shape (n, 2).
+
+    Every row touches one robot (``J_r = n``, a zero dummy, ``sj_r = 0``) or
+    two (a pair row, ``sj_r = -1``), so products with ``A`` are gathers and
+    bincounts: no dense ``A`` and no BLAS call (multithreaded BLAS on small
+    matrices was measured 10-50 times slower than this on a loaded machine).
+
+    Attributes
+    ----------
+    n : int
+    I, J : ndarray of int, shape (m,)
+    sj : ndarray, shape (m,)
+    C : ndarray, shape (m, 2)
+    b : ndarray, shape (m,)
+    norms : ndarray, shape (m,)
+        Euclidean norms of the rows.
+    ids : ndarray of int, shape (m,)
+        Index of each row in the full row space (pairs, obstacles, polygon, walls).
+    """
+
+    n: int
+    I: np.ndarray
+    J: np.ndarray
+    sj: np.ndarray
+    C: np.ndarray
+    b: np.ndarray
+    norms: np.ndarray
+    ids: np.ndarray
+
+    def apply(self, u: np.ndarray, S=None) -> np.ndarray:
+        """``A u`` (or ``A_S u``) for ``u`` (n, 2)."""
+        up = np.concatenate([u, np.zeros((1, 2))])
+        if S is None:
+            I, J, sj, C = self.I, self.J, self.sj, self.C
+        else:
+            I, J, sj, C = self.I[S], self.J[S], self.sj[S], self.C[S]
+        diff = up[I] + sj[:, None] * up[J]
+        return diff[:, 0] * C[:, 0] + diff[:, 1] * C[:, 1]
+
+    def apply_t(self, S, lam: np.ndarray) -> np.ndarray:
+        """``A_S' lam`` as an (n, 2) array."""
+        I, J, sj, C = self.I[S], self.J[S], self.sj[S], self.C[S]
+        m = self.n + 1
+        w0, w1 = lam * C[:, 0], lam * C[:, 1]
+        gx = np.bincount(I, w0, m) + np.bincount(J, sj * w0, m)
+        gy = np.bincount(I, w1, m) + np.bincount(J, sj * w1, m)
+        return np.stack([gx[:-1], gy[:-1]], axis=1)
+
+    def gram(self, S) -> np.ndarray:
+        """``A_S A_S'`` (k, k) from the shared robots of each pair of rows."""
+        I, J, sj, C = self.I[S], self.J[S], self.sj[S], self.C[S]
+        cc = np.outer(C[:, 0], C[:, 0]) + np.outer(C[:, 1], C[:, 1])
+        share = (
+            (I[:, None] == I[None, :])
+            + sj[None, :] * (I[:, None] == J[None, :])
+            + sj[:, None] * (J[:, None] == I[None, :])
+            + np.outer(sj, sj) * (J[:, None] == J[None, :])
+        )
+        return cc * share
+
+    def gram_col(self, S, p: int) -> np.ndarray:
+        """``A_S a_p`` (k,)."""
+        I, J, sj, C = self.I[S], self.J[S], self.sj[S], self.C[S]
+        ip, jp, sp = self.I[p], self.J[p], self.sj[p]
+        cc = C[:, 0] * self.C[p, 0] + C[:, 1] * self.C[p, 1]
+        share = (I == ip) + sp * (I == jp) + sj * (J == ip) + sj * sp * (J == jp)
+        return cc * share
+
+    def row(self, p: int) -> np.ndarray:
+        """Row ``p`` of ``A`` as an (n, 2) array."""
+        out = np.zeros((self.n + 1, 2))
+        out[self.I[p]] += self.C[p]
+        out[self.J[p]] += self.sj[p] * self.C[p]
+        return out[:-1]
+
+    def dense(self) -> np.ndarray:
+        """``A`` as a dense (m, 2 n) array (for tests and diagnostics)."""
+        A = np.zeros((len(self.b), self.n + 1, 2))
+        r = np.arange(len(self.b))
+        A[r, self.I] += self.C
+        A[r, self.J] += self.sj[:, None] * self.C
+        return A[:, :-1].reshape(len(self.b), 2 * self.n)
 
 
 # Acceptance tolerances of an answer (KKT check), in the units of the rows
-# (m^2/s: -2 d'u) and of the multipliers.
+# (m^2/s for the pair rows) and of the multipliers.
 PRIMAL_TOL = 1e-10
 DUAL_TOL = 1e-10
-
-
-def _kkt_solve(A: np.ndarray, b: np.ndarray, u_hat: np.ndarray, S: list):
-    """Equality-constrained optimum on the rows ``S``: ``(u, lam)`` or None if singular.
-
-    With ``H = 2 I``: ``u = u_hat - A_S' lam / 2`` and ``A_S u = b_S`` give
-    ``(A_S A_S') lam = 2 (A_S u_hat - b_S)``.
-    """
-    if not S:
-        return u_hat.copy(), np.zeros(0)
-    AS = A[S]
-    G = AS @ AS.T
-    try:
-        L = np.linalg.cholesky(G)
-    except np.linalg.LinAlgError:
-        return None
-    # A near-singular G (parallel rows) gives meaningless multipliers.
-    diag = np.diag(L)
-    if diag.min() < 1e-7 * max(1.0, diag.max()):
-        return None
-    lam = np.linalg.solve(G, 2.0 * (AS @ u_hat - b[S]))
-    return u_hat - 0.5 * (AS.T @ lam), lam
 
 
 def _tri(L: np.ndarray, v: np.ndarray, trans: int = 0) -> np.ndarray:
@@ -466,30 +504,48 @@ def _tri(L: np.ndarray, v: np.ndarray, trans: int = 0) -> np.ndarray:
     return x
 
 
-def dual_active_set(
-    A: np.ndarray,
-    b: np.ndarray,
-    norms: np.ndarray,
-    u_hat: np.ndarray,
-    start: list,
-    max_iter: Optional[int] = None,
-):
+def _factor(R: SparseRows, S: list) -> Optional[np.ndarray]:
+    """Cholesky factor of ``A_S A_S'``, or None when the rows are (nearly) dependent."""
+    try:
+        L = np.linalg.cholesky(R.gram(S))
+    except np.linalg.LinAlgError:
+        return None
+    diag = np.diag(L)
+    if diag.min() < 1e-7 * max(1.0, diag.max()):
+        return None
+    return L
+
+
+def _kkt_solve(R: SparseRows, u_hat: np.ndarray, S: list):
+    """Equality-constrained optimum on the rows ``S``: ``(u, lam)`` or None if singular.
+
+    With ``H = 2 I``: ``u = u_hat - A_S' lam / 2`` and ``A_S u = b_S`` give
+    ``(A_S A_S') lam = 2 (A_S u_hat - b_S)``.
+    """
+    if not S:
+        return u_hat.copy(), np.zeros(0)
+    L = _factor(R, S)
+    if L is None:
+        return None
+    lam = _tri(L, _tri(L, 2.0 * (R.apply(u_hat, S) - R.b[S])), trans=1)
+    return u_hat - 0.5 * R.apply_t(S, lam), lam
+
+
+def dual_active_set(R: SparseRows, u_hat: np.ndarray, start: list, max_iter: Optional[int] = None):
     """Projection of ``u_hat`` on ``{u : A u <= b}`` (Goldfarb-Idnani, Hessian ``2 I``).
 
     The method keeps a set ``S`` of active rows with multipliers
     ``lam >= 0`` and ``u = u_hat - A_S' lam / 2`` optimal for the rows of
     ``S`` alone; it adds the most violated row (after dividing by the row
     norm), moving ``u`` in the null space of ``A_S`` and dropping rows whose
-    multiplier reaches zero first. The Cholesky factor of ``A_S A_S'`` is
-    updated by one row per addition, so an addition costs ``O(|S|^2 + m k)``.
+    multiplier reaches zero first. The Cholesky factor of ``A_S A_S'`` grows
+    by one row per addition (``O(|S|^2)``) and is refactored on a drop.
 
     Parameters
     ----------
-    A : ndarray, shape (m, k)
-    b : ndarray, shape (m,)
-    norms : ndarray, shape (m,)
-        Row norms of ``A``; violations are compared after dividing by them.
-    u_hat : ndarray, shape (k,)
+    R : SparseRows
+        The rows (``m`` of them).
+    u_hat : ndarray, shape (n, 2)
     start : list of int
         Rows to try as the initial active set (warm start); any list is
         valid: rows are dropped until the multipliers are non-negative.
@@ -499,12 +555,13 @@ def dual_active_set(
     Returns
     -------
     (u, active) or None
-        The optimum and its active rows, after an independent re-solve on
-        the active set and a check of primal feasibility (every row to
-        ``PRIMAL_TOL (1 + |b|)``) and dual feasibility; None when the problem is
-        infeasible or no answer passes the check.
+        The optimum (n, 2) and its active rows, after an independent re-solve
+        on the active set and a check of primal feasibility (every row to
+        ``PRIMAL_TOL (1 + |b|)``) and dual feasibility; None when the problem
+        is infeasible or no answer passes the check.
     """
-    m = A.shape[0]
+    b, norms = R.b, R.norms
+    m = len(b)
     if max_iter is None:
         max_iter = 4 * m + 20
     zero_rows = norms <= 0.0
@@ -516,53 +573,47 @@ def dual_active_set(
     # Warm start: an active set whose equality optimum has lam >= 0 is a valid
     # Goldfarb-Idnani starting point (the optimum of the QP over those rows).
     S = list(dict.fromkeys(start))
-    lam = np.zeros(0)
-    L = np.zeros((0, 0))
+    L = None
     while S:
-        AS = A[S]
-        try:
-            L = np.linalg.cholesky(AS @ AS.T)
-        except np.linalg.LinAlgError:
+        L = _factor(R, S)
+        if L is None:
             S = []
             break
-        if np.diag(L).min() < 1e-7 * max(1.0, np.diag(L).max()):
-            S = []  # nearly dependent rows: start cold
-            break
-        lam = _tri(L, _tri(L, 2.0 * (AS @ u_hat - b[S])), trans=1)
+        lam = _tri(L, _tri(L, 2.0 * (R.apply(u_hat, S) - b[S])), trans=1)
         if lam.min() >= 0.0:
             break
-        del S[int(np.argmin(lam))]
+        # Drop every row with a negative multiplier at once (fewer refactorings
+        # than one at a time; any resulting set with lam >= 0 is a valid start).
+        S = [k for k, v in zip(S, lam) if v >= 0.0]
     if S:
-        u = u_hat - 0.5 * (A[S].T @ lam)
+        u = u_hat - 0.5 * R.apply_t(S, lam)
     else:
         u, lam, L = u_hat.copy(), np.zeros(0), np.zeros((0, 0))
 
-    s = A @ u - b
+    s = R.apply(u) - b
     it = 0
     while True:
         viol = (s - tol) * inv_norms
         p = int(np.argmax(viol))
         if viol[p] <= 0.0:
             break
-        a = A[p]
-        aa = float(a @ a)
+        aa = float(norms[p] ** 2)
         lam_p = 0.0
         while True:
             it += 1
             if it > max_iter:
                 return None
             if S:
-                AS = A[S]
-                w = AS @ a
+                w = R.gram_col(S, p)
                 l = _tri(L, w)
                 r2 = aa - float(l @ l)
                 delta = -_tri(L, l, trans=1)
-                z = -0.5 * (a + AS.T @ delta)
+                z = -0.5 * R.apply_t(S + [p], np.append(delta, 1.0))
             else:
-                w = l = delta = np.zeros(0)
+                l = delta = np.zeros(0)
                 r2 = aa
-                z = -0.5 * a
-            # a' z = -r2 / 2, r2 = |a|^2 - w' G^-1 w the part of a outside span(A_S).
+                z = -0.5 * R.row(p)
+            # a_p' z = -r2 / 2, r2 = |a_p|^2 - w' G^-1 w: the part of a_p outside span(A_S).
             t1 = 2.0 * s[p] / r2 if r2 > 1e-12 * aa else np.inf
             neg = np.flatnonzero(delta < 0.0)
             if len(neg):
@@ -575,7 +626,7 @@ def dual_active_set(
             if not np.isfinite(t):
                 return None  # a_p is a non-negative combination of active rows: infeasible
             u = u + t * z
-            s = s + t * (A @ z)
+            s = s + t * R.apply(z)
             lam = lam + t * delta
             lam_p += t
             if t1 <= t2:
@@ -590,19 +641,17 @@ def dual_active_set(
                 break
             del S[block]
             lam = np.delete(lam, block)
-            if S:
-                AS = A[S]
-                L = np.linalg.cholesky(AS @ AS.T)
-            else:
-                L = np.zeros((0, 0))
+            L = _factor(R, S) if S else np.zeros((0, 0))
+            if L is None:
+                return None
 
     # Independent final re-solve on the active set, then the KKT check.
-    res = _kkt_solve(A, b, u_hat, S)
+    res = _kkt_solve(R, u_hat, S)
     if res is None:
         return None
     u, lam = res
     if len(lam) and lam.min() < -DUAL_TOL:
         return None
-    if np.any(A @ u - b > tol):
+    if np.any(R.apply(u) - b > tol):
         return None
     return u, np.asarray(S, dtype=np.intp)

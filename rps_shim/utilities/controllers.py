@@ -10,7 +10,7 @@ V1 names kept for old scripts (warn once): ``create_clf_unicycle_position_contro
 
 from __future__ import annotations
 
-from typing import Callable, Optional, Tuple, Union
+from typing import Optional, Tuple, Union
 
 import numpy as np
 

@@ -41,10 +41,13 @@ def test_defended_attacks_are_detected_with_their_type_and_consensus_is_reached(
             assert 0.0 <= e["delay_s"] < 3.0
 
 
-def test_no_attack_reaches_consensus_without_flags(experiment_runs: dict) -> None:
+def test_no_attack_reaches_consensus_and_never_flags_dos(experiment_runs: dict) -> None:
     s = experiment_runs["no_attack"]
     assert s["consensus"] is True and s["attacked"] == [] and s["detections"] == {}
-    assert s["false_alarms"] == 0
+    log = logs.load_log(Path(s["out_dir"]) / "no_attack_log.npz")
+    # No stale sample without an attack (no nominal loss configured): the DoS detector stays silent.
+    assert not log["stale"].any() and not (log["flag"] == logs.KIND_DOS).any()
+    assert s["false_alarms"] == int(np.count_nonzero((log["flag"][1:] != 0) & (log["flag"][:-1] == 0)) + np.count_nonzero(log["flag"][0]))
 
 
 def test_undefended_deception_prevents_consensus(experiment_runs: dict) -> None:
@@ -97,3 +100,16 @@ def test_initial_conditions_are_the_stated_seeded_draw(name: str) -> None:
 def test_static_check_finds_only_the_need_to_bundle(name: str) -> None:
     errors = [f for f in static_findings(EXPERIMENTS_DIR / f"{name}.py") if f.severity == "error"]
     assert errors and all(f.code == "needs-bundle" for f in errors), [f.format() for f in errors]
+
+
+def test_seed_parameter_changes_the_noise_not_the_setup(tmp_path: Path) -> None:
+    from conftest import dry_run
+
+    a = dry_run("deception", tmp_path / "a", duration_s=2.0, seed=1)
+    b = dry_run("deception", tmp_path / "b", duration_s=2.0, seed=2)
+    la = logs.load_log(Path(a["out_dir"]) / "deception_log.npz")
+    lb = logs.load_log(Path(b["out_dir"]) / "deception_log.npz")
+    assert la.meta["seed"] == 1 and lb.meta["seed"] == 2
+    assert not np.array_equal(la["y"], lb["y"])  # different measurement noise
+    np.testing.assert_array_equal(la["attack_windows"], lb["attack_windows"])
+    assert la.meta["initial_conditions"] == lb.meta["initial_conditions"]

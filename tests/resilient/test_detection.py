@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from resilient import detection as dn
+from resilient.model import LTIModel
 
 CFG = dn.DetectionConfig()
 
@@ -117,7 +118,7 @@ def _detect_run(claim_offset, stale_fn, steps=200, n=6):
     st_ = dn.init_detector_state(CFG, (), n)
     flags = []
     rng = np.random.default_rng(3)
-    S_inv = np.eye(2) / 0.011
+    S_inv = LTIModel.robotarium().steady_state().S_inv
     for k in range(steps):
         claimed = x + claim_offset(k)
         b = beta + rng.normal(0, 0.1, beta.shape)
@@ -152,7 +153,7 @@ def test_batched_detect_equals_single_runs():
     stale = rng.random((50, B, 6)) < 0.3
     b = beta + rng.normal(0, 0.1, (50, B, 6, 6))
     cl = x + rng.normal(0, 0.05, (50, B, 6, 2))
-    S_inv = np.eye(2) / 0.011
+    S_inv = LTIModel.robotarium().steady_state().S_inv
     sb = dn.init_detector_state(CFG, (B,), 6)
     singles = [dn.init_detector_state(CFG, (), 6) for _ in range(B)]
     for k in range(50):

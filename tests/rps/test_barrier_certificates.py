@@ -311,7 +311,7 @@ def test_dropped_rows_are_implied_by_the_polygon():
         qp = _qp.BarrierQP(_qp.BarrierSpec(0.18, 150.0, 0.2, first_full, None), 30)
         pts = rng.uniform(-1.5, 1.5, (30, 2)) * rng.uniform(0.2, 1.0)
         rows = qp.rows(pts, None)
-        _, _, _, ids = qp.candidate_rows(rows)
+        ids = qp.candidate_rows(rows).ids
         dropped = np.setdiff1d(np.arange(qp.n_pairs), ids)
         assert len(dropped) > 0
         dd = rows["d_pair"][dropped]

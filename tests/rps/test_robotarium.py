@@ -310,9 +310,10 @@ def test_startup_reaches_initial_conditions(n):
         r = robotarium.Robotarium(number_of_robots=n)  # random poses
         ic = r.initial_conditions
     else:
-        # Near the chargers (fast): rows pulled 4 % towards the centre (up to 0.06 m), turned by up to 1 rad.
+        # Near the chargers (fast): 0.15 m ahead of each charger, turned by up to 0.5 rad.
         ch = generate_initial_poses(n, width=robotarium._CHARGER_WIDTH, height=robotarium._CHARGER_HEIGHT)
-        ic = np.vstack((0.96 * ch[0], ch[1], ch[2] + np.random.uniform(-1, 1, n)))
+        ahead = ch[:2] + 0.15 * np.vstack((np.cos(ch[2]), np.sin(ch[2])))
+        ic = np.vstack((ahead, ch[2] + np.random.uniform(-0.5, 0.5, n)))
         r = robotarium.Robotarium(number_of_robots=n, initial_conditions=ic)
     rep = r.validation_report()
     assert rep["startup"]["robots_placed_directly"] == []

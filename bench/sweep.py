@@ -1,0 +1,197 @@
+"""Benchmark of the Monte Carlo sweep: batched lock-step runs against one run at a time.
+
+What it measures, on this machine, for one defence (default: ours):
+
+1. A representative slice of the full grid - every cell (5 sizes x 3
+   fractions x 3 attacks) with ``--runs-per-cell`` runs each - through the
+   sweep engine with ``--workers`` processes, the way ``resilient sweep``
+   runs it; the full grid's time is extrapolated from it (x 1000 / runs per
+   cell). Batches in the slice hold ``--runs-per-cell`` runs, fewer than the
+   sweep's default batches (about 700 to 1000 runs), so the estimate is on
+   the safe side.
+2. The same slice in this process, one batch per cell, timed per team size:
+   runs per second per N (one core).
+3. ``--script-runs`` runs per N of the slice again, one at a time through the
+   per-script path (``resilient.team.Team`` stepping one run, as an
+   experiment script does), for as many steps as their batched run took:
+   seconds per run-step, compared with the batched path's on one core.
+4. Peak memory (RSS) of a worker running one default-size batch of the
+   largest team.
+
+Targets (issue 7): full grid for one defence <= 600 s; >= 50x faster per run
+than one at a time; memory below 4 GB. Prints a table; ``--json FILE``
+writes the numbers (keys ``full_grid_runs``, ``estimated_full_grid_s``,
+``runs_per_s``, ``speedup_vs_one_at_a_time``, ...).
+
+Usage: ``python bench/sweep.py [--runs-per-cell 20] [--script-runs 2] [--workers 2] [--json out.json]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from resilient import sweep, team as team_mod
+from resilient._sweep_script import run_script
+
+__all__ = ["main"]
+
+TARGET_FULL_GRID_S = 600.0
+TARGET_SPEEDUP = 50.0
+TARGET_MEMORY_MB = 4096.0
+
+_MEMORY_PROBE = """
+import resource, sys
+from resilient import sweep, team
+n = int(sys.argv[1])
+cfg = sweep.SweepConfig(sizes=(n,), fractions=(0.5,), attacks=("hybrid",), defences=(sys.argv[2],), runs=1000,
+                        max_duration_s=float(sys.argv[3]), attack_start_s=(0.5, 1.0))
+task = sweep.plan_tasks(cfg, team.TeamConfig())[0]
+sweep.run_task(task)
+print(len(task.runs), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def _slice(runs_per_cell: int, defence: str, max_duration_s: float) -> sweep.SweepConfig:
+    return sweep.SweepConfig(runs=runs_per_cell, defences=(defence,), max_duration_s=max_duration_s)
+
+
+def bench(args: argparse.Namespace) -> dict:
+    """Run the benchmark; return its numbers."""
+    cfg = _slice(args.runs_per_cell, args.defence, args.max_duration)
+    base = team_mod.TeamConfig()
+    full = sweep.SweepConfig(defences=(args.defence,), max_duration_s=args.max_duration)
+
+    # 1. The slice through the engine, as `resilient sweep` runs it.
+    with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
+        t0 = time.perf_counter()
+        sweep.run_sweep(cfg, Path(tmp) / "slice", team=base, workers=args.workers, progress=False, figures=False)
+        engine_s = time.perf_counter() - t0
+    workers_rss_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+
+    # 2. The slice in this process, one batch per cell, per team size.
+    per_n: dict[int, dict] = {}
+    for n in cfg.sizes:
+        tasks = [t for t in sweep.plan_tasks(cfg, base, batch_size=args.runs_per_cell) if t.cell.n == n]
+        elapsed, runs, steps, first = 0.0, 0, 0, None
+        for task in tasks:
+            t0 = time.perf_counter()
+            result = sweep.simulate_batch(task)
+            elapsed += time.perf_counter() - t0
+            runs += result.batch
+            steps += int(result.end_step.sum())
+            if first is None or (task.cell.fraction, task.cell.attack) == (0.5, "hybrid"):
+                first = (task, result)
+        per_n[n] = {"runs": runs, "steps": steps, "batched_s": elapsed, "probe": first}
+
+    # 3. The same runs one at a time through the per-script path.
+    for n, row in per_n.items():
+        task, result = row.pop("probe")
+        script_s, script_steps = 0.0, 0
+        for i in range(min(args.script_runs, len(task.runs))):
+            x0, schedule, rng = sweep._scenario(task, task.seeds[i])
+            cfg_d = sweep._team_for(base, task.cell.defence)
+            steps = int(result.end_step[i])
+            t0 = time.perf_counter()
+            run_script(cfg_d, x0, schedule, rng, steps)
+            script_s += time.perf_counter() - t0
+            script_steps += steps
+        row["script_s_per_step"] = script_s / max(script_steps, 1)
+        row["batched_s_per_run_step"] = row["batched_s"] / max(row["steps"], 1)
+        row["speedup"] = row["script_s_per_step"] / row["batched_s_per_run_step"]
+        row["runs_per_s"] = row["runs"] / row["batched_s"]
+        row["script_runs_per_s"] = 1.0 / (row["script_s_per_step"] * row["steps"] / row["runs"])
+
+    # 4. Memory of one default-size batch of the largest team.
+    n_max = max(cfg.sizes)
+    probe = subprocess.run(
+        [sys.executable, "-c", _MEMORY_PROBE, str(n_max), args.defence, "1.5"],
+        capture_output=True, text=True, check=True,
+    )
+    probe_batch, probe_kb = (int(v) for v in probe.stdout.split())
+
+    batched_total = sum(r["batched_s"] for r in per_n.values())
+    script_total = sum(r["script_s_per_step"] * r["steps"] for r in per_n.values())
+    scale = full.runs / cfg.runs
+    return {
+        "defence": args.defence,
+        "workers": args.workers,
+        "max_duration_s": args.max_duration,
+        "slice_runs": cfg.total_runs,
+        "slice_engine_s": engine_s,
+        "full_grid_runs": full.total_runs,
+        "estimated_full_grid_s": engine_s * scale,
+        "runs_per_s": {str(n): r["runs_per_s"] for n, r in per_n.items()},
+        "one_at_a_time_runs_per_s": {str(n): r["script_runs_per_s"] for n, r in per_n.items()},
+        "speedup_per_n": {str(n): r["speedup"] for n, r in per_n.items()},
+        "speedup_vs_one_at_a_time": script_total / batched_total,
+        "speedup_vs_one_at_a_time_with_workers": script_total / engine_s,
+        "mean_steps_per_run": {str(n): r["steps"] / r["runs"] for n, r in per_n.items()},
+        "peak_rss_mb_driver": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "peak_rss_mb_workers": workers_rss_mb,
+        "peak_rss_mb_default_batch": probe_kb / 1024.0,
+        "default_batch_probe": {"n": n_max, "batch": probe_batch},
+        "targets": {
+            "full_grid_s": TARGET_FULL_GRID_S,
+            "speedup": TARGET_SPEEDUP,
+            "memory_mb": TARGET_MEMORY_MB,
+        },
+        "cpu_count": os.cpu_count(),
+    }
+
+
+def _table(res: dict) -> str:
+    lines = [
+        f"sweep benchmark, defence {res['defence']}, {res['workers']} workers, max {res['max_duration_s']} s per run",
+        f"{'N':>4} {'batched runs/s':>15} {'one-at-a-time runs/s':>21} {'speedup':>8} {'steps/run':>10}",
+    ]
+    for n in res["runs_per_s"]:
+        lines.append(
+            f"{n:>4} {res['runs_per_s'][n]:>15.2f} {res['one_at_a_time_runs_per_s'][n]:>21.3f} "
+            f"{res['speedup_per_n'][n]:>8.1f} {res['mean_steps_per_run'][n]:>10.0f}"
+        )
+    ok = lambda b: "ok" if b else "MISSED"  # noqa: E731
+    est, sp, mem = res["estimated_full_grid_s"], res["speedup_vs_one_at_a_time"], res["peak_rss_mb_default_batch"]
+    lines += [
+        f"slice: {res['slice_runs']} runs in {res['slice_engine_s']:.1f} s through the engine",
+        f"full grid ({res['full_grid_runs']} runs): estimated {est:.0f} s "
+        f"(target <= {TARGET_FULL_GRID_S:.0f} s: {ok(est <= TARGET_FULL_GRID_S)})",
+        f"speedup vs one at a time, one core: {sp:.1f}x (target >= {TARGET_SPEEDUP:.0f}x: {ok(sp >= TARGET_SPEEDUP)}); "
+        f"with the workers: {res['speedup_vs_one_at_a_time_with_workers']:.1f}x",
+        f"peak RSS: default batch of {res['default_batch_probe']['batch']} runs at N = {res['default_batch_probe']['n']}: "
+        f"{mem:.0f} MB (target < {TARGET_MEMORY_MB:.0f} MB: {ok(mem < TARGET_MEMORY_MB)}); "
+        f"workers {res['peak_rss_mb_workers']:.0f} MB; driver {res['peak_rss_mb_driver']:.0f} MB",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line of the benchmark."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--runs-per-cell", type=int, default=20, help="runs per cell of the slice (default 20)")
+    p.add_argument("--script-runs", type=int, default=2, help="one-at-a-time runs per N (default 2)")
+    p.add_argument("--workers", type=int, default=sweep.default_workers(), help="engine workers (default: cores)")
+    p.add_argument("--defence", default="switching", choices=sweep.DEFENCES)
+    p.add_argument("--max-duration", type=float, default=sweep.SweepConfig().max_duration_s)
+    p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the numbers as JSON")
+    args = p.parse_args(argv)
+    if args.runs_per_cell < 1 or args.script_runs < 1 or args.workers < 1:
+        p.error("--runs-per-cell, --script-runs and --workers must be >= 1")
+    res = bench(args)
+    print(_table(res))
+    if args.json is not None:
+        args.json.write_text(json.dumps(res, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

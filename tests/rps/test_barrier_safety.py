@@ -1,0 +1,124 @@
+"""Safety of the unicycle barrier certificate with boundary, as a property of closed loops.
+
+Teams of 2 to 30 unicycles start at safe random poses and are commanded
+adversarially (all to one point, swaps through the centre, straight at the
+walls, random SI directions, random unicycle commands), always far beyond the
+speed limit; the certified command is thresholded at the wheels as
+``Robotarium.step`` does and integrated by forward Euler. At every step no two
+SI points are closer than the certificate's safety radius (minus a small
+tolerance for the discretisation and the wheel clipping), no robot is outside
+the arena and no wheel exceeds its limit. About 3,000 closed-loop steps in
+total across the examples.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
+
+# Robotarium constants (shared/robotarium-api.md).
+DT = 0.033
+WHEEL_RADIUS = 0.016
+BASE_LENGTH = 0.11
+MAX_WHEEL = 0.2 / 0.016
+BOUNDARIES = np.array([-1.6, 1.6, -1.0, 1.0])
+# Certificate defaults: SI points 0.03 ahead, kept 0.12 + 2 * 0.03 apart.
+D = 0.03
+SAFE = 0.12 + 2 * D
+# Measured worst case over these scenarios with Euler steps of 0.033 s and
+# wheel clipping is well above SAFE; 2 mm of slack covers the discretisation.
+TOL = 2e-3
+STEPS = 90
+
+SCENARIOS = ("gather", "swap", "walls", "random_si", "random_uni")
+
+
+def _initial_poses(rng, n):
+    """Poses whose SI points are at least 0.23 m apart and inside the wall margin."""
+    half = SAFE / 2 + 0.01
+    lo = [BOUNDARIES[0] + half, BOUNDARIES[2] + half]
+    hi = [BOUNDARIES[1] - half, BOUNDARIES[3] - half]
+    pts = []
+    while len(pts) < n:
+        q = rng.uniform(lo, hi)
+        if all(np.hypot(*(q - o)) >= 0.23 for o in pts):
+            pts.append(q)
+    p = np.array(pts).T
+    theta = rng.uniform(-np.pi, np.pi, n)
+    return np.vstack([p - D * np.vstack([np.cos(theta), np.sin(theta)]), theta])
+
+
+def _threshold(dxu):
+    """Clip each wheel at MAX_WHEEL and convert back (as Robotarium.step); also the wheel speeds."""
+    right = (2 * dxu[0] + BASE_LENGTH * dxu[1]) / (2 * WHEEL_RADIUS)
+    left = (2 * dxu[0] - BASE_LENGTH * dxu[1]) / (2 * WHEEL_RADIUS)
+    right, left = np.clip(right, -MAX_WHEEL, MAX_WHEEL), np.clip(left, -MAX_WHEEL, MAX_WHEEL)
+    v = WHEEL_RADIUS * (right + left) / 2
+    w = WHEEL_RADIUS * (right - left) / BASE_LENGTH
+    return np.vstack([v, w]), np.maximum(np.abs(right), np.abs(left))
+
+
+def _nominal(scenario, rng, x, goal):
+    c, s = np.cos(x[2]), np.sin(x[2])
+    p = x[:2] + D * np.vstack([c, s])
+    n = x.shape[1]
+    if scenario == "random_uni":
+        return np.vstack([rng.uniform(-0.5, 0.5, n), rng.uniform(-20, 20, n)])
+    if scenario == "gather":
+        dxi = goal[:, None] - p
+    elif scenario == "swap":
+        dxi = -2 * p  # toward the mirror point through the centre
+    elif scenario == "walls":
+        dxi = p + 1e-3 * rng.normal(size=p.shape)
+    else:
+        dxi = rng.normal(size=p.shape)
+    dxi = 1.0 * dxi / np.maximum(np.linalg.norm(dxi, axis=0), 1e-12)  # 1 m/s: five times the limit
+    return np.vstack([c * dxi[0] + s * dxi[1], (-s * dxi[0] + c * dxi[1]) / D])
+
+
+@settings(max_examples=32, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    n=st.integers(min_value=2, max_value=30),
+    scenario=st.sampled_from(SCENARIOS),
+    seed=st.integers(min_value=0, max_value=2**32 - 1),
+)
+def test_closed_loop_stays_safe(n, scenario, seed):
+    rng = np.random.default_rng(seed)
+    x = _initial_poses(rng, n)
+    goal = rng.uniform([-1.5, -0.9], [1.5, 0.9])  # may sit near a wall
+    cert = create_uni_barrier_certificate_with_boundary()
+    off = ~np.eye(n, dtype=bool)
+    for _ in range(STEPS):
+        dxu = cert(_nominal(scenario, rng, x, goal), x)
+        assert np.all(np.isfinite(dxu))
+        dxu, wheels = _threshold(dxu)
+        assert wheels.max() <= MAX_WHEEL + 1e-9
+        x = x.copy()
+        x[0] += DT * dxu[0] * np.cos(x[2])
+        x[1] += DT * dxu[0] * np.sin(x[2])
+        x[2] = np.angle(np.exp(1j * (x[2] + DT * dxu[1])))
+        p = x[:2] + D * np.vstack([np.cos(x[2]), np.sin(x[2])])
+        gaps = np.linalg.norm(p[:, :, None] - p[:, None, :], axis=0)[off]
+        assert gaps.min() >= SAFE - TOL, f"SI points {gaps.min():.4f} m apart"
+        assert np.all(x[0] >= BOUNDARIES[0]) and np.all(x[0] <= BOUNDARIES[1])
+        assert np.all(x[1] >= BOUNDARIES[2]) and np.all(x[1] <= BOUNDARIES[3])
+
+
+def test_gathering_team_packs_at_the_safety_radius():
+    """Eight robots driven to one point end up packed: pairs at the radius, none closer."""
+    rng = np.random.default_rng(8)
+    x = _initial_poses(rng, 8)
+    cert = create_uni_barrier_certificate_with_boundary()
+    for _ in range(400):
+        dxu, _ = _threshold(cert(_nominal("gather", rng, x, np.zeros(2)), x))
+        x = x.copy()
+        x[0] += DT * dxu[0] * np.cos(x[2])
+        x[1] += DT * dxu[0] * np.sin(x[2])
+        x[2] = np.angle(np.exp(1j * (x[2] + DT * dxu[1])))
+    p = x[:2] + D * np.vstack([np.cos(x[2]), np.sin(x[2])])
+    gaps = np.linalg.norm(p[:, :, None] - p[:, None, :], axis=0)[~np.eye(8, dtype=bool)]
+    assert SAFE - TOL <= gaps.min() <= SAFE + 0.02  # some pair is held at the barrier
+    assert np.max(np.linalg.norm(p, axis=0)) < 0.5  # and the team did gather
