@@ -297,17 +297,26 @@ COLUMNS = [
 
 
 # ------------------------------------------------------------------ dry run
-def dry_run(n=24, seconds=60.0, seed=0):
-    """Wall time of a headless ``n``-robot dry run on our rps, and the part spent in the certificate."""
-    os.environ.setdefault("RPS_HEADLESS", "1")
-    os.environ.setdefault("RPS_REALTIME", "0")
+def dry_run(n=24, seconds=60.0, seed=0, show_figure=False):
+    """Wall time of a headless ``n``-robot dry run on our rps, and the part spent in the certificate.
+
+    The script is a testbed-style one: SI position controller toward goals
+    mirrored through the centre (every robot crosses the team, then returns,
+    swapping every 600 steps), ``create_si_to_uni_dynamics_with_backwards_motion``,
+    the unicycle certificate with boundary, ``set_velocities``/``step``. With
+    ``show_figure`` the robots are drawn each step on matplotlib's Agg canvas
+    (``RPS_HEADLESS=1``), as ``resilient run`` does for a script that asks
+    for a figure.
+    """
+    os.environ["RPS_HEADLESS"] = "1"
+    os.environ["RPS_REALTIME"] = "0"
     import rps.robotarium as robotarium
     from rps.utilities.controllers import create_si_position_controller
     from rps.utilities.transformations import create_si_to_uni_dynamics_with_backwards_motion, create_si_to_uni_mapping
 
     rng = np.random.default_rng(seed)
     x0 = initial_poses(rng, n, spacing=0.3)
-    r = robotarium.Robotarium(number_of_robots=n, show_figure=False, initial_conditions=x0,
+    r = robotarium.Robotarium(number_of_robots=n, show_figure=show_figure, initial_conditions=x0,
                               sim_in_real_time=False, skip_initialization=True)
     cert = create_uni_barrier_certificate_with_boundary()
     ctrl = create_si_position_controller(velocity_magnitude_limit=0.2)
@@ -328,7 +337,7 @@ def dry_run(n=24, seconds=60.0, seed=0):
         r.set_velocities(np.arange(n), dxu)
         r.step()
     wall = time.perf_counter() - t0
-    return {"N": n, "steps": steps, "wall_s": wall, "certificate_s": t_cert, "certificate_share": t_cert / wall,
+    return {"N": n, "show_figure": show_figure, "steps": steps, "wall_s": wall, "certificate_s": t_cert, "certificate_share": t_cert / wall,
             "ms_per_step": 1e3 * wall / steps, "certificate_ms_per_step": 1e3 * t_cert / steps}
 
 
@@ -340,14 +349,15 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     warnings.simplefilter("error", category=RuntimeWarning)  # a failed certificate would spoil the numbers
     if args.dryrun:
-        row = dry_run(seconds=15.0 if args.quick else 60.0, seed=args.seed)
-        print_table([row], [Column("N", "N", "d"), Column("steps", "steps", "d"), Column("wall_s", "wall s", ".2f"),
+        rows = [dry_run(seconds=15.0 if args.quick else 60.0, seed=args.seed, show_figure=fig) for fig in (False, True)]
+        print_table(rows, [Column("N", "N", "d"), Column("show_figure", "figure"), Column("steps", "steps", "d"),
+                            Column("wall_s", "wall s", ".2f"),
                             Column("certificate_s", "certificate s", ".2f"),
                             Column("certificate_share", "share", ".1%"), Column("ms_per_step", "ms/step", ".2f"),
                             Column("certificate_ms_per_step", "cert ms/step", ".3f")],
                     title="Dry run, unicycle certificate with boundary")
         if args.json:
-            write_json(args.json, [row])
+            write_json(args.json, rows)
         return 0
     steps = 40 if args.quick else args.steps
     rows = run_benchmark(steps=steps, seed=args.seed)

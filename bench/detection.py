@@ -118,16 +118,19 @@ def cusum_table(pairs, runs, seed=200, biases=(0.2, 0.3, 0.45, 0.6), horizon_s=2
     sig = dn.bias_signature(model, 200)
     b = np.array([p[0] for p in pairs])[:, None]
     tau = np.array([p[1] for p in pairs])[:, None]
-    rng = np.random.default_rng([seed, 0])
-    s = np.zeros((len(pairs), runs))
-    alarms = np.zeros(len(pairs), np.int64)
-    for r in _null_residuals(model, rng, runs, STEPS_27K, False):
-        s, a = dn.cusum_update(s, dn.normalised_residual(r, st.S_inv)[None] - b, tau)
-        alarms += a.sum(axis=1)
-    rows = [{"b": float(p[0]), "tau": float(p[1]), "fa_si_plant": n / runs} for p, n in zip(pairs, alarms)]
+    rows = [{"b": float(p[0]), "tau": float(p[1])} for p in pairs]
+    for label, pn in (("fa_model_plant", True), ("fa_si_plant", False)):
+        rng = np.random.default_rng([seed, int(pn)])
+        s = np.zeros((len(pairs), runs))
+        alarms = np.zeros(len(pairs), np.int64)
+        for r in _null_residuals(model, rng, runs, STEPS_27K, pn):
+            s, a = dn.cusum_update(s, dn.normalised_residual(r, st.S_inv)[None] - b, tau)
+            alarms += a.sum(axis=1)
+        for row, n in zip(rows, alarms):
+            row[label] = n / runs
     horizon = int(round(horizon_s / DT))
     for a_m in biases:
-        rng = np.random.default_rng([seed, 1, int(round(a_m * 100))])
+        rng = np.random.default_rng([seed, 2, int(round(a_m * 100))])
         th = rng.uniform(0.0, 2 * math.pi, runs)
         alpha = a_m * np.stack([np.cos(th), np.sin(th)], -1)
         s = np.zeros((len(pairs), runs))

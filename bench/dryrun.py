@@ -30,7 +30,6 @@ import json
 import statistics
 import sys
 import tempfile
-import textwrap
 from pathlib import Path
 
 from _timing import Column, benchmark_parser, environment, print_table

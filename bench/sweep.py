@@ -9,9 +9,9 @@ What it measures, on this machine, for one defence (default: ours):
    cell). Batches in the slice hold ``--runs-per-cell`` runs, fewer than the
    sweep's default batches (about 700 to 1000 runs), so the estimate is on
    the safe side.
-2. The same slice in this process, one batch per cell, timed per team size:
-   runs per second per N (one core).
-3. ``--script-runs`` runs per N of the slice again, one at a time through the
+2. For each team size, the cell (50 % compromised, hybrid) of the slice
+   again in this process, as one batch: runs per second per N on one core.
+3. ``--script-runs`` runs of each of those cells again, one at a time through the
    per-script path (``resilient.team.Team`` stepping one run, as an
    experiment script does), for as many steps as their batched run took:
    seconds per run-step, compared with the batched path's on one core.
@@ -23,7 +23,7 @@ than one at a time; memory below 4 GB. Prints a table; ``--json FILE``
 writes the numbers (keys ``full_grid_runs``, ``estimated_full_grid_s``,
 ``runs_per_s``, ``speedup_vs_one_at_a_time``, ...).
 
-Usage: ``python bench/sweep.py [--runs-per-cell 20] [--script-runs 2] [--workers 2] [--json out.json]``
+Usage: ``python bench/sweep.py [--runs-per-cell 100] [--script-runs 2] [--workers 2] [--json out.json]``
 """
 
 from __future__ import annotations
@@ -61,6 +61,11 @@ print(len(task.runs), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 """
 
 
+def _children_cpu_s() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def _slice(runs_per_cell: int, defence: str, max_duration_s: float) -> sweep.SweepConfig:
     return sweep.SweepConfig(runs=runs_per_cell, defences=(defence,), max_duration_s=max_duration_s)
 
@@ -73,39 +78,50 @@ def bench(args: argparse.Namespace) -> dict:
 
     # 1. The slice through the engine, as `resilient sweep` runs it.
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
+        c0 = _children_cpu_s()
+        p0 = time.process_time()
         t0 = time.perf_counter()
         sweep.run_sweep(cfg, Path(tmp) / "slice", team=base, workers=args.workers, progress=False, figures=False)
         engine_s = time.perf_counter() - t0
+        # CPU seconds of the workers (reaped at pool shutdown) and of the driver: on a
+        # shared machine wall time depends on the others' load, CPU time much less.
+        engine_cpu_s = _children_cpu_s() - c0 + time.process_time() - p0
     workers_rss_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
 
-    # 2. The slice in this process, one batch per cell, per team size.
+    # 2. One cell per team size (50 % compromised, hybrid) in this process, one batch: one core's rate.
     per_n: dict[int, dict] = {}
     for n in cfg.sizes:
-        tasks = [t for t in sweep.plan_tasks(cfg, base, batch_size=args.runs_per_cell) if t.cell.n == n]
-        elapsed, runs, steps, first = 0.0, 0, 0, None
-        for task in tasks:
-            t0 = time.perf_counter()
-            result = sweep.simulate_batch(task)
-            elapsed += time.perf_counter() - t0
-            runs += result.batch
-            steps += int(result.end_step.sum())
-            if first is None or (task.cell.fraction, task.cell.attack) == (0.5, "hybrid"):
-                first = (task, result)
-        per_n[n] = {"runs": runs, "steps": steps, "batched_s": elapsed, "probe": first}
+        task = next(
+            t for t in sweep.plan_tasks(cfg, base, batch_size=args.runs_per_cell)
+            if (t.cell.n, t.cell.fraction, t.cell.attack) == (n, 0.5, "hybrid")
+        )
+        t0, p0 = time.perf_counter(), time.process_time()
+        result = sweep.simulate_batch(task)
+        elapsed, cpu = time.perf_counter() - t0, time.process_time() - p0
+        per_n[n] = {
+            "runs": result.batch,
+            "steps": int(result.end_step.sum()),
+            "batched_s": elapsed,
+            "batched_cpu_s": cpu,
+            "probe": (task, result),
+        }
 
     # 3. The same runs one at a time through the per-script path.
     for n, row in per_n.items():
         task, result = row.pop("probe")
-        script_s, script_steps = 0.0, 0
+        script_s, script_cpu, script_steps = 0.0, 0.0, 0
         for i in range(min(args.script_runs, len(task.runs))):
             x0, schedule, rng = sweep._scenario(task, task.seeds[i])
             cfg_d = sweep._team_for(base, task.cell.defence)
             steps = int(result.end_step[i])
-            t0 = time.perf_counter()
+            t0, p0 = time.perf_counter(), time.process_time()
             run_script(cfg_d, x0, schedule, rng, steps)
             script_s += time.perf_counter() - t0
+            script_cpu += time.process_time() - p0
             script_steps += steps
         row["script_s_per_step"] = script_s / max(script_steps, 1)
+        row["script_cpu_s_per_step"] = script_cpu / max(script_steps, 1)
+        row["speedup_cpu"] = row["script_cpu_s_per_step"] / (row["batched_cpu_s"] / max(row["steps"], 1))
         row["batched_s_per_run_step"] = row["batched_s"] / max(row["steps"], 1)
         row["speedup"] = row["script_s_per_step"] / row["batched_s_per_run_step"]
         row["runs_per_s"] = row["runs"] / row["batched_s"]
@@ -121,6 +137,11 @@ def bench(args: argparse.Namespace) -> dict:
 
     batched_total = sum(r["batched_s"] for r in per_n.values())
     script_total = sum(r["script_s_per_step"] * r["steps"] for r in per_n.values())
+    # One-at-a-time time of the whole slice, from each N's cost per run in its probe cell.
+    cells_per_n = len(cfg.fractions) * len(cfg.attacks) * len(cfg.defences)
+    script_slice = sum(
+        r["script_s_per_step"] * r["steps"] / r["runs"] * cells_per_n * cfg.runs for r in per_n.values()
+    )
     scale = full.runs / cfg.runs
     return {
         "defence": args.defence,
@@ -130,11 +151,18 @@ def bench(args: argparse.Namespace) -> dict:
         "slice_engine_s": engine_s,
         "full_grid_runs": full.total_runs,
         "estimated_full_grid_s": engine_s * scale,
+        "slice_engine_cpu_s": engine_cpu_s,
+        "estimated_full_grid_s_idle_machine": engine_cpu_s * scale / args.workers,
+        "load_average_1min_at_end": os.getloadavg()[0],
         "runs_per_s": {str(n): r["runs_per_s"] for n, r in per_n.items()},
         "one_at_a_time_runs_per_s": {str(n): r["script_runs_per_s"] for n, r in per_n.items()},
         "speedup_per_n": {str(n): r["speedup"] for n, r in per_n.items()},
         "speedup_vs_one_at_a_time": script_total / batched_total,
-        "speedup_vs_one_at_a_time_with_workers": script_total / engine_s,
+        "speedup_vs_one_at_a_time_cpu": (
+            sum(r["script_cpu_s_per_step"] * r["steps"] for r in per_n.values())
+            / sum(r["batched_cpu_s"] for r in per_n.values())
+        ),
+        "speedup_vs_one_at_a_time_with_workers": script_slice / engine_s,
         "mean_steps_per_run": {str(n): r["steps"] / r["runs"] for n, r in per_n.items()},
         "peak_rss_mb_driver": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         "peak_rss_mb_workers": workers_rss_mb,
@@ -162,7 +190,11 @@ def _table(res: dict) -> str:
     ok = lambda b: "ok" if b else "MISSED"  # noqa: E731
     est, sp, mem = res["estimated_full_grid_s"], res["speedup_vs_one_at_a_time"], res["peak_rss_mb_default_batch"]
     lines += [
-        f"slice: {res['slice_runs']} runs in {res['slice_engine_s']:.1f} s through the engine",
+        f"slice: {res['slice_runs']} runs in {res['slice_engine_s']:.1f} s through the engine "
+        f"({res['slice_engine_cpu_s']:.1f} CPU s; load average {res['load_average_1min_at_end']:.1f} "
+        f"on {res['cpu_count']} cores at the end)",
+        f"full grid on an idle machine (CPU time / workers): {res['estimated_full_grid_s_idle_machine']:.0f} s; "
+        f"speedup in CPU time: {res['speedup_vs_one_at_a_time_cpu']:.1f}x",
         f"full grid ({res['full_grid_runs']} runs): estimated {est:.0f} s "
         f"(target <= {TARGET_FULL_GRID_S:.0f} s: {ok(est <= TARGET_FULL_GRID_S)})",
         f"speedup vs one at a time, one core: {sp:.1f}x (target >= {TARGET_SPEEDUP:.0f}x: {ok(sp >= TARGET_SPEEDUP)}); "
@@ -177,7 +209,7 @@ def _table(res: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Command line of the benchmark."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--runs-per-cell", type=int, default=20, help="runs per cell of the slice (default 20)")
+    p.add_argument("--runs-per-cell", type=int, default=100, help="runs per cell of the slice (default 100)")
     p.add_argument("--script-runs", type=int, default=2, help="one-at-a-time runs per N (default 2)")
     p.add_argument("--workers", type=int, default=sweep.default_workers(), help="engine workers (default: cores)")
     p.add_argument("--defence", default="switching", choices=sweep.DEFENCES)

@@ -50,7 +50,7 @@ import importlib.util
 import os
 import sys
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Sequence
 
 from .check import (
     BUNDLE_MODULES_NAME,
@@ -256,14 +256,14 @@ class _Graph:
             return False
 
     # -- traversal
-    def closure(self, source: str, filename: str, package: str, chain: tuple[str, ...]) -> tuple[dict[str, EmbeddedModule], list[str]]:
+    def closure(self, source: str, filename: str, package: str, chain: tuple[str, ...]) -> dict[str, EmbeddedModule]:
         """Modules needed by ``source``; raises BundleError for strict imports the testbed cannot satisfy."""
         found: dict[str, EmbeddedModule] = {}
-        problems: list[str] = []
-        self._walk(source, filename, package, chain, found, problems, strict_only=False)
-        return found, problems
+        self.modules = found  # trial walks of function-level imports skip what is already in
+        self._walk(source, filename, package, chain, found)
+        return found
 
-    def _add_module(self, name: str, chain: tuple[str, ...], found: dict[str, EmbeddedModule], problems: list[str]) -> None:
+    def _add_module(self, name: str, chain: tuple[str, ...], found: dict[str, EmbeddedModule]) -> None:
         parts = name.split(".")
         for i in range(1, len(parts) + 1):
             sub = ".".join(parts[:i])
@@ -277,9 +277,9 @@ class _Graph:
                 continue
             found[sub] = EmbeddedModule(sub, is_pkg, origin, src)
             pkg = sub if is_pkg else sub.rpartition(".")[0]
-            self._walk(src, origin, pkg, chain + (sub,), found, problems, strict_only=False)
+            self._walk(src, origin, pkg, chain + (sub,), found)
 
-    def _walk(self, source, filename, package, chain, found, problems, strict_only) -> None:
+    def _walk(self, source, filename, package, chain, found) -> None:
         for imp in _imports_of(source, filename, package):
             kind = self._kind(imp.module)
             where = " <- ".join(reversed(chain)) or str(self.script)
@@ -293,22 +293,21 @@ class _Graph:
                 self.skipped.append(f"{imp.module} ({'function-level' if imp.nested else 'guarded'} import at {Path(filename).name}:{imp.line}: not on the testbed)")
                 continue
             if not imp.strict:
-                # A function-level import: embed its target only if that is testbed-loadable.
+                # A function-level (or guarded) import: embed its target only if that is testbed-loadable.
                 trial_found: dict[str, EmbeddedModule] = {}
-                trial_problems: list[str] = []
-                saved = (dict(self.vendored_names), set(self.vendored_full))
+                saved = ({k: set(v) for k, v in self.vendored_names.items()}, set(self.vendored_full))
                 try:
-                    self._follow(imp, chain, {**found, **trial_found}, trial_problems, trial_found)
+                    self._follow(imp, chain, trial_found)
                 except BundleError as exc:
-                    self.vendored_names, self.vendored_full = {k: set(v) for k, v in saved[0].items()}, saved[1]
-                    self.skipped.append(f"{imp.module} (function-level import at {Path(filename).name}:{imp.line}: {exc})")
+                    self.vendored_names, self.vendored_full = saved
+                    how = "function-level" if imp.nested else "guarded"
+                    self.skipped.append(f"{imp.module} ({how} import at {Path(filename).name}:{imp.line}: {exc})")
                     continue
                 found.update(trial_found)
-                problems.extend(trial_problems)
                 continue
-            self._follow(imp, chain, found, problems, found)
+            self._follow(imp, chain, found)
 
-    def _follow(self, imp: _Import, chain, found, problems, into) -> None:
+    def _follow(self, imp: _Import, chain: tuple[str, ...], into: dict[str, EmbeddedModule]) -> None:
         kind = self._kind(imp.module)
         targets = [imp.module]
         plain_names = []
@@ -331,11 +330,11 @@ class _Graph:
                     self.vendored_full.add(imp.module)  # defined in the package's own __init__: keep it whole
                 targets.append(defining)
         for t in targets:
-            self._add_module(t, chain, into, problems)
+            self._add_module(t, chain, into)
             if kind == "vendored" and t in self.vendored_full:
                 mod = into.get(t) or self.modules.get(t)
                 if mod is not None and mod.is_package:
-                    self._walk(mod.source, mod.origin, t, chain + (t,), into, problems, strict_only=False)
+                    self._walk(mod.source, mod.origin, t, chain + (t,), into)
 
 
 def _parents(module: str) -> list[str]:
@@ -463,8 +462,7 @@ def bundle_text(script: str | os.PathLike[str], *, libraries_file: str | os.Path
     except SyntaxError as exc:
         raise BundleError(f"script: {path.name} does not parse (line {exc.lineno}: {exc.msg})") from None
     graph = _Graph(path, testbed_import_names(str(libraries_file) if libraries_file else None))
-    found, problems = graph.closure(source, str(path), "", ())
-    graph.modules = found
+    found = graph.closure(source, str(path), "", ())
     # Vendored packages: the real __init__ where imported as modules, a trimmed one otherwise.
     modules: dict[str, EmbeddedModule] = {}
     for name, mod in found.items():

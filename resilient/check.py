@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import ast
 import dataclasses
-import json
 import os
 import re
 import sys
@@ -195,6 +194,16 @@ class CheckReport:
     def format_text(self) -> str:
         """Human-readable report, one finding a line, then the verdict."""
         lines = [f.format() for f in self.findings]
+        d = self.dry_run
+        if d is not None:
+            comp = d.get("step_compute_s") or {}
+            timing = ""
+            if comp.get("median") is not None:
+                timing = f", step compute median {1e3 * comp['median']:.1f} ms, max {1e3 * comp['max']:.1f} ms"
+            lines.append(
+                f"dry run: verdict {d.get('verdict')}, {d.get('steps')} steps ({d.get('sim_time_s')} s simulated), "
+                f"{d.get('wall_time_s')} s wall{timing}"
+            )
         n_err = sum(f.severity == "error" for f in self.findings)
         n_warn = sum(f.severity == "warning" for f in self.findings)
         if self.ready:
@@ -519,7 +528,7 @@ def _classify_imports(
             )
             if sub not in seen:
                 seen.add(sub)
-                findings.extend(_static_file(sub, travelling, libraries, seen, is_main=False))
+                findings.extend(_static_file(sibling, travelling, libraries, seen, is_main=False))
             continue
         hint = _NOT_ON_TESTBED_HINTS.get(top, f"{top} is not in the testbed's package list and does not travel with the script")
         code = "needs-bundle" if top == "resilient" else "import-not-on-testbed"
@@ -596,7 +605,8 @@ def _robot_count_findings(tree: ast.Module, file: str) -> list[Finding]:
 
 def _debug_findings(tree: ast.Module, file: str) -> list[Finding]:
     calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)]
-    if any(c.func.attr == "debug" for c in calls):  # type: ignore[attr-defined]
+    # r.debug() takes no arguments; logging's debug(msg) is not it.
+    if any(c.func.attr == "debug" and not c.args and not c.keywords for c in calls):  # type: ignore[attr-defined]
         return []
     ctor = next((n.lineno for n in ast.walk(tree) if _is_robotarium_call(n)), None)
     return [

@@ -72,8 +72,9 @@ from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 
-from ._validate import as_float_array, check_int, check_real
+from ._validate import as_float_array, check_bool, check_int, check_real
 from .model import LTIModel
+from .sensing import ChannelConfig, range_from_power
 
 __all__ = [
     "DetectionConfig",
@@ -141,6 +142,10 @@ class DetectionConfig:
         ``tau_doa`` of the DoA CUSUM.
     doa_iterations : int
         Trimmed least-squares passes per start.
+    use_range : bool
+        When :func:`detect` gets the received power, add the range it implies
+        to the consistency check (bearings see a claim error across the line of
+        sight, range along it). Without power the check is bearing-only.
     hold_s : float
         Flag clear time: a flag type stays live this long after its last alarm (s).
     """
@@ -148,7 +153,7 @@ class DetectionConfig:
     cusum_bias: float = 6.0
     cusum_threshold: float = 25.0
     glr_window: int = 40
-    glr_threshold: float = 24.0
+    glr_threshold: float = 26.0
     mu0: float = 0.05
     mu1: float = 0.3
     bernoulli_threshold: float = 10.0
@@ -159,6 +164,7 @@ class DetectionConfig:
     doa_bias: float = 2.0
     doa_threshold: float = 30.0
     doa_iterations: int = 2
+    use_range: bool = True
     hold_s: float = 1.0
 
     def __post_init__(self) -> None:
@@ -178,6 +184,7 @@ class DetectionConfig:
         check_real("doa_bias", self.doa_bias, low=0.0)
         check_real("doa_threshold", self.doa_threshold, low=0.0, low_open=True)
         check_int("doa_iterations", self.doa_iterations, low=0, high=20)
+        check_bool("use_range", self.use_range)
         check_real("hold_s", self.hold_s, low=0.0, low_open=True)
 
     @property
@@ -512,6 +519,10 @@ def doa_evidence(
     claimed: np.ndarray,
     adjacency: np.ndarray,
     shift_prev: np.ndarray | None = None,
+    *,
+    ranges: np.ndarray | None = None,
+    range_log_sigma: float = 0.307,
+    range_floor_m: float = 0.02,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per-step DoA evidence ``g`` that each robot's own claim is off (module docstring).
 
@@ -526,6 +537,16 @@ def doa_evidence(
         ``[i, j]``: i measured j's bearing and received its claim this step.
     shift_prev : ndarray, shape (..., N, 2), optional
         Previous shift, a second starting point of the search.
+    ranges : ndarray, shape (..., N, N), optional
+        Ranges from received power (m, :func:`resilient.sensing.range_from_power`);
+        adds the radial residual ``max(t_ij . (c_j - c_i + a), floor) - rho_ij`` along the
+        measured bearing ``t_ij`` to each neighbour's cost, with standard deviation
+        ``range_log_sigma sqrt(rho_ij max(t_ij . (c_j - c_i + a), rho_ij / 4))`` (the log-normal
+        shadowing, symmetric in log range) combined with the claims' noise.
+    range_log_sigma : float
+        Standard deviation of ``ln rho`` (``ChannelConfig.log_range_sigma``).
+    range_floor_m : float
+        Shortest distance the path-loss model resolves (m; ``1 / distance_scale``).
 
     Returns
     -------
@@ -536,35 +557,60 @@ def doa_evidence(
     """
     c2 = config.doa_cap**2
     d = claimed[..., None, :, :] - claimed[..., :, None, :]  # [i, j] = c_j - c_i
-    nx, ny = -np.sin(bearings), np.cos(bearings)
-    eps = nx * d[..., 0] + ny * d[..., 1]
+    tx, ty = np.cos(bearings), np.sin(bearings)
+    nx, ny = -ty, tx
+    eps = nx * d[..., 0] + ny * d[..., 1]  # offset across the bearing at a = 0
+    along = tx * d[..., 0] + ty * d[..., 1]  # claimed range along the bearing at a = 0
     rho2 = d[..., 0] ** 2 + d[..., 1] ** 2
-    w = adjacency / (config.doa_sigma_rad**2 * rho2 + 2.0 * config.claim_sigma_m**2)
-    wxx, wxy, wyy = w * nx * nx, w * nx * ny, w * ny * ny
+    claim_var = 2.0 * config.claim_sigma_m**2
+    w = adjacency / (config.doa_sigma_rad**2 * rho2 + claim_var)
     ridge = 1.0  # 1/m^2, tiny against one neighbour's ~200/m^2: keeps a single line or none solvable
+    zero = np.zeros(eps.shape[:-1])
+    if ranges is not None:
+        use_r = adjacency & (ranges > 0.0)
+        rhat = np.where(use_r, ranges, 1.0)
+        s2 = range_log_sigma**2
+
+    def radial(ax, ay):
+        al = along + tx * ax[..., None] + ty * ay[..., None]
+        wr = np.where(use_r, 1.0 / (s2 * rhat * np.maximum(al, 0.25 * rhat) + claim_var), 0.0)
+        return al, wr
 
     def cost(ax, ay):
         e = eps + nx * ax[..., None] + ny * ay[..., None]
         q = w * e * e
+        if ranges is not None:
+            al, wr = radial(ax, ay)
+            q = q + wr * (np.maximum(al, range_floor_m) - rhat) ** 2
         return np.where(adjacency, np.minimum(q, c2), 0.0).sum(-1), q
 
-    def fit(mask):
-        wm = np.where(mask, 1.0, 0.0)
-        M00 = (wxx * wm).sum(-1) + ridge
-        M01 = (wxy * wm).sum(-1)
-        M11 = (wyy * wm).sum(-1) + ridge
-        we = w * eps * wm
-        ax, ay = _solve2(M00, M01, M11, -(we * nx).sum(-1), -(we * ny).sum(-1))
-        return ax, ay
+    def fit(mask, ax, ay):
+        # Weighted least squares for the shift; the radial weights are taken at the current shift (IRLS).
+        wm = np.where(mask, w, 0.0)
+        M00 = (wm * nx * nx).sum(-1) + ridge
+        M01 = (wm * nx * ny).sum(-1)
+        M11 = (wm * ny * ny).sum(-1) + ridge
+        v0 = -(wm * eps * nx).sum(-1)
+        v1 = -(wm * eps * ny).sum(-1)
+        if ranges is not None:
+            _, wr = radial(ax, ay)
+            wr = np.where(mask, wr, 0.0)
+            er = along - rhat
+            M00 = M00 + (wr * tx * tx).sum(-1)
+            M01 = M01 + (wr * tx * ty).sum(-1)
+            M11 = M11 + (wr * ty * ty).sum(-1)
+            v0 = v0 - (wr * er * tx).sum(-1)
+            v1 = v1 - (wr * er * ty).sum(-1)
+        return _solve2(M00, M01, M11, v0, v1)
 
     def refine(ax, ay):
         for _ in range(config.doa_iterations):
             _, q = cost(ax, ay)
-            ax, ay = fit(adjacency & (q < c2))
+            ax, ay = fit(adjacency & (q < c2), ax, ay)
         return ax, ay
 
-    j0, _ = cost(np.zeros(eps.shape[:-1]), np.zeros(eps.shape[:-1]))
-    starts = [fit(adjacency)]
+    j0, _ = cost(zero, zero)
+    starts = [fit(adjacency, zero, zero)]
     if shift_prev is not None:
         starts.append((shift_prev[..., 0], shift_prev[..., 1]))
     best_j = None
@@ -598,6 +644,9 @@ def detect(
     bearings: np.ndarray,
     claimed: np.ndarray,
     adjacency: np.ndarray,
+    *,
+    power: np.ndarray | None = None,
+    channel: ChannelConfig | None = None,
 ) -> tuple[DetectorState, Detection]:
     """Run every detector for one step and classify.
 
@@ -617,6 +666,13 @@ def detect(
         Positions the robots broadcast (their estimates, m).
     adjacency : array_like of bool, shape (..., N, N)
         ``[i, j]``: j is i's neighbour (bearing measured and claim received); diagonal ignored.
+    power : array_like, shape (..., N, N), optional
+        Received power of j at i this step (W), the same draw as the bearings
+        (``sensing.physical_measurements``). With it (and ``config.use_range``)
+        the DoA check also weighs the range it implies; without it the check
+        is bearing-only.
+    channel : ChannelConfig, optional
+        The channel that produced ``power`` (default ``ChannelConfig()``).
 
     Returns
     -------
@@ -644,6 +700,16 @@ def detect(
     if adjacency.dtype != bool or adjacency.shape != lead + (n,):
         raise ValueError(f"adjacency: expected a bool array of shape {lead + (n,)}, got {adjacency.dtype} {adjacency.shape}")
     adjacency = adjacency & ~np.eye(n, dtype=bool)
+    ranges = None
+    if power is not None and config.use_range:
+        if channel is None:
+            channel = ChannelConfig()
+        elif not isinstance(channel, ChannelConfig):
+            raise TypeError(f"channel: expected a ChannelConfig, got {type(channel).__name__}")
+        power = as_float_array("power", power)
+        if power.shape != lead + (n,):
+            raise ValueError(f"power: expected shape {lead + (n,)}, got {power.shape}")
+        ranges = range_from_power(power, channel)
 
     fresh = ~stale
     z = np.where(fresh, normalised_residual(r, S_inv), 0.0)
@@ -656,7 +722,17 @@ def detect(
         )
     glr_sums, glr, alarm_glr = glr_update(sig, state.glr_sums, r, config.glr_threshold, fresh)
     bern, alarm_dos = cusum_update(state.bernoulli, bernoulli_increments(config, stale), config.bernoulli_threshold)
-    g, shift = doa_evidence(config, bearings, claimed, adjacency, state.shift)
+    # A neighbour whose own deception flag was live last step (its message carries it) is no
+    # reference for the others: its claim is known to be suspect.
+    flagged = state.since_deception < state.hold_steps
+    references = adjacency & ~flagged[..., None, :]
+    if ranges is None:
+        g, shift = doa_evidence(config, bearings, claimed, references, state.shift)
+    else:
+        g, shift = doa_evidence(
+            config, bearings, claimed, references, state.shift, ranges=ranges,
+            range_log_sigma=channel.log_range_sigma, range_floor_m=channel.range_floor_m,
+        )
     doa, alarm_doa = cusum_update(state.doa, g - config.doa_bias, config.doa_threshold)
 
     alarm_dec = alarm_cusum | alarm_glr | alarm_doa

@@ -76,6 +76,14 @@ class ProtocolConfig:
         Links are kept up to ``radius - link_margin`` (m) by
         :func:`preserve_links`; the margin absorbs estimate noise (about
         3 cm per axis for the default model). Negative disables the guard.
+    leader_follower_weight : float
+        Weight in [0, 1] of a follower neighbour in a P2 leader's consensus
+        (a leader neighbour weighs 1). 0 is the paper's "leaders run P0 among
+        leaders only", which splits the team whenever followers were the only
+        bridges between leaders (measured: 72 % consensus on the paper's DoS
+        scenario against 99.5 % without defence); the default 0.25 is the
+        smallest weight of the grid 0.1, 0.25, 0.5, 1 that matches no defence
+        at mu = 0.5 and 0.8 (docs/method.md, "Protocol 2").
     """
 
     kappa: float = 1.0
@@ -85,7 +93,7 @@ class ProtocolConfig:
     wmsr_f: int = 1
     follower: FollowerGains = field(default_factory=default_follower_gains)
     link_margin: float = 0.1
-    leader_follower_weight: float = 0.0
+    leader_follower_weight: float = 0.25
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kappa", check_real("kappa", self.kappa, low=0.0, low_open=True))
@@ -178,16 +186,26 @@ def _wmsr(x_self: np.ndarray, x_recv: np.ndarray, mask: np.ndarray, f: int, kapp
     return kappa * np.where(keep, d, 0.0).sum(axis=-2)
 
 
-def _follower(v, y_hat, mask, follower, A, B, C, gains: FollowerGains, v_max: float):
+def _follower_input(v, follower, gains: FollowerGains, v_max: float) -> np.ndarray:
+    """``u = sat(F v)`` for followers, zero for leaders."""
+    fol = follower[..., None]
+    return np.where(fol, _limit(np.matmul(np.where(fol, v, 0.0), gains.F.T), v_max), 0.0)
+
+
+def _follower_update(v, u, y_hat, mask, follower, A, B, C, gains: FollowerGains) -> np.ndarray:
+    """Next observer state, integrating the input ``u`` the follower actually commanded."""
     fol = follower[..., None]
     v = np.where(fol, v, 0.0)
     xi = np.matmul(v, C.T) - y_hat  # leaders' protocol state is zero
     m = mask.astype(v.dtype)
     coupling = m.sum(axis=-1)[..., None] * xi - np.matmul(m, xi)
-    u = _limit(np.matmul(v, gains.F.T), v_max)
-    u = np.where(fol, u, 0.0)
-    v_next = np.matmul(v, A.T) + np.matmul(u, B.T) + (gains.dt * gains.c) * np.matmul(coupling, gains.L.T)
-    return u, np.where(fol, v_next, 0.0)
+    v_next = np.matmul(v, A.T) + np.matmul(np.where(fol, u, 0.0), B.T) + (gains.dt * gains.c) * np.matmul(coupling, gains.L.T)
+    return np.where(fol, v_next, 0.0)
+
+
+def _follower(v, y_hat, mask, follower, A, B, C, gains: FollowerGains, v_max: float):
+    u = _follower_input(v, follower, gains, v_max)
+    return u, _follower_update(v, u, y_hat, mask, follower, A, B, C, gains)
 
 
 # ---------------------------------------------------------------------------

@@ -224,6 +224,11 @@ def run_script(
         except TimeoutError:
             timed_out = True
             proc.kill()
+        except BaseException:
+            # Ctrl-C or an error on our side: never leave the script running behind us.
+            proc.kill()
+            proc.wait()
+            raise
         proc.wait()
     wall = time.perf_counter() - t0
     launch: dict[str, Any] = {}

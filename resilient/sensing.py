@@ -11,6 +11,10 @@
   ``P = 1e-3 * 10^(RSS / 10)`` W.
 * :func:`physical_measurements` - both of the above, drawn once per step, so
   the detector's DoA check and protocol P1 use the same measured bearings.
+* :func:`range_from_power` - the path-loss model inverted: the range a
+  received power implies (m), with log-normal error of standard deviation
+  ``ChannelConfig.log_range_sigma`` in ``ln`` range (0.307 for the SPEC's
+  channel: about +-31 %).
 
 The physical layer is computed from the *true* positions: an attacker that
 corrupts the position data cannot change where a radio signal comes from.
@@ -41,6 +45,7 @@ __all__ = [
     "bearings",
     "received_power",
     "physical_measurements",
+    "range_from_power",
     "wrap_angle",
 ]
 
@@ -72,6 +77,16 @@ class ChannelConfig:
     shadowing_db: float = 4.0
     distance_scale: float = 50.0
     p_tau_w: float = 1e-13
+
+    @property
+    def log_range_sigma(self) -> float:
+        """Standard deviation of ``ln`` of a range inverted from received power (shadowing / path loss)."""
+        return float(self.shadowing_db * np.log(10.0) / (10.0 * self.path_loss_exponent))
+
+    @property
+    def range_floor_m(self) -> float:
+        """Shortest distance the path-loss model resolves, ``1 / distance_scale`` (m)."""
+        return float(1.0 / self.distance_scale)
 
     def __post_init__(self) -> None:
         check_real("doa_sigma_rad", self.doa_sigma_rad, low=0.0, high=np.pi)
@@ -263,3 +278,33 @@ def physical_measurements(
         pw = 1e-3 * 10.0 ** (rss / 10.0)
         pw[..., diag[0], diag[1]] = 0.0
     return PhysicalMeasurements(bearings=beta, power=pw)
+
+
+def range_from_power(power: np.ndarray, channel: ChannelConfig = ChannelConfig()) -> np.ndarray:
+    """Invert the path-loss model: the range (m) a received power implies.
+
+    ``rho = 10^((C0 - RSS) / (10 n)) / s`` with ``RSS = 10 log10(P / 1 mW)``
+    dBm, so that ``ln rho = ln max(d, 1/s) + X ln(10) / (10 n)`` with the
+    shadowing ``X ~ N(0, shadowing_db^2)``: unbiased in log range, with
+    standard deviation ``channel.log_range_sigma``.
+
+    Parameters
+    ----------
+    power : array_like, shape (..., N, N)
+        Received power (W), e.g. ``physical_measurements(...).power``; entries
+        ``<= 0`` (the diagonal: no measurement) give 0.
+    channel : ChannelConfig
+
+    Returns
+    -------
+    ndarray, shape (..., N, N)
+        Ranges (m); 0 where there was no measurement.
+    """
+    channel = _check_channel(channel)
+    p = as_float_array("power", power, min_ndim=2)
+    if p.shape[-1] != p.shape[-2]:
+        raise ValueError(f"power: expected a pairwise array (..., N, N), got {p.shape}")
+    heard = p > 0.0
+    rss = 10.0 * np.log10(np.where(heard, p, 1.0) / 1e-3)
+    rho = 10.0 ** ((channel.c0_dbm - rss) / (10.0 * channel.path_loss_exponent)) / channel.distance_scale
+    return np.where(heard, rho, 0.0)

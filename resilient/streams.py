@@ -123,12 +123,17 @@ class Streams:
                 f"got a request for {kind} draws of shape {shape}"
             )
         if self._cursor[name] >= self.block:
-            size = (self.block, *shape)
+            gens = self._gens[name]
+            # A fresh buffer filled in place: no per-run temporaries to stack, and
+            # views handed out before the refill stay valid.
+            buf = np.empty((len(gens), self.block, *shape))
             if kind == "normal":
-                parts = [g.standard_normal(size) for g in self._gens[name]]
+                for g, row in zip(gens, buf):
+                    g.standard_normal(out=row)
             else:
-                parts = [g.random(size) for g in self._gens[name]]
-            self._buffers[name] = np.stack(parts)
+                for g, row in zip(gens, buf):
+                    g.random(out=row)
+            self._buffers[name] = buf
             self._cursor[name] = 0
         out = self._buffers[name][:, self._cursor[name]]
         self._cursor[name] += 1

@@ -111,6 +111,16 @@ class TeamConfig:
     criterion : {"auto", "pairwise", "centroid"}
         ``"auto"``: pairwise for ``dynamics="si"``, centroid with the barrier
         certificate (SPEC "Packing check").
+    stall_s : float
+        Early end of a hopeless run in :func:`simulate` (s): once every
+        scheduled attack has started, a run whose largest distance to the
+        centroid has not dropped by ``stall_tol_m`` for ``stall_s`` while
+        outside the consensus tolerance ends, without consensus
+        (``SimResult.stalled``). 0 disables the rule (runs then last until
+        consensus or ``max_steps``). Default 5 s; measured to change no
+        run's outcome (docs/method.md, "Team and simulation").
+    stall_tol_m : float
+        Smallest decrease of the centroid spread (m) that counts as progress.
     """
 
     model: LTIModel = dataclasses.field(default_factory=LTIModel.robotarium)
@@ -126,6 +136,8 @@ class TeamConfig:
     consensus_tol_m: float = 0.4
     hold_s: float = 1.0
     criterion: str = "auto"
+    stall_s: float = 5.0
+    stall_tol_m: float = 0.01
 
     def __post_init__(self) -> None:
         for name, cls in (
@@ -152,6 +164,8 @@ class TeamConfig:
         )
         object.__setattr__(self, "hold_s", check_real("hold_s", self.hold_s, low=0.0))
         check_choice("criterion", self.criterion, CRITERIA)
+        object.__setattr__(self, "stall_s", check_real("stall_s", self.stall_s, low=0.0))
+        object.__setattr__(self, "stall_tol_m", check_real("stall_tol_m", self.stall_tol_m, low=0.0))
         if abs(self.supervisor.dt - self.dt) > 1e-12:
             raise ValueError(f"supervisor: its dt = {self.supervisor.dt} s differs from the team's dt = {self.dt} s")
         if abs(self.protocol.follower.dt - self.dt) > 1e-12:
@@ -164,6 +178,11 @@ class TeamConfig:
     def hold_steps(self) -> int:
         """Consensus hold time in steps."""
         return int(round(self.hold_s / self.dt))
+
+    @property
+    def stall_steps(self) -> int:
+        """Stall window in steps (0: the rule is off)."""
+        return int(round(self.stall_s / self.dt))
 
     def check_team_size(self, n_robots: int) -> None:
         """Raise ValueError if the gains do not suit ``n_robots`` (Perron bound, follower design degree)."""
@@ -274,46 +293,60 @@ def init_team_state(config: TeamConfig, x0: np.ndarray) -> TeamState:
     )
 
 
+def _rows_with(mask: np.ndarray) -> np.ndarray | None:
+    """Runs of a batch with any robot in ``mask`` (``None`` for one run: it pays as a whole)."""
+    return np.nonzero(mask.any(axis=-1))[0] if mask.ndim == 2 else None
+
+
 def _velocities(
     config: TeamConfig, sup_state: SupervisorState, modes: np.ndarray, x_hat: np.ndarray, received: np.ndarray,
     bearings: np.ndarray, power: np.ndarray, v_obs: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Velocities of every robot for the modes chosen (unchecked kernel)."""
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Velocities of every robot for the modes chosen, before limits (unchecked kernel).
+
+    Returns the velocities and the P2 follower mask (``None`` when no robot
+    follows); the followers' observer states are advanced by the caller with
+    the velocity finally commanded (after the speed limit and the link guard).
+    """
     pc = config.protocol
     if config.defence == "none":
-        return protocols._p0(x_hat, x_hat, received, pc.kappa), v_obs
+        return protocols._p0(x_hat, x_hat, received, pc.kappa), None
     if config.defence == "wmsr":
-        return protocols._wmsr(x_hat, x_hat, received, pc.wmsr_f, pc.kappa), v_obs
+        return protocols._wmsr(x_hat, x_hat, received, pc.wmsr_f, pc.kappa), None
     u = protocols._p0(x_hat, x_hat, received, pc.kappa)
-    v_next = np.zeros_like(v_obs)
     p1 = modes == sv.P1
     if p1.any():
         live = sv.own_flags_live(config.supervisor, sup_state)[..., 0]
-        if p1.ndim == 2:
+        rows = _rows_with(p1)
+        if rows is not None:
             # Only the runs with a robot in P1 pay for the bearing protocol.
-            rows = np.nonzero(p1.any(axis=-1))[0]
             rec = received[rows]
             flagged = rec & live[rows][:, None, :]  # [i, j]: j broadcasts a live deception flag
             u1 = protocols._p1(bearings[rows], power[rows], rec, flagged, pc.trust, pc.v_b, config.channel.p_tau_w)
-            u = u.copy()
             u[rows] = np.where(p1[rows][..., None], u1, u[rows])
         else:
             flagged = received & live[None, :]
             u1 = protocols._p1(bearings, power, received, flagged, pc.trust, pc.v_b, config.channel.p_tau_w)
             u = np.where(p1[..., None], u1, u)
     follower = modes == sv.P2_FOLLOWER
-    if np.any(follower):
-        w_f = pc.leader_follower_weight
-        if w_f > 0.0:
-            links = np.where(received, np.where(follower[..., None, :], w_f, 1.0), 0.0)
-        else:
-            links = received & ~follower[..., None, :]
-        u2 = protocols._p0(x_hat, x_hat, links, pc.kappa)
-        u = np.where((modes == sv.P2_LEADER)[..., None], u2, u)
-        m = config.model
-        uf, v_next = protocols._follower(v_obs, x_hat @ m.C.T, received, follower, m.A, m.B, m.C, pc.follower, pc.v_max)
-        u = np.where(follower[..., None], uf, u)
-    return u, v_next
+    if not follower.any():
+        return u, None
+    # P2 leaders: P0 over their leader neighbours at weight 1 and their follower
+    # neighbours at leader_follower_weight (0 is the paper's "leaders only"; see
+    # docs/method.md for why the default keeps a weak link).
+    rows = _rows_with(follower)
+    sub = (slice(None),) if rows is None else (rows,)
+    fol, rec, xh = follower[sub], received[sub], x_hat[sub]
+    w_f = pc.leader_follower_weight
+    if w_f > 0.0:
+        links = np.where(rec, np.where(fol[..., None, :], w_f, 1.0), 0.0)
+    else:
+        links = rec & ~fol[..., None, :]
+    u2 = protocols._p0(xh, xh, links, pc.kappa)
+    u2 = np.where((modes[sub] == sv.P2_LEADER)[..., None], u2, u[sub])
+    uf = protocols._follower_input(v_obs[sub], fol, pc.follower, pc.v_max)
+    u[sub] = np.where(fol[..., None], uf, u2)
+    return u, follower
 
 
 def _step_core(
@@ -338,13 +371,21 @@ def _step_core(
     else:
         sup_state = state.supervisor
         modes = np.full(det.flag.shape, sv.P0 if config.defence == "none" else sv.WMSR, dtype=np.int8)
-    u, v_next = _velocities(config, sup_state, modes, x_hat, received, phys.bearings, phys.power, state.v_obs)
+    u, follower = _velocities(config, sup_state, modes, x_hat, received, phys.bearings, phys.power, state.v_obs)
     u = protocols._limit(u, config.protocol.v_max)
     if config.protocol.link_margin >= 0.0:
         # Keep links of every position-based protocol; P1 (bearings) keeps its own
         # far-neighbour weighting and must not read exchanged positions.
         guarded = protocols._preserve(u, x_hat, received, config.radius - config.protocol.link_margin, config.dt)
         u = np.where((modes == sv.P1)[..., None], u, guarded)
+    if follower is None:
+        v_next = np.zeros_like(state.v_obs)
+    else:
+        # The observer integrates what was finally commanded (after limit and guard).
+        m = config.model
+        v_next = protocols._follower_update(
+            state.v_obs, u, x_hat @ m.C.T, received, follower, m.A, m.B, m.C, config.protocol.follower
+        )
     if not np.all(np.isfinite(u)):
         bad = np.argwhere(~np.isfinite(u))[0]
         where = f"run {bad[0]}, robot {bad[1]}" if u.ndim == 3 else f"robot {bad[0]}"
@@ -599,6 +640,9 @@ class SimResult:
     isolated_followers : numpy.ndarray of int, shape (B,)
         P2 followers with no path to a leader at the last step.
     connected_at_start : numpy.ndarray of bool, shape (B,)
+    stalled : numpy.ndarray of bool, shape (B,)
+        The run was ended early by the stall rule (``TeamConfig.stall_s``):
+        no consensus, no progress.
     traces : dict of str to numpy.ndarray or None
         With ``record_traces``: ``x``, ``x_hat`` ``(B, T, N, 2)``, ``flag``,
         ``mode`` ``(B, T, N)``, ``alarm_deception``, ``alarm_dos``, ``stale``
@@ -629,6 +673,7 @@ class SimResult:
     isolated_followers: np.ndarray
     connected_at_start: np.ndarray
     traces: dict | None = None
+    stalled: np.ndarray | None = None
 
     @property
     def batch(self) -> int:
@@ -710,9 +755,11 @@ def simulate(
     goes through the certificate, so an attack never bypasses it).
 
     A run ends when the consensus criterion has held for ``hold_s`` with every
-    scheduled attack already started, or at ``max_steps``. Finished runs are
-    dropped from the batch (every ``compact_every`` steps) so they stop
-    costing work.
+    scheduled attack already started (consensus), when it has stalled (no
+    progress for ``config.stall_s`` after its last onset; no consensus), or at
+    ``max_steps``. Finished runs are dropped from the batch (every
+    ``compact_every`` steps, or as soon as a quarter of the batch has
+    finished) so they stop costing work.
 
     Parameters
     ----------
@@ -799,10 +846,18 @@ def simulate(
             "criterion_value": np.full((B, max_steps), np.nan),
         }
 
+    stall = config.stall_steps
+    stall_tol = config.stall_tol_m
+    stalled = np.zeros(B, bool)
     ids = np.arange(B)  # original run ids of the live batch
+    # Live copies of per-run arrays, compacted with the batch (no fancy indexing per step).
+    onset_l, attacked_l, last_onset_l = onset.copy(), attacked.copy(), last_onset.copy()
+    seen_l = np.zeros((B, N), bool)  # first flag already recorded
     held = np.zeros(B, np.int64)
+    ref = np.full(B, np.inf)  # centroid spread at the last progress (m)
+    ref_k = np.zeros(B, np.int64)  # step of the last progress
     finished_pending = np.zeros(B, bool)
-    modes = np.zeros((B, N), np.int8)
+    n_pending = 0
     for k in range(max_steps):
         y = measure(x, model, streams)
         y_a, stale, atk = attack_measurements(plan, k, y, atk, streams)
@@ -810,22 +865,28 @@ def simulate(
         u_a, atk = attack_commands(plan, k, u, atk, stale)
         modes = rec.mode
 
-        # Detection bookkeeping (per original run id).
+        # Detection bookkeeping (per original run id); runs that ended wait for the
+        # next compaction and are masked out.
         dec_on, dos_on = plan.active(k)
         in_window = dec_on | dos_on
         flagged = rec.flag > 0
-        on = ids[:, None], np.arange(N)[None, :]
-        live = ~finished_pending[:, None]  # runs that ended wait for the next compaction: no bookkeeping
-        first = flagged & live & (first_flag_step[on] < 0) & attacked[ids] & (k >= onset[ids])
+        if n_pending:
+            live = ~finished_pending[:, None]
+            flagged &= live
+            outside = ~in_window & live
+        else:
+            outside = ~in_window
+        first = flagged & attacked_l & ~seen_l & (k >= onset_l)
         if first.any():
+            seen_l |= first
             r_, c_ = np.nonzero(first)
-            first_flag_step[ids[r_], c_] = k
+            rid = ids[r_]
+            first_flag_step[rid, c_] = k
             ft = rec.flag[r_, c_]
-            first_flag_type[ids[r_], c_] = ft
-            wrong_type[ids[r_], c_] = np.where(ft == sv.FLAG_DECEPTION, ~dec_on[r_, c_], ~dos_on[r_, c_])
-        alarms = rec.alarm_deception | rec.alarm_dos
-        false_alarms[ids] += (alarms & ~in_window & live).sum(axis=-1)
-        observed_steps[ids] += (~in_window & live).sum(axis=-1)
+            first_flag_type[rid, c_] = ft
+            wrong_type[rid, c_] = np.where(ft == sv.FLAG_DECEPTION, ~dec_on[r_, c_], ~dos_on[r_, c_])
+        false_alarms[ids] += ((rec.alarm_deception | rec.alarm_dos) & outside).sum(axis=-1)
+        observed_steps[ids] += outside.sum(axis=-1)
         if traces is not None:
             lv = ~finished_pending
             tid = ids[lv]
@@ -848,48 +909,60 @@ def simulate(
 
         # Consensus on the positions reached after this step. The centroid spread is a
         # cheap lower bound of the pairwise one: only runs within tol of it pay for pairs.
-        value = consensus_error(x, "centroid")
-        if criterion == "pairwise" and traces is not None:
-            value = consensus_error(x, "pairwise")
-        elif criterion == "pairwise":
-            near = value <= tol
-            if near.any():
+        spread = consensus_error(x, "centroid")
+        value = spread
+        if criterion == "pairwise":
+            near = slice(None) if traces is not None else spread <= tol
+            value = spread.copy()
+            if traces is not None or near.any():
                 value[near] = consensus_error(x[near], "pairwise")
         if traces is not None:
             traces["criterion_value"][ids[~finished_pending], k] = value[~finished_pending]
         ok = value <= tol
         held = np.where(ok, held + 1, 0)
-        done = (held >= max(hold, 1)) & (k + 1 - held >= last_onset[ids])
+        started = k + 1 >= last_onset_l  # every scheduled attack has started
+        done = (held >= max(hold, 1)) & (k + 1 - held >= last_onset_l)
+        if stall:
+            # Progress = the centroid spread fell by stall_tol below its value at the last
+            # progress; the clock starts at the last onset (attacks may still change things).
+            progress = ~started | (spread < ref - stall_tol)
+            ref = np.where(progress, spread, ref)
+            ref_k = np.where(progress, k, ref_k)
+            stuck = started & ~ok & (k - ref_k >= stall)
+        else:
+            stuck = np.zeros_like(done)
         last = k == max_steps - 1
-        newly = (done | last) & ~finished_pending
+        newly = (done | stuck | last) & ~finished_pending
         if newly.any():
             r_ = np.nonzero(newly)[0]
             rid = ids[r_]
             end_step[rid] = k + 1
             consensus[rid] = done[r_]
+            stalled[rid] = stuck[r_] & ~done[r_]
             t_cons[rid] = np.where(done[r_], (k + 1 - held[r_]) * dt, np.nan)
             final_pair[rid] = consensus_error(x[r_], "pairwise")
-            final_centroid[rid] = consensus_error(x[r_], "centroid")
+            final_centroid[rid] = spread[r_]
             fol = modes[r_] == sv.P2_FOLLOWER
             if fol.any():
                 adj = network.disk_adjacency(x[r_], config.radius)
                 reach = network.reachable_from(~fol, adj)
                 isolated[rid] = (fol & ~reach).sum(axis=-1)
             finished_pending |= newly
-        if last:
+            n_pending += r_.size
+        if last or n_pending == finished_pending.size:
             break
-        if finished_pending.any() and (finished_pending.all() or (k + 1) % compact_every == 0):
+        if n_pending and ((k + 1) % compact_every == 0 or 4 * n_pending >= finished_pending.size):
             keep = np.nonzero(~finished_pending)[0]
-            if keep.size == 0:
-                break
             ids = ids[keep]
             state = _take(state, keep)
             atk = _take(atk, keep)
             plan = plan.take(keep)
             streams = streams.take(keep)
             x = x[keep]
-            held = held[keep]
+            held, ref, ref_k = held[keep], ref[keep], ref_k[keep]
+            onset_l, attacked_l, last_onset_l, seen_l = onset_l[keep], attacked_l[keep], last_onset_l[keep], seen_l[keep]
             finished_pending = finished_pending[keep]
+            n_pending = 0
             if plant is not None:
                 plant.take(keep)
 
@@ -922,4 +995,5 @@ def simulate(
         isolated_followers=isolated,
         connected_at_start=connected_at_start,
         traces=traces,
+        stalled=stalled,
     )

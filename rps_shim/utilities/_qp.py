@@ -42,6 +42,7 @@ __all__ = [
     "polygon_max_speed",
     "POLYGON_NORMALS",
     "dual_active_set",
+    "load_lapack",
     "SparseRows",
     "PRIMAL_TOL",
     "DUAL_TOL",
@@ -301,16 +302,12 @@ class BarrierQP:
             normals = np.vstack([POLYGON_NORMALS] + ([_WALL_NORMALS] if self.n_walls else []))
             k = normals.shape[0]
             m = n * k
-            self._const = SparseRows(
-                n=n,
-                I=np.repeat(np.arange(n, dtype=np.intp), k),
-                J=np.full(m, n, dtype=np.intp),
-                sj=np.zeros(m),
-                C=np.tile(normals, (n, 1)),
-                b=np.zeros(m),
-                norms=np.ones(m),
-                ids=self.n_pairs + n * self.m_obs + np.arange(m),
-            )
+            robot = np.repeat(np.arange(n, dtype=np.intp), k)
+            idx = np.stack([2 * robot, 2 * robot + 1, np.full(m, 2 * n), np.full(m, 2 * n + 1)], axis=1)
+            coef = np.zeros((m, 4))
+            coef[:, :2] = np.tile(normals, (n, 1))
+            self._const = SparseRows(n, idx, coef, np.zeros(m), np.ones(m),
+                                     self.n_pairs + n * self.m_obs + np.arange(m))
         return self._const
 
     def candidate_rows(self, rows: dict) -> "SparseRows":
@@ -319,38 +316,59 @@ class BarrierQP:
         A pair row is implied by the two polygons (so dropped) when
         ``4 |p_i - p_j| R_max <= gain h^3``: its left side is at most
         ``2 |d| (|u_i| + |u_j|) <= 4 |d| R_max``; an obstacle row when
-        ``2 |d| R_max <= gain h^3``. The feasible set, hence the answer, is
-        unchanged (a 1e-9 relative margin keeps rows redundant only up to
-        rounding).
+        ``2 |d| R_max <= gain h^3``; a wall row when its right side is at least
+        ``R_max``. The feasible set, hence the answer, is unchanged (a 1e-9
+        relative margin keeps rows redundant only up to rounding).
         """
         n = self.n
         margin = 1.0 + 1e-9
-        parts = []
+        idx, coef, bs, norms, ids = [], [], [], [], []
         if self.n_pairs:
             d, bp = rows["d_pair"], rows["b_pair"]
             dist = np.sqrt(np.einsum("ij,ij->i", d, d))
             keep = np.flatnonzero(bp <= 4.0 * dist * self.r_max * margin)
             if len(keep):
-                # -2 d'(u_i - u_j) = c'u_i - c'u_j with c = -2 d.
-                parts.append((self.I[keep], self.J[keep], -np.ones(len(keep)), -2.0 * d[keep], bp[keep],
-                              2.0 * math.sqrt(2.0) * dist[keep], keep))
+                # -2 d'(u_i - u_j): coefficients -2d on robot i, +2d on robot j.
+                i2, j2 = 2 * self.I[keep], 2 * self.J[keep]
+                idx.append(np.stack([i2, i2 + 1, j2, j2 + 1], axis=1))
+                dk = 2.0 * d[keep]
+                coef.append(np.concatenate([-dk, dk], axis=1))
+                bs.append(bp[keep])
+                norms.append(2.0 * math.sqrt(2.0) * dist[keep])
+                ids.append(keep)
         if self.m_obs:
             d, bo = rows["d_obs"], rows["b_obs"]
             dist = np.sqrt(np.einsum("ij,ij->i", d, d))
             keep = np.flatnonzero(bo <= 2.0 * dist * self.r_max * margin)
             if len(keep):
-                parts.append((self.obs_robot[keep], np.full(len(keep), n, dtype=np.intp), np.zeros(len(keep)),
-                              -2.0 * d[keep], bo[keep], 2.0 * dist[keep], self.n_pairs + keep))
+                i2 = 2 * self.obs_robot[keep]
+                k = len(keep)
+                idx.append(np.stack([i2, i2 + 1, np.full(k, 2 * n), np.full(k, 2 * n + 1)], axis=1))
+                coef.append(np.concatenate([-2.0 * d[keep], np.zeros((k, 2))], axis=1))
+                bs.append(bo[keep])
+                norms.append(2.0 * dist[keep])
+                ids.append(self.n_pairs + keep)
         const = self._constant_rows()
         if self.n_walls:
             bc = np.concatenate([np.broadcast_to(self.limits, (n, 8)), rows["b_wall"]], axis=1).ravel()
+            # A wall row n'u_i <= b with b >= R_max is implied by the polygon
+            # (|n| = 1): robots more than ~0.15 m from a wall margin drop it.
+            keep = np.flatnonzero((np.arange(len(bc)) % 12 < 8) | (bc <= self.r_max * margin))
+            idx.append(const.idx[keep])
+            coef.append(const.coef[keep])
+            bs.append(bc[keep])
+            norms.append(const.norms[keep])
+            ids.append(const.ids[keep])
         else:
-            bc = np.tile(self.limits, n)
-        parts.append((const.I, const.J, const.sj, const.C, bc, const.norms, const.ids))
-        cols = list(zip(*parts))
-        if len(parts) == 1:
-            return SparseRows(n, *parts[0])
-        return SparseRows(n, *(np.concatenate(c) for c in cols))
+            idx.append(const.idx)
+            coef.append(const.coef)
+            bs.append(np.tile(self.limits, n))
+            norms.append(const.norms)
+            ids.append(const.ids)
+        if len(idx) == 1:
+            return SparseRows(n, idx[0], coef[0], bs[0], norms[0], ids[0])
+        return SparseRows(n, np.concatenate(idx), np.concatenate(coef), np.concatenate(bs),
+                          np.concatenate(norms), np.concatenate(ids))
 
     def solve_active_set(self, u_hat: np.ndarray, rows: dict) -> Solution:
         """Exact solve by the dual active-set method, warm started, KKT-verified."""
@@ -404,19 +422,22 @@ class BarrierQP:
 
 @dataclass
 class SparseRows:
-    """Rows ``c_r' u_{I_r} + sj_r c_r' u_{J_r} <= b_r`` of the QP, for ``u`` of shape (n, 2).
+    """Rows ``sum_a coef[r, a] u[idx[r, a]] <= b[r]`` of the QP, ``u`` flattened robot-major (2 n,).
 
-    Every row touches one robot (``J_r = n``, a zero dummy, ``sj_r = 0``) or
-    two (a pair row, ``sj_r = -1``), so products with ``A`` are gathers and
-    bincounts: no dense ``A`` and no BLAS call (multithreaded BLAS on small
-    matrices was measured 10-50 times slower than this on a loaded machine).
+    Every row touches one robot (two coefficients and two zero-coefficient
+    slots on the dummy entries ``2 n, 2 n + 1``) or two (a pair row), so
+    products with ``A`` are one gather or one bincount and ``A_S A_S'`` is
+    a comparison of index slots: no dense ``A`` and no BLAS call (multithreaded
+    BLAS on small matrices was measured 10-50 times slower on a loaded machine).
 
     Attributes
     ----------
     n : int
-    I, J : ndarray of int, shape (m,)
-    sj : ndarray, shape (m,)
-    C : ndarray, shape (m, 2)
+        Number of robots.
+    idx : ndarray of int, shape (m, 4)
+        Entries of ``u`` (with the two dummies appended) each row touches.
+    coef : ndarray, shape (m, 4)
+        Their coefficients.
     b : ndarray, shape (m,)
     norms : ndarray, shape (m,)
         Euclidean norms of the rows.
@@ -425,67 +446,57 @@ class SparseRows:
     """
 
     n: int
-    I: np.ndarray
-    J: np.ndarray
-    sj: np.ndarray
-    C: np.ndarray
+    idx: np.ndarray
+    coef: np.ndarray
     b: np.ndarray
     norms: np.ndarray
     ids: np.ndarray
 
+    def _padded(self, u: np.ndarray) -> np.ndarray:
+        return np.concatenate([u.ravel(), (0.0, 0.0)])
+
     def apply(self, u: np.ndarray, S=None) -> np.ndarray:
         """``A u`` (or ``A_S u``) for ``u`` (n, 2)."""
-        up = np.concatenate([u, np.zeros((1, 2))])
+        uf = self._padded(u)
         if S is None:
-            I, J, sj, C = self.I, self.J, self.sj, self.C
-        else:
-            I, J, sj, C = self.I[S], self.J[S], self.sj[S], self.C[S]
-        diff = up[I] + sj[:, None] * up[J]
-        return diff[:, 0] * C[:, 0] + diff[:, 1] * C[:, 1]
+            return np.einsum("ij,ij->i", self.coef, uf[self.idx])
+        return np.einsum("ij,ij->i", self.coef[S], uf[self.idx[S]])
 
     def apply_t(self, S, lam: np.ndarray) -> np.ndarray:
         """``A_S' lam`` as an (n, 2) array."""
-        I, J, sj, C = self.I[S], self.J[S], self.sj[S], self.C[S]
-        m = self.n + 1
-        w0, w1 = lam * C[:, 0], lam * C[:, 1]
-        gx = np.bincount(I, w0, m) + np.bincount(J, sj * w0, m)
-        gy = np.bincount(I, w1, m) + np.bincount(J, sj * w1, m)
-        return np.stack([gx[:-1], gy[:-1]], axis=1)
+        w = self.coef[S] * lam[:, None]
+        g = np.bincount(self.idx[S].ravel(), w.ravel(), 2 * self.n + 2)
+        return g[:-2].reshape(self.n, 2)
 
     def gram(self, S) -> np.ndarray:
-        """``A_S A_S'`` (k, k) from the shared robots of each pair of rows."""
-        I, J, sj, C = self.I[S], self.J[S], self.sj[S], self.C[S]
-        cc = np.outer(C[:, 0], C[:, 0]) + np.outer(C[:, 1], C[:, 1])
-        share = (
-            (I[:, None] == I[None, :])
-            + sj[None, :] * (I[:, None] == J[None, :])
-            + sj[:, None] * (J[:, None] == I[None, :])
-            + np.outer(sj, sj) * (J[:, None] == J[None, :])
-        )
-        return cc * share
+        """``A_S A_S'`` (k, k), from ``A_S`` scattered densely (k, 2 n + 2).
+
+        ``einsum`` (numpy's own loops, no BLAS) measured 26 us for 34 rows
+        of 24 robots, against 212 us for comparing index slots.
+        """
+        k = len(S)
+        dense = np.zeros((k, 2 * self.n + 2))
+        dense[np.arange(k)[:, None], self.idx[S]] = self.coef[S]  # slots of a row are distinct
+        return np.einsum("ik,jk->ij", dense, dense)
 
     def gram_col(self, S, p: int) -> np.ndarray:
         """``A_S a_p`` (k,)."""
-        I, J, sj, C = self.I[S], self.J[S], self.sj[S], self.C[S]
-        ip, jp, sp = self.I[p], self.J[p], self.sj[p]
-        cc = C[:, 0] * self.C[p, 0] + C[:, 1] * self.C[p, 1]
-        share = (I == ip) + sp * (I == jp) + sj * (J == ip) + sj * sp * (J == jp)
-        return cc * share
+        idx, coef = self.idx[S], self.coef[S]
+        same = idx[:, :, None] == self.idx[p][None, None, :]
+        return np.einsum("rab,ra,b->r", same, coef, self.coef[p])
 
     def row(self, p: int) -> np.ndarray:
         """Row ``p`` of ``A`` as an (n, 2) array."""
-        out = np.zeros((self.n + 1, 2))
-        out[self.I[p]] += self.C[p]
-        out[self.J[p]] += self.sj[p] * self.C[p]
-        return out[:-1]
+        g = np.zeros(2 * self.n + 2)
+        np.add.at(g, self.idx[p], self.coef[p])
+        return g[:-2].reshape(self.n, 2)
 
     def dense(self) -> np.ndarray:
         """``A`` as a dense (m, 2 n) array (for tests and diagnostics)."""
-        A = np.zeros((len(self.b), self.n + 1, 2))
-        r = np.arange(len(self.b))
-        A[r, self.I] += self.C
-        A[r, self.J] += self.sj[:, None] * self.C
-        return A[:, :-1].reshape(len(self.b), 2 * self.n)
+        m = len(self.b)
+        A = np.zeros((m, 2 * self.n + 2))
+        np.add.at(A, (np.repeat(np.arange(m), 4), self.idx.ravel()), self.coef.ravel())
+        return A[:, :-2]
 
 
 # Acceptance tolerances of an answer (KKT check), in the units of the rows
@@ -494,11 +505,31 @@ PRIMAL_TOL = 1e-10
 DUAL_TOL = 1e-10
 
 
-def _tri(L: np.ndarray, v: np.ndarray, trans: int = 0) -> np.ndarray:
-    """Solve ``L x = v`` (``trans=0``) or ``L' x = v`` (``trans=1``), ``L`` lower triangular."""
-    from scipy.linalg.lapack import dtrtrs  # LAPACK directly: a few microseconds per call
+_dtrtrs = None
 
-    x, info = dtrtrs(L, v, lower=1, trans=trans)
+
+def load_lapack() -> None:
+    """Import LAPACK's triangular solve (``scipy.linalg``, ~1 s cold) now rather than in the first solve.
+
+    Called by the certificate factories, so a script pays the import when it
+    builds its certificate, not inside its first control step.
+    """
+    global _dtrtrs
+    if _dtrtrs is None:
+        from scipy.linalg.lapack import dtrtrs
+
+        _dtrtrs = dtrtrs
+
+
+def _tri(L: np.ndarray, v: np.ndarray, trans: int = 0) -> np.ndarray:
+    """Solve ``L x = v`` (``trans=0``) or ``L' x = v`` (``trans=1``), ``L`` lower triangular.
+
+    LAPACK ``dtrtrs`` directly: ~2 us for 44 rows where ``numpy.linalg.solve``
+    takes ~21 us (measured here).
+    """
+    if _dtrtrs is None:
+        load_lapack()
+    x, info = _dtrtrs(L, v, lower=1, trans=trans)
     if info != 0:
         raise np.linalg.LinAlgError("singular triangular factor")
     return x
@@ -572,19 +603,40 @@ def dual_active_set(R: SparseRows, u_hat: np.ndarray, start: list, max_iter: Opt
 
     # Warm start: an active set whose equality optimum has lam >= 0 is a valid
     # Goldfarb-Idnani starting point (the optimum of the QP over those rows).
+    # From the previous step's active set, a few rounds of "keep the rows with
+    # lam >= 0, add every violated row" usually land on the answer in one or
+    # two factorizations instead of one Goldfarb-Idnani step per changed row.
     S = list(dict.fromkeys(start))
     L = None
+    lam = np.zeros(0)
+    rounds = 0
     while S:
         L = _factor(R, S)
         if L is None:
             S = []
             break
         lam = _tri(L, _tri(L, 2.0 * (R.apply(u_hat, S) - b[S])), trans=1)
-        if lam.min() >= 0.0:
+        if lam.min() < 0.0:
+            # Drop every row with a negative multiplier at once (fewer
+            # refactorings than one at a time).
+            S = [k for k, v in zip(S, lam) if v >= 0.0]
+            continue
+        rounds += 1
+        if rounds > 3:
             break
-        # Drop every row with a negative multiplier at once (fewer refactorings
-        # than one at a time; any resulting set with lam >= 0 is a valid start).
-        S = [k for k, v in zip(S, lam) if v >= 0.0]
+        u = u_hat - 0.5 * R.apply_t(S, lam)
+        viol = np.flatnonzero((R.apply(u) - b - tol) * inv_norms > 0.0)
+        if len(viol) == 0:
+            break
+        in_S = set(S)
+        S_try = S + [int(k) for k in viol if k not in in_S]
+        L_try = _factor(R, S_try)
+        if L_try is None:
+            break  # keep the valid start S; Goldfarb-Idnani adds the rest
+        lam_try = _tri(L_try, _tri(L_try, 2.0 * (R.apply(u_hat, S_try) - b[S_try])), trans=1)
+        if lam_try.min() < 0.0:
+            break
+        S, L, lam = S_try, L_try, lam_try
     if S:
         u = u_hat - 0.5 * R.apply_t(S, lam)
     else:
@@ -645,11 +697,13 @@ def dual_active_set(R: SparseRows, u_hat: np.ndarray, start: list, max_iter: Opt
             if L is None:
                 return None
 
-    # Independent final re-solve on the active set, then the KKT check.
-    res = _kkt_solve(R, u_hat, S)
-    if res is None:
-        return None
-    u, lam = res
+    # Final re-solve on the active set with the current factor (removes the
+    # drift of the incremental updates), then the KKT check.
+    if S:
+        lam = _tri(L, _tri(L, 2.0 * (R.apply(u_hat, S) - b[S])), trans=1)
+        u = u_hat - 0.5 * R.apply_t(S, lam)
+    else:
+        u, lam = u_hat.copy(), np.zeros(0)
     if len(lam) and lam.min() < -DUAL_TOL:
         return None
     if np.any(R.apply(u) - b > tol):

@@ -27,7 +27,7 @@ import numpy as np
 
 from rps._checks import check_real, describe
 from rps.errors import ArgumentError, BarrierCertificateWarning
-from rps.utilities._qp import BarrierQP, BarrierSpec
+from rps.utilities._qp import BarrierQP, BarrierSpec, load_lapack
 from rps.utilities.transformations import create_si_to_uni_mapping, create_uni_to_si_mapping
 
 __all__ = [
@@ -115,6 +115,7 @@ class _Certificate:
     def __init__(self, spec: BarrierSpec) -> None:
         self.spec = spec
         self._qps: OrderedDict = OrderedDict()
+        load_lapack()
 
     def qp(self, n: int, m_obs: int) -> BarrierQP:
         key = (n, m_obs)

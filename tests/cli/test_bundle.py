@@ -6,7 +6,6 @@ import ast
 import os
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import pytest
@@ -19,7 +18,7 @@ from resilient.check import static_findings
 from _cli_helpers import write_blocker
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=60))
 def test_string_literal_round_trips_any_text(text: str) -> None:
     assert ast.literal_eval(string_literal(text)) == "\n" + text

@@ -108,6 +108,11 @@ def test_robot_count_from_literal_initial_conditions(tmp_path: Path) -> None:
     assert _codes(static_findings(script))["robot-count"] == [4]
 
 
+def test_logging_debug_is_not_robotarium_debug(tmp_path: Path) -> None:
+    script = _write(tmp_path, HEADER + "import logging\nr = robotarium.Robotarium(number_of_robots=2)\nlogging.debug('done')\n")
+    assert _codes(static_findings(script))["missing-debug"] == [4]
+
+
 def test_syntax_error_is_located(tmp_path: Path) -> None:
     script = _write(tmp_path, "x = 1\nif x\n    pass\n")
     (finding,) = static_findings(script)
@@ -175,3 +180,9 @@ def test_cli_exit_codes_and_json(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert main(["check", str(good), "--static-only", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["ready"] is True and data["dry_run"] is None
+
+
+def test_modules_declared_to_travel_are_accepted(tmp_path: Path) -> None:
+    script = _write(tmp_path, HEADER + "import mylib\nr = robotarium.Robotarium(number_of_robots=2)\nr.debug()\n")
+    assert "import-not-on-testbed" in _codes(static_findings(script))
+    assert "import-not-on-testbed" not in _codes(static_findings(script, travelling=["mylib"]))

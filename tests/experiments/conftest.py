@@ -12,8 +12,8 @@ from resilient import runner
 EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
 SCENARIOS = ("no_attack", "undefended", "deception", "dos", "hybrid")
 #: Shortened through the documented parameter RESILIENT_DURATION_S: long enough for the
-#: hybrid scenario's DoS period (from 11 s) to be detected and consensus to hold 1 s.
-TEST_DURATION_S = 15.0
+#: hybrid scenario's DoS period (from 11 s) to be detected (< 0.5 s measured) and consensus to hold 1 s.
+TEST_DURATION_S = 13.0
 
 
 def dry_run(name: str, out: Path, duration_s: float = TEST_DURATION_S, seed: int | None = None) -> dict:

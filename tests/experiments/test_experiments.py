@@ -105,8 +105,12 @@ def test_static_check_finds_only_the_need_to_bundle(name: str) -> None:
 def test_seed_parameter_changes_the_noise_not_the_setup(tmp_path: Path) -> None:
     from conftest import dry_run
 
-    a = dry_run("deception", tmp_path / "a", duration_s=2.0, seed=1)
-    b = dry_run("deception", tmp_path / "b", duration_s=2.0, seed=2)
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        fa = pool.submit(dry_run, "deception", tmp_path / "a", 2.0, 1)
+        fb = pool.submit(dry_run, "deception", tmp_path / "b", 2.0, 2)
+        a, b = fa.result(), fb.result()
     la = logs.load_log(Path(a["out_dir"]) / "deception_log.npz")
     lb = logs.load_log(Path(b["out_dir"]) / "deception_log.npz")
     assert la.meta["seed"] == 1 and lb.meta["seed"] == 2

@@ -177,3 +177,126 @@ def test_errors_name_the_argument():
         dn.DetectionConfig(hold_s=0.0)
     with pytest.raises(TypeError, match="config"):
         dn.init_detector_state({}, (), 3)
+
+
+# -- bias GLR ----------------------------------------------------------------
+
+
+def test_bias_signature_matches_the_filter_response():
+    # A constant bias added to the samples changes the residual by G_j alpha: check against kalman_step.
+    from resilient.estimation import kalman_step
+
+    m = LTIModel.robotarium()
+    sig = dn.bias_signature(m, 30)
+    st = m.steady_state()
+    xp = np.zeros((1, 2))
+    alpha = np.array([0.2, -0.1])
+    for j in range(30):
+        inn = kalman_step(st, m, xp, np.zeros((1, 2)), alpha[None])
+        xp = inn.x_post
+        np.testing.assert_allclose(inn.r[0], sig.G[j] @ alpha, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(sig.G[:, 0, 0], (1 - st.K[0, 0]) ** np.arange(30), rtol=1e-12)
+    # total information of a 0.3 m bias: 0.09 / (S (1 - (1-K)^2)) ~ 45 for the default model (docs/detection.md)
+    assert 44.0 < dn.bias_signature(m, 200).snr(np.array([0.3, 0.0])) < 46.0
+
+
+def test_glr_equals_brute_force_likelihood_ratio():
+    m = LTIModel.robotarium()
+    sig = dn.bias_signature(m, 12)
+    rng = np.random.default_rng(4)
+    r = rng.normal(0, 0.1, (25, 3, 2))
+    sums = np.zeros((3, 12, 2))
+    for k in range(25):
+        sums, stat, _ = dn.glr_update(sig, sums, r[k], np.inf)
+        # brute force: every onset k0 in the window, alpha_hat by least squares, 2 ln Lambda
+        best = np.zeros(3)
+        for age in range(min(k + 1, 12)):
+            k0 = k - age
+            b = sum(sig.H[j] @ r[k0 + j].T for j in range(age + 1)).T  # (3, 2)
+            M = sum(sig.H[j] @ sig.G[j] for j in range(age + 1))
+            best = np.maximum(best, np.einsum("ia,ab,ib->i", b, np.linalg.inv(M), b))
+        np.testing.assert_allclose(stat, best, rtol=1e-10)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31), h=st.floats(1.0, 40.0))
+def test_glr_never_negative_resets_after_alarm_and_freezes_when_stale(seed, h):
+    sig = dn.bias_signature(LTIModel.robotarium(), 10)
+    rng = np.random.default_rng(seed)
+    sums = np.zeros((4, 10, 2))
+    for _ in range(30):
+        active = rng.random(4) < 0.7
+        new, stat, alarm = dn.glr_update(sig, sums, rng.normal(0, 0.3, (4, 2)), h, active)
+        assert np.all(stat >= 0.0)
+        assert np.all(new[alarm] == 0.0)
+        np.testing.assert_array_equal(new[~active], sums[~active])
+        assert not np.any(alarm & ~active)
+        sums = new
+
+
+def test_glr_detects_a_03m_bias_from_its_transient_and_is_quiet_without():
+    # Onset transient only (residuals of the steady-state filter with white noise S): docs/detection.md
+    # tables 0.3 m at ~100 % within 2 s at the default threshold; 400 robots here.
+    m = LTIModel.robotarium()
+    st_ = m.steady_state()
+    sig = dn.bias_signature(m, CFG.glr_window)
+    resp = dn.bias_signature(m, 61).G
+    rng = np.random.default_rng(5)
+    n = 400
+    th = rng.uniform(0, 2 * np.pi, n)
+    alpha = 0.3 * np.stack([np.cos(th), np.sin(th)], -1)
+    L = np.linalg.cholesky(st_.S)
+    sums = np.zeros((n, sig.window, 2))
+    hit = np.zeros(n, bool)
+    for j in range(61):
+        r = rng.standard_normal((n, 2)) @ L.T + alpha @ resp[j].T
+        sums, _, a = dn.glr_update(sig, sums, r, CFG.glr_threshold)
+        hit |= a
+    assert hit.mean() > 0.95
+    # 400 x 300 white residuals: 1.3 alarms expected at the tabled 0.3 per 27,000 steps (Poisson 99.9 %: <= 6)
+    sums = np.zeros((n, sig.window, 2))
+    alarms = 0
+    for _ in range(300):
+        sums, _, a = dn.glr_update(sig, sums, rng.standard_normal((n, 2)) @ L.T, CFG.glr_threshold)
+        alarms += int(a.sum())
+    assert alarms <= 6
+
+
+def test_detect_refuses_an_S_inv_of_another_model():
+    st_ = dn.init_detector_state(CFG, (), 3)
+    with pytest.raises(ValueError, match="S_inv"):
+        dn.detect(CFG, st_, np.zeros((3, 2)), np.eye(2), np.zeros(3, bool), np.zeros((3, 3)), np.zeros((3, 2)),
+                  np.ones((3, 3), bool))
+    other = LTIModel.robotarium(r=4e-2)
+    st2 = dn.init_detector_state(CFG, (), 3, model=other)
+    _, det = dn.detect(CFG, st2, np.zeros((3, 2)), other.steady_state().S_inv, np.zeros(3, bool),
+                       np.zeros((3, 3)), np.zeros((3, 2)), np.ones((3, 3), bool))
+    assert det.glr.shape == (3,) and not det.alarm_glr.any()
+
+
+def test_flagged_neighbours_are_no_reference_for_the_doa_check():
+    # 4 of 8 lie on a circle where everyone sees everyone: once the liars' own flags are live, an honest
+    # robot compares itself with honest neighbours only and is never accused (measured in the closed
+    # loop: honest robots flagged 2.9 % -> 0.25 %, docs/detection.md).
+    rng = np.random.default_rng(12)
+    ang = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+    x = 0.5 * np.stack([np.cos(ang), np.sin(ang)], -1)
+    liars = np.array([0, 2, 3, 5])
+    th = rng.uniform(0, 2 * np.pi, 4)
+    off = np.zeros((8, 2))
+    off[liars] = 0.3 * np.stack([np.cos(th), np.sin(th)], -1)
+    S_inv = LTIModel.robotarium().steady_state().S_inv
+    adj = ~np.eye(8, dtype=bool)
+    state = dn.init_detector_state(CFG, (), 8)
+    # the liars' flags are live (e.g. raised by their own GLR at onset)
+    state = state._replace(since_deception=np.where(np.isin(np.arange(8), liars), 0, state.since_deception))
+    honest_flag = liar_up = 0
+    for k in range(150):
+        d = x[None] - x[:, None]
+        beta = np.arctan2(d[..., 1], d[..., 0]) + rng.normal(0, 0.1, (8, 8))
+        claimed = x + off + rng.normal(0, 0.031, (8, 2))
+        state, det = dn.detect(CFG, state, rng.normal(0, 0.1, (8, 2)), S_inv, np.zeros(8, bool), beta, claimed, adj)
+        honest_flag += int((det.flag[np.setdiff1d(np.arange(8), liars)] != 0).sum())
+        liar_up += int((det.flag[liars] == dn.FLAG_DECEPTION).sum())
+    assert honest_flag == 0
+    assert liar_up / (150 * 4) > 0.8  # the liars keep accusing themselves against the honest references

@@ -240,8 +240,8 @@ def test_obstacles_match_exact_solution():
     # None and an empty array mean "no obstacles".
     x = _uni_poses(p, theta, d)
     dxu = _si_to_uni(dxi, theta, d)
-    np.testing.assert_array_equal(f(dxu, x), f(dxu, x, np.empty(0)))
-    np.testing.assert_array_equal(f(dxu, x), f(dxu, x, None))
+    np.testing.assert_allclose(f(dxu, x), f(dxu, x, np.empty(0)), atol=1e-12, rtol=0)
+    np.testing.assert_allclose(f(dxu, x), f(dxu, x, None), atol=1e-12, rtol=0)
 
 
 def test_warm_start_does_not_change_answers():

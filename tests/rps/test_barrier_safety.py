@@ -3,12 +3,24 @@
 Teams of 2 to 30 unicycles start at safe random poses and are commanded
 adversarially (all to one point, swaps through the centre, straight at the
 walls, random SI directions, random unicycle commands), always far beyond the
-speed limit; the certified command is thresholded at the wheels as
-``Robotarium.step`` does and integrated by forward Euler. At every step no two
-SI points are closer than the certificate's safety radius (minus a small
-tolerance for the discretisation and the wheel clipping), no robot is outside
-the arena and no wheel exceeds its limit. About 3,000 closed-loop steps in
-total across the examples.
+speed limit, and the certified command is integrated by forward Euler with
+the Robotarium's time step. About 3,600 closed-loop steps in total.
+
+Two properties, because the wheel thresholding of ``Robotarium.step`` is not
+part of the certificate:
+
+* the certified commands themselves: no two SI points ever closer than the
+  safety radius minus 1 mm (measured worst over these scenarios: never below
+  the radius), no robot outside the arena;
+* the certified commands thresholded at the wheels as ``Robotarium.step``
+  does (each wheel clipped at 12.5 rad/s): no wheel over its limit, no robot
+  outside the arena, and SI points at most ``CLIP_TOL`` inside the radius.
+  Clipping one wheel turns the commanded SI velocity, which voids the barrier
+  guarantee: the certificate bounds the SI speed by 0.2 m/s, but with the
+  projection distance 0.03 m that allows wheel speeds up to about 26 rad/s.
+  Measured worst over 60 random adversarial runs: 6 mm inside the radius; the
+  worst found at all: 40 mm (23 robots gathering, collision circles then
+  0.140 m apart, against the testbed's 0.135 m). See docs/barrier.md.
 """
 
 from __future__ import annotations
@@ -28,9 +40,11 @@ BOUNDARIES = np.array([-1.6, 1.6, -1.0, 1.0])
 # Certificate defaults: SI points 0.03 ahead, kept 0.12 + 2 * 0.03 apart.
 D = 0.03
 SAFE = 0.12 + 2 * D
-# Measured worst case over these scenarios with Euler steps of 0.033 s and
-# wheel clipping is well above SAFE; 2 mm of slack covers the discretisation.
-TOL = 2e-3
+# Slack for the Euler discretisation of the unicycle (the SI point moves on an
+# arc, not along the commanded velocity).
+TOL = 1e-3
+# Wheel clipping voids the guarantee; measured worst 40 mm (module docstring).
+CLIP_TOL = 0.05
 STEPS = 90
 
 SCENARIOS = ("gather", "swap", "walls", "random_si", "random_uni")
@@ -79,36 +93,57 @@ def _nominal(scenario, rng, x, goal):
     return np.vstack([c * dxi[0] + s * dxi[1], (-s * dxi[0] + c * dxi[1]) / D])
 
 
-@settings(max_examples=32, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(
-    n=st.integers(min_value=2, max_value=30),
-    scenario=st.sampled_from(SCENARIOS),
-    seed=st.integers(min_value=0, max_value=2**32 - 1),
-)
-def test_closed_loop_stays_safe(n, scenario, seed):
+def _closed_loop(n, scenario, seed, threshold):
+    """Run STEPS steps; return the smallest SI-point gap (m) seen."""
     rng = np.random.default_rng(seed)
     x = _initial_poses(rng, n)
     goal = rng.uniform([-1.5, -0.9], [1.5, 0.9])  # may sit near a wall
     cert = create_uni_barrier_certificate_with_boundary()
     off = ~np.eye(n, dtype=bool)
+    worst = np.inf
     for _ in range(STEPS):
         dxu = cert(_nominal(scenario, rng, x, goal), x)
         assert np.all(np.isfinite(dxu))
-        dxu, wheels = _threshold(dxu)
-        assert wheels.max() <= MAX_WHEEL + 1e-9
+        if threshold:
+            dxu, wheels = _threshold(dxu)
+            assert wheels.max() <= MAX_WHEEL + 1e-9
         x = x.copy()
         x[0] += DT * dxu[0] * np.cos(x[2])
         x[1] += DT * dxu[0] * np.sin(x[2])
         x[2] = np.angle(np.exp(1j * (x[2] + DT * dxu[1])))
         p = x[:2] + D * np.vstack([np.cos(x[2]), np.sin(x[2])])
-        gaps = np.linalg.norm(p[:, :, None] - p[:, None, :], axis=0)[off]
-        assert gaps.min() >= SAFE - TOL, f"SI points {gaps.min():.4f} m apart"
+        worst = min(worst, float(np.linalg.norm(p[:, :, None] - p[:, None, :], axis=0)[off].min()))
         assert np.all(x[0] >= BOUNDARIES[0]) and np.all(x[0] <= BOUNDARIES[1])
         assert np.all(x[1] >= BOUNDARIES[2]) and np.all(x[1] <= BOUNDARIES[3])
+    return worst
+
+
+TEAMS = dict(
+    n=st.integers(min_value=2, max_value=30),
+    scenario=st.sampled_from(SCENARIOS),
+    seed=st.integers(min_value=0, max_value=2**32 - 1),
+)
+
+
+@settings(max_examples=24, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(**TEAMS)
+def test_certified_closed_loop_keeps_the_safety_radius(n, scenario, seed):
+    assert _closed_loop(n, scenario, seed, threshold=False) >= SAFE - TOL
+
+
+@settings(max_examples=16, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(**TEAMS)
+def test_thresholded_closed_loop_stays_in_the_arena_and_near_the_radius(n, scenario, seed):
+    assert _closed_loop(n, scenario, seed, threshold=True) >= SAFE - CLIP_TOL
 
 
 def test_gathering_team_packs_at_the_safety_radius():
-    """Eight robots driven to one point end up packed: pairs at the radius, none closer."""
+    """Eight robots driven to one point gather without any pair inside the radius.
+
+    The cubic barrier slows an approaching pair as ``gain h^3``, so pairs settle
+    a few centimetres outside the radius (measured 0.221 m for 0.18 m here),
+    not at it; SPEC.md's packing check measures the same on the testbed.
+    """
     rng = np.random.default_rng(8)
     x = _initial_poses(rng, 8)
     cert = create_uni_barrier_certificate_with_boundary()
@@ -120,5 +155,5 @@ def test_gathering_team_packs_at_the_safety_radius():
         x[2] = np.angle(np.exp(1j * (x[2] + DT * dxu[1])))
     p = x[:2] + D * np.vstack([np.cos(x[2]), np.sin(x[2])])
     gaps = np.linalg.norm(p[:, :, None] - p[:, None, :], axis=0)[~np.eye(8, dtype=bool)]
-    assert SAFE - TOL <= gaps.min() <= SAFE + 0.02  # some pair is held at the barrier
-    assert np.max(np.linalg.norm(p, axis=0)) < 0.5  # and the team did gather
+    assert SAFE - TOL <= gaps.min() <= SAFE + 0.05  # some pair is held near the barrier
+    assert np.max(np.linalg.norm(p, axis=0)) < 0.4  # and the team did gather

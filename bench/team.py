@@ -1,0 +1,189 @@
+"""Throughput of the batched team simulation (``resilient.team.simulate``) per N and batch size.
+
+Each row simulates ``--runs`` sweep-like runs of one team size N (random
+initial positions with every robot in range of another, connected or not, as
+``resilient sweep`` draws them; random attack schedules; the paper's
+single-integrator team without collision avoidance; at most ``--max-steps``
+steps, 910 = the sweep's 30 s) in batches of B, and reports
+
+* runs/s and run-steps/s of the batched simulation (wall clock);
+* the share of that time spent in the part-1 functions the team step calls
+  (``detection.detect`` and ``sensing.physical_measurements``, timed by
+  wrapping them) and the runs/s of the rest alone ("ours alone");
+* the reference: the first ``--single`` of those runs simulated one at a
+  time (B = 1, same engine, same numbers), its runs/s and the speed-up of
+  the batch per run;
+* the peak traced memory (tracemalloc) of the first 40 steps of a batch
+  (the batch is largest at the start; finished runs are dropped later).
+
+With ``--attack mix`` (default) run r cycles through deception / DoS / hybrid
+and the fractions 25 / 50 / 75 %, the cells of the sweep; run r uses initial
+positions and schedule from seed r and simulation seed 10,000 + r.
+
+    python bench/team.py [--sizes 8 16 24] [--batch 200 500] [--runs 500] [--json PATH] [--quick]
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _timing import Column, benchmark_parser, environment, print_table, write_json  # noqa: E402
+
+from resilient import attacks, scenarios, team  # noqa: E402
+
+KINDS = ("deception", "dos", "hybrid")
+FRACTIONS = (0.25, 0.5, 0.75)
+DT = 0.033
+
+
+def make_runs(n: int, seeds: range, attack: str, fraction: float):
+    """Initial positions (B, N, 2), stacked plans and generators of the runs with these seeds."""
+    x0, plans, rngs = [], [], []
+    for s in seeds:
+        kind = KINDS[s % 3] if attack == "mix" else attack
+        frac = FRACTIONS[(s // 3) % 3] if attack == "mix" else fraction
+        x0.append(scenarios.random_initial_positions(n, np.random.default_rng(s), connected=False))
+        plans.append(scenarios.random_schedule(n, frac, kind, np.random.default_rng(s)).compile(n, DT))
+        rngs.append(np.random.default_rng(10_000 + s))
+    return np.stack(x0), attacks.AttackPlan.stack(plans), rngs
+
+
+class _Part1Timer:
+    """Wraps the part-1 functions the team step calls and sums their wall time."""
+
+    names = ("detect", "physical_measurements")
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self._orig = {}
+
+    def __enter__(self) -> "_Part1Timer":
+        for name in self.names:
+            fn = getattr(team, name)
+            self._orig[name] = fn
+
+            def timed(*a, _fn=fn, **kw):
+                t0 = time.perf_counter()
+                try:
+                    return _fn(*a, **kw)
+                finally:
+                    self.seconds += time.perf_counter() - t0
+
+            setattr(team, name, timed)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for name, fn in self._orig.items():
+            setattr(team, name, fn)
+
+
+def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, fraction: float, single: int) -> dict:
+    steps, wall = 0, 0.0
+    consensus = []
+    with _Part1Timer() as p1:
+        for start in range(0, runs, batch):
+            # Drawing the scenarios is the sweep's work, not the simulation's: untimed.
+            x0, plans, rngs = make_runs(n, range(start, min(runs, start + batch)), attack, fraction)
+            t0 = time.perf_counter()
+            res = team.simulate(config, x0, plans, rngs, max_steps)
+            wall += time.perf_counter() - t0
+            steps += int(res.end_step.sum())
+            consensus.append(res.consensus)
+    cons = np.concatenate(consensus)
+
+    # One at a time: the same first runs, B = 1 each.
+    x0, plans, rngs = make_runs(n, range(single), attack, fraction)
+    t_single = 0.0
+    same = True
+    for b in range(single):
+        t1 = time.perf_counter()
+        r1 = team.simulate(config, x0[b : b + 1], plans.take([b]), [rngs[b]], max_steps)
+        t_single += time.perf_counter() - t1
+        same &= bool(r1.consensus[0] == cons[b])
+
+    # Peak memory of a full batch (first 40 steps: the batch only shrinks later).
+    x0, plans, rngs = make_runs(n, range(batch), attack, fraction)
+    tracemalloc.start()
+    team.simulate(config, x0, plans, rngs, min(40, max_steps))
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+
+    rate = runs / wall
+    single_rate = single / t_single
+    return {
+        "N": n,
+        "B": batch,
+        "runs": runs,
+        "mean_steps": steps / runs,
+        "consensus": float(cons.mean()),
+        "runs_per_s": rate,
+        "run_steps_per_s": steps / wall,
+        "part1_share": p1.seconds / wall,
+        "ours_alone_runs_per_s": runs / max(wall - p1.seconds, 1e-9),
+        "single_runs_per_s": single_rate,
+        "speedup": rate / single_rate,
+        "single_matches": same,
+        "peak_mb": peak / 2**20,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = benchmark_parser(__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[8, 12, 16, 20, 24])
+    ap.add_argument("--batch", type=int, nargs="+", default=[500])
+    ap.add_argument("--runs", type=int, default=None, help="runs per row (default: the batch size)")
+    ap.add_argument("--max-steps", type=int, default=910, help="longest run (910 steps = the sweep's 30 s)")
+    ap.add_argument("--attack", default="mix", choices=("mix",) + KINDS)
+    ap.add_argument("--fraction", type=float, default=0.5, help="compromised fraction (not with --attack mix)")
+    ap.add_argument("--defence", default="switching", choices=team.DEFENCES)
+    ap.add_argument("--single", type=int, default=3, help="runs simulated one at a time for the reference")
+    a = ap.parse_args(argv)
+    if a.quick:
+        a.sizes, a.batch, a.single = a.sizes[:2], a.batch[:1], 1
+    config = team.TeamConfig(defence=a.defence)
+    rows = []
+    for n in a.sizes:
+        for b in a.batch:
+            runs = a.runs or b
+            rows.append(measure(config, n, b, runs, a.max_steps, a.attack, a.fraction, min(a.single, runs)))
+            if len(rows) == 1:
+                print_table(rows, _COLUMNS)
+            else:
+                print(_line(rows[-1]), flush=True)
+    print()
+    print_table(rows, _COLUMNS, title=f"team.simulate, defence {a.defence}, attack {a.attack}, one process")
+    if a.json:
+        write_json(a.json, rows, meta={**environment(), "defence": a.defence, "attack": a.attack, "max_steps": a.max_steps})
+    return 0
+
+
+_COLUMNS = [
+    Column("N", "N", "d"),
+    Column("B", "B", "d"),
+    Column("runs", "runs", "d"),
+    Column("mean_steps", "steps/run", ".0f"),
+    Column("consensus", "consensus", ".2f"),
+    Column("runs_per_s", "runs/s", ".1f"),
+    Column("run_steps_per_s", "run-steps/s", ".0f"),
+    Column("part1_share", "part-1 share", ".2f"),
+    Column("ours_alone_runs_per_s", "ours alone runs/s", ".1f"),
+    Column("single_runs_per_s", "1-at-a-time runs/s", ".2f"),
+    Column("speedup", "speed-up", ".0f"),
+    Column("peak_mb", "peak MB", ".0f"),
+]
+
+
+def _line(row: dict) -> str:
+    from _timing import format_table
+
+    return format_table([row], _COLUMNS).splitlines()[-1]
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
