@@ -325,19 +325,25 @@ def dry_run(n=24, seconds=60.0, seed=0, show_figure=False):
     # Goals: the robots' own start points, mirrored through the centre (every robot crosses the team).
     goals = -x0[:2] * 0.8
     steps = int(round(seconds / DT))
-    t_cert = 0.0
+    t_cert = c_cert = 0.0
+    c0 = time.process_time()
     t0 = time.perf_counter()
     for k in range(steps):
         x = r.get_poses()
         dxi = ctrl(uni_to_si_states(x), goals if (k // 600) % 2 == 0 else x0[:2])
         dxu = si_to_uni(dxi, x)
+        cc = time.process_time()
         tc = time.perf_counter()
         dxu = cert(dxu, x)
         t_cert += time.perf_counter() - tc
+        c_cert += time.process_time() - cc
         r.set_velocities(np.arange(n), dxu)
         r.step()
     wall = time.perf_counter() - t0
-    return {"N": n, "show_figure": show_figure, "steps": steps, "wall_s": wall, "certificate_s": t_cert, "certificate_share": t_cert / wall,
+    cpu = time.process_time() - c0
+    return {"N": n, "show_figure": show_figure, "steps": steps, "wall_s": wall, "certificate_s": t_cert,
+            "certificate_share": t_cert / wall, "cpu_s": cpu, "certificate_cpu_s": c_cert,
+            "certificate_cpu_share": c_cert / cpu,
             "ms_per_step": 1e3 * wall / steps, "certificate_ms_per_step": 1e3 * t_cert / steps}
 
 
@@ -353,7 +359,8 @@ def main(argv=None) -> int:
         print_table(rows, [Column("N", "N", "d"), Column("show_figure", "figure"), Column("steps", "steps", "d"),
                             Column("wall_s", "wall s", ".2f"),
                             Column("certificate_s", "certificate s", ".2f"),
-                            Column("certificate_share", "share", ".1%"), Column("ms_per_step", "ms/step", ".2f"),
+                            Column("certificate_share", "share", ".1%"),
+                            Column("certificate_cpu_share", "cpu share", ".1%"), Column("ms_per_step", "ms/step", ".2f"),
                             Column("certificate_ms_per_step", "cert ms/step", ".3f")],
                     title="Dry run, unicycle certificate with boundary")
         if args.json:

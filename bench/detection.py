@@ -37,6 +37,9 @@ Every number is seeded (run ``b`` of a row uses ``default_rng([row_seed, b])``).
 from __future__ import annotations
 
 import argparse
+import contextlib
+import dataclasses
+import inspect
 import json
 import math
 import sys
@@ -183,8 +186,11 @@ def _batch(row_seed, runs, schedule_fn):
 
 
 def _config(detection=None):
-    # A tolerance no run can meet: every run lasts its full horizon (fixed observation window).
+    # A tolerance no run can meet and no stall rule: every run lasts its full horizon
+    # (a fixed observation window; the sums below still count only the steps simulated).
     kw = {} if detection is None else {"detection": detection}
+    if "stall_s" in {f.name for f in dataclasses.fields(team.TeamConfig)}:
+        kw["stall_s"] = 0.0
     return team.TeamConfig(consensus_tol_m=1e-9, **kw)
 
 
@@ -197,15 +203,49 @@ def _simulate_chunks(config, x0, plans, rngs, steps, chunk, traces=False):
     return results
 
 
-def null_row(runs, steps, chunk, detection=None, seed=41):
+@contextlib.contextmanager
+def team_passes_power():
+    """Measure the team.py change requested in docs/detection.md: detect() also gets the step's received power.
+
+    ``team._step_core`` draws ``physical_measurements`` once per step and passes
+    only the bearings to ``detect``; this harness hands the same draw's power
+    to ``detect`` as well (no extra random draw). A no-op once team.py passes it.
+    """
+    if "power=" in inspect.getsource(team._step_core):
+        yield
+        return
+    stash = {}
+    orig_pm, orig_detect = team.physical_measurements, team.detect
+
+    def pm(*a, **k):
+        out = orig_pm(*a, **k)
+        stash["power"], stash["channel"] = out.power, (a[2] if len(a) > 2 else k.get("channel"))
+        return out
+
+    def detect(*a, **k):
+        return orig_detect(*a, power=stash["power"], channel=stash["channel"], **k)
+
+    team.physical_measurements, team.detect = pm, detect
+    try:
+        yield
+    finally:
+        team.physical_measurements, team.detect = orig_pm, orig_detect
+
+
+def null_row(runs, steps, chunk, detection=None, seed=41, dynamics="si"):
     x0, plans, rngs = _batch(seed, runs, lambda rng: attacks.AttackSchedule(()))
     alarms = 0
-    for res in _simulate_chunks(_config(detection), x0, plans, rngs, steps, chunk):
+    cfg = _config(detection)
+    for lo in range(0, runs, chunk):
+        hi = min(lo + chunk, runs)
+        res = team.simulate(cfg, x0[lo:hi], plans.take(np.arange(lo, hi)), rngs[lo:hi], steps, dynamics=dynamics)
         alarms += int(res.false_alarms.sum())
-    robot_steps = runs * steps * N_ROBOTS
+        robot_steps_sim = int(res.end_step.sum()) * N_ROBOTS
+        robot_steps = robot_steps + robot_steps_sim if lo else robot_steps_sim
     rate = alarms / robot_steps * STEPS_27K
     lo, hi = (c * STEPS_27K / robot_steps for c in _poisson_interval(alarms))
-    return {"runs": runs, "steps": steps, "alarms": alarms, "per_robot_27k": rate, "ci95": [lo, hi]}
+    return {"dynamics": dynamics, "runs": runs, "steps": steps, "robot_steps": robot_steps, "alarms": alarms,
+            "per_robot_27k": rate, "ci95": [lo, hi]}
 
 
 def _poisson_interval(n, z=1.96):
@@ -223,9 +263,15 @@ def attack_row(kind, magnitude, runs, chunk, seed, fraction=0.25, detection=None
     x0, plans, rngs = _batch(seed, runs, fn)
     steps = int(round((6.0 + observe_s) / DT))
     det, wrong, delay, honest_acc, honest_runs_acc = [], [], [], 0, 0
-    honest_alarms, honest_steps = 0, 0
-    for res in _simulate_chunks(_config(detection), x0, plans, rngs, steps, chunk, traces=True):
+    honest_alarms, honest_steps, up, window = 0, 0, 0, 0
+    onset_all = plans.onset_step
+    for c, res in enumerate(_simulate_chunks(_config(detection), x0, plans, rngs, steps, chunk, traces=True)):
         att = res.attacked
+        onset = onset_all[c * chunk : c * chunk + res.batch]
+        k = np.arange(steps)[None, :, None]
+        in_win = (k >= onset[:, None, :]) & (k < res.end_step[:, None, None]) & att[:, None, :]
+        up += int(((res.traces["flag"] > 0) & in_win).sum())
+        window += int(in_win.sum())
         det.append(res.detected[att])
         wrong.append(res.wrong_type[att])
         delay.append(res.detection_delay_s[att])
@@ -235,7 +281,7 @@ def attack_row(kind, magnitude, runs, chunk, seed, fraction=0.25, detection=None
         honest_runs_acc += int(acc.any(axis=1).sum())
         al = (res.traces["alarm_deception"] | res.traces["alarm_dos"]) & ~att[:, None, :]
         honest_alarms += int(al.sum())
-        honest_steps += int((~att).sum()) * steps
+        honest_steps += int(((~att) * res.end_step[:, None]).sum())
     det, wrong, delay = np.concatenate(det), np.concatenate(wrong), np.concatenate(delay)
     n_att = det.size
     d = delay[det]
@@ -251,6 +297,7 @@ def attack_row(kind, magnitude, runs, chunk, seed, fraction=0.25, detection=None
         "delay_median_s": float(np.median(d)) if d.size else float("nan"),
         "delay_p90_s": float(np.percentile(d, 90)) if d.size else float("nan"),
         "wrong_type_rate": float(wrong.sum() / max(int(det.sum()), 1)),
+        "flag_up_in_window": up / max(window, 1),
         "honest_flagged_rate": honest_acc / n_honest,
         "runs_with_honest_flagged": honest_runs_acc / runs,
         "honest_alarms_per_robot_27k": honest_alarms / honest_steps * STEPS_27K,
@@ -284,6 +331,7 @@ def main(argv=None):
     ap.add_argument("--skip-tables", action="store_true")
     ap.add_argument("--skip-closed-loop", action="store_true")
     ap.add_argument("--no-hard-case", action="store_true")
+    ap.add_argument("--unicycle-runs", type=int, default=100, help="no-attack runs behind the barrier certificate (0: skip)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     out = {}
@@ -312,6 +360,16 @@ def main(argv=None):
             hard = attack_row("deception", 0.3, args.runs, args.chunk, seed=70, fraction=0.5)
             out["hard_case_4_of_8"] = hard
             _print_rows("Hard case: 4 of 8 deceived (0.3 m)", [hard])
+            with team_passes_power():
+                extra = [attack_row("deception", 0.3, args.runs, args.chunk, seed=70, fraction=0.5),
+                         attack_row("deception", 0.2, args.runs, args.chunk, seed=50)]
+                nullp = null_row(args.runs, args.null_steps, args.chunk)
+            out["with_power"] = {"hard_case_4_of_8": extra[0], "deception_0.2": extra[1], "null": nullp}
+            _print_rows("With received power passed to detect (requested team.py change)", extra + [nullp])
+        if args.unicycle_runs:
+            uni = null_row(args.unicycle_runs, args.null_steps, args.chunk, dynamics="unicycle", seed=43)
+            out["null_unicycle"] = uni
+            _print_rows("No attack, unicycles behind the barrier certificate (filter fed the commanded velocity)", [uni])
     out["seconds"] = time.time() - t0
     print(f"total {out['seconds']:.0f} s")
     if args.json:

@@ -8,8 +8,11 @@ single-integrator team (no collision avoidance), and print the consensus rate
 with its 95 % Wilson interval, the median time to consensus and the median
 detection delay. Run ``r`` uses initial positions from seed ``r`` and the
 simulation seed ``10_000 + r`` under every defence (common random numbers).
+``--mu`` repeats the DoS and hybrid scenarios for each DoS stale probability
+(the detection benchmark uses 0.5, the attacks' default, and 0.8); the
+deception scenario does not depend on it and runs once.
 
-    python bench/scenarios.py [--runs 200] [--max-steps 1200] [--json]
+    python bench/scenarios.py [--runs 200] [--max-steps 1200] [--mu 0.5 0.8] [--json]
 """
 
 from __future__ import annotations
@@ -30,45 +33,52 @@ N_ROBOTS = 8
 DT = 0.033
 
 
-def run(runs: int, max_steps: int, batch: int) -> list[dict]:
+def run(runs: int, max_steps: int, batch: int, mus=(None,), scenario_names=SCENARIOS, defences=DEFENCES) -> list[dict]:
     rows = []
-    for name in SCENARIOS:
-        plan = scenarios.experiment_schedule(name).compile(N_ROBOTS, DT)
-        for defence in DEFENCES:
-            config = team.TeamConfig(defence=defence)
-            cons, ttc, delay, wall, ends = [], [], [], 0.0, []
-            for start in range(0, runs, batch):
-                seeds = range(start, min(runs, start + batch))
-                x0 = np.stack([scenarios.random_initial_positions(N_ROBOTS, np.random.default_rng(s)) for s in seeds])
-                plans = attacks.AttackPlan.stack([plan] * len(seeds))
-                rngs = [np.random.default_rng(10_000 + s) for s in seeds]
-                t0 = time.perf_counter()
-                res = team.simulate(config, x0, plans, rngs, max_steps)
-                wall += time.perf_counter() - t0
-                cons.append(res.consensus)
-                ttc.append(res.time_to_consensus_s)
-                delay.append(res.detection_delay_s[res.attacked])
-                ends.append(res.end_step)
-            c = np.concatenate(cons)
-            lo, hi = wilson_interval(int(c.sum()), c.size)
-            t = np.concatenate(ttc)
-            d = np.concatenate(delay)
-            rows.append(
-                {
-                    "scenario": name,
-                    "defence": defence,
-                    "runs": int(c.size),
-                    "consensus_rate": float(c.mean()),
-                    "ci_low": float(lo),
-                    "ci_high": float(hi),
-                    "time_to_consensus_median_s": float(np.nanmedian(t)) if np.isfinite(t).any() else None,
-                    "detection_delay_median_s": float(np.nanmedian(d)) if np.isfinite(d).any() else None,
-                    "detected_fraction": float(np.isfinite(d).mean()),
-                    "wall_s": wall,
-                    "run_steps_per_s": float(np.concatenate(ends).sum() / wall),
-                }
-            )
+    for name in scenario_names:
+        for mu in mus if name != "deception" else mus[:1]:
+            plan = scenarios.experiment_schedule(name, mu=mu).compile(N_ROBOTS, DT)
+            mu_used = float(plan.dos_mu.max()) if name != "deception" else None
+            for defence in defences:
+                rows.append(_row(name, mu_used, defence, plan, runs, max_steps, batch))
     return rows
+
+
+def _row(name, mu, defence, plan, runs, max_steps, batch) -> dict:
+    config = team.TeamConfig(defence=defence)
+    cons, ttc, delay, wall, ends, stalled = [], [], [], 0.0, [], []
+    for start in range(0, runs, batch):
+        seeds = range(start, min(runs, start + batch))
+        x0 = np.stack([scenarios.random_initial_positions(N_ROBOTS, np.random.default_rng(s)) for s in seeds])
+        plans = attacks.AttackPlan.stack([plan] * len(seeds))
+        rngs = [np.random.default_rng(10_000 + s) for s in seeds]
+        t0 = time.perf_counter()
+        res = team.simulate(config, x0, plans, rngs, max_steps)
+        wall += time.perf_counter() - t0
+        cons.append(res.consensus)
+        ttc.append(res.time_to_consensus_s)
+        delay.append(res.detection_delay_s[res.attacked])
+        ends.append(res.end_step)
+        stalled.append(res.stalled)
+    c = np.concatenate(cons)
+    lo, hi = wilson_interval(int(c.sum()), c.size)
+    t = np.concatenate(ttc)
+    d = np.concatenate(delay)
+    return {
+        "scenario": name,
+        "mu": mu,
+        "defence": defence,
+        "runs": int(c.size),
+        "consensus_rate": float(c.mean()),
+        "ci_low": float(lo),
+        "ci_high": float(hi),
+        "time_to_consensus_median_s": float(np.nanmedian(t)) if np.isfinite(t).any() else None,
+        "detection_delay_median_s": float(np.nanmedian(d)) if np.isfinite(d).any() else None,
+        "detected_fraction": float(np.isfinite(d).mean()),
+        "stalled": int(np.concatenate(stalled).sum()),
+        "wall_s": wall,
+        "run_steps_per_s": float(np.concatenate(ends).sum() / wall),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -76,21 +86,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, default=200)
     ap.add_argument("--max-steps", type=int, default=1200, help="longest run in steps (1200 = 39.6 s)")
     ap.add_argument("--batch", type=int, default=100)
+    ap.add_argument("--mu", type=float, nargs="+", default=None, help="DoS stale probabilities (default: the attack's)")
+    ap.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS)
+    ap.add_argument("--defences", nargs="+", default=list(DEFENCES), choices=DEFENCES)
     ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
     a = ap.parse_args(argv)
-    rows = run(a.runs, a.max_steps, a.batch)
+    rows = run(a.runs, a.max_steps, a.batch, tuple(a.mu) if a.mu else (None,), a.scenarios, a.defences)
     if a.json:
         json.dump({"n_robots": N_ROBOTS, "criterion": "pairwise", "tol_m": 0.4, "rows": rows}, sys.stdout, indent=2)
         sys.stdout.write("\n")
         return 0
     print(f"{N_ROBOTS} robots, single integrator, criterion: every pair within 0.4 m held 1 s, {a.runs} runs each")
-    print(f"{'scenario':10s} {'defence':10s} {'rate':>6s} {'95% CI':>15s} {'t_cons med s':>13s} {'delay med s':>12s} {'run-steps/s':>12s}")
+    print(f"{'scenario':10s} {'mu':>4s} {'defence':10s} {'rate':>6s} {'95% CI':>15s} {'t_cons med s':>13s} {'delay med s':>12s} {'stalled':>8s} {'run-steps/s':>12s}")
     for r in rows:
         fmt = lambda v: "-" if v is None else f"{v:.2f}"  # noqa: E731
         print(
-            f"{r['scenario']:10s} {r['defence']:10s} {r['consensus_rate']:6.3f} "
+            f"{r['scenario']:10s} {fmt(r['mu']):>4s} {r['defence']:10s} {r['consensus_rate']:6.3f} "
             f"[{r['ci_low']:.3f}, {r['ci_high']:.3f}] {fmt(r['time_to_consensus_median_s']):>13s} "
-            f"{fmt(r['detection_delay_median_s']):>12s} {r['run_steps_per_s']:12.0f}"
+            f"{fmt(r['detection_delay_median_s']):>12s} {r['stalled']:8d} {r['run_steps_per_s']:12.0f}"
         )
     return 0
 

@@ -111,8 +111,8 @@ def bench(args: argparse.Namespace) -> dict:
         task, result = row.pop("probe")
         script_s, script_cpu, script_steps = 0.0, 0.0, 0
         for i in range(min(args.script_runs, len(task.runs))):
-            x0, schedule, rng = sweep._scenario(task, task.seeds[i])
-            cfg_d = sweep._team_for(base, task.cell.defence)
+            x0, schedule, rng = sweep.run_scenario(task, task.seeds[i])
+            cfg_d = sweep.team_config_for(base, task.cell.defence)
             steps = int(result.end_step[i])
             t0, p0 = time.perf_counter(), time.process_time()
             run_script(cfg_d, x0, schedule, rng, steps)

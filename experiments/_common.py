@@ -35,7 +35,9 @@ Nothing here is specific to our simulator: it uses only the V2 API of
 
 from __future__ import annotations
 
+import functools
 import os
+import warnings
 from typing import Any
 
 import numpy as np
@@ -121,6 +123,46 @@ def _attack_windows(schedule: AttackSchedule) -> list[tuple[int, int, float, flo
     return rows
 
 
+def _save(
+    team: Team,
+    true_poses: list,
+    schedule: AttackSchedule,
+    team_config: TeamConfig,
+    *,
+    complete: bool,
+    log_file: str | None,
+    scenario: str,
+    run_seed: int,
+    defence: str,
+    dt: float,
+    duration: float,
+    initial_conditions: np.ndarray,
+) -> Any:
+    """Write the log of the steps done (``meta["complete"]`` says whether the run finished)."""
+    arrays: dict[str, Any] = dict(team.log())
+    k = arrays["t"].shape[0]  # steps the team completed; a pose read before an interruption is dropped
+    n = team.n_robots
+    arrays["extra_phi_mean"] = arrays.pop("phi_mean")
+    arrays["poses"] = np.stack(true_poses[:k]) if k else np.zeros((0, n, 3))
+    arrays["attack_windows"] = logs.attack_windows_array(_attack_windows(schedule))
+    arrays["meta"] = {
+        "scenario": scenario,
+        "seed": run_seed,
+        "defence": defence,
+        "n_robots": n,
+        "dt": dt,
+        "duration_s": duration,
+        "complete": complete,
+        "collision_avoidance": True,
+        "consensus_criterion": "centroid",
+        "projection_distance_m": PROJECTION_DISTANCE_M,
+        "initial_conditions": np.asarray(initial_conditions, dtype=float).tolist(),
+    }
+    arrays["config"] = rconfig.to_dict(team_config)
+    arrays["schedule"] = rconfig.to_dict(schedule)
+    return logs.save_log(os.path.join(os.getcwd(), log_file or f"{scenario}_log.npz"), arrays)
+
+
 def run_experiment(
     r: Any,
     *,
@@ -174,32 +216,24 @@ def run_experiment(
     team = Team(team_config, n, uni_to_si_states(np.asarray(initial_conditions, dtype=float)).T, g_team)
 
     ids = np.arange(n)
-    true_poses = []
-    for _ in range(steps):
-        poses = env.get_poses()  # what the robots' software sees: noisy, possibly attacked
-        physical = env.physical_poses  # where the bodies are: for the certificate and the radio channel
-        u = team.step(uni_to_si_states(poses).T, env.stale, uni_to_si_states(physical).T)
-        env.set_velocities(ids, safe(si_to_uni_dyn(u.T, poses), physical))
-        true_poses.append(physical.T.copy())
-        env.step()
-
-    arrays: dict[str, Any] = dict(team.log())
-    arrays["extra_phi_mean"] = arrays.pop("phi_mean")
-    arrays["poses"] = np.stack(true_poses) if true_poses else np.zeros((0, n, 3))
-    arrays["attack_windows"] = logs.attack_windows_array(_attack_windows(schedule))
-    arrays["meta"] = {
-        "scenario": scenario,
-        "seed": run_seed,
-        "defence": defence,
-        "n_robots": n,
-        "dt": dt,
-        "duration_s": duration,
-        "collision_avoidance": True,
-        "consensus_criterion": "centroid",
-        "projection_distance_m": PROJECTION_DISTANCE_M,
-        "initial_conditions": np.asarray(initial_conditions, dtype=float).tolist(),
-    }
-    arrays["config"] = rconfig.to_dict(team_config)
-    arrays["schedule"] = rconfig.to_dict(schedule)
-    path = logs.save_log(os.path.join(os.getcwd(), log_file or f"{scenario}_log.npz"), arrays)
-    return str(path)
+    true_poses: list[np.ndarray] = []
+    save = functools.partial(
+        _save, team, true_poses, schedule, team_config, log_file=log_file, scenario=scenario, run_seed=run_seed,
+        defence=defence, dt=dt, duration=duration, initial_conditions=initial_conditions,
+    )
+    try:
+        for _ in range(steps):
+            poses = env.get_poses()  # what the robots' software sees: noisy, possibly attacked
+            physical = env.physical_poses  # where the bodies are: for the certificate and the radio channel
+            true_poses.append(physical.T.copy())
+            u = team.step(uni_to_si_states(poses).T, env.stale, uni_to_si_states(physical).T)
+            env.set_velocities(ids, safe(si_to_uni_dyn(u.T, poses), physical))
+            env.step()
+    except BaseException:
+        # A run stopped early (an error, a stop): the steps done are data too; keep the original error.
+        try:
+            save(complete=False)
+        except Exception as exc:  # pragma: no cover - reporting only
+            warnings.warn(f"the partial log could not be saved: {exc}", RuntimeWarning, stacklevel=2)
+        raise
+    return str(save(complete=True))

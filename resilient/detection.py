@@ -1,17 +1,34 @@
 """Attack detection and classification, per robot, from local evidence only.
 
-Three statistics per robot ``i`` and step ``k`` (all ``(..., N)`` arrays):
+Four statistics per robot ``i`` and step ``k`` (all ``(..., N)`` arrays):
 
-**Type 1, residual CUSUM** (deception onset). ``z_k = r_k' S^-1 r_k`` is
+**Type 1, residual CUSUM** (the SPEC's detector). ``z_k = r_k' S^-1 r_k`` is
 chi-square with m degrees of freedom without attack (mean m = 2)::
 
     S_k = max(0, S_{k-1} + z_k - b),   alarm when S_k > tau, then S_k = 0.
 
 It is updated on fresh samples only: a stale sample is not an innovation
-(its residual says nothing new), so DoS cannot drive the type-1 statistic.
+(its residual says nothing new), so DoS cannot drive the type-1 statistics.
 The paper's version has no ``b`` and grows without bound under no attack.
-A constant bias is absorbed by the filter in about ``1/K = 10`` steps, so
-this statistic only sees the onset transient; hence:
+It is an energy detector: it catches any excess of residual energy (large
+or bounded-random deception), but a constant bias is absorbed by the filter
+in about ``1/K = 10`` steps, and the energy of a 0.3 m onset transient
+(``sum z ~ 45``) is too small for it (14 % detected at b = 6, tau = 25).
+
+**Type 1, bias GLR** (deception onset, matched filter). A bias ``alpha``
+added to the samples from step ``k0`` changes the residual by ``G_j alpha``
+at ``k0 + j`` (:func:`bias_signature`; ``(1 - K)^j`` for the default model),
+whatever the control input. For each onset candidate ``k0`` among the last
+``W`` fresh steps the likelihood ratio maximised over ``alpha`` is::
+
+    2 ln Lambda_k(k0) = b' M^-1 b,   b = sum_j G_j' S^-1 r_{k0+j},   M = sum_j G_j' S^-1 G_j,
+
+(chi-square with m dof per candidate without attack); alarm when
+``max_k0 2 ln Lambda_k(k0) > h_glr``, then every candidate resets. This is
+the windowed GLR of Willsky & Jones (1976): it uses the whole transient with
+its known shape, so a 0.3 m bias (total noncentrality ``||alpha||^2 / (S (1 -
+(1-K)^2)) = 45``) is found at 99.5 % within 2 s where the CUSUM on ``z``
+finds 14 %. It freezes on stale samples (exact for ``A = I``).
 
 **Type 1, DoA consistency** (persistent deception evidence). Robot ``i``
 measures the bearing ``beta_ij`` to each neighbour ``j`` (physical layer:
@@ -42,7 +59,20 @@ honest neighbours in different directions gets ``g ~ (k_honest - 1) c^2``
 per step; an honest robot gets ``g = 0`` as long as its honest neighbours
 outnumber the liars a single shift can explain. This is local evidence and
 cannot be perfect: an honest robot most of whose neighbours lie can be
-accused (the rates are measured in ``docs/detection.md``). A CUSUM ``D_k = max(0, D_{k-1} + g_k - b_doa)`` with alarm at
+accused (the rates are measured in ``docs/detection.md``).
+
+Neighbours whose own deception flag was live at the previous step (flags
+travel in the same message as the claim) are left out as references: their
+claims are known to be suspect, and counting them is what made an honest
+robot surrounded by liars accuse itself. With the received power (``detect(...,
+power=...)``) each neighbour's cost also holds the radial residual between
+the range the power implies (:func:`resilient.sensing.range_from_power`,
+log-normal, ``sigma_ln = 0.307``) and the claimed range along the measured
+bearing: a bearing is blind to a claim error along the line of sight, range
+is not (it catches a deceived robot whose claim sits on the cluster while it
+is 0.3 m away).
+
+A CUSUM ``D_k = max(0, D_{k-1} + g_k - b_doa)`` with alarm at
 ``tau_doa`` (then reset) turns it into alarms that recur while the attack
 lasts and stop when it ends.
 
@@ -51,8 +81,8 @@ lasts and stop when it ends.
     G_k = max(0, G_{k-1} + z_k ln(mu1/mu0) + (1 - z_k) ln((1-mu1)/(1-mu0))),
     alarm when G_k > h, then G_k = 0.
 
-**Classification and flags.** A residual-CUSUM or DoA alarm is deception
-evidence; a Bernoulli alarm is DoS evidence. A flag type is *live* for
+**Classification and flags.** A residual-CUSUM, bias-GLR or DoA alarm is
+deception evidence (alarm on any of the three); a Bernoulli alarm is DoS evidence. A flag type is *live* for
 ``hold_s`` after its last alarm, so a flag stays up while alarms recur (the
 attack lasts) and clears ``hold_s`` after they stop. The robot's own flag
 (int8) is 2 (DoS) if DoS evidence is live, else 1 (deception) if deception

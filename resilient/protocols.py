@@ -133,14 +133,29 @@ def _limit(u: np.ndarray, v_max: float) -> np.ndarray:
 
 
 def _preserve(u: np.ndarray, x: np.ndarray, mask: np.ndarray, reach: float, dt: float) -> np.ndarray:
-    # Pairwise terms through matmuls (BLAS) instead of an (N, N, 2) difference array.
+    # Pairwise terms through matmuls (BLAS) instead of an (N, N, 2) difference array,
+    # in place where possible (this runs every step on (B, N, N) arrays).
+    xt = np.swapaxes(x, -1, -2)
     sq = np.einsum("...ik,...ik->...i", x, x)
-    d2 = sq[..., :, None] + sq[..., None, :] - 2.0 * np.matmul(x, np.swapaxes(x, -1, -2))
-    dist = np.sqrt(np.maximum(d2, 0.0))
-    # (x_i - x_j) . u_i
-    away = (np.einsum("...ik,...ik->...i", x, u)[..., :, None] - np.matmul(u, np.swapaxes(x, -1, -2))) / np.maximum(dist, 1e-12)
-    slack = np.maximum(reach - dist, 0.0) / (2.0 * dt)
-    scale = np.where(mask & (away > slack), slack / np.maximum(away, 1e-300), 1.0).min(axis=-1, initial=1.0)
+    dist = np.matmul(x, xt)
+    dist *= -2.0
+    dist += sq[..., :, None]
+    dist += sq[..., None, :]
+    np.maximum(dist, 0.0, out=dist)
+    np.sqrt(dist, out=dist)
+    # (x_i - x_j) . u_i: how fast i moves away from j, times d_ij (m^2/s)
+    away = np.matmul(u, xt)
+    np.subtract(np.einsum("...ik,...ik->...i", x, u)[..., :, None], away, out=away)
+    # allowed: half the slack to the kept range per step, times d_ij (m^2/s)
+    allowed = reach - dist
+    np.maximum(allowed, 0.0, out=allowed)
+    allowed *= dist
+    allowed *= 1.0 / (2.0 * dt)
+    bind = mask & (away > allowed)
+    if not bind.any():
+        return u.copy()
+    np.maximum(away, 1e-300, out=away)
+    scale = np.where(bind, allowed / away, 1.0).min(axis=-1, initial=1.0)
     return u * scale[..., None]
 
 
@@ -161,10 +176,12 @@ def _bearing_weights(power: np.ndarray, mask: np.ndarray, flagged: np.ndarray, t
 
 def _p1(bearings, power, mask, flagged, trust, v_b, p_tau) -> np.ndarray:
     wbar = _bearing_weights(power, mask, flagged, trust, p_tau)
-    return v_b * np.stack(
-        (np.einsum("...ij,...ij->...i", wbar, np.cos(bearings)), np.einsum("...ij,...ij->...i", wbar, np.sin(bearings))),
-        axis=-1,
-    )
+    # cos/sin only where a weight is (a third of the pairs in a sparse disk graph);
+    # elsewhere 0, which the zero weight multiplies anyway: the sums are unchanged.
+    w_on = wbar > 0.0
+    c = np.cos(bearings, where=w_on, out=np.zeros_like(bearings))
+    s = np.sin(bearings, where=w_on, out=np.zeros_like(bearings))
+    return v_b * np.stack((np.einsum("...ij,...ij->...i", wbar, c), np.einsum("...ij,...ij->...i", wbar, s)), axis=-1)
 
 
 def _wmsr(x_self: np.ndarray, x_recv: np.ndarray, mask: np.ndarray, f: int, kappa: float) -> np.ndarray:

@@ -11,8 +11,8 @@ and PDF:
     the consensus point (centroid) with the 0.4 m circle of the criterion;
 ``b_detection``
     the detector statistics (CUSUM ``S_k``, Bernoulli CUSUM ``G_k``, DoA
-    statistic) per robot against their thresholds, alarm times as markers,
-    attack windows shaded (red deception, blue DoS);
+    statistic) per robot against their thresholds, attack windows shaded
+    (red deception, blue DoS), and the alarm times per robot in a last panel;
 ``c_phi``
     ``phi`` per robot with the 0.4 m line and the attack windows;
 ``d_modes``
@@ -239,26 +239,27 @@ def plot_trajectories(log: Log, ax: "Axes | None" = None) -> "Figure":
 
 
 def plot_detection(log: Log) -> "Figure":
-    """Detector statistics against thresholds, alarms marked, attack windows shaded (paper Figs. 3-5 b)."""
-    fig = _figure((7.0, 6.4))
-    axes = fig.subplots(3, 1, sharex=True)
+    """Detector statistics against thresholds, attack windows shaded, and the alarms per robot (paper Figs. 3-5 b).
+
+    The log records deception alarms without saying which test (CUSUM or DoA)
+    raised them, so alarms are drawn in their own panel, one row per robot
+    (red: deception, blue: DoS), not on either statistic.
+    """
+    fig = _figure((7.0, 7.4))
+    axes = fig.subplots(4, 1, sharex=True, gridspec_kw={"height_ratios": (3, 3, 3, 2)})
     t = log.t
     colors = _colors(log.n_robots)
     panels = (
-        ("cusum", "cusum", "alarm_deception", "CUSUM $S_k$ (deception)"),
-        ("bernoulli", "bernoulli", "alarm_dos", "Bernoulli CUSUM $G_k$ (DoS)"),
-        ("doa", "doa", "alarm_deception", "DoA consistency $D_k$"),
+        ("cusum", "CUSUM $S_k$ (deception)"),
+        ("bernoulli", "Bernoulli CUSUM $G_k$ (DoS)"),
+        ("doa", "DoA consistency $D_k$"),
     )
-    for ax, (key, thr_name, alarm_key, label) in zip(axes, panels):
+    for ax, (key, label) in zip(axes, panels):
         stat = log[key]
-        thr = log.threshold(thr_name)
+        thr = log.threshold(key)
         _shade_windows(ax, log)
         for i in range(log.n_robots):
             ax.plot(t, stat[:, i], color=colors[i], lw=0.7, label=f"robot {i}")
-            # Alarms sit on the threshold line: a deception alarm may come from the CUSUM or the DoA test.
-            hits = np.nonzero(log[alarm_key][:, i])[0]
-            if hits.size:
-                ax.plot(t[hits], thr[hits, i], "v", color=colors[i], ms=4, mec="k", mew=0.3)
         if np.allclose(thr, thr[:1, :1], equal_nan=True):
             ax.axhline(float(thr[0, 0]), color="k", ls="--", lw=1, label="threshold")
         else:
@@ -269,9 +270,21 @@ def plot_detection(log: Log) -> "Figure":
         if finite.size and finite.max() > top:
             ax.set_ylim(bottom=min(0.0, float(finite.min())), top=top)  # keep the threshold readable
         ax.set_ylabel(label, fontsize=8)
+    raster = axes[-1]
+    _shade_windows(raster, log)
+    for key, color, dy in (("alarm_deception", _KIND_COLORS[KIND_DECEPTION], -0.15), ("alarm_dos", _KIND_COLORS[KIND_DOS], 0.15)):
+        ks, robots = np.nonzero(log[key])
+        if ks.size:
+            raster.plot(t[ks], robots + dy, "|", color=color, ms=5, mew=1.0)
+    raster.set_ylim(log.n_robots - 0.5, -0.5)
+    raster.set_yticks(range(log.n_robots))
+    raster.tick_params(axis="y", labelsize=6)
+    raster.set_ylabel("alarms\n(robot)", fontsize=8)
     axes[0].legend(fontsize=6, ncol=4, loc="upper left", framealpha=0.7)
-    axes[-1].set_xlabel("time (s)")
-    axes[0].set_title("detector statistics (dashed: threshold; triangles: alarms; shaded: attack windows)", fontsize=9)
+    raster.set_xlabel("time (s)")
+    axes[0].set_title(
+        "detector statistics (dashed: threshold; shaded: attack windows); alarms: red deception, blue DoS", fontsize=9
+    )
     return fig
 
 

@@ -167,10 +167,15 @@ def _supervise(dwell: int, state: SupervisorState, flags: np.ndarray, adjacency:
     else:
         # Freshest age among the neighbours' previous tables (one hop per step); the
         # reduction runs over the contiguous last axis, one flag type at a time.
-        heard = np.empty_like(prev)
-        for t in (0, 1):
-            heard[..., t] = np.where(adjacency, prev[..., None, :, t], _AGE_CAP).min(axis=-1)
-        known = np.minimum(np.minimum(own, aged), np.minimum(heard + 1, _AGE_CAP)).astype(np.int32)
+        # Every age above the dwell means "not live" and stays so until a renewal (age 0),
+        # so clipping at dwell + 1 changes no mode; it lets the pairwise reduction run
+        # on int16 (half the memory traffic of int32) when the dwell allows it.
+        cap = dwell + 1
+        small = np.int16 if cap < np.iinfo(np.int16).max else np.int32
+        prev_t = np.swapaxes(np.minimum(prev, cap).astype(small), -1, -2)  # (..., 2, N)
+        heard = np.where(adjacency[..., None, :, :], prev_t[..., :, None, :], small(cap)).min(axis=-1)
+        heard = np.swapaxes(heard, -1, -2).astype(np.int32)
+        known = np.minimum(np.minimum(own, aged), heard + 1)
     live_known = known <= dwell
     own_dos = own[..., 1] <= dwell
     modes = np.where(

@@ -64,6 +64,7 @@ from .streams import child_generator
 __all__ = [
     "ATTACKS",
     "DEFENCES",
+    "ID_COLUMNS",
     "RUN_COLUMNS",
     "RESULT_COLUMNS",
     "SUMMARY_COLUMNS",
@@ -82,7 +83,10 @@ __all__ = [
     "cells",
     "default_batch_size",
     "plan_tasks",
+    "run_scenario",
+    "team_config_for",
     "simulate_batch",
+    "run_task",
     "run_sweep",
     "read_runs",
     "summarise",
@@ -432,14 +436,25 @@ def _default_team_config() -> Any:
     return team_mod.TeamConfig()
 
 
-def _team_for(team: Any, defence: str) -> Any:
+def team_config_for(team: Any, defence: str) -> Any:
+    """Return the base team configuration ``team`` with its ``defence`` set to ``defence``."""
     if any(f.name == "defence" for f in dataclasses.fields(team)):
         return dataclasses.replace(team, defence=defence)
     raise TypeError(f"team: expected a team configuration with a 'defence' field, got {type(team).__name__}")
 
 
-def _scenario(task: Task, seed: int):
-    """Initial positions (N, 2) and attack schedule of one run, from its seed."""
+def run_scenario(task: Task, seed: int) -> tuple[np.ndarray, Any, np.random.Generator]:
+    """The scenario of one run of ``task``, from its seed alone.
+
+    Returns
+    -------
+    x0 : numpy.ndarray, shape (N, 2)
+        Initial positions (m), ``scenarios.random_initial_positions``.
+    schedule : resilient.attacks.AttackSchedule
+        ``scenarios.random_schedule`` for the cell's fraction and attack.
+    rng : numpy.random.Generator
+        The generator to hand to the simulation.
+    """
     from . import scenarios
 
     gens = run_generators(seed)
@@ -464,12 +479,12 @@ def simulate_batch(task: Task, *, record_traces: bool = False):
 
     x0s, plans, rngs = [], [], []
     for seed in task.seeds:
-        x0, schedule, rng = _scenario(task, seed)
+        x0, schedule, rng = run_scenario(task, seed)
         x0s.append(x0)
         plans.append(schedule.compile(task.cell.n, task.team.dt))
         rngs.append(rng)
     return team_mod.simulate(
-        _team_for(task.team, task.cell.defence),
+        team_config_for(task.team, task.cell.defence),
         np.stack(x0s),
         attacks.AttackPlan.stack(plans),
         rngs,
@@ -690,7 +705,7 @@ def run_sweep(
         raise ValueError(f"dask: expected 'local' or a scheduler address, got {dask!r}")
     if team is None:
         team = _default_team_config()
-    _team_for(team, config.defences[0])  # refuse a team config without a defence early
+    team_config_for(team, config.defences[0])  # refuse a team config without a defence early
     runner = run_task if runner is None else runner
     out = Path(out)
     t0 = time.perf_counter()
@@ -947,8 +962,8 @@ def replay(directory: str | Path, key: str, *, out: str | Path | None = None) ->
         from . import logs, report
         from ._sweep_script import attack_windows, run_script
 
-        x0, schedule, rng = _scenario(task, seed)
-        team_cfg = _team_for(base, cell.defence)
+        x0, schedule, rng = run_scenario(task, seed)
+        team_cfg = team_config_for(base, cell.defence)
         arrays = run_script(team_cfg, x0, schedule, rng, steps)
         deviation = float(np.max(np.abs(arrays["x"] - result.traces["x"][0, :steps]))) if steps else 0.0
         thresholds = {

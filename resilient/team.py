@@ -115,7 +115,8 @@ class TeamConfig:
         Early end of a hopeless run in :func:`simulate` (s): once every
         scheduled attack has started, a run whose largest distance to the
         centroid has not dropped by ``stall_tol_m`` for ``stall_s`` while
-        outside the consensus tolerance ends, without consensus
+        outside the consensus tolerance and while no robot switched
+        protocol ends, without consensus
         (``SimResult.stalled``). 0 disables the rule (runs then last until
         consensus or ``max_steps``). Default 5 s; measured to change no
         run's outcome (docs/method.md, "Team and simulation").
@@ -858,6 +859,7 @@ def simulate(
     ref_k = np.zeros(B, np.int64)  # step of the last progress
     finished_pending = np.zeros(B, bool)
     n_pending = 0
+    modes_prev = np.zeros((B, N), np.int8)
     for k in range(max_steps):
         y = measure(x, model, streams)
         y_a, stale, atk = attack_measurements(plan, k, y, atk, streams)
@@ -924,8 +926,12 @@ def simulate(
         done = (held >= max(hold, 1)) & (k + 1 - held >= last_onset_l)
         if stall:
             # Progress = the centroid spread fell by stall_tol below its value at the last
-            # progress; the clock starts at the last onset (attacks may still change things).
-            progress = ~started | (spread < ref - stall_tol)
+            # progress. The clock restarts at the last onset (attacks may still change
+            # things) and whenever a robot switches protocol (new dynamics: measured, a
+            # late deception alarm sends a split team to P1, which can merge it).
+            switched = (modes != modes_prev).any(axis=-1)
+            modes_prev = modes
+            progress = ~started | switched | (spread < ref - stall_tol)
             ref = np.where(progress, spread, ref)
             ref_k = np.where(progress, k, ref_k)
             stuck = started & ~ok & (k - ref_k >= stall)
@@ -959,7 +965,7 @@ def simulate(
             plan = plan.take(keep)
             streams = streams.take(keep)
             x = x[keep]
-            held, ref, ref_k = held[keep], ref[keep], ref_k[keep]
+            held, ref, ref_k, modes_prev = held[keep], ref[keep], ref_k[keep], modes_prev[keep]
             onset_l, attacked_l, last_onset_l, seen_l = onset_l[keep], attacked_l[keep], last_onset_l[keep], seen_l[keep]
             finished_pending = finished_pending[keep]
             n_pending = 0

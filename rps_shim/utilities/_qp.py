@@ -40,6 +40,7 @@ __all__ = [
     "Solution",
     "polygon_limits",
     "polygon_max_speed",
+    "polygon_vertices",
     "POLYGON_NORMALS",
     "dual_active_set",
     "load_lapack",
@@ -73,21 +74,26 @@ def polygon_limits(magnitude_limit: float, first_row_full: bool) -> np.ndarray:
     return lim
 
 
-def polygon_max_speed(limits: np.ndarray) -> float:
-    """Largest speed (m/s) inside the polygon ``{u : n_k' u <= l_k}``.
+def polygon_vertices(limits: np.ndarray) -> np.ndarray:
+    """Vertices (v, 2) of the polygon ``{u : n_k' u <= l_k}``, in m/s.
 
-    The maximum of a convex norm over a polytope is at a vertex; vertices are
-    intersections of two face lines that satisfy every row (28 candidates).
+    Intersections of two face lines that satisfy every row (28 candidates),
+    duplicates removed.
     """
-    best = 0.0
+    verts = []
     for a, b in itertools.combinations(range(8), 2):
         M = POLYGON_NORMALS[[a, b]]
         if abs(np.linalg.det(M)) < 1e-12:
             continue
         v = np.linalg.solve(M, limits[[a, b]])
-        if np.all(POLYGON_NORMALS @ v <= limits + 1e-12):
-            best = max(best, float(np.hypot(v[0], v[1])))
-    return best
+        if np.all(POLYGON_NORMALS @ v <= limits + 1e-12) and not any(np.allclose(v, w, atol=1e-14) for w in verts):
+            verts.append(v)
+    return np.array(verts)
+
+
+def polygon_max_speed(limits: np.ndarray) -> float:
+    """Largest speed (m/s) inside the polygon: the maximum of a norm over a polytope is at a vertex."""
+    return float(np.max(np.linalg.norm(polygon_vertices(limits), axis=1)))
 
 
 @dataclass(frozen=True)
@@ -295,19 +301,22 @@ class BarrierQP:
         return Solution(np.array(U.value, dtype=np.float64), solver.lower())
 
     # ------------------------------------------------------ fast exact path
-    def _constant_rows(self) -> "SparseRows":
-        """Polygon (8 per robot) and, with a boundary, wall (4 per robot) rows; right sides filled per call."""
+    def _constant_rows(self) -> tuple:
+        """Polygon rows (8 per robot, constant) and wall rows (4 per robot, right sides per call), cached."""
         if self._const is None:
             n = self.n
-            normals = np.vstack([POLYGON_NORMALS] + ([_WALL_NORMALS] if self.n_walls else []))
-            k = normals.shape[0]
-            m = n * k
-            robot = np.repeat(np.arange(n, dtype=np.intp), k)
-            idx = np.stack([2 * robot, 2 * robot + 1, np.full(m, 2 * n), np.full(m, 2 * n + 1)], axis=1)
-            coef = np.zeros((m, 4))
-            coef[:, :2] = np.tile(normals, (n, 1))
-            self._const = SparseRows(n, idx, coef, np.zeros(m), np.ones(m),
-                                     self.n_pairs + n * self.m_obs + np.arange(m))
+            blocks = []
+            first = self.n_pairs + n * self.m_obs
+            for normals, offset in ((POLYGON_NORMALS, 0), (_WALL_NORMALS, 8 * n)):
+                k = normals.shape[0]
+                m = n * k
+                robot = np.repeat(np.arange(n, dtype=np.intp), k)
+                idx = np.stack([2 * robot, 2 * robot + 1, np.full(m, 2 * n), np.full(m, 2 * n + 1)], axis=1)
+                coef = np.zeros((m, 4))
+                coef[:, :2] = np.tile(normals, (n, 1))
+                b = np.tile(self.limits, n) if offset == 0 else np.zeros(m)
+                blocks.append(SparseRows(n, idx, coef, b, np.ones(m), first + offset + np.arange(m)))
+            self._const = tuple(blocks)
         return self._const
 
     def candidate_rows(self, rows: dict) -> "SparseRows":
@@ -348,23 +357,23 @@ class BarrierQP:
                 bs.append(bo[keep])
                 norms.append(2.0 * dist[keep])
                 ids.append(self.n_pairs + keep)
-        const = self._constant_rows()
+        poly, wall = self._constant_rows()
         if self.n_walls:
-            bc = np.concatenate([np.broadcast_to(self.limits, (n, 8)), rows["b_wall"]], axis=1).ravel()
             # A wall row n'u_i <= b with b >= R_max is implied by the polygon
             # (|n| = 1): robots more than ~0.15 m from a wall margin drop it.
-            keep = np.flatnonzero((np.arange(len(bc)) % 12 < 8) | (bc <= self.r_max * margin))
-            idx.append(const.idx[keep])
-            coef.append(const.coef[keep])
-            bs.append(bc[keep])
-            norms.append(const.norms[keep])
-            ids.append(const.ids[keep])
-        else:
-            idx.append(const.idx)
-            coef.append(const.coef)
-            bs.append(np.tile(self.limits, n))
-            norms.append(const.norms)
-            ids.append(const.ids)
+            bw = rows["b_wall"].ravel()
+            keep = np.flatnonzero(bw <= self.r_max * margin)
+            if len(keep):
+                idx.append(wall.idx[keep])
+                coef.append(wall.coef[keep])
+                bs.append(bw[keep])
+                norms.append(wall.norms[keep])
+                ids.append(wall.ids[keep])
+        idx.append(poly.idx)
+        coef.append(poly.coef)
+        bs.append(poly.b)
+        norms.append(poly.norms)
+        ids.append(poly.ids)
         if len(idx) == 1:
             return SparseRows(n, idx[0], coef[0], bs[0], norms[0], ids[0])
         return SparseRows(n, np.concatenate(idx), np.concatenate(coef), np.concatenate(bs),
@@ -593,6 +602,8 @@ def dual_active_set(R: SparseRows, u_hat: np.ndarray, start: list, max_iter: Opt
     """
     b, norms = R.b, R.norms
     m = len(b)
+    if m == 0:
+        return u_hat.copy(), np.zeros(0, dtype=np.intp)
     if max_iter is None:
         max_iter = 4 * m + 20
     zero_rows = norms <= 0.0
@@ -607,25 +618,26 @@ def dual_active_set(R: SparseRows, u_hat: np.ndarray, start: list, max_iter: Opt
     # lam >= 0, add every violated row" usually land on the answer in one or
     # two factorizations instead of one Goldfarb-Idnani step per changed row.
     S = list(dict.fromkeys(start))
-    L = None
-    lam = np.zeros(0)
+    L = _factor(R, S) if S else None
+    if L is None:
+        S = []
     rounds = 0
     while S:
-        L = _factor(R, S)
-        if L is None:
-            S = []
-            break
         lam = _tri(L, _tri(L, 2.0 * (R.apply(u_hat, S) - b[S])), trans=1)
         if lam.min() < 0.0:
             # Drop every row with a negative multiplier at once (fewer
             # refactorings than one at a time).
             S = [k for k, v in zip(S, lam) if v >= 0.0]
+            L = _factor(R, S) if S else None
+            if L is None:
+                S = []
             continue
+        u = u_hat - 0.5 * R.apply_t(S, lam)
+        s = R.apply(u) - b
         rounds += 1
         if rounds > 3:
             break
-        u = u_hat - 0.5 * R.apply_t(S, lam)
-        viol = np.flatnonzero((R.apply(u) - b - tol) * inv_norms > 0.0)
+        viol = np.flatnonzero((s - tol) * inv_norms > 0.0)
         if len(viol) == 0:
             break
         in_S = set(S)
@@ -633,16 +645,15 @@ def dual_active_set(R: SparseRows, u_hat: np.ndarray, start: list, max_iter: Opt
         L_try = _factor(R, S_try)
         if L_try is None:
             break  # keep the valid start S; Goldfarb-Idnani adds the rest
-        lam_try = _tri(L_try, _tri(L_try, 2.0 * (R.apply(u_hat, S_try) - b[S_try])), trans=1)
-        if lam_try.min() < 0.0:
+        if _tri(L_try, _tri(L_try, 2.0 * (R.apply(u_hat, S_try) - b[S_try])), trans=1).min() < 0.0:
             break
-        S, L, lam = S_try, L_try, lam_try
-    if S:
-        u = u_hat - 0.5 * R.apply_t(S, lam)
-    else:
+        S, L = S_try, L_try
+    if not S:
         u, lam, L = u_hat.copy(), np.zeros(0), np.zeros((0, 0))
+        s = R.apply(u) - b
 
-    s = R.apply(u) - b
+    # (u, lam) solve the equality system on S directly until a step is taken.
+    direct = True
     it = 0
     while True:
         viol = (s - tol) * inv_norms
@@ -677,6 +688,7 @@ def dual_active_set(R: SparseRows, u_hat: np.ndarray, start: list, max_iter: Opt
             t = min(t1, t2)
             if not np.isfinite(t):
                 return None  # a_p is a non-negative combination of active rows: infeasible
+            direct = False
             u = u + t * z
             s = s + t * R.apply(z)
             lam = lam + t * delta
@@ -698,14 +710,17 @@ def dual_active_set(R: SparseRows, u_hat: np.ndarray, start: list, max_iter: Opt
                 return None
 
     # Final re-solve on the active set with the current factor (removes the
-    # drift of the incremental updates), then the KKT check.
-    if S:
+    # drift of the incremental updates), then the KKT check: stationarity holds
+    # by construction, complementarity on S by the solve.
+    if not direct and S:
         lam = _tri(L, _tri(L, 2.0 * (R.apply(u_hat, S) - b[S])), trans=1)
         u = u_hat - 0.5 * R.apply_t(S, lam)
-    else:
+        s = R.apply(u) - b
+    elif not direct:
         u, lam = u_hat.copy(), np.zeros(0)
+        s = R.apply(u) - b
     if len(lam) and lam.min() < -DUAL_TOL:
         return None
-    if np.any(R.apply(u) - b > tol):
+    if np.any(s > tol):
         return None
     return u, np.asarray(S, dtype=np.intp)

@@ -15,7 +15,7 @@ from resilient import logs
 from resilient.bundle import bundle_script
 from resilient.check import check_script
 
-from conftest import EXPERIMENTS_DIR
+from _experiment_helpers import EXPERIMENTS_DIR
 
 HIDDEN = ("cvxpy", "filterpy", "resilient", "osqp", "clarabel", "scs", "ecos")
 

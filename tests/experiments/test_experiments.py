@@ -11,7 +11,7 @@ import pytest
 from resilient import logs, scenarios
 from resilient.check import static_findings
 
-from conftest import EXPERIMENTS_DIR, SCENARIOS, TEST_DURATION_S
+from _experiment_helpers import EXPERIMENTS_DIR, SCENARIOS, TEST_DURATION_S
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
@@ -103,7 +103,7 @@ def test_static_check_finds_only_the_need_to_bundle(name: str) -> None:
 
 
 def test_seed_parameter_changes_the_noise_not_the_setup(tmp_path: Path) -> None:
-    from conftest import dry_run
+    from _experiment_helpers import dry_run
 
     from concurrent.futures import ThreadPoolExecutor
 
@@ -117,3 +117,14 @@ def test_seed_parameter_changes_the_noise_not_the_setup(tmp_path: Path) -> None:
     assert not np.array_equal(la["y"], lb["y"])  # different measurement noise
     np.testing.assert_array_equal(la["attack_windows"], lb["attack_windows"])
     assert la.meta["initial_conditions"] == lb.meta["initial_conditions"]
+
+
+def test_a_run_stopped_early_still_leaves_its_log(tmp_path: Path) -> None:
+    from resilient import runner
+
+    # The launcher stops the script after 1 s of simulated time, as the testbed stops overlong runs.
+    opts = runner.RunOptions(echo=False, figures=False, timeout_s=300.0, max_sim_time_s=1.0)
+    s = runner.summarize(runner.run_script(EXPERIMENTS_DIR / "dos.py", tmp_path, opts))
+    assert s["step_limit_hit"] and s["returncode"] != 0
+    log = logs.load_log(tmp_path / "dos_log.npz")
+    assert log.meta["complete"] is False and 0 < log.n_steps <= s["steps"]

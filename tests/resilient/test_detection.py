@@ -274,29 +274,75 @@ def test_detect_refuses_an_S_inv_of_another_model():
     assert det.glr.shape == (3,) and not det.alarm_glr.any()
 
 
-def test_flagged_neighbours_are_no_reference_for_the_doa_check():
-    # 4 of 8 lie on a circle where everyone sees everyone: once the liars' own flags are live, an honest
-    # robot compares itself with honest neighbours only and is never accused (measured in the closed
-    # loop: honest robots flagged 2.9 % -> 0.25 %, docs/detection.md).
-    rng = np.random.default_rng(12)
+def _hard_case(seeds, use_power, steps=150):
+    """4 of 8 robots lie (0.3 m) on a 0.5 m circle where everyone sees everyone; their flags are live.
+
+    One geometry per seed, run as one batch; returns the per-step rates (honest flagged, liars flagged).
+    """
+    from resilient import sensing
+    from resilient.streams import Streams
+
+    rngs = [np.random.default_rng(s) for s in seeds]
+    B = len(rngs)
     ang = np.linspace(0, 2 * np.pi, 8, endpoint=False)
-    x = 0.5 * np.stack([np.cos(ang), np.sin(ang)], -1)
-    liars = np.array([0, 2, 3, 5])
-    th = rng.uniform(0, 2 * np.pi, 4)
-    off = np.zeros((8, 2))
-    off[liars] = 0.3 * np.stack([np.cos(th), np.sin(th)], -1)
+    x = 0.5 * np.stack([np.cos(ang), np.sin(ang)], -1) + np.array([r.normal(0, 0.05, (8, 2)) for r in rngs])
+    liar = np.zeros((B, 8), bool)
+    off = np.zeros((B, 8, 2))
+    for b, r in enumerate(rngs):
+        idx = r.choice(8, 4, replace=False)
+        th = r.uniform(0, 2 * np.pi, 4)
+        liar[b, idx] = True
+        off[b, idx] = 0.3 * np.stack([np.cos(th), np.sin(th)], -1)
     S_inv = LTIModel.robotarium().steady_state().S_inv
-    adj = ~np.eye(8, dtype=bool)
-    state = dn.init_detector_state(CFG, (), 8)
-    # the liars' flags are live (e.g. raised by their own GLR at onset)
-    state = state._replace(since_deception=np.where(np.isin(np.arange(8), liars), 0, state.since_deception))
-    honest_flag = liar_up = 0
-    for k in range(150):
-        d = x[None] - x[:, None]
-        beta = np.arctan2(d[..., 1], d[..., 0]) + rng.normal(0, 0.1, (8, 8))
-        claimed = x + off + rng.normal(0, 0.031, (8, 2))
-        state, det = dn.detect(CFG, state, rng.normal(0, 0.1, (8, 2)), S_inv, np.zeros(8, bool), beta, claimed, adj)
-        honest_flag += int((det.flag[np.setdiff1d(np.arange(8), liars)] != 0).sum())
-        liar_up += int((det.flag[liars] == dn.FLAG_DECEPTION).sum())
-    assert honest_flag == 0
-    assert liar_up / (150 * 4) > 0.8  # the liars keep accusing themselves against the honest references
+    adj = np.broadcast_to(~np.eye(8, dtype=bool), (B, 8, 8))
+    state = dn.init_detector_state(CFG, (B,), 8)
+    # the liars' own flags are live (raised by their GLR at onset)
+    state = state._replace(since_deception=np.where(liar, 0, state.since_deception))
+    streams = Streams(rngs)
+    noise = np.random.default_rng(seeds[0] + 1000)
+    honest_flagged = liar_up = 0
+    for _ in range(steps):
+        pm = sensing.physical_measurements(x, streams)
+        claimed = x + off + noise.normal(0, 0.031, (B, 8, 2))
+        state, det = dn.detect(CFG, state, noise.normal(0, 0.1, (B, 8, 2)), S_inv, np.zeros((B, 8), bool),
+                               pm.bearings, claimed, adj, power=pm.power if use_power else None)
+        honest_flagged += int((det.flag[~liar] != 0).sum())
+        liar_up += int((det.flag[liar] == dn.FLAG_DECEPTION).sum())
+    return honest_flagged / (steps * 4 * B), liar_up / (steps * 4 * B)
+
+
+def test_flagged_neighbours_are_no_reference_and_range_helps():
+    # Once the liars' flags are live an honest robot compares itself with honest neighbours only
+    # (closed loop, docs/detection.md: honest robots flagged 2.9 % of them before, 0.4 % after).
+    # Measured over 40 geometries: honest flagged 0.25 % of steps (bearings) / 0 (with range);
+    # liars' flags up 67 % / 74 % of steps (bearings alone are blind to a bias along the lines of sight).
+    hb, lb = _hard_case(list(range(16)), False)
+    hr, lr = _hard_case(list(range(16)), True)
+    assert hb < 0.02 and hr < 0.02
+    assert lb > 0.5
+    assert lr > lb
+
+
+def test_range_sees_a_bias_along_every_line_of_sight():
+    # The deceived robot 0 claims to sit on the cluster while it is 0.3 m away, beyond it along the
+    # line of sight: every bearing agrees with the claims, only the range contradicts them.
+    from resilient import sensing
+    from resilient.streams import Streams
+
+    rng = np.random.default_rng(2)
+    x = np.array([[-0.3, 0.0], [0.0, 0.02], [0.02, -0.02], [0.01, 0.0], [-0.01, 0.03]])
+    claimed = x.copy()
+    claimed[0] = [0.0, 0.0]
+    streams = Streams(rng)
+    ch = sensing.ChannelConfig(doa_sigma_rad=1e-3)  # bearings exact enough not to matter
+    g_b, g_r = [], []
+    for _ in range(50):
+        pm = sensing.physical_measurements(x, streams, ch)
+        c = claimed + rng.normal(0, 0.005, claimed.shape)
+        g_b.append(dn.doa_evidence(CFG, pm.bearings, c, ~np.eye(5, dtype=bool))[0])
+        rho = sensing.range_from_power(pm.power, ch)
+        g_r.append(dn.doa_evidence(CFG, pm.bearings, c, ~np.eye(5, dtype=bool), ranges=rho,
+                                   range_log_sigma=ch.log_range_sigma, range_floor_m=ch.range_floor_m)[0])
+    g_b, g_r = np.array(g_b), np.array(g_r)
+    assert np.mean(g_r[:, 0] > 0) > 0.9 and np.mean(g_b[:, 0] > 0) < 0.1
+    assert np.all(g_r[:, 1:] == 0.0)

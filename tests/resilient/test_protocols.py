@@ -150,3 +150,10 @@ def test_bad_input_names_argument():
         pr.ProtocolConfig(trust=1.0)
     with pytest.raises(ValueError, match="power"):
         pr.bearing_velocity(np.zeros((3, 3)), np.zeros((2, 2)), adj, adj, 0.1, 0.1, 0.1, 0.0)
+
+
+def test_leader_follower_weight_is_checked():
+    assert 0.0 < pr.ProtocolConfig().leader_follower_weight < 1.0
+    for bad in (-0.1, 1.5):
+        with pytest.raises(ValueError, match="leader_follower_weight"):
+            pr.ProtocolConfig(leader_follower_weight=bad)

@@ -54,3 +54,21 @@ def test_errors_name_the_argument():
         sensing.measure(np.zeros((3, 2)), LTIModel.robotarium(), np.random.default_rng(0))
     with pytest.raises(ValueError, match="doa_sigma_rad"):
         sensing.ChannelConfig(doa_sigma_rad=-1.0)
+
+
+def test_range_from_power_inverts_the_path_loss_model():
+    x = np.array([[0.0, 0.0], [0.3, 0.0], [0.0, 0.7], [0.005, 0.0]])
+    d = np.hypot(*(x[None] - x[:, None]).transpose(2, 0, 1))
+    ch0 = sensing.ChannelConfig(shadowing_db=0.0)
+    rho = sensing.range_from_power(sensing.received_power(x, Streams(np.random.default_rng(0)), ch0), ch0)
+    # exact without shadowing, down to the model's floor 1/s = 0.02 m; 0 on the diagonal (no measurement)
+    np.testing.assert_allclose(rho, np.where(np.eye(4, dtype=bool), 0.0, np.maximum(d, 0.02)), rtol=1e-12)
+    # with shadowing: unbiased in log range with standard deviation log_range_sigma (0.307 for the SPEC channel)
+    ch = sensing.ChannelConfig()
+    s = Streams(np.random.default_rng(5))
+    lr = np.array([np.log(sensing.range_from_power(sensing.received_power(x, s, ch), ch)[0, 1]) for _ in range(3000)])
+    assert ch.log_range_sigma == pytest.approx(4.0 * np.log(10) / 30.0)
+    assert abs(lr.mean() - np.log(0.3)) < 0.02
+    np.testing.assert_allclose(lr.std(), ch.log_range_sigma, rtol=0.05)
+    with pytest.raises(ValueError, match="power"):
+        sensing.range_from_power(np.zeros((3, 2)))

@@ -161,3 +161,70 @@ def test_config_checks_and_json_round_trip(tmp_path):
     with pytest.raises(ValueError, match="plans"):
         x0, plans, rngs = _batch(8, [0, 1], lambda s: attacks.AttackSchedule(()))
         team.simulate(team.TeamConfig(), x0, plans.take([0]), rngs, 10)
+
+
+def _chain(n=7, spacing=0.55):
+    """Robots on a line, each in range of its two neighbours only (a chain)."""
+    return np.stack([np.arange(n) * spacing - spacing * (n - 1) / 2, np.zeros(n)], axis=1)
+
+
+def test_p2_leaders_bridged_only_by_followers_still_reach_consensus():
+    # DoS on every second robot of a chain: the leaders have no leader neighbour at
+    # all. The paper's "leaders run P0 among leaders only" (weight 0) freezes them;
+    # the default weak link to follower neighbours keeps the team together.
+    n = 7
+    x0 = np.repeat(_chain(n)[None], 2, axis=0)
+    sched = attacks.AttackSchedule((attacks.DoS(targets=(1, 3, 5), start_s=0.0),))
+    plans = attacks.AttackPlan.stack([sched.compile(n, DT)] * 2)
+    out = {}
+    for w in (0.0, team.ProtocolConfig().leader_follower_weight):
+        cfg = team.TeamConfig(protocol=team.ProtocolConfig(leader_follower_weight=w))
+        out[w] = team.simulate(cfg, x0, plans, [np.random.default_rng(s) for s in (1, 2)], 1500, record_traces=True)
+    paper, ours = out[0.0], out[team.ProtocolConfig().leader_follower_weight]
+    assert ours.consensus.all() and not paper.consensus.any()
+    assert (paper.max_pairwise_final_m > 2.5).all()  # the leaders did not move
+    for res in (paper, ours):
+        modes = res.traces["mode"][0, res.end_step[0] - 1]
+        assert modes.tolist() == [sv.P2_LEADER, sv.P2_FOLLOWER] * 3 + [sv.P2_LEADER]
+        assert (res.isolated_followers == 0).all()
+
+
+def test_stall_rule_ends_hopeless_runs_early_without_changing_outcomes():
+    n = 8
+    # two clusters 2 m apart: hopeless; and a connected start that converges
+    split = np.concatenate([_chain(4, 0.3) - [1.0, 0.0], _chain(4, 0.3) + [1.0, 0.0]])
+    x0 = np.stack([split, scenarios.random_initial_positions(n, np.random.default_rng(0))])
+    plans = attacks.AttackPlan.stack([attacks.AttackSchedule(()).compile(n, DT)] * 2)
+    runs = {}
+    for stall_s in (0.0, 5.0):
+        cfg = team.TeamConfig(defence="none", stall_s=stall_s)
+        runs[stall_s] = team.simulate(cfg, x0, plans, [np.random.default_rng(s) for s in (1, 2)], 900)
+    off, on = runs[0.0], runs[5.0]
+    assert off.consensus.tolist() == on.consensus.tolist() == [False, True]
+    assert on.stalled.tolist() == [True, False] and not off.stalled.any()
+    assert off.end_step[0] == 900 and on.end_step[0] < 400  # ended about 5 s after the clusters settled
+    assert on.end_step[1] == off.end_step[1] and on.time_to_consensus_s[1] == off.time_to_consensus_s[1]
+    with pytest.raises(ValueError, match="stall_s"):
+        team.TeamConfig(stall_s=-1.0)
+
+
+def test_follower_observer_integrates_the_guarded_command():
+    # Two robots 0.698 m apart, robot 1 a DoS follower with an observer state pushing it
+    # away from robot 0: the link guard must cut its command, and the observer must
+    # integrate the command after the cut.
+    cfg = team.TeamConfig()
+    x = np.array([[0.0, 0.0], [0.698, 0.0]])
+    state = team.init_team_state(cfg, x)
+    far = np.iinfo(np.int64).max // 4
+    det = state.detector._replace(since_dos=np.array([far, 0]))  # robot 1's DoS flag is live
+    state = state._replace(detector=det, v_obs=np.array([[0.0, 0.0], [-0.2, 0.0]]))  # F v points to +x
+    streams = Streams(np.random.default_rng(0))
+    u, new, rec = team.team_step(cfg, state, x, np.zeros(2, bool), x, streams)
+    assert rec.mode.tolist() == [sv.P0, sv.P2_FOLLOWER]  # robot 0 hears of the flag next step
+    g, m = cfg.protocol.follower, cfg.model
+    u_unguarded = np.clip(-0.2 * g.F[0, 0], -cfg.protocol.v_max, cfg.protocol.v_max)
+    assert 0.0 <= u[1, 0] < 0.5 * u_unguarded  # the guard cut it
+    xi = state.v_obs[1] @ m.C.T - rec.x_hat[1] @ m.C.T - (-(rec.x_hat[0] @ m.C.T))
+    expected = state.v_obs[1] @ m.A.T + u[1] @ m.B.T + g.dt * g.c * (xi @ g.L.T)
+    assert np.allclose(new.v_obs[1], expected, atol=1e-12)
+    assert np.array_equal(new.v_obs[0], [0.0, 0.0])
