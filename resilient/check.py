@@ -351,8 +351,13 @@ def _bundle_modules(tree: ast.Module) -> dict[str, str] | None:
             except ValueError:
                 return None
             if isinstance(value, dict):
-                # Values are (is_package, filename, source) tuples; keep the source.
-                return {str(k): v[-1] for k, v in value.items() if isinstance(v, tuple) and isinstance(v[-1], str)}
+                # Values are (is_package, filename, "\n" + source) tuples; keep the source (the
+                # leading newline is there for readability, so line numbers match the module's own).
+                return {
+                    str(k): v[-1][1:] if v[-1].startswith("\n") else v[-1]
+                    for k, v in value.items()
+                    if isinstance(v, tuple) and isinstance(v[-1], str)
+                }
     return None
 
 

@@ -25,6 +25,7 @@ never at import. Booleans accept ``0/1``, ``true/false``, ``yes/no``,
 from __future__ import annotations
 
 import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Optional
@@ -32,6 +33,7 @@ from typing import Mapping, Optional
 from rps.errors import ArgumentError
 
 __all__ = [
+    "write_report_file",
     "ENV_HEADLESS",
     "ENV_SHOW_FIGURE",
     "ENV_REALTIME",
@@ -139,3 +141,26 @@ def read_settings(environ: Optional[Mapping[str, str]] = None) -> DryRunSettings
         video=Path(video) if video else None,
         report=Path(report) if report else None,
     )
+
+
+def write_report_file(path: Path, text: str) -> None:
+    """Write the report ``text`` to ``path`` atomically (temporary file in the same folder, then rename).
+
+    A reader (``resilient run``) sees the old file or the new one, never a
+    partial write. rps carries its own copy of this so it depends on nothing
+    outside itself.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600; a report is meant to be read by others
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise

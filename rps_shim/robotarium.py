@@ -32,6 +32,7 @@ from typing import Any, Optional
 import numpy as np
 
 from rps.errors import ArgumentError, CallOrderError
+from rps._environment import write_report_file
 from rps.robotarium_abc import ARobotarium
 
 __all__ = ["Robotarium", "STARTUP_MAX_STEPS", "STARTUP_STUCK_STEPS"]
@@ -481,9 +482,7 @@ class Robotarium(ARobotarium):
             self._figure.close_video()
         path = self._settings.report
         if path is not None:
-            from resilient.config import atomic_write_text
-
-            atomic_write_text(path, json.dumps(report, indent=2) + "\n")
+            write_report_file(path, json.dumps(report, indent=2) + "\n")
 
     def call_at_scripts_end(self) -> None:
         """V1 name of :meth:`debug` (warns once)."""

@@ -161,3 +161,25 @@ def test_tracebacks_show_embedded_lines(tmp_path: Path) -> None:
     proc = _run(result.path, tmp_path / "out", None)
     assert proc.returncode != 0
     assert "raise RuntimeError('inside the helper')" in proc.stderr and "<bundle>/helper.py" in proc.stderr
+
+
+def test_modules_only_our_rps_has_are_refused(tmp_path: Path) -> None:
+    (tmp_path / "main.py").write_text("import rps.robotarium\nfrom rps.errors import ArgumentError\n")
+    with pytest.raises(BundleError, match="rps.errors"):
+        bundle_script(tmp_path / "main.py", tmp_path / "out")
+
+
+def test_bundle_cli(project: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from resilient.cli.main import main
+
+    (project / "main.py").write_text(
+        SCRIPT + "import rps.robotarium as robotarium\nr = robotarium.Robotarium(number_of_robots=2)\nr.debug()\n"
+    )
+    assert main(["bundle", str(project / "main.py"), "-o", str(tmp_path / "out"), "--check"]) == 0
+    out = capsys.readouterr().out
+    assert "embedded modules" in out and "ready for the testbed" in out and "not embedded: cvxpy" in out
+    # The check points into the embedded module at the module's own line number.
+    assert "::helper:14: warning [import-not-on-testbed]" in out
+    (tmp_path / "bad.py").write_text("import cvxpy\n")
+    assert main(["bundle", str(tmp_path / "bad.py"), "-o", str(tmp_path / "out2")]) == 1
+    assert "cvxpy" in capsys.readouterr().err

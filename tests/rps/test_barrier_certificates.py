@@ -505,3 +505,20 @@ def test_import_star_gives_v2_and_v1_names():
         "safety_radius": 0.12, "barrier_gain": 150.0, "projection_distance": 0.03,
         "velocity_magnitude_limit": 0.2, "boundary_points": None,
     }
+
+
+@pytest.mark.parametrize("boundary, obstacles", [(None, 0), (ARENA, 2)])
+def test_fast_path_equals_the_cvxpy_problem(boundary, obstacles):
+    """The active-set answer is the answer of the cached cvxpy problem (all rows, no dropping)."""
+    rng = np.random.default_rng(21)
+    qp = _qp.BarrierQP(_qp.BarrierSpec(0.18, 150.0, 0.2, boundary is None, boundary), 7, obstacles)
+    for _ in range(3):
+        p, _, dxi = active_configuration(rng, 7, 0.18, ARENA)
+        obs = (p[:, :obstacles] + 0.2).T if obstacles else None
+        rows = qp.rows(p.T, obs)
+        fast = qp.solve_active_set(dxi.T, rows)
+        raw = qp.solve_cvxpy(dxi.T, rows, "CLARABEL")
+        assert fast.method == "active-set" and raw.method == "clarabel"
+        assert np.max(np.abs(fast.u - raw.u)) <= 1e-5  # Clarabel's own accuracy
+        refined = qp._refine(raw, dxi.T, rows)
+        assert np.max(np.abs(fast.u - refined.u)) <= 1e-10
