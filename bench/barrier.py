@@ -297,12 +297,13 @@ COLUMNS = [
 
 
 # ------------------------------------------------------------------ dry run
-def dry_run(n=24, seconds=60.0, seed=0, show_figure=False):
+def dry_run(n=24, seconds=60.0, seed=0, show_figure=False, scenario="swap"):
     """Wall time of a headless ``n``-robot dry run on our rps, and the part spent in the certificate.
 
     The script is a testbed-style one: SI position controller toward goals
-    mirrored through the centre (every robot crosses the team, then returns,
-    swapping every 600 steps), ``create_si_to_uni_dynamics_with_backwards_motion``,
+    (``scenario="swap"``: mirrored through the centre, so every robot crosses
+    the team, then returns, swapping every 600 steps; ``"gather"``: all to the
+    centre, as a consensus run ends), ``create_si_to_uni_dynamics_with_backwards_motion``,
     the unicycle certificate with boundary, ``set_velocities``/``step``. With
     ``show_figure`` the robots are drawn each step on matplotlib's Agg canvas
     (``RPS_HEADLESS=1``), as ``resilient run`` does for a script that asks
@@ -322,15 +323,17 @@ def dry_run(n=24, seconds=60.0, seed=0, show_figure=False):
     ctrl = create_si_position_controller(velocity_magnitude_limit=0.2)
     si_to_uni = create_si_to_uni_dynamics_with_backwards_motion()
     _, uni_to_si_states = create_si_to_uni_mapping(projection_distance=0.03)
-    # Goals: the robots' own start points, mirrored through the centre (every robot crosses the team).
-    goals = -x0[:2] * 0.8
+    if scenario == "swap":
+        goals = -x0[:2] * 0.8  # start points mirrored through the centre
+    else:
+        goals = np.zeros((2, n))
     steps = int(round(seconds / DT))
     t_cert = c_cert = 0.0
     c0 = time.process_time()
     t0 = time.perf_counter()
     for k in range(steps):
         x = r.get_poses()
-        dxi = ctrl(uni_to_si_states(x), goals if (k // 600) % 2 == 0 else x0[:2])
+        dxi = ctrl(uni_to_si_states(x), goals if (k // 600) % 2 == 0 or scenario != "swap" else x0[:2])
         dxu = si_to_uni(dxi, x)
         cc = time.process_time()
         tc = time.perf_counter()
@@ -341,7 +344,7 @@ def dry_run(n=24, seconds=60.0, seed=0, show_figure=False):
         r.step()
     wall = time.perf_counter() - t0
     cpu = time.process_time() - c0
-    return {"N": n, "show_figure": show_figure, "steps": steps, "wall_s": wall, "certificate_s": t_cert,
+    return {"N": n, "scenario": scenario, "show_figure": show_figure, "steps": steps, "wall_s": wall, "certificate_s": t_cert,
             "certificate_share": t_cert / wall, "cpu_s": cpu, "certificate_cpu_s": c_cert,
             "certificate_cpu_share": c_cert / cpu,
             "ms_per_step": 1e3 * wall / steps, "certificate_ms_per_step": 1e3 * t_cert / steps}
@@ -355,8 +358,10 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     warnings.simplefilter("error", category=RuntimeWarning)  # a failed certificate would spoil the numbers
     if args.dryrun:
-        rows = [dry_run(seconds=15.0 if args.quick else 60.0, seed=args.seed, show_figure=fig) for fig in (False, True)]
-        print_table(rows, [Column("N", "N", "d"), Column("show_figure", "figure"), Column("steps", "steps", "d"),
+        rows = [dry_run(seconds=15.0 if args.quick else 60.0, seed=args.seed, show_figure=fig, scenario=sc)
+                for sc in ("swap", "gather") for fig in (False, True)]
+        print_table(rows, [Column("N", "N", "d"), Column("scenario", "scenario"), Column("show_figure", "figure"),
+                           Column("steps", "steps", "d"),
                             Column("wall_s", "wall s", ".2f"),
                             Column("certificate_s", "certificate s", ".2f"),
                             Column("certificate_share", "share", ".1%"),

@@ -1,6 +1,6 @@
 """Detection benchmark: threshold tables and closed-loop detector rates (seeded Monte Carlo).
 
-    python bench/detection.py [--runs 1000] [--null-steps 2700] [--table-runs 200] [--json OUT] [--quick]
+    python bench/detection.py [--runs 1000] [--null-steps 2700] [--table-runs 200] [--parts ...] [--json OUT]
 
 Two parts.
 
@@ -28,8 +28,13 @@ Two parts.
    flag's type is not the attack's. False alarms: alarms (threshold crossings
    of any detector) with no attack at all, counted over ``--null-steps``
    steps per run and scaled to alarms per robot per 27,000 steps (the
-   testbed's 15-minute maximum). The hard case: 4 of 8 robots deceived
-   (0.3 m): honest robots accused.
+   testbed's 15-minute maximum). Also: flag up during the attack window
+   (the DoA evidence keeps it), honest robots flagged; the hard case (4 of 8
+   robots deceived, 0.3 m); the rows again with the step's received power
+   passed to ``detect`` (a change requested in team.py, measured through
+   :func:`team_passes_power`); no attack with nominal link loss mu0 (the
+   Bernoulli CUSUM's null); no attack with unicycles behind the barrier
+   certificate (the experiment scripts' plant).
 
 Every number is seeded (run ``b`` of a row uses ``default_rng([row_seed, b])``).
 """
@@ -175,12 +180,12 @@ def bernoulli_table(hs, runs, seed=100):
 # Part 2: closed loop on team.simulate
 
 
-def _batch(row_seed, runs, schedule_fn):
+def _batch(row_seed, runs, schedule_fn, link_loss=0.0):
     x0, plans, rngs = [], [], []
     for b in range(runs):
         rng = np.random.default_rng([row_seed, b])
         x0.append(scenarios.random_initial_positions(N_ROBOTS, rng))
-        plans.append(schedule_fn(rng).compile(N_ROBOTS, DT))
+        plans.append(schedule_fn(rng).compile(N_ROBOTS, DT, link_loss=link_loss))
         rngs.append(rng)
     return np.array(x0), attacks.AttackPlan.stack(plans), rngs
 
@@ -232,8 +237,8 @@ def team_passes_power():
         team.physical_measurements, team.detect = orig_pm, orig_detect
 
 
-def null_row(runs, steps, chunk, detection=None, seed=41, dynamics="si"):
-    x0, plans, rngs = _batch(seed, runs, lambda rng: attacks.AttackSchedule(()))
+def null_row(runs, steps, chunk, detection=None, seed=41, dynamics="si", link_loss=0.0):
+    x0, plans, rngs = _batch(seed, runs, lambda rng: attacks.AttackSchedule(()), link_loss)
     alarms = 0
     cfg = _config(detection)
     for lo in range(0, runs, chunk):
@@ -244,7 +249,7 @@ def null_row(runs, steps, chunk, detection=None, seed=41, dynamics="si"):
         robot_steps = robot_steps + robot_steps_sim if lo else robot_steps_sim
     rate = alarms / robot_steps * STEPS_27K
     lo, hi = (c * STEPS_27K / robot_steps for c in _poisson_interval(alarms))
-    return {"dynamics": dynamics, "runs": runs, "steps": steps, "robot_steps": robot_steps, "alarms": alarms,
+    return {"dynamics": dynamics, "link_loss": link_loss, "runs": runs, "steps": steps, "robot_steps": robot_steps, "alarms": alarms,
             "per_robot_27k": rate, "ci95": [lo, hi]}
 
 
@@ -322,32 +327,41 @@ def _fmt(v):
     return str(v)
 
 
+PARTS = ("tables", "null", "rows", "hard", "power", "loss", "unicycle")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1000, help="closed-loop runs per row (>= 1000 for the issue's table)")
     ap.add_argument("--null-steps", type=int, default=2700, help="steps per no-attack run")
     ap.add_argument("--table-runs", type=int, default=200, help="robots x 27,000 steps per threshold-table entry")
     ap.add_argument("--chunk", type=int, default=250, help="runs simulated together")
-    ap.add_argument("--skip-tables", action="store_true")
-    ap.add_argument("--skip-closed-loop", action="store_true")
-    ap.add_argument("--no-hard-case", action="store_true")
-    ap.add_argument("--unicycle-runs", type=int, default=100, help="no-attack runs behind the barrier certificate (0: skip)")
+    ap.add_argument("--unicycle-runs", type=int, default=100, help="no-attack runs behind the barrier certificate")
+    ap.add_argument("--parts", default=",".join(PARTS),
+                    help="comma list of: tables (threshold tables), null (no attack), rows (the issue's rows), "
+                         "hard (4 of 8 deceived), power (rows with received power passed to detect), "
+                         "loss (no attack with nominal link loss mu0), unicycle (no attack behind the certificate)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
+    parts = set(args.parts.split(","))
+    unknown = parts - set(PARTS)
+    if unknown:
+        ap.error(f"--parts: unknown {sorted(unknown)}; choose from {PARTS}")
     out = {}
     t0 = time.time()
-    if not args.skip_tables:
+    if "tables" in parts:
         out["glr_table"] = glr_table([20.0, 22.0, 24.0, 26.0, 28.0], args.table_runs)
         _print_rows("Bias GLR (W = 40): false alarms per 27k steps; onset-transient detection within 2 s", out["glr_table"])
         out["cusum_table"] = cusum_table([(4.0, 20.0), (6.0, 25.0), (8.0, 30.0)], args.table_runs)
         _print_rows("Residual CUSUM on z: false alarms per 27k steps; onset-transient detection within 2 s", out["cusum_table"])
         out["bernoulli_table"] = bernoulli_table([8.0, 10.0, 12.0], args.table_runs)
         _print_rows("Bernoulli CUSUM (mu0 = 0.05, mu1 = 0.3)", out["bernoulli_table"])
-    if not args.skip_closed_loop:
+    if "null" in parts:
         null = null_row(args.runs, args.null_steps, args.chunk)
         out["false_alarms_per_robot_run"] = null["per_robot_27k"]
         out["null"] = null
         _print_rows("No attack (alarms per robot per 27,000 steps)", [null])
+    if "rows" in parts:
         rows = []
         for i, mag in enumerate((0.2, 0.3, 0.45, 0.6)):
             rows.append(attack_row("deception", mag, args.runs, args.chunk, seed=50 + i))
@@ -356,20 +370,26 @@ def main(argv=None):
             rows.append(attack_row("dos", mu, args.runs, args.chunk, seed=60 + i))
             _print_rows("", rows[-1:])
         out["rows"] = rows
-        if not args.no_hard_case:
-            hard = attack_row("deception", 0.3, args.runs, args.chunk, seed=70, fraction=0.5)
-            out["hard_case_4_of_8"] = hard
-            _print_rows("Hard case: 4 of 8 deceived (0.3 m)", [hard])
-            with team_passes_power():
-                extra = [attack_row("deception", 0.3, args.runs, args.chunk, seed=70, fraction=0.5),
-                         attack_row("deception", 0.2, args.runs, args.chunk, seed=50)]
-                nullp = null_row(args.runs, args.null_steps, args.chunk)
-            out["with_power"] = {"hard_case_4_of_8": extra[0], "deception_0.2": extra[1], "null": nullp}
-            _print_rows("With received power passed to detect (requested team.py change)", extra + [nullp])
-        if args.unicycle_runs:
-            uni = null_row(args.unicycle_runs, args.null_steps, args.chunk, dynamics="unicycle", seed=43)
-            out["null_unicycle"] = uni
-            _print_rows("No attack, unicycles behind the barrier certificate (filter fed the commanded velocity)", [uni])
+    if "hard" in parts:
+        hard = attack_row("deception", 0.3, args.runs, args.chunk, seed=70, fraction=0.5)
+        out["hard_case_4_of_8"] = hard
+        _print_rows("Hard case: 4 of 8 deceived (0.3 m)", [hard])
+    if "power" in parts:
+        with team_passes_power():
+            extra = [attack_row("deception", 0.3, args.runs, args.chunk, seed=70, fraction=0.5),
+                     attack_row("deception", 0.2, args.runs, args.chunk, seed=50)]
+            nullp = null_row(args.runs, args.null_steps, args.chunk)
+        out["with_power"] = {"hard_case_4_of_8": extra[0], "deception_0.2": extra[1], "null": nullp}
+        _print_rows("With received power passed to detect (requested team.py change)", extra + [nullp])
+    if "loss" in parts:
+        mu0 = dn.DetectionConfig().mu0
+        nl = null_row(args.runs, args.null_steps, args.chunk, seed=42, link_loss=mu0)
+        out["null_link_loss"] = nl
+        _print_rows(f"No attack, nominal link loss {mu0} (stale samples at the Bernoulli CUSUM's mu0)", [nl])
+    if "unicycle" in parts:
+        uni = null_row(args.unicycle_runs, args.null_steps, args.chunk, dynamics="unicycle", seed=43)
+        out["null_unicycle"] = uni
+        _print_rows("No attack, unicycles behind the barrier certificate (filter fed the commanded velocity)", [uni])
     out["seconds"] = time.time() - t0
     print(f"total {out['seconds']:.0f} s")
     if args.json:

@@ -90,9 +90,10 @@ def bench(args: argparse.Namespace) -> dict:
 
     # 2. One cell per team size (50 % compromised, hybrid) in this process, one batch: one core's rate.
     per_n: dict[int, dict] = {}
+    probe_cfg = _slice(args.batch_runs, args.defence, args.max_duration)
     for n in cfg.sizes:
         task = next(
-            t for t in sweep.plan_tasks(cfg, base, batch_size=args.runs_per_cell)
+            t for t in sweep.plan_tasks(probe_cfg, base, batch_size=args.batch_runs)
             if (t.cell.n, t.cell.fraction, t.cell.attack) == (n, 0.5, "hybrid")
         )
         t0, p0 = time.perf_counter(), time.process_time()
@@ -119,13 +120,16 @@ def bench(args: argparse.Namespace) -> dict:
             script_s += time.perf_counter() - t0
             script_cpu += time.process_time() - p0
             script_steps += steps
-        row["script_s_per_step"] = script_s / max(script_steps, 1)
+        # Per run-step, in CPU seconds: the same runs for the same steps, so the
+        # ratio is the cost of one run either way, and the others' load on this
+        # shared machine drops out.
         row["script_cpu_s_per_step"] = script_cpu / max(script_steps, 1)
-        row["speedup_cpu"] = row["script_cpu_s_per_step"] / (row["batched_cpu_s"] / max(row["steps"], 1))
-        row["batched_s_per_run_step"] = row["batched_s"] / max(row["steps"], 1)
-        row["speedup"] = row["script_s_per_step"] / row["batched_s_per_run_step"]
-        row["runs_per_s"] = row["runs"] / row["batched_s"]
-        row["script_runs_per_s"] = 1.0 / (row["script_s_per_step"] * row["steps"] / row["runs"])
+        row["batched_cpu_s_per_run_step"] = row["batched_cpu_s"] / max(row["steps"], 1)
+        row["speedup"] = row["script_cpu_s_per_step"] / row["batched_cpu_s_per_run_step"]
+        row["steps_per_run"] = row["steps"] / row["runs"]
+        row["runs_per_s"] = row["runs"] / row["batched_cpu_s"]
+        row["script_runs_per_s"] = 1.0 / (row["script_cpu_s_per_step"] * row["steps_per_run"])
+        row["wall_speedup"] = (script_s / max(script_steps, 1)) / (row["batched_s"] / max(row["steps"], 1))
 
     # 4. Memory of one default-size batch of the largest team.
     n_max = max(cfg.sizes)
@@ -135,13 +139,11 @@ def bench(args: argparse.Namespace) -> dict:
     )
     probe_batch, probe_kb = (int(v) for v in probe.stdout.split())
 
-    batched_total = sum(r["batched_s"] for r in per_n.values())
-    script_total = sum(r["script_s_per_step"] * r["steps"] for r in per_n.values())
-    # One-at-a-time time of the whole slice, from each N's cost per run in its probe cell.
-    cells_per_n = len(cfg.fractions) * len(cfg.attacks) * len(cfg.defences)
-    script_slice = sum(
-        r["script_s_per_step"] * r["steps"] / r["runs"] * cells_per_n * cfg.runs for r in per_n.values()
-    )
+    # Full grid: every cell of each N has 1000 runs costing, per run, that N's measured
+    # steps per run x CPU per run-step; spread over the workers.
+    cells_per_n = len(full.fractions) * len(full.attacks) * len(full.defences)
+    grid_cpu = sum(cells_per_n * full.runs * r["steps_per_run"] * r["batched_cpu_s_per_run_step"] for r in per_n.values())
+    grid_script_cpu = sum(cells_per_n * full.runs * r["steps_per_run"] * r["script_cpu_s_per_step"] for r in per_n.values())
     scale = full.runs / cfg.runs
     return {
         "defence": args.defence,
@@ -150,20 +152,21 @@ def bench(args: argparse.Namespace) -> dict:
         "slice_runs": cfg.total_runs,
         "slice_engine_s": engine_s,
         "full_grid_runs": full.total_runs,
-        "estimated_full_grid_s": engine_s * scale,
+        "estimated_full_grid_s": grid_cpu / args.workers,
+        "estimated_full_grid_cpu_s": grid_cpu,
         "slice_engine_cpu_s": engine_cpu_s,
-        "estimated_full_grid_s_idle_machine": engine_cpu_s * scale / args.workers,
+        "slice_extrapolated_full_grid_s": engine_s * scale,
+        "slice_extrapolated_full_grid_s_idle_machine": engine_cpu_s * scale / args.workers,
         "load_average_1min_at_end": os.getloadavg()[0],
+        "batch_runs": args.batch_runs,
         "runs_per_s": {str(n): r["runs_per_s"] for n, r in per_n.items()},
         "one_at_a_time_runs_per_s": {str(n): r["script_runs_per_s"] for n, r in per_n.items()},
+        "cpu_us_per_run_step": {str(n): 1e6 * r["batched_cpu_s_per_run_step"] for n, r in per_n.items()},
+        "one_at_a_time_cpu_us_per_step": {str(n): 1e6 * r["script_cpu_s_per_step"] for n, r in per_n.items()},
         "speedup_per_n": {str(n): r["speedup"] for n, r in per_n.items()},
-        "speedup_vs_one_at_a_time": script_total / batched_total,
-        "speedup_vs_one_at_a_time_cpu": (
-            sum(r["script_cpu_s_per_step"] * r["steps"] for r in per_n.values())
-            / sum(r["batched_cpu_s"] for r in per_n.values())
-        ),
-        "speedup_vs_one_at_a_time_with_workers": script_slice / engine_s,
-        "mean_steps_per_run": {str(n): r["steps"] / r["runs"] for n, r in per_n.items()},
+        "speedup_vs_one_at_a_time": grid_script_cpu / grid_cpu,
+        "wall_speedup_per_n": {str(n): r["wall_speedup"] for n, r in per_n.items()},
+        "mean_steps_per_run": {str(n): r["steps_per_run"] for n, r in per_n.items()},
         "peak_rss_mb_driver": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         "peak_rss_mb_workers": workers_rss_mb,
         "peak_rss_mb_default_batch": probe_kb / 1024.0,
@@ -179,26 +182,29 @@ def bench(args: argparse.Namespace) -> dict:
 
 def _table(res: dict) -> str:
     lines = [
-        f"sweep benchmark, defence {res['defence']}, {res['workers']} workers, max {res['max_duration_s']} s per run",
-        f"{'N':>4} {'batched runs/s':>15} {'one-at-a-time runs/s':>21} {'speedup':>8} {'steps/run':>10}",
+        f"sweep benchmark, defence {res['defence']}, {res['workers']} workers, max {res['max_duration_s']} s per run, "
+        f"batches of {res['batch_runs']} runs (CPU time: the machine is shared)",
+        f"{'N':>4} {'batched runs/s':>15} {'one-at-a-time runs/s':>21} {'us/run-step':>12} {'us/step alone':>14} "
+        f"{'speedup':>8} {'steps/run':>10}",
     ]
     for n in res["runs_per_s"]:
         lines.append(
             f"{n:>4} {res['runs_per_s'][n]:>15.2f} {res['one_at_a_time_runs_per_s'][n]:>21.3f} "
+            f"{res['cpu_us_per_run_step'][n]:>12.0f} {res['one_at_a_time_cpu_us_per_step'][n]:>14.0f} "
             f"{res['speedup_per_n'][n]:>8.1f} {res['mean_steps_per_run'][n]:>10.0f}"
         )
     ok = lambda b: "ok" if b else "MISSED"  # noqa: E731
     est, sp, mem = res["estimated_full_grid_s"], res["speedup_vs_one_at_a_time"], res["peak_rss_mb_default_batch"]
     lines += [
-        f"slice: {res['slice_runs']} runs in {res['slice_engine_s']:.1f} s through the engine "
-        f"({res['slice_engine_cpu_s']:.1f} CPU s; load average {res['load_average_1min_at_end']:.1f} "
-        f"on {res['cpu_count']} cores at the end)",
-        f"full grid on an idle machine (CPU time / workers): {res['estimated_full_grid_s_idle_machine']:.0f} s; "
-        f"speedup in CPU time: {res['speedup_vs_one_at_a_time_cpu']:.1f}x",
-        f"full grid ({res['full_grid_runs']} runs): estimated {est:.0f} s "
+        f"full grid ({res['full_grid_runs']} runs) on {res['workers']} idle cores: estimated {est:.0f} s "
         f"(target <= {TARGET_FULL_GRID_S:.0f} s: {ok(est <= TARGET_FULL_GRID_S)})",
-        f"speedup vs one at a time, one core: {sp:.1f}x (target >= {TARGET_SPEEDUP:.0f}x: {ok(sp >= TARGET_SPEEDUP)}); "
-        f"with the workers: {res['speedup_vs_one_at_a_time_with_workers']:.1f}x",
+        f"speedup vs one at a time (grid-weighted, per core): {sp:.1f}x (target >= {TARGET_SPEEDUP:.0f}x: "
+        f"{ok(sp >= TARGET_SPEEDUP)})",
+        f"slice through the engine: {res['slice_runs']} runs in {res['slice_engine_s']:.1f} s wall, "
+        f"{res['slice_engine_cpu_s']:.1f} CPU s (load average {res['load_average_1min_at_end']:.1f} on "
+        f"{res['cpu_count']} cores); x {res['full_grid_runs'] // res['slice_runs']}: "
+        f"{res['slice_extrapolated_full_grid_s']:.0f} s wall here, "
+        f"{res['slice_extrapolated_full_grid_s_idle_machine']:.0f} s idle (small batches: an upper bound)",
         f"peak RSS: default batch of {res['default_batch_probe']['batch']} runs at N = {res['default_batch_probe']['n']}: "
         f"{mem:.0f} MB (target < {TARGET_MEMORY_MB:.0f} MB: {ok(mem < TARGET_MEMORY_MB)}); "
         f"workers {res['peak_rss_mb_workers']:.0f} MB; driver {res['peak_rss_mb_driver']:.0f} MB",
@@ -210,14 +216,16 @@ def main(argv: list[str] | None = None) -> int:
     """Command line of the benchmark."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--runs-per-cell", type=int, default=100, help="runs per cell of the slice (default 100)")
+    p.add_argument("--batch-runs", type=int, default=160,
+                   help="runs of the per-N batch (default 160: the cost per run-step has levelled off by then)")
     p.add_argument("--script-runs", type=int, default=2, help="one-at-a-time runs per N (default 2)")
     p.add_argument("--workers", type=int, default=sweep.default_workers(), help="engine workers (default: cores)")
     p.add_argument("--defence", default="switching", choices=sweep.DEFENCES)
     p.add_argument("--max-duration", type=float, default=sweep.SweepConfig().max_duration_s)
     p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the numbers as JSON")
     args = p.parse_args(argv)
-    if args.runs_per_cell < 1 or args.script_runs < 1 or args.workers < 1:
-        p.error("--runs-per-cell, --script-runs and --workers must be >= 1")
+    if min(args.runs_per_cell, args.batch_runs, args.script_runs, args.workers) < 1:
+        p.error("--runs-per-cell, --batch-runs, --script-runs and --workers must be >= 1")
     res = bench(args)
     print(_table(res))
     if args.json is not None:

@@ -9,7 +9,7 @@ the ``_with_boundary`` versions, inside the arena:
 
 with the constraint rows of the testbed's own module (see
 ``docs/barrier.md`` and :mod:`rps.utilities._qp`). The answer is the exact
-optimum (KKT conditions checked to 1e-9), not a loose interior-point iterate.
+optimum (its KKT conditions are checked to 1e-10), not a loose interior-point iterate.
 
 A failed or infeasible QP warns with
 :class:`rps.errors.BarrierCertificateWarning` and commands zero velocity; bad

@@ -153,24 +153,34 @@ def test_batched_detect_equals_single_runs():
     stale = rng.random((50, B, 6)) < 0.3
     b = beta + rng.normal(0, 0.1, (50, B, 6, 6))
     cl = x + rng.normal(0, 0.05, (50, B, 6, 2))
+    pw = 10.0 ** rng.uniform(-9, -6, (50, B, 6, 6))  # received power (W), half the steps passed
     S_inv = LTIModel.robotarium().steady_state().S_inv
     sb = dn.init_detector_state(CFG, (B,), 6)
     singles = [dn.init_detector_state(CFG, (), 6) for _ in range(B)]
     for k in range(50):
-        sb, db = dn.detect(CFG, sb, r[k], S_inv, stale[k], b[k], cl[k], np.broadcast_to(adj, (B, 6, 6)))
+        p = pw[k] if k % 2 else None
+        sb, db = dn.detect(CFG, sb, r[k], S_inv, stale[k], b[k], cl[k], np.broadcast_to(adj, (B, 6, 6)), power=p)
         for i in range(B):
-            singles[i], d1 = dn.detect(CFG, singles[i], r[k, i], S_inv, stale[k, i], b[k, i], cl[k, i], adj)
-            for fa, fb in zip(d1[:11], db[:11]):
-                np.testing.assert_allclose(fa, fb[i], rtol=0, atol=1e-12)
+            singles[i], d1 = dn.detect(CFG, singles[i], r[k, i], S_inv, stale[k, i], b[k, i], cl[k, i], adj,
+                                       power=None if p is None else p[i])
+            for name in ("z", "cusum", "bernoulli", "doa", "doa_evidence", "shift", "glr", "alarm_glr",
+                         "alarm_deception", "alarm_dos", "flag"):
+                np.testing.assert_allclose(getattr(d1, name), getattr(db, name)[i], rtol=0, atol=1e-12)
 
 
 def test_errors_name_the_argument():
     st_ = dn.init_detector_state(CFG, (), 3)
     good = dict(r=np.zeros((3, 2)), S_inv=np.eye(2), stale=np.zeros(3, bool), bearings=np.zeros((3, 3)), claimed=np.zeros((3, 2)), adjacency=np.ones((3, 3), bool))
-    for name, bad in [("r", np.zeros((4, 2))), ("stale", np.zeros(3)), ("bearings", np.zeros((3, 2))), ("claimed", np.zeros((3, 3))), ("adjacency", np.ones((3, 3)))]:
+    for name, bad in [("r", np.zeros((4, 2))), ("stale", np.zeros(3)), ("bearings", np.zeros((3, 2))), ("claimed", np.zeros((3, 3))), ("adjacency", np.ones((3, 3))), ("power", np.ones((3, 2)))]:
         kw = dict(good, **{name: bad})
         with pytest.raises(ValueError, match=name):
             dn.detect(CFG, st_, **kw)
+    with pytest.raises(TypeError, match="channel"):
+        dn.detect(CFG, st_, **good, power=np.ones((3, 3)), channel={})
+    with pytest.raises(ValueError, match="glr_window"):
+        dn.DetectionConfig(glr_window=0)
+    with pytest.raises(TypeError, match="model"):
+        dn.bias_signature("default")
     with pytest.raises(ValueError, match="mu1"):
         dn.DetectionConfig(mu0=0.3, mu1=0.2)
     with pytest.raises(ValueError, match="hold_s"):
