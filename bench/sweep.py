@@ -23,7 +23,7 @@ than one at a time; memory below 4 GB. Prints a table; ``--json FILE``
 writes the numbers (keys ``full_grid_runs``, ``estimated_full_grid_s``,
 ``runs_per_s``, ``speedup_vs_one_at_a_time``, ...).
 
-Usage: ``python bench/sweep.py [--runs-per-cell 100] [--script-runs 2] [--workers 2] [--json out.json]``
+Usage: ``python bench/sweep.py [--runs-per-cell 20] [--script-runs 2] [--workers 2] [--json out.json]``
 """
 
 from __future__ import annotations
@@ -38,7 +38,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 
 from resilient import sweep, team as team_mod
 from resilient._sweep_script import run_script
@@ -215,7 +214,7 @@ def _table(res: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Command line of the benchmark."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--runs-per-cell", type=int, default=100, help="runs per cell of the slice (default 100)")
+    p.add_argument("--runs-per-cell", type=int, default=20, help="runs per cell of the slice (default 20; the docs quote 100)")
     p.add_argument("--batch-runs", type=int, default=160,
                    help="runs of the per-N batch (default 160: the cost per run-step has levelled off by then)")
     p.add_argument("--script-runs", type=int, default=2, help="one-at-a-time runs per N (default 2)")

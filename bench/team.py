@@ -6,13 +6,18 @@ initial positions with every robot in range of another, connected or not, as
 single-integrator team without collision avoidance; at most ``--max-steps``
 steps, 910 = the sweep's 30 s) in batches of B, and reports
 
-* runs/s and run-steps/s of the batched simulation (wall clock);
+* runs/s and run-steps/s of the batched simulation, by process CPU time
+  (what one sweep worker gets from a core of its own; on a shared machine
+  wall time also counts the other processes) and by wall time;
 * the share of that time spent in the part-1 functions the team step calls
   (``detection.detect`` and ``sensing.physical_measurements``, timed by
   wrapping them) and the runs/s of the rest alone ("ours alone");
-* the reference: the first ``--single`` of those runs simulated one at a
+* the references: the first ``--single`` of those runs simulated one at a
   time (B = 1, same engine, same numbers), its runs/s and the speed-up of
-  the batch per run;
+  the batch per run; and the first run stepped the way an experiment script
+  steps (``team.Team`` with filterpy's Kalman bank, the sensor and attack
+  functions, the single-integrator plant), for as many steps as the batch
+  ran it;
 * the peak traced memory (tracemalloc) of the first 40 steps of a batch
   (the batch is largest at the start; finished runs are dropped later).
 
@@ -36,6 +41,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _timing import Column, benchmark_parser, environment, print_table, write_json  # noqa: E402
 
 from resilient import attacks, scenarios, team  # noqa: E402
+from resilient.sensing import measure as _measure  # noqa: E402
+from resilient.streams import Streams  # noqa: E402
 
 KINDS = ("deception", "dos", "hybrid")
 FRACTIONS = (0.25, 0.5, 0.75)
@@ -59,8 +66,9 @@ class _Part1Timer:
 
     names = ("detect", "physical_measurements")
 
-    def __init__(self) -> None:
+    def __init__(self, clock=time.process_time) -> None:
         self.seconds = 0.0
+        self.clock = clock
         self._orig = {}
 
     def __enter__(self) -> "_Part1Timer":
@@ -69,11 +77,11 @@ class _Part1Timer:
             self._orig[name] = fn
 
             def timed(*a, _fn=fn, **kw):
-                t0 = time.perf_counter()
+                t0 = self.clock()
                 try:
                     return _fn(*a, **kw)
                 finally:
-                    self.seconds += time.perf_counter() - t0
+                    self.seconds += self.clock() - t0
 
             setattr(team, name, timed)
         return self
@@ -83,29 +91,51 @@ class _Part1Timer:
             setattr(team, name, fn)
 
 
+def script_loop(config, x0: np.ndarray, plan, rng: np.random.Generator, steps: int) -> None:
+    """One run stepped as an experiment script steps it (per-script Team, one step at a time)."""
+    streams = Streams(rng)
+    tm = team.Team(config, x0.shape[0], x0, streams)
+    atk = attacks.init_attack_state(plan)
+    x = x0.copy()
+    for k in range(steps):
+        y = _measure(x, config.model, streams)
+        y_a, stale, atk = attacks.attack_measurements(plan, k, y, atk, streams)
+        u = tm.step(y_a, stale, x)
+        u_a, atk = attacks.attack_commands(plan, k, u, atk, stale)
+        x = x @ config.model.A.T + u_a @ config.model.B.T
+
+
 def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, fraction: float, single: int) -> dict:
-    steps, wall = 0, 0.0
+    steps, cpu, wall = 0, 0.0, 0.0
     consensus = []
     with _Part1Timer() as p1:
         for start in range(0, runs, batch):
             # Drawing the scenarios is the sweep's work, not the simulation's: untimed.
             x0, plans, rngs = make_runs(n, range(start, min(runs, start + batch)), attack, fraction)
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             res = team.simulate(config, x0, plans, rngs, max_steps)
+            cpu += time.process_time() - c0
             wall += time.perf_counter() - t0
             steps += int(res.end_step.sum())
             consensus.append(res.consensus)
+            if start == 0:
+                first_steps = res.end_step[0]
     cons = np.concatenate(consensus)
 
     # One at a time: the same first runs, B = 1 each.
     x0, plans, rngs = make_runs(n, range(single), attack, fraction)
-    t_single = 0.0
+    c_single = 0.0
     same = True
     for b in range(single):
-        t1 = time.perf_counter()
+        c0 = time.process_time()
         r1 = team.simulate(config, x0[b : b + 1], plans.take([b]), [rngs[b]], max_steps)
-        t_single += time.perf_counter() - t1
+        c_single += time.process_time() - c0
         same &= bool(r1.consensus[0] == cons[b])
+
+    x0, plans, rngs = make_runs(n, range(1), attack, fraction)
+    c0 = time.process_time()
+    script_loop(config, x0[0], plans.run(0), rngs[0], int(first_steps))
+    c_script = time.process_time() - c0
 
     # Peak memory of a full batch (first 40 steps: the batch only shrinks later).
     x0, plans, rngs = make_runs(n, range(batch), attack, fraction)
@@ -114,8 +144,8 @@ def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, 
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
 
-    rate = runs / wall
-    single_rate = single / t_single
+    rate = runs / cpu
+    single_rate = single / c_single
     return {
         "N": n,
         "B": batch,
@@ -123,11 +153,14 @@ def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, 
         "mean_steps": steps / runs,
         "consensus": float(cons.mean()),
         "runs_per_s": rate,
-        "run_steps_per_s": steps / wall,
-        "part1_share": p1.seconds / wall,
-        "ours_alone_runs_per_s": runs / max(wall - p1.seconds, 1e-9),
+        "run_steps_per_s": steps / cpu,
+        "wall_runs_per_s": runs / wall,
+        "part1_share": p1.seconds / cpu,
+        "ours_alone_runs_per_s": runs / max(cpu - p1.seconds, 1e-9),
         "single_runs_per_s": single_rate,
         "speedup": rate / single_rate,
+        "script_runs_per_s": 1.0 / c_script,
+        "script_speedup": rate * c_script,
         "single_matches": same,
         "peak_mb": peak / 2**20,
     }
@@ -157,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 print(_line(rows[-1]), flush=True)
     print()
-    print_table(rows, _COLUMNS, title=f"team.simulate, defence {a.defence}, attack {a.attack}, one process")
+    print_table(rows, _COLUMNS, title=f"team.simulate, defence {a.defence}, attack {a.attack}, one process, rates per CPU second")
     if a.json:
         write_json(a.json, rows, meta={**environment(), "defence": a.defence, "attack": a.attack, "max_steps": a.max_steps})
     return 0
@@ -171,10 +204,14 @@ _COLUMNS = [
     Column("consensus", "consensus", ".2f"),
     Column("runs_per_s", "runs/s", ".1f"),
     Column("run_steps_per_s", "run-steps/s", ".0f"),
+    Column("wall_runs_per_s", "wall runs/s", ".1f"),
     Column("part1_share", "part-1 share", ".2f"),
     Column("ours_alone_runs_per_s", "ours alone runs/s", ".1f"),
     Column("single_runs_per_s", "1-at-a-time runs/s", ".2f"),
+    Column("single_matches", "same result", ""),
     Column("speedup", "speed-up", ".0f"),
+    Column("script_runs_per_s", "script-loop runs/s", ".2f"),
+    Column("script_speedup", "speed-up vs script", ".0f"),
     Column("peak_mb", "peak MB", ".0f"),
 ]
 

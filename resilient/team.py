@@ -117,9 +117,11 @@ class TeamConfig:
         centroid has not dropped by ``stall_tol_m`` for ``stall_s`` while
         outside the consensus tolerance and while no robot switched
         protocol ends, without consensus
-        (``SimResult.stalled``). 0 disables the rule (runs then last until
-        consensus or ``max_steps``). Default 5 s; measured to change no
-        run's outcome (docs/method.md, "Team and simulation").
+        (``SimResult.stalled``); an attack window opening or closing restarts
+        the clock too. 0 disables the rule (runs then last until consensus or
+        ``max_steps``). Default 10 s: measured, it changed no outcome of our
+        defence in 1,200 sweep-like runs, where 5 s changed 2 of 900
+        (docs/method.md, "Team and simulation").
     stall_tol_m : float
         Smallest decrease of the centroid spread (m) that counts as progress.
     """
@@ -137,7 +139,7 @@ class TeamConfig:
     consensus_tol_m: float = 0.4
     hold_s: float = 1.0
     criterion: str = "auto"
-    stall_s: float = 5.0
+    stall_s: float = 10.0
     stall_tol_m: float = 0.01
 
     def __post_init__(self) -> None:
@@ -819,7 +821,11 @@ def simulate(
     tol = config.consensus_tol_m
 
     # Per-run bookkeeping, indexed by original run id.
-    last_onset = np.where(plans.attacked, plans.onset_step, -1).max(axis=-1)  # (B,) -1: no attack
+    # Start of the last scheduled attack window of each run (-1: no attack). Not the
+    # robots' first onsets: a hybrid robot's DoS window starts after its deception one.
+    last_onset = np.maximum(
+        np.where(plans.has_deception, plans.dec_start, -1), np.where(plans.has_dos, plans.dos_start, -1)
+    ).max(axis=-1)
     onset = plans.onset_step  # (B, N)
     attacked = plans.attacked.copy()
     connected_at_start = network.is_connected(network.disk_adjacency(x, config.radius))
@@ -859,7 +865,7 @@ def simulate(
     ref_k = np.zeros(B, np.int64)  # step of the last progress
     finished_pending = np.zeros(B, bool)
     n_pending = 0
-    modes_prev = np.zeros((B, N), np.int8)
+    phase_prev = np.zeros((B, N), np.int8)  # mode and active attack kinds of each robot
     for k in range(max_steps):
         y = measure(x, model, streams)
         y_a, stale, atk = attack_measurements(plan, k, y, atk, streams)
@@ -923,14 +929,18 @@ def simulate(
         ok = value <= tol
         held = np.where(ok, held + 1, 0)
         started = k + 1 >= last_onset_l  # every scheduled attack has started
-        done = (held >= max(hold, 1)) & (k + 1 - held >= last_onset_l)
+        # Consensus must hold for hold steps *after* the last attack window opened; a
+        # streak that began earlier counts from that opening (it is not lost).
+        done = np.minimum(held, k + 1 - last_onset_l) >= max(hold, 1)
         if stall:
             # Progress = the centroid spread fell by stall_tol below its value at the last
-            # progress. The clock restarts at the last onset (attacks may still change
-            # things) and whenever a robot switches protocol (new dynamics: measured, a
-            # late deception alarm sends a split team to P1, which can merge it).
-            switched = (modes != modes_prev).any(axis=-1)
-            modes_prev = modes
+            # progress. The clock restarts until the last attack window has opened and
+            # whenever a robot switches protocol (new dynamics: measured, a late
+            # deception alarm sends a split team to P1, which can merge it).
+            # An attack window opening or closing changes the dynamics too.
+            phase = modes + np.int8(8) * dec_on + np.int8(16) * dos_on
+            switched = (phase != phase_prev).any(axis=-1)
+            phase_prev = phase
             progress = ~started | switched | (spread < ref - stall_tol)
             ref = np.where(progress, spread, ref)
             ref_k = np.where(progress, k, ref_k)
@@ -965,7 +975,7 @@ def simulate(
             plan = plan.take(keep)
             streams = streams.take(keep)
             x = x[keep]
-            held, ref, ref_k, modes_prev = held[keep], ref[keep], ref_k[keep], modes_prev[keep]
+            held, ref, ref_k, phase_prev = held[keep], ref[keep], ref_k[keep], phase_prev[keep]
             onset_l, attacked_l, last_onset_l, seen_l = onset_l[keep], attacked_l[keep], last_onset_l[keep], seen_l[keep]
             finished_pending = finished_pending[keep]
             n_pending = 0

@@ -196,13 +196,13 @@ def test_stall_rule_ends_hopeless_runs_early_without_changing_outcomes():
     x0 = np.stack([split, scenarios.random_initial_positions(n, np.random.default_rng(0))])
     plans = attacks.AttackPlan.stack([attacks.AttackSchedule(()).compile(n, DT)] * 2)
     runs = {}
-    for stall_s in (0.0, 5.0):
+    for stall_s in (0.0, team.TeamConfig().stall_s):
         cfg = team.TeamConfig(defence="none", stall_s=stall_s)
         runs[stall_s] = team.simulate(cfg, x0, plans, [np.random.default_rng(s) for s in (1, 2)], 900)
-    off, on = runs[0.0], runs[5.0]
+    off, on = runs[0.0], runs[team.TeamConfig().stall_s]
     assert off.consensus.tolist() == on.consensus.tolist() == [False, True]
     assert on.stalled.tolist() == [True, False] and not off.stalled.any()
-    assert off.end_step[0] == 900 and on.end_step[0] < 400  # ended about 5 s after the clusters settled
+    assert off.end_step[0] == 900 and on.end_step[0] < 600  # ended stall_s after the clusters settled
     assert on.end_step[1] == off.end_step[1] and on.time_to_consensus_s[1] == off.time_to_consensus_s[1]
     with pytest.raises(ValueError, match="stall_s"):
         team.TeamConfig(stall_s=-1.0)
@@ -228,3 +228,14 @@ def test_follower_observer_integrates_the_guarded_command():
     expected = state.v_obs[1] @ m.A.T + u[1] @ m.B.T + g.dt * g.c * (xi @ g.L.T)
     assert np.allclose(new.v_obs[1], expected, atol=1e-12)
     assert np.array_equal(new.v_obs[0], [0.0, 0.0])
+
+
+def test_run_does_not_end_before_its_last_attack_window_opens():
+    # The paper's hybrid experiment: deception 3-8 s, then DoS from 11 s. The team
+    # converges before 11 s, but a run only ends once consensus has held after the
+    # DoS window opened (the robots' first onsets are at 3 s).
+    x0 = scenarios.experiment_initial_positions()[None]
+    plan = attacks.AttackPlan.stack([scenarios.experiment_schedule("hybrid").compile(8, DT)])
+    res = team.simulate(team.TeamConfig(), x0, plan, [np.random.default_rng(3)], 900)
+    assert res.consensus[0]
+    assert res.end_step[0] * DT >= 11.0 + team.TeamConfig().hold_s - 1e-9

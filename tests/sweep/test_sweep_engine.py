@@ -1,6 +1,7 @@
 """The sweep engine's promises, checked with a fast deterministic runner (tests/sweep/_sweep_toy.py).
 
-Same rows whatever the batch size, worker count or engine; resume after a
+Same rows whatever the batch size or worker count (the Dask engine is
+checked with the real simulation in test_sweep_real.py); resume after a
 kill gives the files of an uninterrupted sweep; crash-safe appends; refusal
 of a different configuration, of a busy or already-used directory.
 """
@@ -154,13 +155,6 @@ def test_rows_do_not_depend_on_batch_size(tmp_path, reference):
 def test_rows_do_not_depend_on_worker_count(tmp_path, reference):
     out = tmp_path / "w2"
     _run(out, workers=2, batch_size=5)
-    assert _files(out) == reference
-
-
-def test_dask_local_cluster_gives_the_same_rows(tmp_path, reference):
-    pytest.importorskip("dask.distributed")
-    out = tmp_path / "dask"
-    _run(out, workers=2, dask="local", batch_size=4)
     assert _files(out) == reference
 
 
