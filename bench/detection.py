@@ -34,7 +34,9 @@ Two parts.
    passed to ``detect`` (a change requested in team.py, measured through
    :func:`team_passes_power`); no attack with nominal link loss mu0 (the
    Bernoulli CUSUM's null); no attack with unicycles behind the barrier
-   certificate (the experiment scripts' plant).
+   certificate (the experiment scripts' plant), with the filter fed the
+   commanded velocity (as team.py does) and the applied one (requested,
+   measured through :func:`filter_fed_applied_velocity`).
 
 Every number is seeded (run ``b`` of a row uses ``default_rng([row_seed, b])``).
 """
@@ -237,6 +239,41 @@ def team_passes_power():
         team.physical_measurements, team.detect = orig_pm, orig_detect
 
 
+@contextlib.contextmanager
+def filter_fed_applied_velocity():
+    """Measure the team.py change requested in docs/detection.md: behind the barrier certificate,
+    the filter predicts with the SI velocity the robot applied, not the commanded one.
+
+    The applied velocity is the SI point's displacement over the step divided
+    by dt (what a script approximates by mapping the certified unicycle
+    command back to the SI point). Only ``dynamics="unicycle"`` is affected.
+    """
+    stash = {}
+    uni = team._Unicycle
+    orig_advance, orig_take, orig_core = uni.advance, uni.take, team._step_core
+
+    def advance(self, u):
+        before = self.si_points()
+        orig_advance(self, u)
+        stash["u"] = (self.si_points() - before) / self.dt
+
+    def take(self, idx):
+        orig_take(self, idx)
+        if "u" in stash:
+            stash["u"] = stash["u"][idx]
+
+    def core(config, state, *a):
+        if "u" in stash and stash["u"].shape == state.u_prev.shape:
+            state = state._replace(u_prev=stash["u"])
+        return orig_core(config, state, *a)
+
+    uni.advance, uni.take, team._step_core = advance, take, core
+    try:
+        yield
+    finally:
+        uni.advance, uni.take, team._step_core = orig_advance, orig_take, orig_core
+
+
 def null_row(runs, steps, chunk, detection=None, seed=41, dynamics="si", link_loss=0.0):
     x0, plans, rngs = _batch(seed, runs, lambda rng: attacks.AttackSchedule(()), link_loss)
     alarms = 0
@@ -327,7 +364,7 @@ def _fmt(v):
     return str(v)
 
 
-PARTS = ("tables", "null", "rows", "hard", "power", "loss", "unicycle")
+PARTS = ("tables", "null", "rows", "hard", "power", "loss", "unicycle", "unicycle_applied")
 
 
 def main(argv=None):
@@ -340,7 +377,8 @@ def main(argv=None):
     ap.add_argument("--parts", default=",".join(PARTS),
                     help="comma list of: tables (threshold tables), null (no attack), rows (the issue's rows), "
                          "hard (4 of 8 deceived), power (rows with received power passed to detect), "
-                         "loss (no attack with nominal link loss mu0), unicycle (no attack behind the certificate)")
+                         "loss (no attack with nominal link loss mu0), unicycle (no attack behind the certificate), "
+                         "unicycle_applied (the same, filter fed the applied velocity)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     parts = set(args.parts.split(","))
@@ -390,6 +428,11 @@ def main(argv=None):
         uni = null_row(args.unicycle_runs, args.null_steps, args.chunk, dynamics="unicycle", seed=43)
         out["null_unicycle"] = uni
         _print_rows("No attack, unicycles behind the barrier certificate (filter fed the commanded velocity)", [uni])
+    if "unicycle_applied" in parts:
+        with filter_fed_applied_velocity():
+            uni = null_row(args.unicycle_runs, args.null_steps, args.chunk, dynamics="unicycle", seed=43)
+        out["null_unicycle_applied_velocity"] = uni
+        _print_rows("No attack, unicycles, filter fed the applied SI velocity (requested team.py change)", [uni])
     out["seconds"] = time.time() - t0
     print(f"total {out['seconds']:.0f} s")
     if args.json:

@@ -17,13 +17,16 @@ robots on axis -2 and an optional leading batch axis. Pairwise inputs are
   neighbours (wrong sign: it disperses the team) and uses exchanged positions,
   which are exactly what a deception attack corrupts. The bearing form needs
   no exchanged position, so a lying neighbour cannot steer it.
-* **P2** leaders run P0 among non-followers; followers run the paper's
+* **P2** leaders run P0 over leaders (weight 1) and followers (weight
+  ``leader_follower_weight``); followers run the paper's
   observer-based protocol (eq. (7)), Euler-discretised:
   ``v_i <- A v_i + B u_i + dt c L sum_j a_ij [C (v_i - v_j) - (y_i - y_j)]``,
   ``u_i = sat(F v_i)``, where a leader's protocol state is zero (it does not
   run the observer) and ``y`` are the exchanged output estimates
-  ``C x_hat``. Integrating the observer with the *saturated* input keeps it
-  consistent with what was commanded (no wind-up).
+  ``C x_hat``. Integrating the observer with the input finally commanded
+  (saturated, then cut by the link guard) keeps it consistent with the
+  motion it asked for (no wind-up). Leaders weigh follower neighbours by
+  ``leader_follower_weight`` (the paper: 0; docs/method.md, "Protocol 2").
 * **W-MSR** (LeBlanc et al., 2013): per axis, each robot discards the ``F``
   largest neighbour values above its own and the ``F`` smallest below it
   (all of them when fewer) and runs P0 on the rest.
@@ -431,6 +434,10 @@ def follower_step(
     v_max: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """P2 follower: one discretised step of the observer-based protocol.
+
+    The observer integrates the returned input ``u``. The team step
+    (:func:`resilient.team.team_step`) computes the same input, then the link
+    guard may cut it, and integrates the command finally sent instead.
 
     Parameters
     ----------

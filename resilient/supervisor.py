@@ -168,13 +168,15 @@ def _supervise(dwell: int, state: SupervisorState, flags: np.ndarray, adjacency:
         # Freshest age among the neighbours' previous tables (one hop per step); the
         # reduction runs over the contiguous last axis, one flag type at a time.
         # Every age above the dwell means "not live" and stays so until a renewal (age 0),
-        # so clipping at dwell + 1 changes no mode; it lets the pairwise reduction run
-        # on int16 (half the memory traffic of int32) when the dwell allows it.
+        # so clipping at dwell + 1 changes no mode; it lets the pairwise reduction run on
+        # int16 when the dwell allows it. A neighbour not heard gets a penalty of dwell + 1
+        # added instead of a masked select (a plain add, several times faster).
         cap = dwell + 1
-        small = np.int16 if cap < np.iinfo(np.int16).max else np.int32
-        prev_t = np.swapaxes(np.minimum(prev, cap).astype(small), -1, -2)  # (..., 2, N)
-        heard = np.where(adjacency[..., None, :, :], prev_t[..., :, None, :], small(cap)).min(axis=-1)
-        heard = np.swapaxes(heard, -1, -2).astype(np.int32)
+        small = np.int16 if 2 * cap < np.iinfo(np.int16).max else np.int64
+        penalty = (~adjacency).astype(small) * small(cap)  # [i, j]: cap if i did not hear j
+        vals = np.minimum(prev, cap).astype(small)  # (..., N, 2)
+        heard = np.stack([(penalty + vals[..., None, :, t]).min(axis=-1) for t in (0, 1)], axis=-1)
+        heard = np.minimum(heard, cap).astype(np.int32)
         known = np.minimum(np.minimum(own, aged), heard + 1)
     live_known = known <= dwell
     own_dos = own[..., 1] <= dwell

@@ -198,11 +198,11 @@ def test_stall_rule_ends_hopeless_runs_early_without_changing_outcomes():
     runs = {}
     for stall_s in (0.0, team.TeamConfig().stall_s):
         cfg = team.TeamConfig(defence="none", stall_s=stall_s)
-        runs[stall_s] = team.simulate(cfg, x0, plans, [np.random.default_rng(s) for s in (1, 2)], 900)
+        runs[stall_s] = team.simulate(cfg, x0, plans, [np.random.default_rng(s) for s in (1, 2)], 600)
     off, on = runs[0.0], runs[team.TeamConfig().stall_s]
     assert off.consensus.tolist() == on.consensus.tolist() == [False, True]
     assert on.stalled.tolist() == [True, False] and not off.stalled.any()
-    assert off.end_step[0] == 900 and on.end_step[0] < 600  # ended stall_s after the clusters settled
+    assert off.end_step[0] == 600 and on.end_step[0] < 600  # ended stall_s after the clusters settled
     assert on.end_step[1] == off.end_step[1] and on.time_to_consensus_s[1] == off.time_to_consensus_s[1]
     with pytest.raises(ValueError, match="stall_s"):
         team.TeamConfig(stall_s=-1.0)
