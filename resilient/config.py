@@ -18,11 +18,11 @@ import os
 import tempfile
 import typing
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import IO, Any, Callable, TypeVar
 
 import numpy as np
 
-__all__ = ["to_dict", "from_dict", "save_json", "load_json", "atomic_write_text"]
+__all__ = ["to_dict", "from_dict", "save_json", "load_json", "atomic_write", "atomic_write_text"]
 
 T = TypeVar("T")
 
@@ -95,19 +95,21 @@ def from_dict(cls: type[T], data: dict[str, Any]) -> T:
     return cls(**kwargs)
 
 
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` atomically (temporary file in the same folder, then rename).
+def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], None], *, binary: bool = False) -> Path:
+    """Write a file atomically: ``write(fh)`` fills a temporary file in the same folder, then it is renamed.
 
-    A reader sees either the old file or the new one, never a partial write.
+    A reader sees either the old file or the new one, never a partial write,
+    and a run stopped mid-write leaves no truncated file. Returns the path.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8", "newline": ""})) as fh:
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are meant to be read by others
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -115,6 +117,12 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
         except FileNotFoundError:
             pass
         raise
+    return path
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
+    """Write ``text`` to ``path`` atomically (see :func:`atomic_write`)."""
+    atomic_write(path, lambda fh: fh.write(text))
 
 
 def save_json(config: Any, path: str | os.PathLike[str]) -> None:

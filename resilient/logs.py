@@ -53,13 +53,13 @@ import dataclasses
 import datetime as _dt
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
 from ._validate import check_int, check_real
+from .config import atomic_write
 
 __all__ = [
     "SCHEMA_NAME",
@@ -328,19 +328,8 @@ def save_log(path: str | os.PathLike[str], arrays: Mapping[str, Any]) -> Path:
     path = Path(path)
     if path.suffix != ".npz":
         path = path.with_name(path.name + ".npz")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # Write to a temporary file first: a run stopped mid-write leaves no truncated log.
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **data)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    # Atomic: a run stopped mid-write leaves no truncated log.
+    atomic_write(path, lambda fh: np.savez(fh, **data), binary=True)
     return path
 
 
