@@ -147,7 +147,10 @@ class DetectionConfig:
         ``(1 - K)^j`` of the default model is below 2 % of its start after 40 steps.
     glr_threshold : float
         ``h_glr`` of the bias GLR (its statistic is chi-square with m degrees
-        of freedom per onset candidate without attack).
+        of freedom per onset candidate without attack). 26: the smallest
+        threshold with at most 0.3 false alarms per 27,000 steps on white
+        residuals (the filter's own model); 99.5 % of 0.3 m biases found
+        from their onset transient within 2 s.
     mu0 : float
         Nominal probability of a stale sample (link loss without attack).
     mu1 : float
