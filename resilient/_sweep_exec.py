@@ -51,10 +51,20 @@ def _exit_with_parent(parent: int, period_s: float = 1.0) -> None:
     threading.Thread(target=watch, name="sweep-parent-watch", daemon=True).start()
 
 
+#: Environment variables that size the BLAS thread pools of numpy's backends.
+_BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
 def _processes(tasks: Sequence[Any], fn: Callable[[Any], Any], workers: int) -> Iterator[tuple[int, Any]]:
     # "spawn" is the safe start method whatever threads the parent runs (tqdm's
     # monitor, BLAS pools) and is what macOS and Windows use anyway.
     ctx = multiprocessing.get_context("spawn")
+    # One BLAS thread per worker: K workers on K cores must not each start a
+    # BLAS pool (oversubscription). Children read these at spawn, which happens
+    # on submit, so they stay set while this generator runs.
+    saved = {name: os.environ.get(name) for name in _BLAS_THREAD_VARIABLES}
+    for name in _BLAS_THREAD_VARIABLES:
+        os.environ.setdefault(name, "1")
     pool = ProcessPoolExecutor(
         max_workers=workers, mp_context=ctx, initializer=_exit_with_parent, initargs=(os.getpid(),)
     )
@@ -79,6 +89,11 @@ def _processes(tasks: Sequence[Any], fn: Callable[[Any], Any], workers: int) -> 
                 yield i, result
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def _require_dask() -> None:

@@ -40,6 +40,7 @@ def rows_from_result(result: Any) -> list[dict[str, Any]]:
                 "observed_robot_min": float(result.observed_robot_min[b]),
                 "isolated_followers": int(result.isolated_followers[b]),
                 "connected_at_start": bool(result.connected_at_start[b]),
+                "stalled": bool(result.stalled[b]) if result.stalled is not None else False,
             }
         )
     return rows

@@ -35,7 +35,7 @@ key                    shape           dtype    meaning
 ``alarm_deception``    ``(K, N)``      bool     deception threshold crossing at step k
 ``alarm_dos``          ``(K, N)``      bool     DoS threshold crossing at step k
 ``flag``               ``(K, N)``      int8     own flag: 0 none, 1 deception, 2 DoS
-``mode``               ``(K, N)``      int8     protocol: 0 P0, 1 P1, 2 P2 leader, 3 P2 follower
+``mode``               ``(K, N)``      int8     protocol: 0 P0, 1 P1, 2 P2 leader, 3 P2 follower, 4 W-MSR
 ``phi``                ``(K, N)``      float    ``||x_hat - x|| + ||centroid(x) - x||`` (m)
 ``attack_windows``     ``(M, 4)``      float    one row per (robot, attack): robot, kind (1 deception,
                                                 2 DoS), start (s), end (s, ``inf`` if open)

@@ -121,6 +121,7 @@ RESULT_COLUMNS = (
     "observed_robot_min",  # robot-minutes over which false alarms were counted
     "isolated_followers",  # P2 followers with no path to a leader at the end
     "connected_at_start",  # 1/0: the 0.8 m disk graph was connected at t = 0
+    "stalled",  # 1/0: ended early without consensus (no progress for TeamConfig.stall_s)
 )
 #: All columns of ``runs.csv``, in file order.
 RUN_COLUMNS = ID_COLUMNS + RESULT_COLUMNS

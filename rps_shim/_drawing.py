@@ -8,8 +8,13 @@ Two kinds of canvas:
 - headless (``RPS_HEADLESS=1``, ``RPS_VIDEO``, or a script that reaches for
   ``r._axes_handle`` without a figure): a :class:`matplotlib.figure.Figure`
   on its own Agg canvas, *not* registered with pyplot, so no window can ever
-  open and no global pyplot state changes. Artists are updated each step
-  (cheap); the canvas is only rendered when a video frame is taken.
+  open and no global pyplot state changes. The canvas is only rendered when
+  a video frame is taken or the script saves/draws the figure, and the robot
+  patches are *lazy*: a step only records the poses, and a patch computes its
+  outline when it is drawn or read (``get_xy``/``get_path``), so a headless
+  run that never renders pays nothing per step for its figure. The
+  Robotarium does not even build a headless figure until a script or a video
+  asks for it (``r._fig``, ``r._axes_handle``).
 
 Video (``RPS_VIDEO``): ``.mp4`` through matplotlib's ffmpeg writer, one frame
 per step at 1/TIME_STEP frames per second (real speed); ``.gif`` through
@@ -45,174 +50,16 @@ def robot_colormap():
     return matplotlib.colormaps["tab20"]
 
 
-def _gif_writer_class():
-    from matplotlib.animation import PillowWriter
-
-    class PaletteGifWriter(PillowWriter):
-        """Pillow GIF writer that keeps frames as 64-colour palette images (a quarter of RGB's memory)."""
-
-        def grab_frame(self, **savefig_kwargs: Any) -> None:
-            super().grab_frame(**savefig_kwargs)
-            self._frames[-1] = self._frames[-1].convert("RGB").quantize(_GIF_COLOURS)
-
-    return PaletteGifWriter
-
-
-class _Recorder:
-    """One video file being written; frames come from :meth:`RobotFigure.frame`."""
-
-    def __init__(self, fig: Any, path: Path, time_step: float) -> None:
-        from matplotlib import animation
-
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self.stride = 1
-        if path.suffix.lower() == ".mp4":
-            if animation.writers.is_available("ffmpeg"):
-                self.writer = animation.FFMpegWriter(fps=1.0 / time_step)
-                dpi = _MP4_DPI
-            else:
-                gif = path.with_suffix(".gif")
-                warnings.warn(
-                    f"RPS_VIDEO: ffmpeg is not available, recording a GIF to {gif} instead of {path}",
-                    RuntimeWarning,
-                    stacklevel=6,  # the script's Robotarium(...) line
-                )
-                path = gif
-        if path.suffix.lower() == ".gif":
-            self.stride = _GIF_STRIDE
-            self.writer = _gif_writer_class()(fps=1.0 / (time_step * _GIF_STRIDE))
-            dpi = _GIF_DPI
-        self.path = path
-        self.writer.setup(fig, str(path), dpi=dpi)
-        self.frames = 0
-        self._calls = 0
-        self.closed = False
-
-    def grab(self) -> None:
-        if self.closed:
-            return
-        if self._calls % self.stride == 0:
-            self.writer.grab_frame()
-            self.frames += 1
-        self._calls += 1
-
-    def finish(self) -> None:
-        if self.closed:
-            return
-        self.closed = True
-        if self.frames:
-            self.writer.finish()
-        else:
-            # No frame: leave no half-written file behind.
-            try:
-                self.writer.cleanup()
-            except Exception:  # noqa: BLE001 - best effort on an empty recording
-                pass
-
-
-class RobotFigure:
-    """The arena figure of one Robotarium and the artists that follow the robots.
+class _Outlines:
+    """The robots' outlines at the latest poses, computed once per pose update and only when asked for.
 
     Parameters
     ----------
+    half : float
+        Half the side of a robot's square (m).
     poses : numpy.ndarray
         ``3 x N`` initial poses (m, rad).
-    boundaries : numpy.ndarray
-        ``[x_min, x_max, y_min, y_max]`` (m).
-    robot_diameter : float
-        Side of the square drawn for each robot (m).
-    headless : bool
-        Agg canvas not known to pyplot (no window) instead of an interactive pyplot figure.
-    obstacles : numpy.ndarray
-        ``M x 2 x 2`` segments to draw (m).
-    show_arena_boundaries, show_robot_patches, show_distance_endpoints, show_distance_rays, show_obstacles : bool
-        What to draw (the Robotarium's keyword arguments).
-    use_distance_sensors : bool
-        Draw the sensor rays/end points at all.
-    video : pathlib.Path, optional
-        File to record frames to (``.mp4`` or ``.gif``).
-    time_step : float
-        Simulation step (s); sets the video frame rate.
     """
-
-    def __init__(
-        self,
-        poses: np.ndarray,
-        boundaries: np.ndarray,
-        robot_diameter: float,
-        *,
-        headless: bool,
-        obstacles: np.ndarray,
-        show_arena_boundaries: bool = True,
-        show_robot_patches: bool = True,
-        show_distance_endpoints: bool = True,
-        show_distance_rays: bool = False,
-        show_obstacles: bool = True,
-        use_distance_sensors: bool = False,
-        video: Optional[Path] = None,
-        time_step: float = 0.033,
-    ) -> None:
-        from matplotlib import patches
-        from matplotlib.collections import LineCollection
-
-        self.headless = headless
-        if headless:
-            from matplotlib.backends.backend_agg import FigureCanvasAgg
-            from matplotlib.figure import Figure
-
-            self.fig = Figure(figsize=FIGURE_SIZE)
-            FigureCanvasAgg(self.fig)
-            self.ax = self.fig.add_subplot()
-        else:
-            import matplotlib.pyplot as plt
-
-            self.fig, self.ax = plt.subplots(figsize=FIGURE_SIZE)
-        self.fig.subplots_adjust(left=-0.03, right=1.03, bottom=-0.03, top=1.03, wspace=0, hspace=0)
-        b = np.asarray(boundaries, dtype=float)
-        ax = self.ax
-        ax.set_axis_off()
-        ax.set_aspect("equal")
-        ax.set_xlim(b[0] - _PAD, b[1] + _PAD)
-        ax.set_ylim(b[2] - _PAD, b[3] + _PAD)
-        if show_arena_boundaries:
-            ax.add_patch(
-                patches.Rectangle((b[0], b[2]), b[1] - b[0], b[3] - b[2], fill=False, edgecolor="k", linewidth=1.5)
-            )
-        if show_obstacles and obstacles.shape[0]:
-            ax.add_collection(LineCollection(list(obstacles), colors="k", linewidths=3, zorder=1))
-        self._half = robot_diameter / 2
-        n = poses.shape[1]
-        cmap = robot_colormap()
-        self.chassis: list = []
-        self.fronts: list = []
-        if show_robot_patches:
-            for i in range(n):
-                self.chassis.append(
-                    ax.add_patch(
-                        patches.Polygon(np.zeros((4, 2)), closed=True, facecolor=cmap(i % cmap.N), edgecolor="k", zorder=2)
-                    )
-                )
-                self.fronts.append(ax.add_patch(patches.Polygon(np.zeros((3, 2)), closed=True, facecolor="k", zorder=3)))
-        self.rays = None
-        self.endpoints = None
-        if use_distance_sensors and show_distance_rays:
-            self.rays = ax.add_collection(LineCollection([], colors="tab:red", linewidths=0.5, alpha=0.6, zorder=1))
-        if use_distance_sensors and show_distance_endpoints:
-            (self.endpoints,) = ax.plot([], [], linestyle="none", marker=".", markersize=3, color="tab:red", zorder=4)
-        self.recorder: Optional[_Recorder] = None
-        self.update(poses)
-        if video is not None:
-            self.recorder = _Recorder(self.fig, video, time_step)
-        if not headless:
-            import matplotlib.pyplot as plt
-
-            plt.ion()
-            plt.show(block=False)
-
-    # Square chassis corners and front triangle in the body frame (units of the half side).
-    _SQUARE = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=float)
-    _FRONT = np.array([[1.0, 0.45], [1.0, -0.45], [0.55, 0.0]])
 
     def update(
         self,
@@ -220,16 +67,16 @@ class RobotFigure:
         endpoints: Optional[np.ndarray] = None,
         origins: Optional[np.ndarray] = None,
     ) -> None:
-        """Move the artists to ``poses`` (``3 x N``); sensor end points ``2 x K x N`` and ray origins alike."""
-        if self.chassis:
-            c, s = np.cos(poses[2]), np.sin(poses[2])
-            R = np.stack((np.stack((c, -s), -1), np.stack((s, c), -1)), -2)  # N x 2 x 2
-            centre = poses[:2].T[:, None, :]
-            square = centre + self._half * np.einsum("nij,kj->nki", R, self._SQUARE)
-            front = centre + self._half * np.einsum("nij,kj->nki", R, self._FRONT)
-            for i, (ch, fr) in enumerate(zip(self.chassis, self.fronts)):
-                ch.set_xy(square[i])
-                fr.set_xy(front[i])
+        """Move the artists to ``poses`` (``3 x N``); sensor end points ``2 x K x N`` and ray origins alike.
+
+        The robot patches only record the poses here; they compute their
+        vertices when drawn or read. An on-screen figure, drawn every step
+        anyway, updates them at once (so no draw marks them stale midway).
+        """
+        self._outlines.set(poses)
+        if not self.headless:
+            for patch in self.chassis + self.fronts:
+                patch._sync()
         if endpoints is not None:
             ex, ey = endpoints[0].ravel(), endpoints[1].ravel()
             if self.endpoints is not None:

@@ -61,6 +61,7 @@ def toy_runner(task: Task) -> list[dict]:
                 "observed_robot_min": (n - n_att) * duration / 60.0,
                 "isolated_followers": 0,
                 "connected_at_start": bool(u[3] < 0.9),
+                "stalled": (not ok) and bool(u[2] < 0.5),
             }
         )
     return rows
