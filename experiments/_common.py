@@ -9,10 +9,13 @@ every step
    layer (deception bias / DoS stale sample) of :mod:`resilient.wrappers`;
 2. the team (:class:`resilient.team.Team`): Kalman filters, detectors, flags,
    supervisor, protocols -> single-integrator velocities;
-3. SI -> unicycle map, then the unicycle barrier certificate *with boundary*
-   on the true poses, on every step; the attack layer re-applies it when it
-   replaces a command (DoS), so no attack bypasses it;
-4. wheel-speed scaling so no command exceeds the actuator limits;
+3. SI -> unicycle map, handed to the attack layer as the *nominal* command
+   (``AttackLayer(..., commands="nominal")``): the layer applies the
+   actuator attack (DoS: stale command), then the unicycle barrier
+   certificate *with boundary* on the true poses and
+4. the wheel-speed scaling so no command exceeds the actuator limits, once
+   per step, on exactly what the robots execute: no attack bypasses the
+   certificate, and no step pays for two;
 5. ``set_velocities`` and ``step``;
 
 and at the end a log (:mod:`resilient.logs`, ``np.savez``) in the working
@@ -208,11 +211,11 @@ def run_experiment(
     barrier = create_uni_barrier_certificate_with_boundary()
 
     def safe(dxu: np.ndarray, physical: np.ndarray) -> np.ndarray:
-        # The certificate, then the wheel limits: what every command goes through,
-        # including the ones the attack layer replaces (it re-applies this function).
+        # The certificate, then the wheel limits: the attack layer applies this to every
+        # command after the actuator attack, so a replaced (stale) command goes through it too.
         return limit_wheel_speeds(barrier(dxu, physical), r)
 
-    env = AttackLayer(SensorLayer(r, team_config.model, g_sensor), schedule, g_attack, safety=safe)
+    env = AttackLayer(SensorLayer(r, team_config.model, g_sensor), schedule, g_attack, safety=safe, commands="nominal")
     team = Team(team_config, n, uni_to_si_states(np.asarray(initial_conditions, dtype=float)).T, g_team)
 
     ids = np.arange(n)
@@ -227,7 +230,7 @@ def run_experiment(
             physical = env.physical_poses  # where the bodies are: for the certificate and the radio channel
             true_poses.append(physical.T.copy())
             u = team.step(uni_to_si_states(poses).T, env.stale, uni_to_si_states(physical).T)
-            env.set_velocities(ids, safe(si_to_uni_dyn(u.T, poses), physical))
+            env.set_velocities(ids, si_to_uni_dyn(u.T, poses))  # nominal: the layer certifies it
             env.step()
     except BaseException:
         # A run stopped early (an error, a stop): the steps done are data too; keep the original error.

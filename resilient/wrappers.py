@@ -19,11 +19,23 @@ boundary.
   ``get_poses`` (the testbed's poses are the truth for the model).
 * :class:`AttackLayer` corrupts ``get_poses`` (deception bias, DoS stale
   sample), exposes ``.stale``, and in ``set_velocities`` substitutes the last
-  delivered command on stale steps. Whenever it changed anything in a step it
-  re-applies ``safety(dxu, physical_poses)`` to the whole command, so an
-  attack never bypasses the barrier certificate. In a step where it changed
-  nothing, commands pass through untouched (an unattacked run is bit-for-bit
-  the unwrapped one).
+  delivered command on stale steps. An attack never bypasses the barrier
+  certificate ``safety(dxu, physical_poses)``; who applies it depends on what
+  the script hands over (``commands=``):
+
+  - ``"nominal"`` (what the experiments use): the script gives its nominal
+    unicycle commands and the layer owns the certificate. Every step it
+    applies the actuator attack, then ``safety`` once, to exactly the
+    command the robots execute. An unattacked run is bit-for-bit the
+    unwrapped script that calls ``safety`` itself before ``set_velocities``,
+    and no step pays for two certificates.
+  - ``"certified"`` (the default, for scripts that keep their own
+    certificate in the loop): in a step where the attack changed anything
+    (a tampered reading or a replaced command) the layer re-applies
+    ``safety`` to the whole command; otherwise commands pass through
+    untouched (an unattacked run is bit-for-bit the unwrapped one).
+    :attr:`AttackLayer.will_certify` says, after ``get_poses``, whether the
+    coming ``set_velocities`` will.
 
 A script must give its own barrier certificate ``r.physical_poses`` (not the
 measured poses): the certificate protects bodies, which are where they are.
@@ -69,6 +81,7 @@ ROBOTARIUM_CONSTANTS = (
 )
 
 Safety = Callable[[np.ndarray, np.ndarray], np.ndarray]
+_COMMAND_KINDS = ("certified", "nominal")
 
 
 class RobotariumWrapper:
@@ -203,10 +216,16 @@ class AttackLayer(RobotariumWrapper):
         Seeds the ``"attack"`` and ``"dos"`` streams.
     safety : callable or None
         ``safety(dxu 2 x N, poses 3 x N) -> 2 x N``, the barrier certificate
-        re-applied (with the physical poses) whenever the attack changed
-        something in a step. Pass ``None`` explicitly to disable it.
+        (applied with the physical poses). Pass ``None`` explicitly to
+        disable it (only with ``commands="certified"``).
     link_loss : float
         Nominal loss rate of the link, when ``schedule`` is a schedule.
+    commands : {"certified", "nominal"}
+        What the script passes to :meth:`set_velocities`. ``"certified"``:
+        commands the script already certified; ``safety`` is re-applied to the
+        whole command only in steps the attack changed (a tampered reading or
+        a replaced command). ``"nominal"``: uncertified commands; every step
+        the layer applies the actuator attack and then ``safety`` exactly once.
 
     Attributes
     ----------
@@ -214,6 +233,14 @@ class AttackLayer(RobotariumWrapper):
         Which robots' samples of the last ``get_poses`` were stale.
     k : int
         Steps delivered so far (the current step index after a ``get_poses``).
+    will_certify : bool
+        Whether the next :meth:`set_velocities` applies ``safety``.
+
+    Notes
+    -----
+    With ``commands="nominal"`` the command a stale robot repeats is its last
+    delivered *nominal* command, certified again at the current poses with
+    the others' commands of this step.
     """
 
     def __init__(
@@ -224,8 +251,11 @@ class AttackLayer(RobotariumWrapper):
         safety: Safety | None,
         *,
         link_loss: float = 0.0,
+        commands: str = "certified",
     ):
         super().__init__(env)
+        if commands not in _COMMAND_KINDS:
+            raise ValueError(f"commands: expected one of {', '.join(map(repr, _COMMAND_KINDS))}, got {commands!r}")
         n = self.number_of_robots
         if isinstance(schedule, AttackSchedule):
             plan = schedule.compile(n, float(getattr(env, "TIME_STEP", 0.033)), link_loss=link_loss)
@@ -237,6 +267,9 @@ class AttackLayer(RobotariumWrapper):
             raise ValueError(f"schedule: expected a single-run plan for {n} robots, got batch {plan.batch_shape}, N = {plan.n_robots}")
         if safety is not None and not callable(safety):
             raise TypeError(f"safety: expected a callable safety(dxu, poses) or None, got {type(safety).__name__}")
+        if safety is None and commands == "nominal":
+            raise ValueError('safety: commands="nominal" needs the certificate the layer applies, got None')
+        self.commands = commands
         self.plan = plan
         self.safety = safety
         self.streams = Streams(check_generator("rng", rng))
@@ -253,6 +286,17 @@ class AttackLayer(RobotariumWrapper):
     @property
     def stale(self) -> np.ndarray:
         return self._stale.copy()
+
+    @property
+    def will_certify(self) -> bool:
+        """True when the coming :meth:`set_velocities` applies ``safety`` (see ``commands``).
+
+        With ``"certified"`` commands this is known once ``get_poses`` ran:
+        a tampered reading or a stale sample (whose command will be replaced).
+        """
+        if self.safety is None:
+            return False
+        return self.commands == "nominal" or self._tampered
 
     def get_poses(self) -> np.ndarray:
         clean = np.array(super().get_poses(), dtype=float, copy=True)
@@ -276,6 +320,10 @@ class AttackLayer(RobotariumWrapper):
         k = max(self._k, 0)
         u_a, self._state = attack_commands(self.plan, k, cmd.T, self._state, self._stale)
         dxu = u_a.T
+        if self.commands == "nominal":
+            # The layer owns the certificate: once, last, on what the robots execute.
+            self._dxu = cmd  # robots not named keep their last nominal command
+            return self.env.set_velocities(np.arange(n), np.asarray(self.safety(dxu.copy(), self.physical_poses), dtype=float))
         changed = not np.array_equal(dxu, cmd)
         if (changed or self._tampered) and self.safety is not None:
             # The certificate sees the true poses and the command the robots will actually execute.

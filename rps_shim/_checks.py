@@ -111,6 +111,16 @@ def check_array(
     numpy.ndarray
         A float64 array (a copy when a conversion was needed, else the input).
     """
+    # Fast path (every step calls this several times): a real ndarray of the right shape.
+    if (
+        isinstance(value, np.ndarray)
+        and value.dtype.kind in "iuf"
+        and value.ndim == len(shape)
+        and all(s is None or s == d for s, d in zip(shape, value.shape))
+    ):
+        arr = value if value.dtype == np.float64 else value.astype(np.float64)
+        if not finite or np.isfinite(arr).all():
+            return arr
     if dim_names is None:
         dim_names = ["N", "M", "K", "L"][: len(shape)]
     expected = f"an ndarray of shape {_shape_text(shape, dim_names)}"

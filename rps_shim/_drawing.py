@@ -61,6 +61,243 @@ class _Outlines:
         ``3 x N`` initial poses (m, rad).
     """
 
+    # Square chassis corners and front triangle in the body frame (units of the half side).
+    SQUARE = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=float)
+    FRONT = np.array([[1.0, 0.45], [1.0, -0.45], [0.55, 0.0]])
+
+    def __init__(self, half: float, poses: np.ndarray) -> None:
+        self.half = float(half)
+        self.version = 0
+        self._computed = -1
+        self._poses = np.array(poses[:3], dtype=float, copy=True)
+        self._shapes: tuple = ()
+
+    def set(self, poses: np.ndarray) -> None:
+        """Record new ``3 x N`` poses (a copy: the simulator integrates its array in place)."""
+        self._poses = np.array(poses[:3], dtype=float, copy=True)
+        self.version += 1
+
+    def shapes(self) -> tuple:
+        """``(squares N x 4 x 2, fronts N x 3 x 2)`` world coordinates (m) at the latest poses."""
+        if self._computed != self.version:
+            p = self._poses
+            c, s = np.cos(p[2])[:, None], np.sin(p[2])[:, None]
+            out = []
+            for body in (self.SQUARE, self.FRONT):
+                bx, by = self.half * body[:, 0], self.half * body[:, 1]
+                # Every robot's body-frame outline rotated at once: x' = c x - s y, y' = s x + c y.
+                wx = p[0][:, None] + (c * bx - s * by)
+                wy = p[1][:, None] + (s * bx + c * by)
+                out.append(np.stack((wx, wy), -1))
+            self._shapes = tuple(out)
+            self._computed = self.version
+        return self._shapes
+
+
+_FOLLOWING_POLYGON: Any = None
+
+
+def _following_polygon_class():
+    """The lazy robot patch class (built on first use: ``import rps`` must not import matplotlib)."""
+    global _FOLLOWING_POLYGON
+    if _FOLLOWING_POLYGON is None:
+        from matplotlib.patches import Polygon
+
+        class FollowingPolygon(Polygon):
+            """A polygon that takes its vertices from an :class:`_Outlines` when drawn or read."""
+
+            def __init__(self, outlines: _Outlines, index: int, part: int, **kwargs: Any) -> None:
+                self._outlines, self._index, self._part = outlines, index, part
+                self._synced = outlines.version
+                super().__init__(outlines.shapes()[part][index], closed=True, **kwargs)
+
+            def _sync(self) -> None:
+                if self._synced != self._outlines.version:
+                    self._synced = self._outlines.version  # first: set_xy reads the path back
+                    Polygon.set_xy(self, self._outlines.shapes()[self._part][self._index])
+
+            def get_path(self):
+                self._sync()
+                return super().get_path()
+
+            def get_xy(self):
+                self._sync()
+                return super().get_xy()
+
+            def set_xy(self, xy) -> None:
+                # A script that moves a patch itself keeps its vertices until the next step.
+                self._synced = self._outlines.version
+                super().set_xy(xy)
+
+        _FOLLOWING_POLYGON = FollowingPolygon
+    return _FOLLOWING_POLYGON
+
+
+
+def _gif_writer_class():
+    from matplotlib.animation import PillowWriter
+
+    class PaletteGifWriter(PillowWriter):
+        """Pillow GIF writer that keeps frames as 64-colour palette images (a quarter of RGB's memory)."""
+
+        def grab_frame(self, **savefig_kwargs: Any) -> None:
+            super().grab_frame(**savefig_kwargs)
+            self._frames[-1] = self._frames[-1].convert("RGB").quantize(_GIF_COLOURS)
+
+    return PaletteGifWriter
+
+
+class _Recorder:
+    """One video file being written; frames come from :meth:`RobotFigure.frame`."""
+
+    def __init__(self, fig: Any, path: Path, time_step: float) -> None:
+        from matplotlib import animation
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.stride = 1
+        if path.suffix.lower() == ".mp4":
+            if animation.writers.is_available("ffmpeg"):
+                self.writer = animation.FFMpegWriter(fps=1.0 / time_step)
+                dpi = _MP4_DPI
+            else:
+                gif = path.with_suffix(".gif")
+                warnings.warn(
+                    f"RPS_VIDEO: ffmpeg is not available, recording a GIF to {gif} instead of {path}",
+                    RuntimeWarning,
+                    stacklevel=6,  # the script's Robotarium(...) line
+                )
+                path = gif
+        if path.suffix.lower() == ".gif":
+            self.stride = _GIF_STRIDE
+            self.writer = _gif_writer_class()(fps=1.0 / (time_step * _GIF_STRIDE))
+            dpi = _GIF_DPI
+        self.path = path
+        self.writer.setup(fig, str(path), dpi=dpi)
+        self.frames = 0
+        self._calls = 0
+        self.closed = False
+
+    def grab(self) -> None:
+        if self.closed:
+            return
+        if self._calls % self.stride == 0:
+            self.writer.grab_frame()
+            self.frames += 1
+        self._calls += 1
+
+    def finish(self) -> None:
+        if self.closed:
+            return
+        self.closed = True
+        if self.frames:
+            self.writer.finish()
+        else:
+            # No frame: leave no half-written file behind.
+            try:
+                self.writer.cleanup()
+            except Exception:  # noqa: BLE001 - best effort on an empty recording
+                pass
+
+
+class RobotFigure:
+    """The arena figure of one Robotarium and the artists that follow the robots.
+
+    Parameters
+    ----------
+    poses : numpy.ndarray
+        ``3 x N`` initial poses (m, rad).
+    boundaries : numpy.ndarray
+        ``[x_min, x_max, y_min, y_max]`` (m).
+    robot_diameter : float
+        Side of the square drawn for each robot (m).
+    headless : bool
+        Agg canvas not known to pyplot (no window) instead of an interactive pyplot figure.
+    obstacles : numpy.ndarray
+        ``M x 2 x 2`` segments to draw (m).
+    show_arena_boundaries, show_robot_patches, show_distance_endpoints, show_distance_rays, show_obstacles : bool
+        What to draw (the Robotarium's keyword arguments).
+    use_distance_sensors : bool
+        Draw the sensor rays/end points at all.
+    video : pathlib.Path, optional
+        File to record frames to (``.mp4`` or ``.gif``).
+    time_step : float
+        Simulation step (s); sets the video frame rate.
+    """
+
+    def __init__(
+        self,
+        poses: np.ndarray,
+        boundaries: np.ndarray,
+        robot_diameter: float,
+        *,
+        headless: bool,
+        obstacles: np.ndarray,
+        show_arena_boundaries: bool = True,
+        show_robot_patches: bool = True,
+        show_distance_endpoints: bool = True,
+        show_distance_rays: bool = False,
+        show_obstacles: bool = True,
+        use_distance_sensors: bool = False,
+        video: Optional[Path] = None,
+        time_step: float = 0.033,
+    ) -> None:
+        from matplotlib import patches
+        from matplotlib.collections import LineCollection
+
+        self.headless = headless
+        if headless:
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+            from matplotlib.figure import Figure
+
+            self.fig = Figure(figsize=FIGURE_SIZE)
+            FigureCanvasAgg(self.fig)
+            self.ax = self.fig.add_subplot()
+        else:
+            import matplotlib.pyplot as plt
+
+            self.fig, self.ax = plt.subplots(figsize=FIGURE_SIZE)
+        self.fig.subplots_adjust(left=-0.03, right=1.03, bottom=-0.03, top=1.03, wspace=0, hspace=0)
+        b = np.asarray(boundaries, dtype=float)
+        ax = self.ax
+        ax.set_axis_off()
+        ax.set_aspect("equal")
+        ax.set_xlim(b[0] - _PAD, b[1] + _PAD)
+        ax.set_ylim(b[2] - _PAD, b[3] + _PAD)
+        if show_arena_boundaries:
+            ax.add_patch(
+                patches.Rectangle((b[0], b[2]), b[1] - b[0], b[3] - b[2], fill=False, edgecolor="k", linewidth=1.5)
+            )
+        if show_obstacles and obstacles.shape[0]:
+            ax.add_collection(LineCollection(list(obstacles), colors="k", linewidths=3, zorder=1))
+        self._outlines = _Outlines(robot_diameter / 2, poses)
+        n = poses.shape[1]
+        cmap = robot_colormap()
+        self.chassis: list = []
+        self.fronts: list = []
+        if show_robot_patches:
+            polygon = _following_polygon_class()
+            for i in range(n):
+                self.chassis.append(
+                    ax.add_patch(polygon(self._outlines, i, 0, facecolor=cmap(i % cmap.N), edgecolor="k", zorder=2))
+                )
+                self.fronts.append(ax.add_patch(polygon(self._outlines, i, 1, facecolor="k", zorder=3)))
+        self.rays = None
+        self.endpoints = None
+        if use_distance_sensors and show_distance_rays:
+            self.rays = ax.add_collection(LineCollection([], colors="tab:red", linewidths=0.5, alpha=0.6, zorder=1))
+        if use_distance_sensors and show_distance_endpoints:
+            (self.endpoints,) = ax.plot([], [], linestyle="none", marker=".", markersize=3, color="tab:red", zorder=4)
+        self.recorder: Optional[_Recorder] = None
+        self.update(poses)
+        if video is not None:
+            self.recorder = _Recorder(self.fig, video, time_step)
+        if not headless:
+            import matplotlib.pyplot as plt
+
+            plt.ion()
+            plt.show(block=False)
+
     def update(
         self,
         poses: np.ndarray,

@@ -205,7 +205,9 @@ class Robotarium(ARobotarium):
             from rps.utilities.misc import generate_initial_poses
 
             self._poses = self._assign_chargers(generate_initial_poses(n, width=_CHARGER_WIDTH, height=_CHARGER_HEIGHT), goals)
-        if self.show_figure:
+        # A headless figure nobody looks at costs a matplotlib import and a figure (about 0.3 s):
+        # build it when the script reaches for r._fig / r._axes_handle. A video needs it from the start.
+        if self.show_figure and not (self._settings.draw_headless and self._settings.video is None):
             self._figure = self._make_figure(headless=self._settings.draw_headless)
         if not self.skip_initialization:
             self._drive_to(goals)
