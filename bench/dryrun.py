@@ -97,7 +97,7 @@ def _row(name: str, variant: str, runs: list[dict]) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = benchmark_parser(__doc__.split("\n\n")[0])
-    parser.add_argument("--repeat", type=int, default=1, help="runs per experiment and variant (median reported)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs per experiment and variant (median reported; default 3)")
     parser.add_argument("--duration", type=float, default=60.0, help="experiment length (s), via RESILIENT_DURATION_S")
     parser.add_argument("--no-reference", action="store_true", help="skip the testbed-style certificate runs")
     parser.add_argument("--only", action="append", choices=EXPERIMENTS, help="run only these experiments (repeatable)")

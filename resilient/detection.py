@@ -348,6 +348,12 @@ class BiasSignature:
         """W (steps)."""
         return int(self.G.shape[0])
 
+    @functools.cached_property
+    def diagonal(self) -> bool:
+        """Every ``H_j`` and ``M_inv_j`` is diagonal (exactly), as for the default model."""
+        off = ~np.eye(self.H.shape[-1], dtype=bool)
+        return bool(not self.H[:, off].any() and not self.M_inv[:, off].any())
+
     def snr(self, alpha: np.ndarray) -> float:
         """Total noncentrality ``alpha' M_{W-1} alpha`` a bias ``alpha`` (m) can give the GLR."""
         a = as_float_array("alpha", alpha, shape=(self.G.shape[1],))
@@ -524,16 +530,62 @@ def glr_update(
         ``max_k0 2 ln Lambda(k0)`` (before a reset).
     alarm : ndarray of bool, shape (..., N)
     """
-    inc = np.einsum("jab,...b->...ja", signature.H, r)
-    new = inc.copy()
-    new[..., 1:, :] += sums[..., :-1, :]
-    stat = np.einsum("...ja,jab,...jb->...j", new, signature.M_inv, new).max(axis=-1)
-    if active is not None:
-        new = np.where(active[..., None, None], new, sums)
+    H, M_inv = signature.H, signature.M_inv
+    if r.shape[-1] == 2:
+        # Planar residuals (the team's case): the same sums written out per component,
+        # without einsum's generic loops (several times faster on large batches), over
+        # blocks of robots whose temporaries stay in cache. Terms with an exactly zero
+        # coefficient (a diagonal signature: the default model) are skipped: adding them
+        # changes nothing.
+        lead = sums.shape[:-2]
+        w_, m_ = sums.shape[-2:]
+        flat_sums = sums.reshape(-1, w_, m_)
+        flat_r = r.reshape(-1, m_)
+        new = np.empty(flat_sums.shape)
+        stat = np.empty(flat_r.shape[0])
+        block = max(1, _DOA_BLOCK_ELEMENTS // (w_ * m_))
+        for lo in range(0, flat_r.shape[0], block):
+            sl = slice(lo, lo + block)
+            stat[sl] = _glr_planar(signature, flat_sums[sl], flat_r[sl], new[sl])
+        new = new.reshape(sums.shape)
+        stat = stat.reshape(lead)
+    else:
+        new = np.einsum("jab,...b->...ja", H, r)
+        new[..., 1:, :] += sums[..., :-1, :]
+        stat = np.einsum("...ja,jab,...jb->...j", new, M_inv, new).max(axis=-1)
+    if active is not None and not np.all(active):
+        idle = ~active
+        new[idle] = sums[idle]
         stat = np.where(active, stat, 0.0)
     alarm = stat > threshold
-    new = np.where(alarm[..., None, None], 0.0, new)
+    if alarm.any():
+        new[alarm] = 0.0
     return new, stat, alarm
+
+
+def _glr_planar(signature: BiasSignature, sums: np.ndarray, r: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """GLR sums (into ``new``) and statistic of rows ``(R, W, 2)`` of planar residuals ``(R, 2)``."""
+    H, M_inv = signature.H, signature.M_inv
+    diag = signature.diagonal
+    r0, r1 = r[..., 0, None], r[..., 1, None]
+    n0, n1 = new[..., 0], new[..., 1]
+    np.multiply(r0, H[:, 0, 0], out=n0)
+    np.multiply(r1, H[:, 1, 1], out=n1)
+    if not diag:
+        n0 += r1 * H[:, 0, 1]
+        n1 += r0 * H[:, 1, 0]
+    new[..., 1:, :] += sums[..., :-1, :]
+    t = M_inv[:, 0, 0] * n0
+    if not diag:
+        t += M_inv[:, 0, 1] * n1
+    t *= n0
+    u = M_inv[:, 1, 1] * n1
+    if not diag:
+        u = M_inv[:, 1, 0] * n0
+        u += M_inv[:, 1, 1] * n1
+    u *= n1
+    t += u
+    return t.max(axis=-1)
 
 
 def bernoulli_increments(config: DetectionConfig, stale: np.ndarray) -> np.ndarray:
@@ -556,6 +608,7 @@ def doa_evidence(
     ranges: np.ndarray | None = None,
     range_log_sigma: float = 0.307,
     range_floor_m: float = 0.02,
+    directions: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per-step DoA evidence ``g`` that each robot's own claim is off (module docstring).
 
@@ -580,6 +633,9 @@ def doa_evidence(
         Standard deviation of ``ln rho`` (``ChannelConfig.log_range_sigma``).
     range_floor_m : float
         Shortest distance the path-loss model resolves (m; ``1 / distance_scale``).
+    directions : (ndarray, ndarray), each shape (..., N, N), optional
+        ``cos(bearings)`` and ``sin(bearings)`` when the caller has them
+        (``PhysicalMeasurements.cos``, ``.sin``): saves two trigonometric passes.
 
     Returns
     -------
@@ -588,78 +644,211 @@ def doa_evidence(
     shift : ndarray, shape (..., N, 2)
         Best own shift ``a`` (m); 0 where no shift beats honesty.
     """
+    lead = claimed.shape[:-1]  # (..., N)
+    n = claimed.shape[-2]
+    # Every robot's evidence depends on its own row [i, :] only, so the work runs on
+    # rows (R = batch x N, N), in blocks of rows whose arrays stay in cache (measured
+    # 1.5-2x faster than whole batches at N = 24), and robots that cannot have evidence
+    # leave early.
+    cx, cy = claimed[..., 0], claimed[..., 1]
+    dx = (cx[..., None, :] - cx[..., :, None]).reshape(-1, n)  # [i, j] = c_j - c_i
+    dy = (cy[..., None, :] - cy[..., :, None]).reshape(-1, n)
+    beta = np.asarray(bearings).reshape(-1, n)
+    adj = np.asarray(adjacency).reshape(-1, n)
+    rr = None if ranges is None else np.asarray(ranges).reshape(-1, n)
+    if directions is None:
+        tx, ty = np.cos(beta), np.sin(beta)
+    else:
+        tx, ty = (np.asarray(v).reshape(-1, n) for v in directions)
+    if shift_prev is not None:
+        sp = np.asarray(shift_prev).reshape(-1, 2)
+    rows_total = adj.shape[0]
+    g = np.empty(rows_total)
+    shift = np.empty((rows_total, 2))
+    block = max(1, _DOA_BLOCK_ELEMENTS // n)
+    for lo in range(0, rows_total, block):
+        sl = slice(lo, min(rows_total, lo + block))
+        g[sl], shift[sl] = _doa_rows(
+            config, dx[sl], dy[sl], tx[sl], ty[sl], adj[sl], None if shift_prev is None else sp[sl],
+            None if rr is None else rr[sl], range_log_sigma, range_floor_m,
+        )
+    return g.reshape(lead), shift.reshape(lead + (2,))
+
+
+# Pairwise entries per block of rows (256 KiB of float64 per array: L2-sized).
+_DOA_BLOCK_ELEMENTS = 32768
+
+
+def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, range_floor_m):
+    """:func:`doa_evidence` over rows ``(R, N)``: evidence ``(R,)`` and shift ``(R, 2)``."""
     c2 = config.doa_cap**2
-    d = claimed[..., None, :, :] - claimed[..., :, None, :]  # [i, j] = c_j - c_i
-    tx, ty = np.cos(bearings), np.sin(bearings)
-    nx, ny = -ty, tx
-    eps = nx * d[..., 0] + ny * d[..., 1]  # offset across the bearing at a = 0
-    along = tx * d[..., 0] + ty * d[..., 1]  # claimed range along the bearing at a = 0
-    rho2 = d[..., 0] ** 2 + d[..., 1] ** 2
+    # n_ij = (-ty, tx): offset across the bearing and claimed range along it, at a = 0.
+    eps = tx * dy
+    eps -= ty * dx
+    along = tx * dx
+    along += ty * dy
+    rho2 = dx * dx
+    rho2 += dy * dy
     claim_var = 2.0 * config.claim_sigma_m**2
-    w = adjacency / (config.doa_sigma_rad**2 * rho2 + claim_var)
-    ridge = 1.0  # 1/m^2, tiny against one neighbour's ~200/m^2: keeps a single line or none solvable
-    zero = np.zeros(eps.shape[:-1])
-    if ranges is not None:
-        use_r = adjacency & (ranges > 0.0)
-        rhat = np.where(use_r, ranges, 1.0)
-        s2 = range_log_sigma**2
+    rho2 *= config.doa_sigma_rad**2
+    rho2 += claim_var
+    w = np.divide(adj, rho2)  # 0 off the references, so every cost below is 0 there too
+    rows = _DoaRows(tx=tx, ty=ty, eps=eps, w=w)
+    if rr is not None:
+        use_r = adj & (rr > 0.0)
+        rhat = np.where(use_r, rr, 1.0)
+        rows.add_range(use_r, rhat, along, range_log_sigma**2, claim_var, range_floor_m)
+    zero = np.zeros(adj.shape[0])
+    j0, q0, wr0 = rows.cost(zero, zero, c2)
+    g = np.zeros(adj.shape[0])
+    bx, by = np.zeros_like(g), np.zeros_like(g)
+    # Exact early exit: the evidence j0 - min_a J(a) - margin c^2 is 0 wherever j0 itself
+    # is at most margin c^2 (J >= 0), whatever the search would find.
+    live = np.nonzero(j0 > config.doa_margin * c2)[0]
+    if live.size:
+        sub = rows.take(live) if live.size < g.size else rows
+        q0s, wr0s = (q0[live], None if wr0 is None else wr0[live]) if sub is not rows else (q0, wr0)
+        j0s = j0[live]
+        starts = [(sub.fit(sub.w >= 0.0, wr0s), None)]  # the fit over every reference
+        if shift_prev is not None:
+            px = shift_prev[live, 0]
+            py = shift_prev[live, 1]
+            starts.append(((px, py), (px, py)))
+        best_j = None
+        for (ax, ay), prev in starts:
+            for it in range(config.doa_iterations):
+                if it == 0 and prev is not None:
+                    # From the previous shift: where it is 0 (no evidence last step) the
+                    # first cost is the one at a = 0, already known.
+                    q, wr = _cost_from(sub, ax, ay, c2, q0s, wr0s)
+                else:
+                    _, q, wr = sub.cost(ax, ay, c2)
+                ax, ay = sub.fit(q < c2, wr)
+            j, _, _ = sub.cost(ax, ay, c2)
+            if best_j is None:
+                best_j, sx, sy = j, ax, ay
+            else:
+                better = j < best_j
+                best_j = np.where(better, j, best_j)
+                sx, sy = np.where(better, ax, sx), np.where(better, ay, sy)
+        gs = np.maximum(0.0, j0s - best_j - config.doa_margin * c2)
+        pos = gs > 0.0
+        g[live] = gs
+        bx[live] = np.where(pos, sx, 0.0)
+        by[live] = np.where(pos, sy, 0.0)
+    return g, np.stack([bx, by], axis=-1)
 
-    def radial(ax, ay):
-        al = along + tx * ax[..., None] + ty * ay[..., None]
-        wr = np.where(use_r, 1.0 / (s2 * rhat * np.maximum(al, 0.25 * rhat) + claim_var), 0.0)
-        return al, wr
 
-    def cost(ax, ay):
-        e = eps + nx * ax[..., None] + ny * ay[..., None]
-        q = w * e * e
-        if ranges is not None:
-            al, wr = radial(ax, ay)
-            q = q + wr * (np.maximum(al, range_floor_m) - rhat) ** 2
-        return np.where(adjacency, np.minimum(q, c2), 0.0).sum(-1), q
+class _DoaRows:
+    """The per-pair arrays of the DoA check over rows ``(R, N)`` (one row per robot), with row subsets."""
 
-    def fit(mask, ax, ay):
-        # Weighted least squares for the shift; the radial weights are taken at the current shift (IRLS).
-        wm = np.where(mask, w, 0.0)
-        M00 = (wm * nx * nx).sum(-1) + ridge
-        M01 = (wm * nx * ny).sum(-1)
-        M11 = (wm * ny * ny).sum(-1) + ridge
-        v0 = -(wm * eps * nx).sum(-1)
-        v1 = -(wm * eps * ny).sum(-1)
-        if ranges is not None:
-            _, wr = radial(ax, ay)
-            wr = np.where(mask, wr, 0.0)
-            er = along - rhat
-            M00 = M00 + (wr * tx * tx).sum(-1)
-            M01 = M01 + (wr * tx * ty).sum(-1)
-            M11 = M11 + (wr * ty * ty).sum(-1)
-            v0 = v0 - (wr * er * tx).sum(-1)
-            v1 = v1 - (wr * er * ty).sum(-1)
+    _RIDGE = 1.0  # 1/m^2, tiny against one neighbour's ~200/m^2: keeps a single line or none solvable
+
+    def __init__(self, tx, ty, eps, w):
+        self.tx, self.ty, self.eps, self.w = tx, ty, eps, w
+        self.ranged = False
+        self._normal = None
+
+    # Gathered by take(); everything else is derived from them on the subset.
+    _FIELDS = ("tx", "ty", "eps", "w")
+    _RANGE_FIELDS = ("use_r", "rhat", "along")
+
+    def add_range(self, use_r, rhat, along, s2, claim_var, floor):
+        self.ranged = True
+        self.use_r = use_r.astype(float)
+        self.rhat, self.along = rhat, along
+        self.s2, self.claim_var, self.floor = s2, claim_var, floor
+        self._derive_range()
+
+    def _derive_range(self):
+        self.s2rhat = self.s2 * self.rhat
+        self.rquarter = 0.25 * self.rhat
+
+    def take(self, idx):
+        """The same arrays for the rows ``idx`` only."""
+        new = _DoaRows.__new__(_DoaRows)
+        new.ranged = self.ranged
+        new._normal = None
+        for f in self._FIELDS + (self._RANGE_FIELDS if self.ranged else ()):
+            setattr(new, f, getattr(self, f)[idx])
+        if self.ranged:
+            new.s2, new.claim_var, new.floor = self.s2, self.claim_var, self.floor
+            new._derive_range()
+        return new
+
+    def _normal_terms(self):
+        # Shift-independent pieces of the normal equations (n = (-ty, tx)), made on first use.
+        if self._normal is None:
+            wt = self.w * self.ty
+            we = self.w * self.eps
+            wx = self.w * self.tx
+            terms = [wt * self.ty, wt * self.tx, wx * self.tx, we * self.ty, we * self.tx]
+            if self.ranged:
+                terms.append(self.along - self.rhat)
+            self._normal = terms
+        return self._normal
+
+    def cost(self, ax, ay, c2):
+        """Capped cost ``J(a)`` per row, the uncapped terms ``q`` and the radial weights at ``a``."""
+        ax, ay = ax[:, None], ay[:, None]
+        e = self.ty * ax
+        np.subtract(self.eps, e, out=e)
+        e += self.tx * ay
+        q = self.w * e
+        q *= e
+        wr = None
+        if self.ranged:
+            al = self.tx * ax
+            np.add(self.along, al, out=al)
+            al += self.ty * ay
+            den = np.maximum(al, self.rquarter)
+            den *= self.s2rhat
+            den += self.claim_var
+            wr = np.divide(self.use_r, den, out=den)
+            np.maximum(al, self.floor, out=al)
+            al -= self.rhat
+            al *= al
+            al *= wr
+            q += al
+        return np.minimum(q, c2).sum(-1), q, wr
+
+    def fit(self, mask, wr):
+        """Weighted least-squares shift over the neighbours in ``mask``; radial weights ``wr`` (IRLS)."""
+        m = mask.astype(float)
+        ridge = self._RIDGE
+        a00, a01, a11, e0, e1, *er = self._normal_terms()
+        M00 = (a00 * m).sum(-1) + ridge
+        M01 = -(a01 * m).sum(-1)
+        M11 = (a11 * m).sum(-1) + ridge
+        v0 = (e0 * m).sum(-1)
+        v1 = -(e1 * m).sum(-1)
+        if self.ranged:
+            wrm = wr * m
+            p = wrm * self.tx
+            M00 = M00 + (p * self.tx).sum(-1)
+            M01 = M01 + (p * self.ty).sum(-1)
+            M11 = M11 + ((wrm * self.ty) * self.ty).sum(-1)
+            wre = wrm * er[0]
+            v0 = v0 - (wre * self.tx).sum(-1)
+            v1 = v1 - (wre * self.ty).sum(-1)
         return _solve2(M00, M01, M11, v0, v1)
 
-    def refine(ax, ay):
-        for _ in range(config.doa_iterations):
-            _, q = cost(ax, ay)
-            ax, ay = fit(adjacency & (q < c2), ax, ay)
-        return ax, ay
 
-    j0, _ = cost(zero, zero)
-    starts = [fit(adjacency, zero, zero)]
-    if shift_prev is not None:
-        starts.append((shift_prev[..., 0], shift_prev[..., 1]))
-    best_j = None
-    for ax, ay in starts:
-        ax, ay = refine(ax, ay)
-        j, _ = cost(ax, ay)
-        if best_j is None:
-            best_j, bx, by = j, ax, ay
-        else:
-            better = j < best_j
-            best_j = np.where(better, j, best_j)
-            bx, by = np.where(better, ax, bx), np.where(better, ay, by)
-    g = np.maximum(0.0, j0 - best_j - config.doa_margin * c2)
-    shift = np.stack([bx, by], axis=-1)
-    shift = np.where((g > 0.0)[..., None], shift, 0.0)
-    return g, shift
+def _cost_from(rows, ax, ay, c2, q0, wr0):
+    """``cost`` at ``a``, reusing the terms at ``a = 0`` for the rows whose ``a`` is 0 (exact)."""
+    nz = np.nonzero((ax != 0.0) | (ay != 0.0))[0]
+    if nz.size == 0:
+        return q0, wr0
+    if nz.size == ax.size:
+        return rows.cost(ax, ay, c2)[1:]
+    _, qn, wrn = rows.take(nz).cost(ax[nz], ay[nz], c2)
+    q = q0.copy()
+    q[nz] = qn
+    wr = None
+    if wr0 is not None:
+        wr = wr0.copy()
+        wr[nz] = wrn
+    return q, wr
 
 
 def _check_state(state: Any) -> DetectorState:
@@ -680,6 +869,7 @@ def detect(
     *,
     power: np.ndarray | None = None,
     channel: ChannelConfig | None = None,
+    directions: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[DetectorState, Detection]:
     """Run every detector for one step and classify.
 
@@ -706,6 +896,10 @@ def detect(
         is bearing-only.
     channel : ChannelConfig, optional
         The channel that produced ``power`` (default ``ChannelConfig()``).
+    directions : (ndarray, ndarray), each shape (..., N, N), optional
+        ``cos(bearings)``, ``sin(bearings)`` if already known
+        (``PhysicalMeasurements.cos``, ``.sin``, equal up to rounding); by
+        default computed here.
 
     Returns
     -------
@@ -733,6 +927,10 @@ def detect(
     if adjacency.dtype != bool or adjacency.shape != lead + (n,):
         raise ValueError(f"adjacency: expected a bool array of shape {lead + (n,)}, got {adjacency.dtype} {adjacency.shape}")
     adjacency = adjacency & ~np.eye(n, dtype=bool)
+    if directions is not None:
+        if not (isinstance(directions, tuple) and len(directions) == 2):
+            raise TypeError(f"directions: expected a (cos, sin) pair of arrays, got {type(directions).__name__}")
+        directions = tuple(as_float_array(f"directions[{i}]", v, shape=bearings.shape) for i, v in enumerate(directions))
     ranges = None
     if power is not None and config.use_range:
         if channel is None:
@@ -760,11 +958,11 @@ def detect(
     flagged = state.since_deception < state.hold_steps
     references = adjacency & ~flagged[..., None, :]
     if ranges is None:
-        g, shift = doa_evidence(config, bearings, claimed, references, state.shift)
+        g, shift = doa_evidence(config, bearings, claimed, references, state.shift, directions=directions)
     else:
         g, shift = doa_evidence(
             config, bearings, claimed, references, state.shift, ranges=ranges,
-            range_log_sigma=channel.log_range_sigma, range_floor_m=channel.range_floor_m,
+            range_log_sigma=channel.log_range_sigma, range_floor_m=channel.range_floor_m, directions=directions,
         )
     doa, alarm_doa = cusum_update(state.doa, g - config.doa_bias, config.doa_threshold)
 

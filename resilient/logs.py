@@ -32,6 +32,8 @@ key                    shape           dtype    meaning
 ``threshold_cusum``    ``()`` / (K,N)  float    alarm threshold of ``cusum`` (``tau``)
 ``threshold_bernoulli`` ``()`` / (K,N) float    alarm threshold of ``bernoulli`` (``h``)
 ``threshold_doa``      ``()`` / (K,N)  float    alarm threshold of ``doa``
+``glr``                ``(K, N)``      float    optional: bias GLR statistic ``max_k0 2 ln Lambda``
+``threshold_glr``      ``()`` / (K,N)  float    optional: alarm threshold of ``glr`` (``h_glr``)
 ``alarm_deception``    ``(K, N)``      bool     deception threshold crossing at step k
 ``alarm_dos``          ``(K, N)``      bool     DoS threshold crossing at step k
 ``flag``               ``(K, N)``      int8     own flag: 0 none, 1 deception, 2 DoS
@@ -41,7 +43,9 @@ key                    shape           dtype    meaning
                                                 2 DoS), start (s), end (s, ``inf`` if open)
 =====================  ==============  =======  =================================================
 
-Further keys may be stored under the prefix ``extra_`` (any numeric/bool
+``glr`` and ``threshold_glr`` are optional (logs written before the bias GLR
+have neither; ``Team.log()`` writes both): when one is present, so must be
+the other, with the shapes above. Further keys may be stored under the prefix ``extra_`` (any numeric/bool
 shape); unknown keys without it are refused, so a misspelt key fails loudly.
 
 This module runs on the testbed: standard library and numpy only.
@@ -104,6 +108,9 @@ _PER_STEP: dict[str, tuple[str, tuple[Any, ...]]] = {
     "phi": ("f", ("N",)),
 }
 _THRESHOLDS = ("threshold_cusum", "threshold_bernoulli", "threshold_doa")
+# Optional statistics with their thresholds: (per-step key, spec, threshold key).
+_OPTIONAL_PER_STEP: dict[str, tuple[str, tuple[Any, ...]]] = {"glr": ("f", ("N",))}
+_OPTIONAL_THRESHOLDS = {"glr": "threshold_glr"}
 _JSON_KEYS = ("meta", "config", "schedule")
 #: Keys holding one entry per step (leading axis K).
 STEP_KEYS: tuple[str, ...] = ("t", *_PER_STEP)
@@ -160,7 +167,8 @@ def validate_arrays(arrays: Mapping[str, Any]) -> dict[str, Any]:
     missing = [k for k in _REQUIRED if k not in arrays]
     if missing:
         raise LogFormatError(f"{missing[0]}: required key missing from the log (schema {SCHEMA_NAME} v{SCHEMA_VERSION})")
-    unknown = sorted(k for k in arrays if k not in _REQUIRED and not k.startswith("extra_"))
+    optional = (*_OPTIONAL_PER_STEP, *_OPTIONAL_THRESHOLDS.values())
+    unknown = sorted(k for k in arrays if k not in _REQUIRED and k not in optional and not k.startswith("extra_"))
     if unknown:
         raise LogFormatError(f"{unknown[0]}: unknown key (put extra arrays under the prefix 'extra_')")
     meta = _meta_of(arrays)
@@ -188,7 +196,12 @@ def validate_arrays(arrays: Mapping[str, Any]) -> dict[str, Any]:
     if t.ndim != 1 or t.dtype.kind != "f":
         raise LogFormatError(f"t: expected a float array of shape (K,), got {t.dtype} {t.shape}")
     k = t.shape[0]
-    for key, (kinds, trailing) in _PER_STEP.items():
+    for stat, thr in _OPTIONAL_THRESHOLDS.items():
+        if (stat in arrays) != (thr in arrays):
+            have, lack = (stat, thr) if stat in arrays else (thr, stat)
+            raise LogFormatError(f"{lack}: required with {have!r} (an optional statistic comes with its threshold)")
+    per_step = {**_PER_STEP, **{k: v for k, v in _OPTIONAL_PER_STEP.items() if k in arrays}}
+    for key, (kinds, trailing) in per_step.items():
         a = np.asarray(arrays[key])
         want = (k, *(n if s == "N" else s for s in trailing))
         if a.shape != want:
@@ -198,7 +211,7 @@ def validate_arrays(arrays: Mapping[str, Any]) -> dict[str, Any]:
         if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
             bad = tuple(int(i) for i in np.argwhere(~np.isfinite(a))[0])
             raise LogFormatError(f"{key}: expected finite values, got {a[bad]} at index {bad} (step {bad[0]})")
-    for key in _THRESHOLDS:
+    for key in (*_THRESHOLDS, *(t for t in _OPTIONAL_THRESHOLDS.values() if t in arrays)):
         a = np.asarray(arrays[key])
         if a.dtype.kind not in "fiu" or a.shape not in ((), (k, n), (n,)):
             raise LogFormatError(f"{key}: expected a float of shape (), (N,) or (K, N), got {a.dtype} {a.shape}")
@@ -268,8 +281,11 @@ class Log:
         return w[w[:, 0] == robot, 1:]
 
     def threshold(self, name: str) -> np.ndarray:
-        """Threshold ``name`` ("cusum", "bernoulli", "doa") broadcast to ``(K, N)``."""
-        a = np.asarray(self.arrays[f"threshold_{name}"], dtype=np.float64)
+        """Threshold ``name`` ("cusum", "bernoulli", "doa"; "glr" when the log has it) broadcast to ``(K, N)``."""
+        key = f"threshold_{name}"
+        if key not in self.arrays:
+            raise KeyError(f"name: this log has no {key!r} (logs before the bias GLR do not)")
+        a = np.asarray(self.arrays[key], dtype=np.float64)
         return np.broadcast_to(a, (self.n_steps, self.n_robots))
 
 
@@ -283,13 +299,13 @@ def _as_saved(key: str, value: Any) -> np.ndarray:
             raise LogFormatError(f"{key}: expected a dict or a JSON string, got {type(value).__name__}")
         return np.asarray(value)
     a = np.asarray(value)
-    spec = _PER_STEP.get(key)
+    spec = _PER_STEP.get(key) or _OPTIONAL_PER_STEP.get(key)
     if spec is not None:
         kinds = spec[0]
         if kinds == "b" and a.dtype.kind != "b":
             raise LogFormatError(f"{key}: expected a bool array, got {a.dtype}")
         return a.astype(_DTYPES[kinds], copy=False) if a.dtype.kind in "biuf" else a
-    if key == "t" or key in _THRESHOLDS or key == "attack_windows":
+    if key == "t" or key in _THRESHOLDS or key in _OPTIONAL_THRESHOLDS.values() or key == "attack_windows":
         return a.astype(np.float64, copy=False) if a.dtype.kind in "biuf" else a
     return a
 
@@ -413,8 +429,9 @@ class LogRecorder:
             diff = sorted(set(values) ^ set(self._rows))
             raise ValueError(f"values: every step must give the same keys; {diff[0]!r} differs from the first step")
         for key, value in values.items():
-            if key not in _PER_STEP and not key.startswith("extra_"):
-                raise ValueError(f"{key}: not a per-step key of the log schema (known: {', '.join(_PER_STEP)})")
+            if key not in _PER_STEP and key not in _OPTIONAL_PER_STEP and not key.startswith("extra_"):
+                known = ", ".join((*_PER_STEP, *_OPTIONAL_PER_STEP))
+                raise ValueError(f"{key}: not a per-step key of the log schema (known: {known})")
             self._rows.setdefault(key, []).append(np.array(value, copy=True))
         self._steps += 1
 
@@ -444,8 +461,9 @@ class LogRecorder:
         config, schedule : mapping or str
             JSON-able dicts (``resilient.config.to_dict``) or JSON strings.
         thresholds : mapping
-            ``{"cusum": tau, "bernoulli": h, "doa": threshold}``, scalars,
-            ``(N,)`` or ``(K, N)`` arrays.
+            ``{"cusum": tau, "bernoulli": h, "doa": threshold}`` and optionally
+            ``"glr": h_glr`` (with a recorded ``glr``), scalars, ``(N,)`` or
+            ``(K, N)`` arrays.
         attack_windows : iterable or ndarray
             ``(robot, kind, start_s, end_s)`` rows, see :func:`attack_windows_array`.
         """
@@ -460,6 +478,9 @@ class LogRecorder:
             if name not in thresholds:
                 raise ValueError(f"thresholds: missing {name!r} (expected keys cusum, bernoulli, doa)")
             data[f"threshold_{name}"] = np.asarray(thresholds[name], dtype=np.float64)
+        for name, key in _OPTIONAL_THRESHOLDS.items():
+            if name in thresholds:
+                data[key] = np.asarray(thresholds[name], dtype=np.float64)
         w = np.asarray(attack_windows, dtype=np.float64) if isinstance(attack_windows, np.ndarray) else attack_windows_array(attack_windows)
         data["attack_windows"] = w.reshape(-1, 4)
         return save_log(path, data)

@@ -178,12 +178,16 @@ def _bearing_weights(power: np.ndarray, mask: np.ndarray, flagged: np.ndarray, t
 
 
 def _p1(bearings, power, mask, flagged, trust, v_b, p_tau) -> np.ndarray:
+    # bearings: angles (rad), or their (cos, sin) when the physical layer made them
     wbar = _bearing_weights(power, mask, flagged, trust, p_tau)
-    # cos/sin only where a weight is (a third of the pairs in a sparse disk graph);
-    # elsewhere 0, which the zero weight multiplies anyway: the sums are unchanged.
-    w_on = wbar > 0.0
-    c = np.cos(bearings, where=w_on, out=np.zeros_like(bearings))
-    s = np.sin(bearings, where=w_on, out=np.zeros_like(bearings))
+    if isinstance(bearings, tuple):
+        c, s = bearings
+    else:
+        # cos/sin only where a weight is (a third of the pairs in a sparse disk graph);
+        # elsewhere 0, which the zero weight multiplies anyway: the sums are unchanged.
+        w_on = wbar > 0.0
+        c = np.cos(bearings, where=w_on, out=np.zeros_like(bearings))
+        s = np.sin(bearings, where=w_on, out=np.zeros_like(bearings))
     return v_b * np.stack((np.einsum("...ij,...ij->...i", wbar, c), np.einsum("...ij,...ij->...i", wbar, s)), axis=-1)
 
 

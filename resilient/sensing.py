@@ -106,15 +106,29 @@ class PhysicalMeasurements(NamedTuple):
         Measured DoA from robot i to robot j (rad, in (-pi, pi]).
     power : ndarray, shape (..., N, N)
         Received power of j at i (W).
+    cos, sin : ndarray, shape (..., N, N), or None
+        ``cos(bearings)`` and ``sin(bearings)`` (equal up to rounding: made by
+        rotating the true direction by the DoA noise, which is cheaper than
+        two trigonometric passes over arbitrary angles); diagonal 1 and 0.
+        The DoA check and protocol P1 use them (``None`` when made by hand).
     """
 
     bearings: np.ndarray
     power: np.ndarray
+    cos: np.ndarray | None = None
+    sin: np.ndarray | None = None
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
     """Wrap angles (rad) to (-pi, pi]."""
-    out = np.mod(np.asarray(a, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
+    a = np.asarray(a, dtype=float)
+    if a.size and np.all(np.abs(a) < 3.0 * np.pi):
+        # One turn at most (a bearing plus noise): two compare-and-shift passes, several
+        # times cheaper than the modulo, and exact for angles already inside.
+        out = np.where(a > np.pi, a - 2.0 * np.pi, a)
+        np.add(out, 2.0 * np.pi, out=out, where=out <= -np.pi)
+        return out
+    out = np.mod(a + np.pi, 2.0 * np.pi) - np.pi
     return np.where(out == -np.pi, np.pi, out)
 
 
@@ -260,24 +274,75 @@ def physical_measurements(
     x = as_float_array("x_true", x_true)
     _check_layout("x_true", x, streams, 2)
     n = x.shape[-2]
+    # Draws first (whole batch, so the numbers do not depend on the blocks below).
+    doa_noise = streams.normal("doa", (n, n)) if doa else None
+    rss_noise = streams.normal("rss", (n, n)) if power else None
+    shape = x.shape[:-1] + (n,)
+    beta = np.empty(shape) if doa else None
+    c = np.empty(shape) if doa else None
+    s = np.empty(shape) if doa else None
+    pw = np.empty(shape) if power else None
+    if x.ndim == 2:
+        _physical_block(x, doa_noise, rss_noise, channel, beta, c, s, pw)
+    else:
+        # Blocks of runs whose (runs, N, N) temporaries stay in cache: this runs every
+        # step on every pair of every run of a sweep batch.
+        block = max(1, _BLOCK_ELEMENTS // (n * n))
+        for lo in range(0, x.shape[0], block):
+            b = slice(lo, lo + block)
+            _physical_block(
+                x[b], None if doa_noise is None else doa_noise[b], None if rss_noise is None else rss_noise[b],
+                channel, *(None if a is None else a[b] for a in (beta, c, s, pw)),
+            )
+    return PhysicalMeasurements(bearings=beta, power=pw, cos=c, sin=s)
+
+
+# Pairwise entries per block of runs (256 KiB of float64 per temporary).
+_BLOCK_ELEMENTS = 32768
+
+
+def _physical_block(x, doa_noise, rss_noise, channel, beta, c, s, pw) -> None:
+    """Physical layer of a block of runs into the preallocated outputs (unchecked kernel)."""
+    n = x.shape[-2]
     diag = (np.arange(n), np.arange(n))
-    d = x[..., None, :, :] - x[..., :, None, :]
-    beta = None
-    pw = None
-    if doa:
-        th = np.arctan2(d[..., 1], d[..., 0]) + channel.doa_sigma_rad * streams.normal("doa", (n, n))
-        beta = wrap_angle(th)
+    dx = x[..., None, :, 0] - x[..., :, None, 0]  # [i, j] = x_j - x_i
+    dy = x[..., None, :, 1] - x[..., :, None, 1]
+    dist = dx * dx
+    dist += dy * dy
+    np.sqrt(dist, out=dist)
+    if beta is not None:
+        noise = channel.doa_sigma_rad * doa_noise
+        th = np.arctan2(dy, dx)
+        th += noise
+        beta[...] = wrap_angle(th)
         beta[..., diag[0], diag[1]] = 0.0
-    if power:
-        dist = np.hypot(d[..., 0], d[..., 1])
-        rss = (
-            channel.c0_dbm
-            - 10.0 * channel.path_loss_exponent * np.log10(np.maximum(channel.distance_scale * dist, 1.0))
-            + channel.shadowing_db * streams.normal("rss", (n, n))
-        )
-        pw = 1e-3 * 10.0 ** (rss / 10.0)
+        # Unit vector of the measured bearing: the true direction (dx, dy) / d rotated by
+        # the noise (small angles: cheap cos/sin). Coincident robots point along +x, as
+        # atan2(0, 0) = 0 does.
+        apart = dist > 0.0
+        inv = np.divide(1.0, dist, out=np.zeros_like(dist), where=apart)
+        ux = dx * inv
+        ux += ~apart
+        uy = dy * inv
+        cn, sn = np.cos(noise), np.sin(noise)
+        np.multiply(ux, cn, out=c)
+        c -= uy * sn
+        np.multiply(uy, cn, out=s)
+        s += ux * sn
+        c[..., diag[0], diag[1]] = 1.0
+        s[..., diag[0], diag[1]] = 0.0
+    if pw is not None:
+        dist *= channel.distance_scale
+        np.maximum(dist, 1.0, out=dist)
+        rss = np.log10(dist, out=dist)
+        rss *= -10.0 * channel.path_loss_exponent
+        rss += channel.c0_dbm
+        rss += channel.shadowing_db * rss_noise
+        # P = 1e-3 10^(RSS / 10) W, through exp (several times cheaper than a power of 10).
+        rss *= np.log(10.0) / 10.0
+        np.exp(rss, out=pw)
+        pw *= 1e-3
         pw[..., diag[0], diag[1]] = 0.0
-    return PhysicalMeasurements(bearings=beta, power=pw)
 
 
 def range_from_power(power: np.ndarray, channel: ChannelConfig = ChannelConfig()) -> np.ndarray:
@@ -305,6 +370,12 @@ def range_from_power(power: np.ndarray, channel: ChannelConfig = ChannelConfig()
     if p.shape[-1] != p.shape[-2]:
         raise ValueError(f"power: expected a pairwise array (..., N, N), got {p.shape}")
     heard = p > 0.0
-    rss = 10.0 * np.log10(np.where(heard, p, 1.0) / 1e-3)
-    rho = 10.0 ** ((channel.c0_dbm - rss) / (10.0 * channel.path_loss_exponent)) / channel.distance_scale
-    return np.where(heard, rho, 0.0)
+    # rho = 10^((C0 - 10 log10(P / 1 mW)) / (10 n)) / s, as exp(ln K - ln(P) / n): one log, one exp.
+    n = channel.path_loss_exponent
+    ln_k = (channel.c0_dbm - 30.0) * np.log(10.0) / (10.0 * n) - np.log(channel.distance_scale)
+    rho = np.log(np.where(heard, p, 1.0))
+    rho *= -1.0 / n
+    rho += ln_k
+    np.exp(rho, out=rho)
+    rho[~heard] = 0.0
+    return rho

@@ -45,7 +45,7 @@ from .estimation import Innovation, kalman_step
 from .metrics import consensus_error, phi
 from .model import LTIModel
 from .protocols import ProtocolConfig
-from .sensing import ChannelConfig, measure, physical_measurements
+from .sensing import ChannelConfig, PhysicalMeasurements, measure, physical_measurements
 from .streams import Streams
 from .supervisor import SupervisorConfig, SupervisorState
 
@@ -208,7 +208,10 @@ class TeamState(NamedTuple):
     x_post : numpy.ndarray, shape (..., N, 2)
         Kalman estimates after the last step (m).
     u_prev : numpy.ndarray, shape (..., N, 2)
-        Velocities commanded at the last step (m/s), for the filter's prediction.
+        Velocities of the last step (m/s), for the filter's prediction:
+        :func:`team_step` stores the commanded ones; :func:`simulate` replaces
+        them with the velocities the plant applied (after the actuator attack,
+        and behind the barrier certificate for ``dynamics="unicycle"``).
     detector : DetectorState
     supervisor : SupervisorState
     v_obs : numpy.ndarray, shape (..., N, 2)
@@ -230,8 +233,8 @@ class StepRecord(NamedTuple):
     ----------
     x_hat, x_prior, residual : numpy.ndarray, shape (..., N, 2)
         Estimate after the update, prediction, innovation (m).
-    z, cusum, bernoulli, doa : numpy.ndarray, shape (..., N)
-        Detector statistics.
+    z, cusum, bernoulli, doa, glr : numpy.ndarray, shape (..., N)
+        Detector statistics (``glr``: the bias GLR's ``max_k0 2 ln Lambda``).
     alarm_deception, alarm_dos : numpy.ndarray of bool, shape (..., N)
     flag, mode : numpy.ndarray of int8, shape (..., N)
         Own flag (0/1/2) and protocol run (0 P0, 1 P1, 2 P2 leader, 3 P2 follower, 4 W-MSR).
@@ -239,7 +242,7 @@ class StepRecord(NamedTuple):
         Commanded velocity (m/s), before any actuator attack.
     n_neighbours : numpy.ndarray of int, shape (..., N)
         Messages received this step.
-    tau, h, tau_doa : float
+    tau, h, tau_doa, h_glr : float
         Detector thresholds in force.
     """
 
@@ -259,6 +262,8 @@ class StepRecord(NamedTuple):
     tau: float
     h: float
     tau_doa: float
+    glr: np.ndarray
+    h_glr: float
 
 
 def _check_config(config: Any) -> TeamConfig:
@@ -290,7 +295,7 @@ def init_team_state(config: TeamConfig, x0: np.ndarray) -> TeamState:
         k=0,
         x_post=x0.copy(),
         u_prev=np.zeros_like(x0),
-        detector=init_detector_state(config.detection, batch, n, dt=config.dt),
+        detector=init_detector_state(config.detection, batch, n, dt=config.dt, model=config.model),
         supervisor=sv.init_supervisor_state(batch, n),
         v_obs=np.zeros_like(x0),
     )
@@ -303,7 +308,7 @@ def _rows_with(mask: np.ndarray) -> np.ndarray | None:
 
 def _velocities(
     config: TeamConfig, sup_state: SupervisorState, modes: np.ndarray, x_hat: np.ndarray, received: np.ndarray,
-    bearings: np.ndarray, power: np.ndarray, v_obs: np.ndarray,
+    phys: PhysicalMeasurements, v_obs: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Velocities of every robot for the modes chosen, before limits (unchecked kernel).
 
@@ -325,11 +330,13 @@ def _velocities(
             # Only the runs with a robot in P1 pay for the bearing protocol.
             rec = received[rows]
             flagged = rec & live[rows][:, None, :]  # [i, j]: j broadcasts a live deception flag
-            u1 = protocols._p1(bearings[rows], power[rows], rec, flagged, pc.trust, pc.v_b, config.channel.p_tau_w)
+            u1 = protocols._p1(
+                (phys.cos[rows], phys.sin[rows]), phys.power[rows], rec, flagged, pc.trust, pc.v_b, config.channel.p_tau_w
+            )
             u[rows] = np.where(p1[rows][..., None], u1, u[rows])
         else:
             flagged = received & live[None, :]
-            u1 = protocols._p1(bearings, power, received, flagged, pc.trust, pc.v_b, config.channel.p_tau_w)
+            u1 = protocols._p1((phys.cos, phys.sin), phys.power, received, flagged, pc.trust, pc.v_b, config.channel.p_tau_w)
             u = np.where(p1[..., None], u1, u)
     follower = modes == sv.P2_FOLLOWER
     if not follower.any():
@@ -368,13 +375,16 @@ def _step_core(
     adjacency = network.disk_adjacency(x_true, config.radius)
     received = network.deliver(adjacency, streams, config.packet_loss)
     phys = physical_measurements(x_true, streams, config.channel)
-    det_state, det = detect(config.detection, state.detector, inn.r, steady.S_inv, stale, phys.bearings, x_hat, received)
+    det_state, det = detect(
+        config.detection, state.detector, inn.r, steady.S_inv, stale, phys.bearings, x_hat, received,
+        power=phys.power, channel=config.channel, directions=(phys.cos, phys.sin),
+    )
     if config.defence == "switching":
         sup_state, modes = sv._supervise(config.supervisor.dwell_steps, state.supervisor, det.flag, received)
     else:
         sup_state = state.supervisor
         modes = np.full(det.flag.shape, sv.P0 if config.defence == "none" else sv.WMSR, dtype=np.int8)
-    u, follower = _velocities(config, sup_state, modes, x_hat, received, phys.bearings, phys.power, state.v_obs)
+    u, follower = _velocities(config, sup_state, modes, x_hat, received, phys, state.v_obs)
     u = protocols._limit(u, config.protocol.v_max)
     if config.protocol.link_margin >= 0.0:
         # Keep links of every position-based protocol; P1 (bearings) keeps its own
@@ -413,6 +423,8 @@ def _step_core(
         tau=det.tau,
         h=det.h,
         tau_doa=det.tau_doa,
+        glr=det.glr,
+        h_glr=det.h_glr,
     )
     return u, new, rec
 
@@ -482,7 +494,9 @@ def team_step(
 # Per-script form
 
 
-_LOG_FIELDS = ("x_hat", "residual", "u", "cusum", "bernoulli", "doa", "alarm_deception", "alarm_dos", "flag", "mode")
+_LOG_FIELDS = (
+    "x_hat", "residual", "u", "cusum", "bernoulli", "doa", "glr", "alarm_deception", "alarm_dos", "flag", "mode"
+)
 
 
 class Team:
@@ -532,7 +546,9 @@ class Team:
         """Modes of the last step ``(N,)`` int8 (zeros before the first step)."""
         return self._records[-1].mode if self._records else np.zeros(self.n_robots, np.int8)
 
-    def step(self, y_a: np.ndarray, stale: np.ndarray, x_true: np.ndarray) -> np.ndarray:
+    def step(
+        self, y_a: np.ndarray, stale: np.ndarray, x_true: np.ndarray, u_applied: np.ndarray | None = None
+    ) -> np.ndarray:
         """Advance one step.
 
         Parameters
@@ -542,6 +558,18 @@ class Team:
         stale : array_like of bool, shape (N,)
         x_true : array_like, shape (N, 2)
             True SI points (physical layer only).
+        u_applied : array_like, shape (N, 2), optional
+            The single-integrator velocity each robot actually applied since
+            the previous step (m/s): the previous command after the actuator
+            attack and, behind the barrier certificate, the certified unicycle
+            command mapped back to the SI point (``uni_to_si``, or the SI
+            point's displacement over the step divided by ``dt``). The filter
+            predicts with it. Default: the velocity this object returned at
+            the previous step (zero at the first), right only when nothing
+            between the team and the wheels changes the command. Behind the
+            certificate, predicting with the command costs 1.26 false alarms
+            per robot per 27,000 steps against 0.05 with the applied velocity
+            (docs/detection.md).
 
         Returns
         -------
@@ -554,6 +582,9 @@ class Team:
         stale = np.asarray(stale)
         if stale.dtype != np.bool_ or stale.shape != (n,):
             raise ValueError(f"stale: expected a bool array of shape ({n},), got {stale.dtype} {stale.shape}")
+        if u_applied is not None:
+            u_applied = as_float_array("u_applied", u_applied, shape=(n, 2))
+            self.state = self.state._replace(u_prev=u_applied.copy())
         inn = self.bank.step(y_a, self.state.u_prev, stale)
         u, self.state, rec = team_step(self.config, self.state, y_a, stale, x_true, self.streams, innovation=inn)
         self._records.append(rec)
@@ -567,9 +598,10 @@ class Team:
         -------
         dict of str to numpy.ndarray
             ``t (K,)``, ``x``, ``y``, ``x_hat``, ``residual``, ``u`` ``(K, N, 2)``;
-            ``stale``, ``cusum``, ``bernoulli``, ``doa``, ``alarm_deception``,
+            ``stale``, ``cusum``, ``bernoulli``, ``doa``, ``glr``, ``alarm_deception``,
             ``alarm_dos``, ``flag``, ``mode``, ``phi`` ``(K, N)``; ``phi_mean (K,)``;
-            ``threshold_cusum``, ``threshold_bernoulli``, ``threshold_doa`` scalars.
+            ``threshold_cusum``, ``threshold_bernoulli``, ``threshold_doa``,
+            ``threshold_glr`` scalars.
         """
         n = self.n_robots
         k = len(self._records)
@@ -577,7 +609,7 @@ class Team:
         if k == 0:
             for name in ("x", "y", "x_hat", "residual", "u"):
                 out[name] = np.zeros((0, n, 2))
-            for name in ("cusum", "bernoulli", "doa", "phi"):
+            for name in ("cusum", "bernoulli", "doa", "glr", "phi"):
                 out[name] = np.zeros((0, n))
             for name in ("stale", "alarm_deception", "alarm_dos"):
                 out[name] = np.zeros((0, n), bool)
@@ -597,6 +629,7 @@ class Team:
         out["threshold_cusum"] = np.array(last.tau if last else det.cusum_threshold)
         out["threshold_bernoulli"] = np.array(last.h if last else det.bernoulli_threshold)
         out["threshold_doa"] = np.array(last.tau_doa if last else det.doa_threshold)
+        out["threshold_glr"] = np.array(last.h_glr if last else det.glr_threshold)
         return out
 
 
@@ -722,7 +755,14 @@ class _Unicycle:
     def take(self, idx: np.ndarray) -> None:
         self.poses = self.poses[idx]
 
-    def advance(self, u: np.ndarray) -> None:
+    def advance(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Certify and apply SI velocities ``u (B, N, 2)``; return the new SI points and the SI velocity applied.
+
+        The applied SI velocity is the SI point's displacement over the step
+        divided by ``dt``: with ``x+ = x + dt u`` it reproduces the plant's
+        motion exactly, so the filter's prediction sees what the robot did.
+        """
+        before = self.si_points()
         for b in range(self.poses.shape[0]):
             pose = self.poses[b].T
             dxu = self.barrier(self.si_to_uni(u[b].T, pose), pose)
@@ -735,6 +775,8 @@ class _Unicycle:
             new = np.vstack([pose[0] + self.dt * v * np.cos(th), pose[1] + self.dt * v * np.sin(th), th + self.dt * w])
             new[2] = np.mod(new[2] + np.pi, 2 * np.pi) - np.pi
             self.poses[b] = new.T
+        after = self.si_points()
+        return after, (after - before) / self.dt
 
 
 def simulate(
@@ -906,14 +948,16 @@ def simulate(
             traces["alarm_dos"][tid, k] = rec.alarm_dos[lv]
             traces["stale"][tid, k] = stale[lv]
 
-        # Plant.
+        # Plant. The filter predicts the next step with the velocity the plant applied
+        # (after the actuator attack, behind the certificate), not the one commanded.
         if plant is None:
             x = x @ model.A.T + u_a @ model.B.T
             if config.process_noise:
                 x = x + streams.normal("process", (N, model.n)) @ chol_q.T
+            state = state._replace(u_prev=u_a)
         else:
-            plant.advance(u_a)
-            x = plant.si_points()
+            x, u_si = plant.advance(u_a)
+            state = state._replace(u_prev=u_si)
 
         # Consensus on the positions reached after this step. The centroid spread is a
         # cheap lower bound of the pairwise one: only runs within tol of it pay for pairs.

@@ -80,16 +80,21 @@ def _version() -> str:
 
 
 def min_cost_assignment(cost: np.ndarray) -> np.ndarray:
-    """Exact minimum-cost assignment of rows to distinct columns (the Hungarian method).
+    """Exact minimum-cost assignment of rows to distinct columns (shortest augmenting paths).
 
-    The shortest-augmenting-path form with row and column potentials,
-    ``O(n^2 m)``, vectorised over columns. It replaces
+    The Jonker-Volgenant style method Crouse describes ("On implementing 2D
+    rectangular assignment algorithms", IEEE TAES 2016): rows are added one
+    at a time along a shortest augmenting path (Dijkstra on reduced costs
+    with row and column potentials), ``O(n^2 m)``, the scan over columns
+    vectorised with numpy. It takes the place of
     ``scipy.optimize.linear_sum_assignment`` in the start-up drive because
-    importing ``scipy.optimize`` costs more wall time (0.2-0.4 s) than a dry
-    run of 8 robots spends anywhere else at start-up; for the <= 50 robots of
-    a Robotarium it takes under 10 ms. On a cost matrix with a unique optimum
-    it returns the same assignment as scipy (a test checks both on random
-    and on the experiments' start-ups); with ties, another optimal one.
+    importing ``scipy.optimize`` costs 0.2-0.4 s of wall time, more than an
+    8-robot start-up drive itself; for the <= 50 robots of a Robotarium it
+    takes a few milliseconds. Columns are scanned in the same order and ties
+    broken the same way as scipy's implementation of that method (an equal
+    shortest path that ends at a free column wins), so the start-up paths
+    stay the ones scipy gave; tests compare the two on random and on
+    tie-heavy integer costs.
 
     Parameters
     ----------
@@ -102,47 +107,60 @@ def min_cost_assignment(cost: np.ndarray) -> np.ndarray:
         ``(n,)`` int array: the column assigned to each row.
     """
     cost = np.asarray(cost, dtype=np.float64)
+    if cost.ndim != 2 or cost.shape[0] > cost.shape[1]:
+        raise ArgumentError(f"cost: expected a 2-D array with at most as many rows as columns, got shape {cost.shape}")
+    if not np.isfinite(cost).all():
+        raise ArgumentError("cost: expected finite values")
     n, m = cost.shape
-    if n > m:
-        raise ArgumentError(f"cost: expected at most as many rows as columns, got shape {cost.shape}")
-    if n == 0:
-        return np.zeros(0, dtype=np.intp)
-    # Index 0 of the column arrays is a virtual column holding the row being added.
-    u = np.zeros(n + 1)
-    v = np.zeros(m + 1)
-    row_of = np.zeros(m + 1, dtype=np.intp)  # 1-based row assigned to each column, 0 for none
-    way = np.zeros(m + 1, dtype=np.intp)
-    for i in range(1, n + 1):
-        row_of[0] = i
-        j0 = 0
-        minv = np.full(m + 1, np.inf)
-        used = np.zeros(m + 1, dtype=bool)
-        while True:
-            used[j0] = True
-            i0 = row_of[j0]
-            free = ~used
-            free[0] = False
-            reduced = cost[i0 - 1] - u[i0] - v[1:]
-            better = free[1:] & (reduced < minv[1:])
-            minv[1:][better] = reduced[better]
-            way[1:][better] = j0
-            cand = np.where(free, minv, np.inf)
-            j1 = int(np.argmin(cand))
-            delta = cand[j1]
-            u[row_of[used]] += delta
-            v[used] -= delta
-            minv[free] -= delta
-            j0 = j1
-            if row_of[j0] == 0:
+    u = np.zeros(n)
+    v = np.zeros(m)
+    col4row = np.full(n, -1, dtype=np.intp)
+    row4col = np.full(m, -1, dtype=np.intp)
+    path = np.full(m, -1, dtype=np.intp)
+    for cur in range(n):
+        shortest = np.full(m, np.inf)
+        in_sr = np.zeros(n, dtype=bool)
+        in_sc = np.zeros(m, dtype=bool)
+        remaining = np.arange(m - 1, -1, -1, dtype=np.intp)  # scan order: last column first
+        count = m
+        min_val = 0.0
+        i = cur
+        sink = -1
+        while sink == -1:
+            in_sr[i] = True
+            rem = remaining[:count]
+            reduced = min_val + cost[i, rem] - u[i] - v[rem]
+            better = reduced < shortest[rem]
+            path[rem[better]] = i
+            shortest[rem[better]] = reduced[better]
+            costs = shortest[rem]
+            lowest = costs.min()
+            ties = np.flatnonzero(costs == lowest)
+            free = ties[row4col[rem[ties]] == -1]
+            # A scan keeps the first minimum unless a later equal one ends at a free column.
+            index = int(free[-1]) if free.size else int(ties[0])
+            min_val = float(lowest)
+            j = int(remaining[index])
+            if row4col[j] == -1:
+                sink = j
+            else:
+                i = int(row4col[j])
+            in_sc[j] = True
+            count -= 1
+            remaining[index] = remaining[count]
+        u[cur] += min_val
+        others = np.flatnonzero(in_sr)
+        others = others[others != cur]
+        u[others] += min_val - shortest[col4row[others]]
+        v[in_sc] -= min_val - shortest[in_sc]
+        j = sink
+        while True:  # augment along the path back to the new row
+            i = int(path[j])
+            row4col[j] = i
+            col4row[i], j = j, int(col4row[i])
+            if i == cur:
                 break
-        while j0:  # augment along the alternating path
-            j1 = way[j0]
-            row_of[j0] = row_of[j1]
-            j0 = j1
-    col_of_row = np.empty(n, dtype=np.intp)
-    assigned = np.flatnonzero(row_of[1:])
-    col_of_row[row_of[1:][assigned] - 1] = assigned
-    return col_of_row
+    return col4row
 
 
 def _is_bool(value: Any) -> bool:
@@ -195,6 +213,7 @@ class Robotarium(ARobotarium):
         self._first_step_t: Optional[float] = None
         self._last_step_end: Optional[float] = None
         self._tick: Optional[float] = None
+        self._pairs: Optional[tuple[np.ndarray, np.ndarray]] = None
 
         n = self.number_of_robots
         goals = self.initial_conditions if self.initial_conditions.size else self._random_poses(n)
@@ -447,7 +466,9 @@ class Robotarium(ARobotarium):
         if n > 1:
             cx = p[0] + self.COLLISION_OFFSET * np.cos(p[2])
             cy = p[1] + self.COLLISION_OFFSET * np.sin(p[2])
-            i, j = np.triu_indices(n, k=1)
+            if self._pairs is None:  # N is fixed: the pair indices are built once
+                self._pairs = np.triu_indices(n, k=1)
+            i, j = self._pairs
             close = np.hypot(cx[i] - cx[j], cy[i] - cy[j]) < self.COLLISION_DIAMETER
             self._count("robots_too_close", int(close.sum()))
         self._count("exceeded_actuator_limits", int(self._exceeds_wheel_limit(self._velocities)))

@@ -263,7 +263,11 @@ class ARobotarium(ABC):
         """``[left; right]`` wheel speeds (rad/s) of unicycle commands ``dxu`` (``2 x N``)."""
         two_v = 2.0 * dxu[0]
         l_omega = self.BASE_LENGTH * dxu[1]
-        return np.vstack((two_v - l_omega, two_v + l_omega)) / (2.0 * self.WHEEL_RADIUS)
+        out = np.empty((2, two_v.shape[0]))
+        np.subtract(two_v, l_omega, out=out[0])
+        np.add(two_v, l_omega, out=out[1])
+        out /= 2.0 * self.WHEEL_RADIUS
+        return out
 
     def _threshold(self, dxu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Clip each wheel to +-MAX_WHEEL_VELOCITY; return (thresholded dxu, wheel speeds after clipping)."""

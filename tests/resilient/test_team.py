@@ -81,11 +81,13 @@ def _one_at_a_time(config, x0, plan, seed, steps):
     atk = init_attack_state(plan)
     x = x0.copy()
     xs = []
+    u_a = np.zeros_like(x0)
     for k in range(steps):
         xs.append(x.copy())
         y = measure(x, config.model, streams)
         y_a, stale, atk = attack_measurements(plan, k, y, atk, streams)
-        u = tm.step(y_a, stale, x)
+        # the filter predicts with what the plant applied (a DoS'd actuator repeats old commands)
+        u = tm.step(y_a, stale, x, u_applied=u_a)
         u_a, atk = attack_commands(plan, k, u, atk, stale)
         x = x @ config.model.A.T + u_a @ config.model.B.T
     return np.array(xs), tm.log()
@@ -239,3 +241,59 @@ def test_run_does_not_end_before_its_last_attack_window_opens():
     res = team.simulate(team.TeamConfig(), x0, plan, [np.random.default_rng(3)], 900)
     assert res.consensus[0]
     assert res.end_step[0] * DT >= 11.0 + team.TeamConfig().hold_s - 1e-9
+
+
+def test_team_log_carries_the_glr_and_round_trips_through_the_schema(tmp_path):
+    from resilient import config as rconfig, logs
+
+    x0 = scenarios.experiment_initial_positions()
+    cfg = team.TeamConfig()
+    sched = scenarios.experiment_schedule("deception")
+    _, log = _one_at_a_time(cfg, x0, sched.compile(8, DT), 1, 150)  # deception from 3 s = step 91
+    assert log["glr"].shape == (150, 8) and (log["glr"] >= 0).all()
+    assert float(log["threshold_glr"]) == cfg.detection.glr_threshold
+    attacked = [0, 1, 3, 7]
+    # the bias GLR is what sees the onset transient: it crosses its threshold on the liars
+    assert (log["glr"][91:, attacked] > cfg.detection.glr_threshold).any(axis=0).sum() >= 3
+    arrays = dict(log)
+    arrays["extra_phi_mean"] = arrays.pop("phi_mean")
+    arrays["poses"] = np.concatenate([log["x"], np.zeros((150, 8, 1))], axis=-1)
+    arrays["attack_windows"] = logs.attack_windows_array([(i, 1, 3.0, None) for i in attacked])
+    arrays["meta"] = {"scenario": "deception", "n_robots": 8, "dt": DT}
+    arrays["config"] = rconfig.to_dict(cfg)
+    arrays["schedule"] = rconfig.to_dict(sched)
+    back = logs.load_log(logs.save_log(tmp_path / "log.npz", arrays))
+    assert np.array_equal(back["glr"], log["glr"])
+    assert back.threshold("glr").shape == (150, 8)
+    # the statistic and its threshold come together; older logs have neither
+    with pytest.raises(logs.LogFormatError, match="threshold_glr"):
+        logs.save_log(tmp_path / "bad.npz", {k: v for k, v in arrays.items() if k != "threshold_glr"})
+    old = logs.load_log(logs.save_log(tmp_path / "old.npz", {k: v for k, v in arrays.items() if "glr" not in k}))
+    with pytest.raises(KeyError, match="threshold_glr"):
+        old.threshold("glr")
+
+
+def test_team_step_predicts_with_the_applied_velocity():
+    # A robot whose command is cut (certificate, stale actuator) moves less than
+    # commanded; the filter must predict with what it applied.
+    cfg = team.TeamConfig(defence="none")
+    x0 = scenarios.experiment_initial_positions()
+    n = x0.shape[0]
+    runs = {}
+    for applied in (False, True):
+        streams = Streams(np.random.default_rng(4))
+        tm = team.Team(cfg, n, x0, streams)
+        x = x0.copy()
+        u_a = np.zeros_like(x0)
+        for k in range(40):
+            y = measure(x, cfg.model, streams)
+            u = tm.step(y, np.zeros(n, bool), x, u_applied=u_a if applied else None)
+            u_a = 0.5 * u  # the actuator delivers half of every command
+            x = x + DT * u_a
+        runs[applied] = tm.log()
+    err = {a: np.abs(runs[a]["x_hat"][-1] - runs[a]["x"][-1]).mean() for a in runs}
+    res = {a: np.abs(runs[a]["residual"][10:].mean(axis=0)).mean() for a in runs}
+    assert res[True] < 0.5 * res[False]  # no persistent offset in the residual
+    assert err[True] <= err[False]
+    with pytest.raises(ValueError, match="u_applied"):
+        team.Team(cfg, n, x0, np.random.default_rng(0)).step(x0, np.zeros(n, bool), x0, u_applied=np.zeros(3))

@@ -84,3 +84,94 @@ def test_errors_name_the_argument():
     r.get_poses()
     with pytest.raises(ValueError, match="velocities"):
         r.set_velocities(np.arange(4), np.zeros((2, 3)))
+
+
+# ---------------------------------------------------------------- commands="nominal": the layer owns the certificate
+def _counting_safety(log):
+    def safety(dxu, poses):
+        log.append((dxu.copy(), poses.copy()))
+        return 0.8 * dxu  # a stand-in certificate that visibly changes what it gets
+
+    return safety
+
+
+def _nominal(k):
+    return np.vstack([0.05 * np.ones(4), 0.3 * np.sin(0.1 * k + np.arange(4))])
+
+
+def test_nominal_commands_unattacked_is_the_unwrapped_script_bit_for_bit():
+    ref_env, calls_ref = _env(), []
+    safety_ref = _counting_safety(calls_ref)
+    ref = []
+    for k in range(40):
+        x = ref_env.get_poses()
+        ref.append(x)
+        ref_env.set_velocities(np.arange(4), safety_ref(_nominal(k), x))
+        ref_env.step()
+    calls = []
+    r = AttackLayer(_env(), at.AttackSchedule(), np.random.default_rng(0), safety=_counting_safety(calls), commands="nominal")
+    got = []
+    for k in range(40):
+        got.append(r.get_poses())
+        assert r.will_certify
+        r.set_velocities(np.arange(4), _nominal(k))
+        r.step()
+    np.testing.assert_array_equal(np.array(got), np.array(ref))
+    assert len(calls) == len(calls_ref) == 40  # exactly one certificate per step
+
+
+def test_nominal_commands_certify_once_what_the_robots_execute():
+    """Under DoS the stale command replaces the nominal one, then the certificate sees it, once."""
+    calls = []
+    sched = at.AttackSchedule((at.DoS((2,), 0.0, mu=0.95),))
+    r = AttackLayer(_env(), sched, np.random.default_rng(5), safety=_counting_safety(calls), commands="nominal")
+    sent = []
+    inner_set = r.env.set_velocities
+
+    def spy(ids, v):
+        sent.append(np.array(v))
+        return inner_set(ids, v)
+
+    r.env.set_velocities = spy
+    stale_steps = 0
+    last_nominal_2 = None
+    for k in range(30):
+        r.get_poses()
+        stale = r.stale
+        r.set_velocities(np.arange(4), _nominal(k))
+        dxu_in, poses_in = calls[-1]
+        np.testing.assert_array_equal(poses_in, r.physical_poses)  # the bodies, not the readings
+        np.testing.assert_array_equal(sent[-1], 0.8 * dxu_in)  # forwarded = certificate output
+        np.testing.assert_array_equal(dxu_in[:, [0, 1, 3]], _nominal(k)[:, [0, 1, 3]])
+        if stale[2] and last_nominal_2 is not None:
+            stale_steps += 1
+            np.testing.assert_array_equal(dxu_in[:, 2], last_nominal_2)  # the repeated command
+        last_nominal_2 = dxu_in[:, 2].copy()
+        r.step()
+    assert len(calls) == 30 and stale_steps > 10
+
+
+def test_certified_commands_report_when_the_layer_recertifies():
+    calls = []
+    sched = at.AttackSchedule((at.Deception((1,), 0.5),))
+    r = AttackLayer(_env(), sched, np.random.default_rng(6), safety=_counting_safety(calls))
+    flags = []
+    for k in range(30):
+        r.get_poses()
+        flags.append(r.will_certify)
+        before = len(calls)
+        r.set_velocities(np.arange(4), _nominal(k))
+        assert (len(calls) > before) == flags[-1]
+        r.step()
+    k0 = int(np.ceil(0.5 / 0.033 - 1e-9))
+    assert not any(flags[:k0]) and all(flags[k0:])
+
+
+def test_nominal_commands_need_a_certificate_and_a_known_kind():
+    with pytest.raises(ValueError, match="safety"):
+        AttackLayer(_env(), at.AttackSchedule(), np.random.default_rng(0), safety=None, commands="nominal")
+    with pytest.raises(ValueError, match="commands"):
+        AttackLayer(_env(), at.AttackSchedule(), np.random.default_rng(0), safety=None, commands="raw")
+    r = AttackLayer(_env(), at.AttackSchedule(), np.random.default_rng(0), safety=None)
+    r.get_poses()
+    assert not r.will_certify

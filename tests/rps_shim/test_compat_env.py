@@ -264,3 +264,65 @@ def test_v1_script_dry_runs_with_warnings(tmp_path):
     for name in ("positional", "create_unicycle_barrier_certificate", "create_uni_to_si_dynamics", "at_pose", "call_at_scripts_end"):
         assert res.stderr.count(f"{name}") >= 1, name
     assert res.stderr.count("LegacyNameWarning") == 5
+
+
+# ---------------------------------------------------------------- headless drawing costs nothing unseen
+def test_headless_figure_is_built_only_when_asked_for(make_r):
+    r = make_r(3, show_figure=True)
+    assert r.show_figure and r._figure is None  # nobody looked at it yet
+    for _ in range(3):
+        r.get_poses()
+        r.set_velocities(np.arange(3), np.array([[0.1, 0.1, 0.1], [0.5, 0.0, -0.5]]))
+        r.step()
+    fig = r._fig  # built now, showing the current poses
+    assert r._figure is not None and r._axes_handle is fig.axes[0]
+    centre = r._figure.chassis[0].get_xy()[:4].mean(axis=0)
+    np.testing.assert_allclose(centre, r.get_poses()[:2, 0], atol=1e-12)
+
+
+def test_headless_import_of_a_figure_script_skips_matplotlib():
+    """A headless dry run that never looks at its figure does not import matplotlib."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np\n"
+        "import rps.robotarium as robotarium\n"
+        "r = robotarium.Robotarium(number_of_robots=2, show_figure=True, sim_in_real_time=True,\n"
+        "    initial_conditions=np.array([[0., .5], [0., 0.], [0., 0.]]), skip_initialization=True)\n"
+        "for _ in range(3):\n"
+        "    r.get_poses(); r.set_velocities(np.arange(2), np.zeros((2, 2))); r.step()\n"
+        "print('matplotlib' in sys.modules)\n"
+    )
+    env = {**os.environ, "RPS_HEADLESS": "1", "RPS_REALTIME": "0"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_lazy_patches_follow_the_poses_when_drawn_or_read(make_r):
+    r = make_r(2, show_figure=True)
+    ax = r._axes_handle
+    half = r.ROBOT_DIAMETER / 2
+    for k in range(5):
+        r.get_poses()
+        r.set_velocities(np.arange(2), np.array([[0.1, -0.05], [1.0, 0.3]]))
+        r.step()
+    p = r.get_poses()
+    for i in range(2):
+        c, s = np.cos(p[2, i]), np.sin(p[2, i])
+        # The chassis corner (+half, +half) of the body frame, in the world.
+        corner = p[:2, i] + half * np.array([c - s, s + c])
+        np.testing.assert_allclose(r._figure.chassis[i].get_xy()[0], corner, atol=1e-12)
+    # A patch the script moves itself keeps its vertices until the next step.
+    mine = np.array([[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]])
+    r._figure.chassis[0].set_xy(mine)
+    np.testing.assert_array_equal(r._figure.chassis[0].get_xy()[:4], mine)
+    r.set_velocities(np.arange(2), np.zeros((2, 2)))
+    r.step()
+    assert not np.allclose(r._figure.chassis[0].get_xy()[:4], mine)
+    # Rendering works with the lazy patches (what a video frame or savefig does).
+    import io
+
+    buf = io.BytesIO()
+    ax.figure.savefig(buf, format="png")
+    assert buf.tell() > 0

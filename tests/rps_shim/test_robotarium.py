@@ -349,3 +349,64 @@ def test_same_seed_same_trajectory():
     a, b = trajectory(), trajectory()
     for u, v in zip(a, b):
         np.testing.assert_array_equal(u, v)
+
+
+# ---------------------------------------------------------------- charger assignment (no scipy.optimize)
+def test_min_cost_assignment_matches_scipy():
+    from scipy.optimize import linear_sum_assignment
+
+    from rps.robotarium import min_cost_assignment
+
+    rng = np.random.default_rng(7)
+    for _ in range(60):
+        n = int(rng.integers(1, 51))
+        m = n + int(rng.integers(0, 3))
+        cost = rng.random((n, m)) * rng.choice([1e-3, 1.0, 50.0])
+        cols = min_cost_assignment(cost)
+        _, ref = linear_sum_assignment(cost)
+        assert cols.shape == (n,) and len(set(cols.tolist())) == n
+        np.testing.assert_array_equal(cols, ref)
+    # Tie-heavy costs (small integers, squared distances on a coarse grid): still scipy's choice,
+    # so start-up paths (and every seeded run) are the ones the scipy version gave.
+    for t in range(300):
+        n = int(rng.integers(1, 20))
+        m = n + int(rng.integers(0, 3))
+        if t % 2:
+            cost = rng.integers(0, 3, (n, m)).astype(float)
+        else:
+            g, h = 0.5 * rng.integers(0, 4, (2, n)), 0.5 * rng.integers(0, 4, (2, m))
+            cost = ((g[:, :, None] - h[:, None, :]) ** 2).sum(axis=0)
+        np.testing.assert_array_equal(min_cost_assignment(cost), linear_sum_assignment(cost)[1])
+
+
+def test_min_cost_assignment_ties_and_edges():
+    from rps.errors import ArgumentError
+    from rps.robotarium import min_cost_assignment
+
+    # All assignments cost the same: any permutation is optimal, it must still be one.
+    cols = min_cost_assignment(np.ones((5, 5)))
+    assert sorted(cols.tolist()) == list(range(5))
+    # The squared distances of robots on a line to chargers on the same line: identity is optimal.
+    x = np.arange(6.0)
+    cost = (x[:, None] - x[None, ::-1]) ** 2
+    assert cost[np.arange(6), min_cost_assignment(cost)].sum() == 0.0
+    assert min_cost_assignment(np.zeros((0, 3))).shape == (0,)
+    with pytest.raises(ArgumentError, match="cost"):
+        min_cost_assignment(np.zeros((3, 2)))
+    with pytest.raises(ArgumentError, match="cost"):
+        min_cost_assignment(np.array([[0.0, np.nan]]))
+
+
+def test_startup_assigns_chargers_like_scipy():
+    """The start-up path (which robot leaves which charger) is the one scipy's assignment gave."""
+    from scipy.optimize import linear_sum_assignment
+
+    import rps.robotarium as robotarium
+    from rps.utilities.misc import generate_initial_poses, generate_random_poses
+
+    np.random.seed(4)
+    goals = generate_random_poses(12, spacing=0.5, width=2.75, height=1.75)
+    chargers = generate_initial_poses(12, width=3.0, height=1.6)
+    cost = ((goals[:2, :, None] - chargers[:2, None, :]) ** 2).sum(axis=0)
+    _, ref = linear_sum_assignment(cost)
+    np.testing.assert_array_equal(robotarium.Robotarium._assign_chargers(chargers, goals), chargers[:, ref])
