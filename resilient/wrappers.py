@@ -278,6 +278,7 @@ class AttackLayer(RobotariumWrapper):
         self._stale = np.zeros(n, bool)
         self._tampered = False
         self._dxu = np.zeros((2, n))
+        self._executed = np.zeros((2, n))
 
     @property
     def k(self) -> int:
@@ -286,6 +287,16 @@ class AttackLayer(RobotariumWrapper):
     @property
     def stale(self) -> np.ndarray:
         return self._stale.copy()
+
+    @property
+    def executed_command(self) -> np.ndarray:
+        """``2 x N`` unicycle command ``[v; omega]`` the last :meth:`set_velocities` sent to the robots.
+
+        After the attack (stale commands) and the certificate: what the wheels
+        were told. A robot knows it, so its filter predicts with it (the
+        applied velocity, not the nominal one the protocol asked for).
+        """
+        return self._executed.copy()
 
     @property
     def will_certify(self) -> bool:
@@ -323,13 +334,16 @@ class AttackLayer(RobotariumWrapper):
         if self.commands == "nominal":
             # The layer owns the certificate: once, last, on what the robots execute.
             self._dxu = cmd  # robots not named keep their last nominal command
-            return self.env.set_velocities(np.arange(n), np.asarray(self.safety(dxu.copy(), self.physical_poses), dtype=float))
+            self._executed = np.asarray(self.safety(dxu.copy(), self.physical_poses), dtype=float)
+            return self.env.set_velocities(np.arange(n), self._executed.copy())
         changed = not np.array_equal(dxu, cmd)
         if (changed or self._tampered) and self.safety is not None:
             # The certificate sees the true poses and the command the robots will actually execute.
             dxu = np.asarray(self.safety(dxu.copy(), self.physical_poses), dtype=float)
         if not (changed or self._tampered):
             self._dxu = cmd
+            self._executed = cmd.copy()
             return self.env.set_velocities(ids, velocities)
         self._dxu = dxu
+        self._executed = dxu.copy()
         return self.env.set_velocities(np.arange(n), dxu)

@@ -142,6 +142,7 @@ def test_nominal_commands_certify_once_what_the_robots_execute():
         dxu_in, poses_in = calls[-1]
         np.testing.assert_array_equal(poses_in, r.physical_poses)  # the bodies, not the readings
         np.testing.assert_array_equal(sent[-1], 0.8 * dxu_in)  # forwarded = certificate output
+        np.testing.assert_array_equal(r.executed_command, sent[-1])  # what the filter should predict with
         np.testing.assert_array_equal(dxu_in[:, [0, 1, 3]], _nominal(k)[:, [0, 1, 3]])
         if stale[2] and last_nominal_2 is not None:
             stale_steps += 1
