@@ -709,28 +709,46 @@ def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, rang
         sub = rows.take(live) if live.size < g.size else rows
         q0s, wr0s = (q0[live], None if wr0 is None else wr0[live]) if sub is not rows else (q0, wr0)
         j0s = j0[live]
-        starts = [(sub.fit(sub.w >= 0.0, wr0s), None)]  # the fit over every reference
+        iters = config.doa_iterations
+        # Start 1: the least-squares fit over every reference, then the trimmed passes.
+        ax, ay = sub.fit(sub.w >= 0.0, wr0s)
+        for it in range(iters):
+            j_last, q, wr = sub.cost(ax, ay, c2, total=it == iters - 1)
+            if it == iters - 1:
+                pre_j, pre_x, pre_y = j_last, ax, ay
+            ax, ay = sub.fit(q < c2, wr)
+        best_j, _, _ = sub.cost(ax, ay, c2)
+        sx, sy = ax, ay
         if shift_prev is not None:
-            px = shift_prev[live, 0]
-            py = shift_prev[live, 1]
-            starts.append(((px, py), (px, py)))
-        best_j = None
-        for (ax, ay), prev in starts:
-            for it in range(config.doa_iterations):
-                if it == 0 and prev is not None:
-                    # From the previous shift: where it is 0 (no evidence last step) the
-                    # first cost is the one at a = 0, already known.
-                    q, wr = _cost_from(sub, ax, ay, c2, q0s, wr0s)
-                else:
-                    _, q, wr = sub.cost(ax, ay, c2)
-                ax, ay = sub.fit(q < c2, wr)
-            j, _, _ = sub.cost(ax, ay, c2)
-            if best_j is None:
-                best_j, sx, sy = j, ax, ay
+            # Start 2: from the previous shift. Where that is 0 and no reference is an
+            # outlier at a = 0, its first trimmed fit *is* start 1's first fit, so its
+            # passes are start 1's minus the last one: its result is known (exactly) and
+            # only the other robots run it.
+            px, py = shift_prev[live, 0], shift_prev[live, 1]
+            j2, x2, y2 = best_j.copy(), sx.copy(), sy.copy()
+            if iters >= 1:
+                same = (px == 0.0) & (py == 0.0) & (q0s < c2).all(axis=-1)
+                j2[same], x2[same], y2[same] = pre_j[same], pre_x[same], pre_y[same]
+                todo = np.nonzero(~same)[0]
             else:
-                better = j < best_j
-                best_j = np.where(better, j, best_j)
-                sx, sy = np.where(better, ax, sx), np.where(better, ay, sy)
+                todo = np.arange(px.size)
+            if todo.size:
+                part = sub.take(todo) if todo.size < px.size else sub
+                ax, ay = px[todo], py[todo]
+                q0t = q0s[todo]
+                wr0t = None if wr0s is None else wr0s[todo]
+                for it in range(iters):
+                    if it == 0:
+                        # Where the previous shift is 0 the first cost is the one at a = 0.
+                        q, wr = _cost_from(part, ax, ay, c2, q0t, wr0t)
+                    else:
+                        _, q, wr = part.cost(ax, ay, c2, total=False)  # the trim needs the terms only
+                    ax, ay = part.fit(q < c2, wr)
+                j2[todo], _, _ = part.cost(ax, ay, c2)
+                x2[todo], y2[todo] = ax, ay
+            better = j2 < best_j
+            best_j = np.where(better, j2, best_j)
+            sx, sy = np.where(better, x2, sx), np.where(better, y2, sy)
         gs = np.maximum(0.0, j0s - best_j - config.doa_margin * c2)
         pos = gs > 0.0
         g[live] = gs
@@ -788,8 +806,8 @@ class _DoaRows:
             self._normal = terms
         return self._normal
 
-    def cost(self, ax, ay, c2):
-        """Capped cost ``J(a)`` per row, the uncapped terms ``q`` and the radial weights at ``a``."""
+    def cost(self, ax, ay, c2, total=True):
+        """Capped cost ``J(a)`` per row (``None`` unless ``total``), the uncapped terms ``q`` and the radial weights at ``a``."""
         ax, ay = ax[:, None], ay[:, None]
         e = self.ty * ax
         np.subtract(self.eps, e, out=e)
@@ -810,7 +828,7 @@ class _DoaRows:
             al *= al
             al *= wr
             q += al
-        return np.minimum(q, c2).sum(-1), q, wr
+        return (np.minimum(q, c2).sum(-1) if total else None), q, wr
 
     def fit(self, mask, wr):
         """Weighted least-squares shift over the neighbours in ``mask``; radial weights ``wr`` (IRLS)."""
@@ -840,8 +858,8 @@ def _cost_from(rows, ax, ay, c2, q0, wr0):
     if nz.size == 0:
         return q0, wr0
     if nz.size == ax.size:
-        return rows.cost(ax, ay, c2)[1:]
-    _, qn, wrn = rows.take(nz).cost(ax[nz], ay[nz], c2)
+        return rows.cost(ax, ay, c2, total=False)[1:]
+    _, qn, wrn = rows.take(nz).cost(ax[nz], ay[nz], c2, total=False)
     q = q0.copy()
     q[nz] = qn
     wr = None

@@ -356,3 +356,71 @@ def test_range_sees_a_bias_along_every_line_of_sight():
     g_b, g_r = np.array(g_b), np.array(g_r)
     assert np.mean(g_r[:, 0] > 0) > 0.9 and np.mean(g_b[:, 0] > 0) < 0.1
     assert np.all(g_r[:, 1:] == 0.0)
+
+
+def _coupled_model():
+    dt = 0.033
+    return LTIModel(
+        A=np.array([[1.0, 0.02], [0.0, 1.0]]), B=dt * np.eye(2), C=np.eye(2),
+        Q=np.array([[1e-4, 3e-5], [3e-5, 2e-4]]), R=np.array([[1e-2, 4e-3], [4e-3, 2e-2]]), P0=1e-2 * np.eye(2),
+    )
+
+
+def _scalar_model():
+    dt = 0.033
+    return LTIModel(A=np.eye(1), B=dt * np.eye(1), C=np.eye(1), Q=1e-4 * np.eye(1), R=1e-2 * np.eye(1), P0=1e-2 * np.eye(1))
+
+
+@pytest.mark.parametrize("make", [LTIModel.robotarium, _coupled_model, _scalar_model], ids=["diagonal", "coupled", "scalar"])
+def test_glr_every_code_path_equals_the_brute_force_ratio(make):
+    # the planar fast path (diagonal signature, or not) and the general einsum path
+    m = make()
+    sig = dn.bias_signature(m, 9)
+    assert sig.diagonal == (make is not _coupled_model)
+    rng = np.random.default_rng(11)
+    r = rng.normal(0, 0.1, (20, 2, 5, m.m))  # a batch of 2 runs x 5 robots
+    sums = np.zeros((2, 5, 9, m.m))
+    M_all = np.cumsum(sig.H @ sig.G, axis=0)
+    for k in range(20):
+        stale = rng.random((2, 5)) < 0.2
+        before = sums.copy()
+        sums, stat, _ = dn.glr_update(sig, sums, r[k], np.inf, ~stale)
+        assert np.array_equal(sums[stale], before[stale]) and (stat[stale] == 0).all()
+        fresh = ~stale
+        # brute force from the previous sums: the new candidate and every older one, one more residual each
+        inc = np.einsum("jab,...b->...ja", sig.H, r[k])
+        expect = inc.copy()
+        expect[..., 1:, :] += before[..., :-1, :]
+        q = np.einsum("...ja,jab,...jb->...j", expect, np.linalg.inv(M_all), expect).max(-1)
+        np.testing.assert_allclose(sums[fresh], expect[fresh], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(stat[fresh], q[fresh], rtol=1e-9)
+
+
+def test_doa_evidence_is_blocked_by_rows_without_changing_a_number(monkeypatch):
+    from resilient import sensing
+    from resilient.streams import Streams
+
+    rng = np.random.default_rng(5)
+    B, n = 7, 9
+    x = rng.uniform(-0.6, 0.6, (B, n, 2))
+    pm = sensing.physical_measurements(x, Streams([np.random.default_rng(s) for s in range(B)]))
+    claimed = x + rng.normal(0, 0.03, x.shape)
+    claimed[:, 0] += 0.3  # one liar per run
+    adj = ~np.eye(n, dtype=bool) & (rng.random((B, n, n)) < 0.8)
+    ranges = sensing.range_from_power(pm.power)
+    prev = np.where(rng.random((B, n, 1)) < 0.3, rng.normal(0, 0.2, (B, n, 2)), 0.0)
+    kw = dict(ranges=ranges, directions=(pm.cos, pm.sin))
+    g, shift = dn.doa_evidence(CFG, pm.bearings, claimed, adj, prev, **kw)
+    assert (g[:, 0] > 0).mean() >= 0.5  # the liars are seen
+    for block in (1, n, 3 * n + 2):  # one robot, one run, blocks across runs
+        monkeypatch.setattr(dn, "_DOA_BLOCK_ELEMENTS", block * n)
+        g2, s2 = dn.doa_evidence(CFG, pm.bearings, claimed, adj, prev, **kw)
+        assert np.array_equal(g2, g) and np.array_equal(s2, shift)
+    for b in range(B):  # each run alone
+        g1, s1 = dn.doa_evidence(CFG, pm.bearings[b], claimed[b], adj[b], prev[b], ranges=ranges[b])
+        np.testing.assert_allclose(g1, g[b], rtol=1e-9, atol=1e-9)  # cos/sin recomputed: rounding only
+        np.testing.assert_allclose(s1, shift[b], rtol=1e-9, atol=1e-12)
+    # robots with no possible evidence (cost at zero shift <= margin c^2) exit early with exactly 0
+    few = adj & (np.arange(n) < 2)[None, None, :]
+    g0, s0 = dn.doa_evidence(CFG, pm.bearings, claimed, few, prev, **kw)
+    assert (g0 == 0).all() and (s0 == 0).all()

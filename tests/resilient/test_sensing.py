@@ -72,3 +72,26 @@ def test_range_from_power_inverts_the_path_loss_model():
     np.testing.assert_allclose(lr.std(), ch.log_range_sigma, rtol=0.05)
     with pytest.raises(ValueError, match="power"):
         sensing.range_from_power(np.zeros((3, 2)))
+
+
+def test_physical_layer_directions_blocks_and_fast_wrap():
+    from resilient import sensing as sn
+
+    rng = np.random.default_rng(8)
+    B, n = 40, 12
+    x = rng.uniform(-1.5, 1.5, (B, n, 2))
+    x[0, 1] = x[0, 0]  # two robots at the same point: bearing = noise, direction along +x rotated
+    pm = sn.physical_measurements(x, Streams([np.random.default_rng(s) for s in range(B)]))
+    np.testing.assert_allclose(pm.cos, np.cos(pm.bearings), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(pm.sin, np.sin(pm.bearings), rtol=0, atol=1e-14)
+    assert (np.abs(pm.bearings) <= np.pi).all()
+    # blocks of runs inside the call do not change any number: each run alone gives the same
+    for b in (0, 17, B - 1):
+        one = sn.physical_measurements(x[b], Streams(np.random.default_rng(b)))
+        for f in ("bearings", "power", "cos", "sin"):
+            assert np.array_equal(getattr(one, f), getattr(pm, f)[b]), f
+    # fast wrap (one turn) and the general modulo agree
+    a = rng.uniform(-2.9 * np.pi, 2.9 * np.pi, 1000)
+    ref = np.mod(a + np.pi, 2 * np.pi) - np.pi
+    np.testing.assert_allclose(sn.wrap_angle(a), np.where(ref == -np.pi, np.pi, ref), atol=1e-12)
+    assert sn.wrap_angle(np.array([-np.pi]))[0] == np.pi and sn.wrap_angle(np.array([100.0]))[0] == pytest.approx(100.0 - 32 * np.pi)
