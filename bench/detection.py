@@ -31,12 +31,14 @@ Two parts.
    testbed's 15-minute maximum). Also: flag up during the attack window
    (the DoA evidence keeps it), honest robots flagged; the hard case (4 of 8
    robots deceived, 0.3 m); the rows again with the step's received power
-   passed to ``detect`` (a change requested in team.py, measured through
-   :func:`team_passes_power`); no attack with nominal link loss mu0 (the
+   passed to ``detect`` (measured through :func:`team_passes_power` before
+   team.py passed it; since 2026-12-12 it does, so the "rows" parts include it
+   and "power" repeats them); no attack with nominal link loss mu0 (the
    Bernoulli CUSUM's null); no attack with unicycles behind the barrier
    certificate (the experiment scripts' plant), with the filter fed the
-   commanded velocity (as team.py does) and the applied one (requested,
-   measured through :func:`filter_fed_applied_velocity`).
+   applied velocity (``team.simulate`` does since 2026-12-12; the commanded
+   velocity row of docs/detection.md is from before, measured with
+   :func:`filter_fed_applied_velocity` as the change).
 
 Every number is seeded (run ``b`` of a row uses ``default_rng([row_seed, b])``).
 """
@@ -247,7 +249,12 @@ def filter_fed_applied_velocity():
     The applied velocity is the SI point's displacement over the step divided
     by dt (what a script approximates by mapping the certified unicycle
     command back to the SI point). Only ``dynamics="unicycle"`` is affected.
+    A no-op once ``team.simulate`` does it itself (it does since 2026-12-12:
+    the "commanded" row of docs/detection.md is then the history of before).
     """
+    if "u_prev=u_si" in inspect.getsource(team.simulate):
+        yield
+        return
     stash = {}
     uni = team._Unicycle
     orig_advance, orig_take, orig_core = uni.advance, uni.take, team._step_core
@@ -418,7 +425,7 @@ def main(argv=None):
                      attack_row("deception", 0.2, args.runs, args.chunk, seed=50)]
             nullp = null_row(args.runs, args.null_steps, args.chunk)
         out["with_power"] = {"hard_case_4_of_8": extra[0], "deception_0.2": extra[1], "null": nullp}
-        _print_rows("With received power passed to detect (requested team.py change)", extra + [nullp])
+        _print_rows("With received power passed to detect (team.py passes it since 2026-12-12)", extra + [nullp])
     if "loss" in parts:
         mu0 = dn.DetectionConfig().mu0
         nl = null_row(args.runs, args.null_steps, args.chunk, seed=42, link_loss=mu0)
@@ -427,12 +434,12 @@ def main(argv=None):
     if "unicycle" in parts:
         uni = null_row(args.unicycle_runs, args.null_steps, args.chunk, dynamics="unicycle", seed=43)
         out["null_unicycle"] = uni
-        _print_rows("No attack, unicycles behind the barrier certificate (filter fed the commanded velocity)", [uni])
+        _print_rows("No attack, unicycles behind the barrier certificate (filter fed what team.simulate feeds it)", [uni])
     if "unicycle_applied" in parts:
         with filter_fed_applied_velocity():
             uni = null_row(args.unicycle_runs, args.null_steps, args.chunk, dynamics="unicycle", seed=43)
         out["null_unicycle_applied_velocity"] = uni
-        _print_rows("No attack, unicycles, filter fed the applied SI velocity (requested team.py change)", [uni])
+        _print_rows("No attack, unicycles, filter fed the applied SI velocity (team.simulate's own since 2026-12-12)", [uni])
     out["seconds"] = time.time() - t0
     print(f"total {out['seconds']:.0f} s")
     if args.json:
