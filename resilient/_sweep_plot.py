@@ -40,8 +40,9 @@ def _panel(ax: Any, summary: Sequence[Mapping[str, Any]], config: Any, fraction:
             # Side by side: the defences of one N are spread over 0.8 of the gap to the next N.
             xs.append(n + (j - (k - 1) / 2) * width / max(k, 1) * 0.9)
             ys.append(row["consensus_rate"])
-            lo.append(row["consensus_rate"] - row["ci_low"])
-            hi.append(row["ci_high"] - row["consensus_rate"])
+            # max(0, .): the CSV round trip may leave a rate a hair outside its own interval.
+            lo.append(max(0.0, row["consensus_rate"] - row["ci_low"]))
+            hi.append(max(0.0, row["ci_high"] - row["consensus_rate"]))
         if xs:
             ax.errorbar(
                 xs, ys, yerr=[lo, hi], fmt=marker, color=colour, label=label,

@@ -279,6 +279,9 @@ def wilson_interval(successes: int | np.ndarray, n: int | np.ndarray, confidence
     centre = (p + z * z / (2 * nn)) / den
     half = z * np.sqrt(p * (1 - p) / nn + z * z / (4 * nn * nn)) / den
     low, high = np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+    # The bounds are exactly 0 (no success) and 1 (all successes); rounding would leave 1e-17.
+    low = np.where(s == 0, 0.0, low)
+    high = np.where(s == nn, 1.0, high)
     if low.ndim == 0:
         return float(low), float(high)
     return low, high

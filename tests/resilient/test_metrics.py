@@ -47,3 +47,12 @@ def test_errors_name_the_argument():
         mt.phi(np.zeros((3, 2)), np.zeros((4, 2)))
     with pytest.raises(ValueError, match="criterion"):
         mt.consensus_error(np.zeros((3, 2)), "mean")
+
+
+def test_wilson_interval_is_exact_at_the_ends():
+    """No success gives a lower bound of exactly 0, all successes an upper bound of exactly 1."""
+    from resilient.metrics import wilson_interval
+
+    low, high = wilson_interval(np.array([0, 20]), np.array([20, 20]))
+    assert low[0] == 0.0 and high[1] == 1.0
+    assert 0.0 < high[0] < 0.2 and 0.8 < low[1] < 1.0
