@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
-from rps.utilities.transformations import create_si_to_uni_mapping
+from rps.utilities.transformations import create_si_to_uni_mapping, create_uni_to_si_mapping
 
 from resilient import config as rconfig
 from resilient import logs
@@ -208,6 +208,7 @@ def run_experiment(
 
     team_config = TeamConfig(defence=defence, dt=dt, criterion="centroid")
     si_to_uni_dyn, uni_to_si_states = create_si_to_uni_mapping(projection_distance=PROJECTION_DISTANCE_M)
+    uni_to_si_dyn, _ = create_uni_to_si_mapping(projection_distance=PROJECTION_DISTANCE_M)
     barrier = create_uni_barrier_certificate_with_boundary()
 
     def safe(dxu: np.ndarray, physical: np.ndarray) -> np.ndarray:
@@ -229,7 +230,10 @@ def run_experiment(
             poses = env.get_poses()  # what the robots' software sees: noisy, possibly attacked
             physical = env.physical_poses  # where the bodies are: for the certificate and the radio channel
             true_poses.append(physical.T.copy())
-            u = team.step(uni_to_si_states(poses).T, env.stale, uni_to_si_states(physical).T)
+            # The filter predicts with what the wheels were told last step (certified, maybe stale),
+            # mapped to the SI point: not the nominal command, which the certificate may have changed.
+            u_applied = uni_to_si_dyn(env.executed_command, physical).T
+            u = team.step(uni_to_si_states(poses).T, env.stale, uni_to_si_states(physical).T, u_applied=u_applied)
             env.set_velocities(ids, si_to_uni_dyn(u.T, poses))  # nominal: the layer certifies it
             env.step()
     except BaseException:

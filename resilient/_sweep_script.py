@@ -74,10 +74,11 @@ def run_script(
     atk = init_attack_state(plan, model.m, model.p)
     chol_q = np.linalg.cholesky(model.Q)
     x = np.array(x0, dtype=np.float64)
+    u_a = np.zeros((n, model.p))  # the applied command of the previous step (DoS may repeat an old one)
     for k in range(int(steps)):
         y = measure(x, model, streams)
         y_a, stale, atk = attack_measurements(plan, k, y, atk, streams)
-        u = team.step(y_a, stale, x)
+        u = team.step(y_a, stale, x, u_applied=u_a)
         u_a, atk = attack_commands(plan, k, u, atk, stale)
         x = x @ model.A.T + u_a @ model.B.T
         if cfg.process_noise:
