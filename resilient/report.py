@@ -245,15 +245,14 @@ def plot_detection(log: Log) -> "Figure":
     raised them, so alarms are drawn in their own panel, one row per robot
     (red: deception, blue: DoS), not on either statistic.
     """
-    fig = _figure((7.0, 7.4))
-    axes = fig.subplots(4, 1, sharex=True, gridspec_kw={"height_ratios": (3, 3, 3, 2)})
+    panels = [("cusum", "CUSUM $S_k$ (deception)")]
+    if "glr" in log.arrays:  # logs of schema 1 before the bias GLR have no such statistic
+        panels.append(("glr", "bias GLR (deception)"))
+    panels += [("bernoulli", "Bernoulli CUSUM $G_k$ (DoS)"), ("doa", "DoA consistency $D_k$")]
+    fig = _figure((7.0, 1.9 * len(panels) + 1.7))
+    axes = fig.subplots(len(panels) + 1, 1, sharex=True, gridspec_kw={"height_ratios": (3,) * len(panels) + (2,)})
     t = log.t
     colors = _colors(log.n_robots)
-    panels = (
-        ("cusum", "CUSUM $S_k$ (deception)"),
-        ("bernoulli", "Bernoulli CUSUM $G_k$ (DoS)"),
-        ("doa", "DoA consistency $D_k$"),
-    )
     for ax, (key, label) in zip(axes, panels):
         stat = log[key]
         thr = log.threshold(key)
