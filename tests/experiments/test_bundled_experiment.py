@@ -75,3 +75,77 @@ def test_bundle_runs_without_cvxpy_filterpy_resilient_and_matches_the_script(tmp
     # And the pre-flight check finds nothing blocking in the bundle.
     report = check_script(result.path, dynamic=False)
     assert report.ready, report.format_text()
+
+
+# ---------------------------------------------------------------------------- a venv at the testbed's versions
+TESTBED_PINS = ("numpy==2.2.6", "scipy==1.15.3", "matplotlib==3.10.8")  # from shared/testbed/libraries.txt
+
+
+def _testbed_python() -> Path:
+    """A virtual environment holding only numpy, scipy and matplotlib at the testbed's versions, plus our rps.
+
+    Built once per machine under the user's cache folder (pip needs the package
+    index); skipped, with the reason, where it cannot be built. rps is copied
+    in as the testbed has it (its own package, nothing of resilient).
+    """
+    import shutil
+    import venv
+
+    root = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "resilient-robotarium"
+    env_dir = root / ("testbed-venv-py%d%d-" % sys.version_info[:2] + "-".join(p.replace("==", "") for p in TESTBED_PINS))
+    python = env_dir / "bin" / "python"
+    marker = env_dir / ".complete"
+    if not marker.exists():
+        shutil.rmtree(env_dir, ignore_errors=True)
+        venv.EnvBuilder(with_pip=True, clear=True).create(env_dir)
+        pip = subprocess.run(
+            [str(python), "-m", "pip", "install", "-q", "--disable-pip-version-check", *TESTBED_PINS],
+            capture_output=True, text=True, timeout=900,
+        )
+        if pip.returncode != 0:
+            pytest.skip(f"cannot build a venv at the testbed's versions here: {pip.stderr.strip()[-300:]}")
+        marker.write_text("\n".join(TESTBED_PINS) + "\n")
+    site = subprocess.run(
+        [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+        capture_output=True, text=True, check=True,
+    ).stdout.strip()
+    rps_src = Path(__file__).resolve().parents[2] / "rps_shim"
+    shutil.rmtree(Path(site) / "rps", ignore_errors=True)
+    shutil.copytree(rps_src, Path(site) / "rps", ignore=shutil.ignore_patterns("__pycache__"))
+    return python
+
+
+def test_bundle_runs_in_a_venv_at_the_testbed_versions(tmp_path: Path) -> None:
+    python = _testbed_python()
+    probe = subprocess.run(
+        [str(python), "-c", "import numpy, scipy, matplotlib, importlib.util as u; "
+         "print(numpy.__version__, scipy.__version__, matplotlib.__version__, "
+         "[m for m in ('cvxpy', 'filterpy', 'resilient') if u.find_spec(m)])"],
+        capture_output=True, text=True, check=True, cwd=tmp_path, env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"},
+    )
+    assert probe.stdout.split()[:3] == [p.split("==")[1] for p in TESTBED_PINS]
+    assert probe.stdout.strip().endswith("[]")  # no cvxpy, filterpy or resilient there
+
+    name = "deception"
+    bundled = bundle_script(EXPERIMENTS_DIR / f"{name}.py", tmp_path / "upload").path
+    env = dict(os.environ, RPS_HEADLESS="1", RPS_SHOW_FIGURE="0", RPS_REALTIME="0", MPLBACKEND="Agg", RESILIENT_DURATION_S="4")
+    for key in ("RPS_REPORT", "PYTHONPATH"):
+        env.pop(key, None)
+    (tmp_path / "testbed").mkdir()
+    run = subprocess.run([str(python), str(bundled)], cwd=tmp_path / "testbed", env=env, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert "Your script will run on the Robotarium" in run.stdout
+
+    plain = _run(EXPERIMENTS_DIR / f"{name}.py", tmp_path / "plain", None)
+    assert plain.returncode == 0, plain.stderr[-3000:]
+    a = logs.load_log(tmp_path / "testbed" / f"{name}_log.npz")
+    b = logs.load_log(tmp_path / "plain" / f"{name}_log.npz")
+    assert set(a.arrays) == set(b.arrays)
+    for key in a.arrays:
+        if key == "meta":
+            continue
+        if np.asarray(a[key]).dtype.kind == "f":
+            # Another numpy/scipy build: the same numbers up to rounding in the last bits.
+            np.testing.assert_allclose(a[key], b[key], rtol=0, atol=1e-9, err_msg=key)
+        else:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
