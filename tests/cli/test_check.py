@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from resilient.check import check_script, static_findings, testbed_import_names
+from resilient.check import check_script, static_findings
+from resilient.check import testbed_import_names as _testbed_import_names  # not collected as a test
 from resilient.cli.main import main
 
 HEADER = "import numpy as np\nimport rps.robotarium as robotarium\n"
@@ -45,7 +46,7 @@ GOOD = HEADER + textwrap.dedent(
 
 
 def test_testbed_names_cover_distribution_renames() -> None:
-    names = testbed_import_names()
+    names = _testbed_import_names()
     assert {"numpy", "scipy", "matplotlib", "cv2", "sklearn", "yaml", "PIL", "mpl_toolkits"} <= names
     assert not {"cvxpy", "filterpy", "resilient", "rps"} & names
 
