@@ -55,6 +55,7 @@ from resilient.wrappers import AttackLayer, SensorLayer
 
 __all__ = [
     "N_ROBOTS",
+    "INITIAL_CONDITIONS",
     "DEFAULT_DURATION_S",
     "DEFAULT_SEED",
     "PROJECTION_DISTANCE_M",
@@ -65,6 +66,16 @@ __all__ = [
 ]
 
 N_ROBOTS = 8
+# Initial poses of every experiment [x; y; theta] (m, m, rad): positions from
+# resilient.scenarios.experiment_initial_positions(seed=2021) (every robot within 0.8 m of
+# another, 0.3 m apart, 0.3 m inside the arena), headings towards their centroid.
+INITIAL_CONDITIONS = np.array(
+    [
+        [0.781, 0.371, -0.688, -0.963, -0.119, -0.206, -0.634, -1.078],
+        [0.418, 0.235, -0.669, -0.528, -0.032, -0.540, -0.014, 0.303],
+        [-2.699, -2.684, 0.990, 0.581, -2.794, 1.820, -0.275, -0.491],
+    ]
+)
 DEFAULT_DURATION_S = 60.0
 DEFAULT_SEED = 1
 #: The model's state is the point this far ahead of each robot (m).

@@ -85,9 +85,8 @@ def _literal_initial_conditions(path: Path) -> np.ndarray:
     raise AssertionError(f"{path.name}: no INITIAL_CONDITIONS literal")
 
 
-@pytest.mark.parametrize("name", SCENARIOS)
-def test_initial_conditions_are_the_stated_seeded_draw(name: str) -> None:
-    ic = _literal_initial_conditions(EXPERIMENTS_DIR / f"{name}.py")
+def test_initial_conditions_are_the_stated_seeded_draw() -> None:
+    ic = _literal_initial_conditions(EXPERIMENTS_DIR / "_common.py")
     assert ic.shape == (3, 8)
     np.testing.assert_allclose(ic[:2].T, scenarios.experiment_initial_positions(seed=2021), atol=5e-4)
     xy = ic[:2].T
