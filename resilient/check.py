@@ -279,10 +279,7 @@ def _guarded_lines(tree: ast.AST) -> set[int]:
                 types = h.type.elts if isinstance(h.type, ast.Tuple) else [h.type]
                 caught |= any(isinstance(t, ast.Name) and t.id in catching for t in types)
         if caught:
-            for stmt in node.body:
-                for sub in ast.walk(stmt):
-                    if hasattr(sub, "lineno"):
-                        out.add(sub.lineno)
+            out |= _body_lines(node.body)
     return out
 
 
@@ -295,11 +292,13 @@ def _type_checking_lines(tree: ast.AST) -> set[int]:
             if (isinstance(t, ast.Name) and t.id == "TYPE_CHECKING") or (
                 isinstance(t, ast.Attribute) and t.attr == "TYPE_CHECKING"
             ):
-                for stmt in node.body:
-                    for sub in ast.walk(stmt):
-                        if hasattr(sub, "lineno"):
-                            out.add(sub.lineno)
+                out |= _body_lines(node.body)
     return out
+
+
+def _body_lines(stmts: Iterable[ast.stmt]) -> set[int]:
+    """Line numbers of every node inside the statements ``stmts``."""
+    return {sub.lineno for stmt in stmts for sub in ast.walk(stmt) if hasattr(sub, "lineno")}
 
 
 def _module_level_nodes(tree: ast.Module) -> set[int]:

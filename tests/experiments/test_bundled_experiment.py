@@ -50,6 +50,18 @@ def _run(script: Path, cwd: Path, extra_path: str | None) -> subprocess.Complete
     return subprocess.run([sys.executable, str(script)], cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
 
 
+def _assert_same_log(a: logs.Log, b: logs.Log, *, atol: float) -> None:
+    """Same arrays in both logs: floats within ``atol`` (0: bit for bit), everything else equal; meta aside."""
+    assert set(a.arrays) == set(b.arrays)
+    for key in a.arrays:
+        if key == "meta":
+            continue  # holds the creation time
+        if atol and np.asarray(a[key]).dtype.kind == "f":
+            np.testing.assert_allclose(a[key], b[key], rtol=0, atol=atol, err_msg=key)
+        else:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
 @pytest.mark.parametrize("name", ["hybrid"])
 def test_bundle_runs_without_cvxpy_filterpy_resilient_and_matches_the_script(tmp_path: Path, name: str) -> None:
     result = bundle_script(EXPERIMENTS_DIR / f"{name}.py", tmp_path / "upload")
@@ -65,11 +77,7 @@ def test_bundle_runs_without_cvxpy_filterpy_resilient_and_matches_the_script(tmp
 
     a = logs.load_log(tmp_path / "bundled" / f"{name}_log.npz")
     b = logs.load_log(tmp_path / "plain" / f"{name}_log.npz")
-    assert set(a.arrays) == set(b.arrays)
-    for key in a.arrays:
-        if key == "meta":
-            continue  # holds the creation time
-        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    _assert_same_log(a, b, atol=0.0)
     assert {k: v for k, v in a.meta.items() if k != "created_utc"} == {k: v for k, v in b.meta.items() if k != "created_utc"}
 
     # And the pre-flight check finds nothing blocking in the bundle.
@@ -140,12 +148,5 @@ def test_bundle_runs_in_a_venv_at_the_testbed_versions(tmp_path: Path) -> None:
     assert plain.returncode == 0, plain.stderr[-3000:]
     a = logs.load_log(tmp_path / "testbed" / f"{name}_log.npz")
     b = logs.load_log(tmp_path / "plain" / f"{name}_log.npz")
-    assert set(a.arrays) == set(b.arrays)
-    for key in a.arrays:
-        if key == "meta":
-            continue
-        if np.asarray(a[key]).dtype.kind == "f":
-            # Another numpy/scipy build: the same numbers up to rounding in the last bits.
-            np.testing.assert_allclose(a[key], b[key], rtol=0, atol=1e-9, err_msg=key)
-        else:
-            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    # Another numpy/scipy build: the same numbers up to rounding in the last bits.
+    _assert_same_log(a, b, atol=1e-9)
