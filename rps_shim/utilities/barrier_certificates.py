@@ -153,6 +153,19 @@ class _Projection:
 
 
 # --------------------------------------------------------------- factories
+def _si_certificate(cert: Any, *, min_robots: int) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """The SI certificate function around a cached QP: checks, then ``dxi`` unchanged below ``min_robots``."""
+
+    def f(dxi: np.ndarray, x: np.ndarray) -> np.ndarray:
+        dxi = _state_array("dxi", dxi, (2,))
+        x = _state_array("x", x, (2, 3), dxi.shape[1])
+        if dxi.shape[1] < min_robots:
+            return dxi.copy()
+        return cert(dxi.T, x[:2].T, None).T.copy()
+
+    return f
+
+
 def create_si_barrier_certificate(
     safety_radius: float = 0.15, barrier_gain: float = 100.0, magnitude_limit: float = 0.2
 ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
@@ -188,14 +201,7 @@ def create_si_barrier_certificate(
     )
     cert = _Certificate(spec)
 
-    def f(dxi: np.ndarray, x: np.ndarray) -> np.ndarray:
-        dxi = _state_array("dxi", dxi, (2,))
-        x = _state_array("x", x, (2, 3), dxi.shape[1])
-        if dxi.shape[1] < 2:
-            return dxi.copy()
-        return cert(dxi.T, x[:2].T, None).T.copy()
-
-    return f
+    return _si_certificate(cert, min_robots=2)
 
 
 def create_si_barrier_certificate_with_boundary(
@@ -235,14 +241,8 @@ def create_si_barrier_certificate_with_boundary(
     )
     cert = _Certificate(spec)
 
-    def f(dxi: np.ndarray, x: np.ndarray) -> np.ndarray:
-        dxi = _state_array("dxi", dxi, (2,))
-        x = _state_array("x", x, (2, 3), dxi.shape[1])
-        if dxi.shape[1] == 0:
-            return dxi.copy()
-        return cert(dxi.T, x[:2].T, None).T.copy()
-
-    return f
+    # With walls a single robot is still constrained: only N = 0 passes through.
+    return _si_certificate(cert, min_robots=1)
 
 
 def create_uni_barrier_certificate(

@@ -43,6 +43,13 @@ def _pair(dx_name: str, dx: np.ndarray, st_name: str, states: np.ndarray, st_row
     return dx, states
 
 
+def _heading_frame(dxi: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Check ``dxi`` (2 x N) and ``states`` (3 x N); return ``dxi``'s components along and across each heading."""
+    dxi, states = _pair("dxi", dxi, "states", states, (3,))
+    c, s = np.cos(states[2]), np.sin(states[2])
+    return c * dxi[0] + s * dxi[1], -s * dxi[0] + c * dxi[1]
+
+
 def create_si_to_uni_dynamics(linear_velocity_gain=1, angular_velocity_limit=np.pi) -> ArrayFn:
     """Map SI velocities to unicycle velocities by steering towards the desired direction.
 
@@ -66,10 +73,7 @@ def create_si_to_uni_dynamics(linear_velocity_gain=1, angular_velocity_limit=np.
     limit = check_real("angular_velocity_limit", angular_velocity_limit, 0.0, strict_low=True)
 
     def si_to_uni_dyn(dxi: np.ndarray, states: np.ndarray) -> np.ndarray:
-        dxi, states = _pair("dxi", dxi, "states", states, (3,))
-        c, s = np.cos(states[2]), np.sin(states[2])
-        along = c * dxi[0] + s * dxi[1]
-        across = -s * dxi[0] + c * dxi[1]
+        along, across = _heading_frame(dxi, states)
         return np.vstack((gain * along, limit * np.arctan2(across, along) / (np.pi / 2)))
 
     return si_to_uni_dyn
@@ -98,10 +102,7 @@ def create_si_to_uni_dynamics_with_backwards_motion(linear_velocity_gain=1, angu
     limit = check_real("angular_velocity_limit", angular_velocity_limit, 0.0, strict_low=True)
 
     def si_to_uni_dyn(dxi: np.ndarray, states: np.ndarray) -> np.ndarray:
-        dxi, states = _pair("dxi", dxi, "states", states, (3,))
-        c, s = np.cos(states[2]), np.sin(states[2])
-        along = c * dxi[0] + s * dxi[1]
-        across = -s * dxi[0] + c * dxi[1]
+        along, across = _heading_frame(dxi, states)
         back = along < 0
         # Backwards: the reversed heading -h has perpendicular -h_perp.
         sign = np.where(back, -1.0, 1.0)
