@@ -55,6 +55,9 @@ POLYGON_NORMALS = np.stack(
 )
 POLYGON_NORMALS.setflags(write=False)
 
+# Pair row coefficients: -2 d on robot i, +2 d on robot j.
+_PAIR_SIGNS = np.array([[-2.0], [2.0]])
+
 # Wall rows per robot, in this order: upper, lower, right, left. Normal (on u)
 # and which coordinate / bound they use.
 _WALL_NORMALS = np.array([[0.0, 1.0], [0.0, -1.0], [1.0, 0.0], [-1.0, 0.0]])
@@ -181,8 +184,16 @@ class BarrierQP:
         self.limits = spec.limits
         self.r_max = polygon_max_speed(self.limits)
         self.n_walls = 4 if spec.boundary is not None else 0
+        #: Size of the full row space (pairs, obstacles, polygon, walls).
+        self.n_rows = self.n_pairs + n * m_obs + n * (8 + self.n_walls)
+        if spec.boundary is not None:
+            x_min, x_max, y_min, y_max = spec.boundary
+            half = spec.safety_radius / 2
+            self._wall_offset = np.array([y_max - half, -(y_min + half), x_max - half, -(x_min + half)])
+        # Entries of u each pair row touches (robot i's two, then robot j's).
+        self._pair_slots = np.stack([2 * self.I, 2 * self.I + 1, 2 * self.J, 2 * self.J + 1], axis=1)
         self._problem = None  # built lazily: the fast path rarely needs it
-        self._const = None
+        self._full: Optional[SparseRows] = None
         self._last_active: Optional[np.ndarray] = None
         #: Start each solve from the previous call's active set (speed only:
         #: the answer is unique and checked either way).
@@ -204,31 +215,32 @@ class BarrierQP:
         dict
             ``d_pair`` (P, 2) ``p_i - p_j``; ``b_pair`` (P,) ``gain h^3``;
             ``d_obs`` (n m_obs, 2); ``b_obs`` (n m_obs,); ``b_wall`` (n, 4) or
-            None.
+            None; ``dist2_pair`` (P,) and ``dist2_obs`` (n m_obs,) the squared
+            distances.
         """
         s = self.spec
         r2 = s.safety_radius**2
-        d_pair = p[self.I] - p[self.J]
-        h = np.einsum("ij,ij->i", d_pair, d_pair) - r2
-        b_pair = s.barrier_gain * h**3
+        d_pair = p.take(self.I, axis=0)
+        d_pair -= p.take(self.J, axis=0)
+        dx, dy = d_pair[:, 0], d_pair[:, 1]
+        dist2 = dx * dx + dy * dy
+        h = dist2 - r2
+        b_pair = s.barrier_gain * (h * h * h)
         if self.m_obs:
-            d_obs = p[self.obs_robot] - obstacles[self.obs_index]
-            ho = np.einsum("ij,ij->i", d_obs, d_obs) - r2
-            b_obs = s.barrier_gain * ho**3
+            d_obs = p.take(self.obs_robot, axis=0) - obstacles.take(self.obs_index, axis=0)
+            dist2_obs = d_obs[:, 0] ** 2 + d_obs[:, 1] ** 2
+            ho = dist2_obs - r2
+            b_obs = s.barrier_gain * (ho * ho * ho)
         else:
             d_obs = np.zeros((0, 2))
-            b_obs = np.zeros(0)
+            dist2_obs = b_obs = np.zeros(0)
         b_wall = None
         if s.boundary is not None:
-            x_min, x_max, y_min, y_max = s.boundary
-            half = s.safety_radius / 2
-            g = 0.4 * s.barrier_gain
-            b_wall = np.empty((self.n, 4))
-            b_wall[:, 0] = g * (y_max - half - p[:, 1]) ** 3
-            b_wall[:, 1] = g * (p[:, 1] - y_min - half) ** 3
-            b_wall[:, 2] = g * (x_max - half - p[:, 0]) ** 3
-            b_wall[:, 3] = g * (p[:, 0] - x_min - half) ** 3
-        return {"d_pair": d_pair, "b_pair": b_pair, "d_obs": d_obs, "b_obs": b_obs, "b_wall": b_wall}
+            # Distances to the four wall margins (upper, lower, right, left): offset - n'p.
+            hw = self._wall_offset - p @ _WALL_NORMALS.T
+            b_wall = (0.4 * s.barrier_gain) * (hw * hw * hw)
+        return {"d_pair": d_pair, "b_pair": b_pair, "d_obs": d_obs, "b_obs": b_obs, "b_wall": b_wall,
+                "dist2_pair": dist2, "dist2_obs": dist2_obs}
 
     # ------------------------------------------------------------ cvxpy form
     def _build_problem(self):
@@ -301,26 +313,41 @@ class BarrierQP:
         return Solution(np.array(U.value, dtype=np.float64), solver.lower())
 
     # ------------------------------------------------------ fast exact path
-    def _constant_rows(self) -> tuple:
-        """Polygon rows (8 per robot, constant) and wall rows (4 per robot, right sides per call), cached."""
-        if self._const is None:
-            n = self.n
-            blocks = []
-            first = self.n_pairs + n * self.m_obs
-            for normals, offset in ((POLYGON_NORMALS, 0), (_WALL_NORMALS, 8 * n)):
+    def _full_rows(self) -> SparseRows:
+        """Every row of the full row space, cached; per call only the pair and obstacle
+        coefficients, the right sides and the pair and obstacle norms are rewritten."""
+        if self._full is None:
+            n, P, M = self.n, self.n_pairs, self.n * self.m_obs
+            dummies = (2 * n, 2 * n + 1)
+            idx = [self._pair_slots]
+            coef = [np.zeros((P, 4))]
+            b = [np.zeros(P)]
+            if M:
+                i2 = 2 * self.obs_robot
+                idx.append(np.stack([i2, i2 + 1, np.full(M, dummies[0]), np.full(M, dummies[1])], axis=1))
+                coef.append(np.zeros((M, 4)))
+                b.append(np.zeros(M))
+            for normals, rhs in ((POLYGON_NORMALS, self.limits), (_WALL_NORMALS, None)):
+                if rhs is None and not self.n_walls:
+                    continue
                 k = normals.shape[0]
-                m = n * k
                 robot = np.repeat(np.arange(n, dtype=np.intp), k)
-                idx = np.stack([2 * robot, 2 * robot + 1, np.full(m, 2 * n), np.full(m, 2 * n + 1)], axis=1)
-                coef = np.zeros((m, 4))
-                coef[:, :2] = np.tile(normals, (n, 1))
-                b = np.tile(self.limits, n) if offset == 0 else np.zeros(m)
-                blocks.append(SparseRows(n, idx, coef, b, np.ones(m), first + offset + np.arange(m)))
-            self._const = tuple(blocks)
-        return self._const
+                idx.append(np.stack([2 * robot, 2 * robot + 1, np.full(n * k, dummies[0]),
+                                     np.full(n * k, dummies[1])], axis=1))
+                c = np.zeros((n * k, 4))
+                c[:, :2] = np.tile(normals, (n, 1))
+                coef.append(c)
+                b.append(np.zeros(n * k) if rhs is None else np.tile(rhs, n))
+            norms = np.ones(self.n_rows)
+            self._full = SparseRows(n, np.concatenate(idx), np.concatenate(coef), np.concatenate(b), norms,
+                                    np.arange(self.n_rows))
+            # Rows that are candidates whatever the points: the polygon's.
+            self._always = np.zeros(self.n_rows, dtype=bool)
+            self._always[P + M:P + M + 8 * n] = True
+        return self._full
 
     def candidate_rows(self, rows: dict) -> "SparseRows":
-        """The rows that can be active, in sparse form.
+        """The rows that can be active, in sparse form, in the order of the full row space.
 
         A pair row is implied by the two polygons (so dropped) when
         ``4 |p_i - p_j| R_max <= gain h^3``: its left side is at most
@@ -329,65 +356,45 @@ class BarrierQP:
         ``R_max``. The feasible set, hence the answer, is unchanged (a 1e-9
         relative margin keeps rows redundant only up to rounding).
         """
-        n = self.n
+        full = self._full_rows()
+        n, P, M = self.n, self.n_pairs, self.n * self.m_obs
         margin = 1.0 + 1e-9
-        idx, coef, bs, norms, ids = [], [], [], [], []
-        if self.n_pairs:
+        keep = self._always.copy()
+        if P:
+            # -2 d'(u_i - u_j): coefficients -2d on robot i, +2d on robot j.
             d, bp = rows["d_pair"], rows["b_pair"]
-            dist = np.sqrt(np.einsum("ij,ij->i", d, d))
-            keep = np.flatnonzero(bp <= 4.0 * dist * self.r_max * margin)
-            if len(keep):
-                # -2 d'(u_i - u_j): coefficients -2d on robot i, +2d on robot j.
-                i2, j2 = 2 * self.I[keep], 2 * self.J[keep]
-                idx.append(np.stack([i2, i2 + 1, j2, j2 + 1], axis=1))
-                dk = 2.0 * d[keep]
-                coef.append(np.concatenate([-dk, dk], axis=1))
-                bs.append(bp[keep])
-                norms.append(2.0 * math.sqrt(2.0) * dist[keep])
-                ids.append(keep)
-        if self.m_obs:
+            dist = np.sqrt(rows["dist2_pair"])
+            np.multiply(d[:, None, :], _PAIR_SIGNS, out=full.coef[:P].reshape(P, 2, 2))
+            full.b[:P] = bp
+            np.multiply(dist, 2.0 * math.sqrt(2.0), out=full.norms[:P])
+            np.less_equal(bp, dist * (4.0 * self.r_max * margin), out=keep[:P])
+        if M:
             d, bo = rows["d_obs"], rows["b_obs"]
-            dist = np.sqrt(np.einsum("ij,ij->i", d, d))
-            keep = np.flatnonzero(bo <= 2.0 * dist * self.r_max * margin)
-            if len(keep):
-                i2 = 2 * self.obs_robot[keep]
-                k = len(keep)
-                idx.append(np.stack([i2, i2 + 1, np.full(k, 2 * n), np.full(k, 2 * n + 1)], axis=1))
-                coef.append(np.concatenate([-2.0 * d[keep], np.zeros((k, 2))], axis=1))
-                bs.append(bo[keep])
-                norms.append(2.0 * dist[keep])
-                ids.append(self.n_pairs + keep)
-        poly, wall = self._constant_rows()
+            dist = np.sqrt(rows["dist2_obs"])
+            np.multiply(d, -2.0, out=full.coef[P:P + M, :2])
+            full.b[P:P + M] = bo
+            np.multiply(dist, 2.0, out=full.norms[P:P + M])
+            np.less_equal(bo, dist * (2.0 * self.r_max * margin), out=keep[P:P + M])
         if self.n_walls:
             # A wall row n'u_i <= b with b >= R_max is implied by the polygon
             # (|n| = 1): robots more than ~0.15 m from a wall margin drop it.
             bw = rows["b_wall"].ravel()
-            keep = np.flatnonzero(bw <= self.r_max * margin)
-            if len(keep):
-                idx.append(wall.idx[keep])
-                coef.append(wall.coef[keep])
-                bs.append(bw[keep])
-                norms.append(wall.norms[keep])
-                ids.append(wall.ids[keep])
-        idx.append(poly.idx)
-        coef.append(poly.coef)
-        bs.append(poly.b)
-        norms.append(poly.norms)
-        ids.append(poly.ids)
-        if len(idx) == 1:
-            return SparseRows(n, idx[0], coef[0], bs[0], norms[0], ids[0])
-        return SparseRows(n, np.concatenate(idx), np.concatenate(coef), np.concatenate(bs),
-                          np.concatenate(norms), np.concatenate(ids))
+            first = P + M + 8 * n
+            full.b[first:] = bw
+            np.less_equal(bw, self.r_max * margin, out=keep[first:])
+        k = np.flatnonzero(keep)
+        return SparseRows(n, full.idx.take(k, axis=0), full.coef.take(k, axis=0), full.b.take(k), full.norms.take(k), k)
 
     def solve_active_set(self, u_hat: np.ndarray, rows: dict) -> Solution:
         """Exact solve by the dual active-set method, warm started, KKT-verified."""
         R = self.candidate_rows(rows)
-        start: list = []
+        start = np.zeros(0, dtype=np.intp)
         if self.warm_start and self._last_active is not None and len(self._last_active):
-            n_full = self.n_pairs + self.n * self.m_obs + self.n * (8 + self.n_walls)
-            pos = np.full(n_full, -1, dtype=np.intp)
+            # Positions, among this call's candidate rows, of the rows active last call.
+            pos = np.full(self.n_rows, -1, dtype=np.intp)
             pos[R.ids] = np.arange(len(R.ids))
-            start = [int(k) for k in pos[self._last_active] if k >= 0]
+            start = pos[self._last_active]
+            start = start[start >= 0]
         res = dual_active_set(R, u_hat, start)
         if res is None:
             return Solution(None, "failed", "active set: no certified answer")
@@ -435,9 +442,13 @@ class SparseRows:
 
     Every row touches one robot (two coefficients and two zero-coefficient
     slots on the dummy entries ``2 n, 2 n + 1``) or two (a pair row), so
-    products with ``A`` are one gather or one bincount and ``A_S A_S'`` is
-    a comparison of index slots: no dense ``A`` and no BLAS call (multithreaded
-    BLAS on small matrices was measured 10-50 times slower on a loaded machine).
+    products with ``A`` are one gather or one bincount: no dense ``A`` and no
+    BLAS matrix-vector product (multithreaded BLAS on small matrices was
+    measured 10-50 times slower on a loaded machine).
+
+    The solver works on *padded* flat velocities ``(2 n + 2,)``, the two
+    dummies last and always 0 (:meth:`pad`); the public helpers take and
+    return ``(n, 2)`` arrays.
 
     Attributes
     ----------
@@ -461,32 +472,36 @@ class SparseRows:
     norms: np.ndarray
     ids: np.ndarray
 
-    def _padded(self, u: np.ndarray) -> np.ndarray:
-        return np.concatenate([u.ravel(), (0.0, 0.0)])
+    # -------------------------------------------------- padded flat kernels
+    def pad(self, u: np.ndarray) -> np.ndarray:
+        """``u`` (n, 2) as a padded flat vector (2 n + 2,)."""
+        up = np.zeros(2 * self.n + 2)
+        up[:-2] = u.ravel()
+        return up
 
+    def active(self, S: np.ndarray) -> "_Active":
+        """The rows ``S`` (index array), gathered once for repeated products."""
+        # take(): several times faster than fancy indexing for row gathers of these sizes.
+        return _Active(self.idx.take(S, axis=0), self.coef.take(S, axis=0), self.b.take(S), 2 * self.n + 2)
+
+    def times(self, up: np.ndarray) -> np.ndarray:
+        """``A u`` for a padded ``u``."""
+        return np.einsum("ij,ij->i", self.coef, up.take(self.idx))
+
+    # ---------------------------------------------- (n, 2) helpers (tests)
     def apply(self, u: np.ndarray, S=None) -> np.ndarray:
         """``A u`` (or ``A_S u``) for ``u`` (n, 2)."""
-        uf = self._padded(u)
-        if S is None:
-            return np.einsum("ij,ij->i", self.coef, uf[self.idx])
-        return np.einsum("ij,ij->i", self.coef[S], uf[self.idx[S]])
+        up = self.pad(u)
+        return self.times(up) if S is None else self.active(np.asarray(S, dtype=np.intp)).times(up)
 
     def apply_t(self, S, lam: np.ndarray) -> np.ndarray:
         """``A_S' lam`` as an (n, 2) array."""
-        w = self.coef[S] * lam[:, None]
-        g = np.bincount(self.idx[S].ravel(), w.ravel(), 2 * self.n + 2)
-        return g[:-2].reshape(self.n, 2)
+        return self.active(np.asarray(S, dtype=np.intp)).times_t(lam)[:-2].reshape(self.n, 2)
 
     def gram(self, S) -> np.ndarray:
-        """``A_S A_S'`` (k, k), from ``A_S`` scattered densely (k, 2 n + 2).
-
-        ``einsum`` (numpy's own loops, no BLAS) measured 26 us for 34 rows
-        of 24 robots, against 212 us for comparing index slots.
-        """
-        k = len(S)
-        dense = np.zeros((k, 2 * self.n + 2))
-        dense[np.arange(k)[:, None], self.idx[S]] = self.coef[S]  # slots of a row are distinct
-        return np.einsum("ik,jk->ij", dense, dense)
+        """``A_S A_S'`` (k, k), symmetric."""
+        G = self.active(np.asarray(S, dtype=np.intp)).gram_lower()
+        return np.tril(G) + np.tril(G, -1).T
 
     def gram_col(self, S, p: int) -> np.ndarray:
         """``A_S a_p`` (k,)."""
@@ -495,10 +510,11 @@ class SparseRows:
         return np.einsum("rab,ra,b->r", same, coef, self.coef[p])
 
     def row(self, p: int) -> np.ndarray:
-        """Row ``p`` of ``A`` as an (n, 2) array."""
+        """Row ``p`` of ``A`` as a padded flat vector (2 n + 2,); the dummies stay 0."""
         g = np.zeros(2 * self.n + 2)
         np.add.at(g, self.idx[p], self.coef[p])
-        return g[:-2].reshape(self.n, 2)
+        g[-2:] = 0.0
+        return g
 
     def dense(self) -> np.ndarray:
         """``A`` as a dense (m, 2 n) array (for tests and diagnostics)."""
@@ -508,26 +524,84 @@ class SparseRows:
         return A[:, :-2]
 
 
+_ROWS = np.arange(256, dtype=np.intp)[:, None]
+
+
+def _row_numbers(k: int) -> np.ndarray:
+    """``arange(k)[:, None]`` (a cached view for the usual sizes)."""
+    global _ROWS
+    if k > _ROWS.shape[0]:
+        _ROWS = np.arange(2 * k, dtype=np.intp)[:, None]
+    return _ROWS[:k]
+
+
+class _Active:
+    """A subset of rows gathered once: ``A_S u``, ``A_S' lam`` and ``A_S A_S'`` without re-indexing."""
+
+    __slots__ = ("idx", "coef", "b", "width")
+
+    def __init__(self, idx: np.ndarray, coef: np.ndarray, b: np.ndarray, width: int) -> None:
+        self.idx, self.coef, self.b, self.width = idx, coef, b, width
+
+    def times(self, up: np.ndarray) -> np.ndarray:
+        return np.einsum("ij,ij->i", self.coef, up.take(self.idx))
+
+    def times_t(self, lam: np.ndarray) -> np.ndarray:
+        """``A_S' lam`` padded (the dummies' coefficients are 0, so they stay 0)."""
+        return np.bincount(self.idx.ravel(), (self.coef * lam[:, None]).ravel(), self.width)
+
+    def gram_lower(self) -> np.ndarray:
+        """Lower triangle of ``A_S A_S'`` (Fortran order; the upper part is not referenced).
+
+        ``A_S`` is scattered densely, its rows in C order, which is ``A_S'``
+        in Fortran order: one ``dsyrk`` (single-threaded at these sizes)
+        without a copy. Measured 5 us for 33 rows of 24 robots against 18 us
+        for ``einsum``.
+        """
+        k = self.idx.shape[0]
+        dense = np.zeros((k, self.width))
+        dense[_row_numbers(k), self.idx] = self.coef  # the slots of a row are distinct
+        return _lapack.dsyrk(1.0, dense.T, trans=1, lower=1)
+
+
 # Acceptance tolerances of an answer (KKT check), in the units of the rows
 # (m^2/s for the pair rows) and of the multipliers.
 PRIMAL_TOL = 1e-10
 DUAL_TOL = 1e-10
 
 
-_dtrtrs = None
+class _Lapack:
+    """LAPACK/BLAS kernels from ``scipy.linalg`` (~1 s to import cold), loaded on first use."""
+
+    def __init__(self) -> None:
+        self.loaded = False
+
+    def load(self) -> None:
+        from scipy.linalg.blas import dsyrk
+        from scipy.linalg.lapack import dpotrf, dpotrs, dtrtrs
+
+        self.dsyrk, self.dpotrf, self.dpotrs, self.dtrtrs = dsyrk, dpotrf, dpotrs, dtrtrs
+        self.loaded = True
+
+    def __getattr__(self, name: str):
+        # Only reached before load(): the kernels are plain attributes afterwards.
+        if name in ("dsyrk", "dpotrf", "dpotrs", "dtrtrs"):
+            self.load()
+            return getattr(self, name)
+        raise AttributeError(name)
+
+
+_lapack = _Lapack()
 
 
 def load_lapack() -> None:
-    """Import LAPACK's triangular solve (``scipy.linalg``, ~1 s cold) now rather than in the first solve.
+    """Import the LAPACK kernels now rather than in the first solve.
 
     Called by the certificate factories, so a script pays the import when it
     builds its certificate, not inside its first control step.
     """
-    global _dtrtrs
-    if _dtrtrs is None:
-        from scipy.linalg.lapack import dtrtrs
-
-        _dtrtrs = dtrtrs
+    if not _lapack.loaded:
+        _lapack.load()
 
 
 def _tri(L: np.ndarray, v: np.ndarray, trans: int = 0) -> np.ndarray:
@@ -536,42 +610,91 @@ def _tri(L: np.ndarray, v: np.ndarray, trans: int = 0) -> np.ndarray:
     LAPACK ``dtrtrs`` directly: ~2 us for 44 rows where ``numpy.linalg.solve``
     takes ~21 us (measured here).
     """
-    if _dtrtrs is None:
-        load_lapack()
-    x, info = _dtrtrs(L, v, lower=1, trans=trans)
+    x, info = _lapack.dtrtrs(L, v, lower=1, trans=trans)
     if info != 0:
         raise np.linalg.LinAlgError("singular triangular factor")
     return x
 
 
-def _factor(R: SparseRows, S: list) -> Optional[np.ndarray]:
-    """Cholesky factor of ``A_S A_S'``, or None when the rows are (nearly) dependent."""
-    try:
-        L = np.linalg.cholesky(R.gram(S))
-    except np.linalg.LinAlgError:
+def _cho_solve(L: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Solve ``L L' x = v`` with the lower Cholesky factor ``L`` (one ``dpotrs``)."""
+    x, info = _lapack.dpotrs(L, v, lower=1)
+    if info != 0:
+        raise np.linalg.LinAlgError("bad Cholesky factor")
+    return x
+
+
+def _factor(act: _Active) -> Optional[np.ndarray]:
+    """Lower Cholesky factor of ``A_S A_S'``, or None when the rows are (nearly) dependent."""
+    if act.idx.shape[0] == 0:
+        return np.zeros((0, 0))
+    L, info = _lapack.dpotrf(act.gram_lower(), lower=1, clean=1, overwrite_a=1)
+    if info != 0:
         return None
-    diag = np.diag(L)
+    diag = L.diagonal()
     if diag.min() < 1e-7 * max(1.0, diag.max()):
         return None
     return L
 
 
-def _kkt_solve(R: SparseRows, u_hat: np.ndarray, S: list):
-    """Equality-constrained optimum on the rows ``S``: ``(u, lam)`` or None if singular.
+def _unique(rows, m: int) -> np.ndarray:
+    """``rows`` (indices below ``m``) as an index array, first occurrences kept in order."""
+    S = np.asarray(rows, dtype=np.intp).ravel()
+    if len(S) > 1:
+        seen = np.zeros(m, dtype=bool)
+        seen[S] = True
+        if np.count_nonzero(seen) < len(S):  # rare: only a caller's own list can repeat rows
+            _, first = np.unique(S, return_index=True)
+            S = S[np.sort(first)]
+    return S
 
-    With ``H = 2 I``: ``u = u_hat - A_S' lam / 2`` and ``A_S u = b_S`` give
-    ``(A_S A_S') lam = 2 (A_S u_hat - b_S)``.
+
+def _warm_start(R: SparseRows, up_hat: np.ndarray, S: np.ndarray, tol: np.ndarray):
+    """A valid Goldfarb-Idnani start near the answer, from a guess ``S`` of the active rows.
+
+    An active set whose equality optimum has ``lam >= 0`` is the optimum of
+    the QP over those rows, a valid starting point. From the previous step's
+    active set, a few rounds of "keep the rows with lam >= 0, add every
+    violated row" usually land on the answer in one or two factorizations
+    instead of one Goldfarb-Idnani step per changed row.
+
+    A row counts as violated when its slack ``A u - b`` exceeds ``tol``
+    (``inf`` for rows that must never be added).
+
+    Returns ``(S, L, lam, up, s, done)``: rows, factor, multipliers, padded
+    velocities, every row's slack (``S`` empty when no start was found; then
+    ``up`` is ``up_hat``) and whether no row is violated (the answer).
     """
-    if not S:
-        return u_hat.copy(), np.zeros(0)
-    L = _factor(R, S)
-    if L is None:
-        return None
-    lam = _tri(L, _tri(L, 2.0 * (R.apply(u_hat, S) - R.b[S])), trans=1)
-    return u_hat - 0.5 * R.apply_t(S, lam), lam
+    b = R.b
+    act = R.active(S)
+    L = _factor(act) if len(S) else None
+    rounds = 0
+    while L is not None and len(S):
+        lam = _cho_solve(L, 2.0 * (act.times(up_hat) - act.b))
+        if lam.min() < 0.0:
+            # Drop every row with a negative multiplier at once (fewer
+            # refactorings than one at a time).
+            S = S[lam >= 0.0]
+            act = R.active(S)
+            L = _factor(act)
+            continue
+        up = up_hat - 0.5 * act.times_t(lam)
+        s = R.times(up) - b
+        rounds += 1
+        viol = np.flatnonzero(s > tol)
+        if rounds > 3 or len(viol) == 0:
+            return S, L, lam, up, s, len(viol) == 0
+        S_try = np.concatenate([S, viol[~np.isin(viol, S)]])
+        act_try = R.active(S_try)
+        L_try = _factor(act_try)
+        if L_try is None or _cho_solve(L_try, 2.0 * (act_try.times(up_hat) - act_try.b)).min() < 0.0:
+            return S, L, lam, up, s, False  # keep the valid start S; Goldfarb-Idnani adds the rest
+        S, act, L = S_try, act_try, L_try
+    s = R.times(up_hat) - b
+    return np.zeros(0, dtype=np.intp), np.zeros((0, 0)), np.zeros(0), up_hat.copy(), s, not np.any(s > tol)
 
 
-def dual_active_set(R: SparseRows, u_hat: np.ndarray, start: list, max_iter: Optional[int] = None):
+def dual_active_set(R: SparseRows, u_hat: np.ndarray, start, max_iter: Optional[int] = None):
     """Projection of ``u_hat`` on ``{u : A u <= b}`` (Goldfarb-Idnani, Hessian ``2 I``).
 
     The method keeps a set ``S`` of active rows with multipliers
@@ -586,7 +709,7 @@ def dual_active_set(R: SparseRows, u_hat: np.ndarray, start: list, max_iter: Opt
     R : SparseRows
         The rows (``m`` of them).
     u_hat : ndarray, shape (n, 2)
-    start : list of int
+    start : sequence of int
         Rows to try as the initial active set (warm start); any list is
         valid: rows are dropped until the multipliers are non-negative.
     max_iter : int, optional
@@ -606,60 +729,31 @@ def dual_active_set(R: SparseRows, u_hat: np.ndarray, start: list, max_iter: Opt
         return u_hat.copy(), np.zeros(0, dtype=np.intp)
     if max_iter is None:
         max_iter = 4 * m + 20
-    zero_rows = norms <= 0.0
-    if np.any(zero_rows & (b < 0.0)):
-        return None  # 0 <= b < 0: two points coincide inside the safety radius
-    inv_norms = np.where(zero_rows, 0.0, 1.0 / np.where(zero_rows, 1.0, norms))
     tol = PRIMAL_TOL * (1.0 + np.abs(b))
+    inv_norms = tol_add = None
+    if norms.min() <= 0.0:
+        # A zero row (two coincident points) is 0 <= b: infeasible when b < 0,
+        # and never worth adding otherwise.
+        zero_rows = norms <= 0.0
+        if np.any(zero_rows & (b < 0.0)):
+            return None
+        inv_norms = np.where(zero_rows, 0.0, 1.0 / np.where(zero_rows, 1.0, norms))
+        tol_add = np.where(zero_rows, np.inf, tol)
+    up_hat = R.pad(u_hat)
+    S, L, lam, up, s, done = _warm_start(R, up_hat, _unique(start, m), tol if tol_add is None else tol_add)
+    if done:
+        # The warm start's answer: lam >= 0 and no row violated, checked there.
+        return up[:-2].reshape(R.n, 2), S
 
-    # Warm start: an active set whose equality optimum has lam >= 0 is a valid
-    # Goldfarb-Idnani starting point (the optimum of the QP over those rows).
-    # From the previous step's active set, a few rounds of "keep the rows with
-    # lam >= 0, add every violated row" usually land on the answer in one or
-    # two factorizations instead of one Goldfarb-Idnani step per changed row.
-    S = list(dict.fromkeys(start))
-    L = _factor(R, S) if S else None
-    if L is None:
-        S = []
-    rounds = 0
-    while S:
-        lam = _tri(L, _tri(L, 2.0 * (R.apply(u_hat, S) - b[S])), trans=1)
-        if lam.min() < 0.0:
-            # Drop every row with a negative multiplier at once (fewer
-            # refactorings than one at a time).
-            S = [k for k, v in zip(S, lam) if v >= 0.0]
-            L = _factor(R, S) if S else None
-            if L is None:
-                S = []
-            continue
-        u = u_hat - 0.5 * R.apply_t(S, lam)
-        s = R.apply(u) - b
-        rounds += 1
-        if rounds > 3:
-            break
-        viol = np.flatnonzero((s - tol) * inv_norms > 0.0)
-        if len(viol) == 0:
-            break
-        in_S = set(S)
-        S_try = S + [int(k) for k in viol if k not in in_S]
-        L_try = _factor(R, S_try)
-        if L_try is None:
-            break  # keep the valid start S; Goldfarb-Idnani adds the rest
-        if _tri(L_try, _tri(L_try, 2.0 * (R.apply(u_hat, S_try) - b[S_try])), trans=1).min() < 0.0:
-            break
-        S, L = S_try, L_try
-    if not S:
-        u, lam, L = u_hat.copy(), np.zeros(0), np.zeros((0, 0))
-        s = R.apply(u) - b
-
-    # (u, lam) solve the equality system on S directly until a step is taken.
-    direct = True
+    # Goldfarb-Idnani from there: add the most violated row (scaled by its
+    # norm), moving in the null space of the active rows.
+    if inv_norms is None:
+        inv_norms = 1.0 / norms
+    viol = (s - tol) * inv_norms
+    p = int(np.argmax(viol))
+    S = S.tolist()
     it = 0
-    while True:
-        viol = (s - tol) * inv_norms
-        p = int(np.argmax(viol))
-        if viol[p] <= 0.0:
-            break
+    while viol[p] > 0.0:
         aa = float(norms[p] ** 2)
         lam_p = 0.0
         while True:
@@ -671,7 +765,7 @@ def dual_active_set(R: SparseRows, u_hat: np.ndarray, start: list, max_iter: Opt
                 l = _tri(L, w)
                 r2 = aa - float(l @ l)
                 delta = -_tri(L, l, trans=1)
-                z = -0.5 * R.apply_t(S + [p], np.append(delta, 1.0))
+                z = -0.5 * R.active(np.asarray(S + [p], dtype=np.intp)).times_t(np.append(delta, 1.0))
             else:
                 l = delta = np.zeros(0)
                 r2 = aa
@@ -688,9 +782,8 @@ def dual_active_set(R: SparseRows, u_hat: np.ndarray, start: list, max_iter: Opt
             t = min(t1, t2)
             if not np.isfinite(t):
                 return None  # a_p is a non-negative combination of active rows: infeasible
-            direct = False
-            u = u + t * z
-            s = s + t * R.apply(z)
+            up = up + t * z
+            s = s + t * R.times(z)
             lam = lam + t * delta
             lam_p += t
             if t1 <= t2:
@@ -705,22 +798,30 @@ def dual_active_set(R: SparseRows, u_hat: np.ndarray, start: list, max_iter: Opt
                 break
             del S[block]
             lam = np.delete(lam, block)
-            L = _factor(R, S) if S else np.zeros((0, 0))
+            L = _factor(R.active(np.asarray(S, dtype=np.intp)))
             if L is None:
                 return None
+        viol = (s - tol) * inv_norms
+        p = int(np.argmax(viol))
+    return _certified(R, up_hat, np.asarray(S, dtype=np.intp), L, tol)
 
-    # Final re-solve on the active set with the current factor (removes the
-    # drift of the incremental updates), then the KKT check: stationarity holds
-    # by construction, complementarity on S by the solve.
-    if not direct and S:
-        lam = _tri(L, _tri(L, 2.0 * (R.apply(u_hat, S) - b[S])), trans=1)
-        u = u_hat - 0.5 * R.apply_t(S, lam)
-        s = R.apply(u) - b
-    elif not direct:
-        u, lam = u_hat.copy(), np.zeros(0)
-        s = R.apply(u) - b
+
+def _certified(R, up_hat, S, L, tol):
+    """Re-solve on the active rows ``S`` with their factor ``L``, then the KKT check.
+
+    The re-solve removes the drift of the incremental updates; stationarity
+    holds by construction and complementarity on ``S`` by the solve, so what
+    is left to check is the sign of the multipliers and primal feasibility.
+    """
+    if len(S):
+        act = R.active(S)
+        lam = _cho_solve(L, 2.0 * (act.times(up_hat) - act.b))
+        up = up_hat - 0.5 * act.times_t(lam)
+    else:
+        up, lam = up_hat.copy(), np.zeros(0)
+    s = R.times(up) - R.b
     if len(lam) and lam.min() < -DUAL_TOL:
         return None
     if np.any(s > tol):
         return None
-    return u, np.asarray(S, dtype=np.intp)
+    return up[:-2].reshape(R.n, 2), S

@@ -28,7 +28,7 @@ import numpy as np
 from rps._checks import check_real, describe
 from rps.errors import ArgumentError, BarrierCertificateWarning
 from rps.utilities._qp import BarrierQP, BarrierSpec, load_lapack
-from rps.utilities.transformations import create_si_to_uni_mapping, create_uni_to_si_mapping
+from rps.utilities.transformations import _Projected
 
 __all__ = [
     "create_si_barrier_certificate",
@@ -132,6 +132,10 @@ class _Certificate:
     def __call__(self, u_hat: np.ndarray, p: np.ndarray, obstacles: Optional[np.ndarray]) -> np.ndarray:
         """Certified SI velocities (n, 2) for nominal ``u_hat`` (n, 2) at points ``p`` (n, 2)."""
         m_obs = 0 if obstacles is None else obstacles.shape[0]
+        # Robot-major copies (callers pass transposed 2 x N views): the QP gathers their rows.
+        u_hat, p = np.ascontiguousarray(u_hat), np.ascontiguousarray(p)
+        if obstacles is not None:
+            obstacles = np.ascontiguousarray(obstacles)
         sol = self.qp(u_hat.shape[0], m_obs).solve(u_hat, p, obstacles)
         if sol.u is None:
             warnings.warn(
@@ -144,12 +148,13 @@ class _Certificate:
 
 
 # ------------------------------------------------------- unicycle mapping
-class _Projection:
-    """The SI point ``d`` ahead of each unicycle and the velocity maps both ways (rps.utilities.transformations)."""
-
-    def __init__(self, d: float) -> None:
-        self.si_to_uni_dyn, self.uni_to_si_states = create_si_to_uni_mapping(projection_distance=d)
-        self.uni_to_si_dyn, _ = create_uni_to_si_mapping(projection_distance=d)
+def _through_projection(cert: "_Certificate", d: float, dxu: np.ndarray, x: np.ndarray,
+                        obstacles: Optional[np.ndarray]) -> np.ndarray:
+    """Certify checked unicycle commands through the SI points ``d`` ahead (the maps of
+    rps.utilities.transformations, sharing one cos/sin of the headings)."""
+    frame = _Projected(x, d)
+    u = cert(frame.to_si(dxu).T, frame.si_points().T, None if obstacles is None else obstacles.T)
+    return frame.to_uni(u.T)
 
 
 # --------------------------------------------------------------- factories
@@ -280,16 +285,13 @@ def create_uni_barrier_certificate(
     d = _positive("projection_distance", projection_distance)
     limit = _positive("velocity_magnitude_limit", velocity_magnitude_limit)
     cert = _Certificate(BarrierSpec(safety_radius + 2 * d, barrier_gain, limit, first_row_full=True))
-    proj = _Projection(d)
 
     def f(dxu: np.ndarray, x: np.ndarray) -> np.ndarray:
         dxu = _state_array("dxu", dxu, (2,))
         x = _state_array("x", x, (3,), dxu.shape[1])
         if dxu.shape[1] < 2:
             return dxu.copy()
-        dxi = proj.uni_to_si_dyn(dxu, x)
-        p = proj.uni_to_si_states(x)
-        return proj.si_to_uni_dyn(cert(dxi.T, p.T, None).T, x)
+        return _through_projection(cert, d, dxu, x, None)
 
     return f
 
@@ -337,7 +339,6 @@ def create_uni_barrier_certificate_with_boundary(
     limit = _positive("velocity_magnitude_limit", velocity_magnitude_limit)
     boundary = _boundary("boundary_points", boundary_points, _UNI_DEFAULT_BOUNDARY)
     cert = _Certificate(BarrierSpec(safety_radius + 2 * d, barrier_gain, limit, first_row_full=False, boundary=boundary))
-    proj = _Projection(d)
 
     def f(dxu: np.ndarray, x: np.ndarray, obstacles: Optional[np.ndarray] = None) -> np.ndarray:
         dxu = _state_array("dxu", dxu, (2,))
@@ -345,9 +346,7 @@ def create_uni_barrier_certificate_with_boundary(
         obs = _obstacle_array(obstacles)
         if dxu.shape[1] == 0:
             return dxu.copy()
-        dxi = proj.uni_to_si_dyn(dxu, x)
-        p = proj.uni_to_si_states(x)
-        return proj.si_to_uni_dyn(cert(dxi.T, p.T, None if obs is None else obs.T).T, x)
+        return _through_projection(cert, d, dxu, x, obs)
 
     return f
 

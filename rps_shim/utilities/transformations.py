@@ -43,6 +43,48 @@ def _pair(dx_name: str, dx: np.ndarray, st_name: str, states: np.ndarray, st_row
     return dx, states
 
 
+class _Projected:
+    """Unchecked kernels of the projection maps at one set of headings (computed once).
+
+    The public factories below check their arguments and call these; the
+    unicycle barrier certificates, which need all three maps at the same
+    poses every step, check once and share one ``cos``/``sin``.
+    """
+
+    __slots__ = ("states", "d", "c", "s")
+
+    def __init__(self, states: np.ndarray, d: float) -> None:
+        self.states, self.d = states, d
+        self.c, self.s = np.cos(states[2]), np.sin(states[2])
+
+    def offset(self) -> np.ndarray:
+        """``d [cos theta; sin theta]``, 2 x N: from each pose to its SI point."""
+        return _rows(self.d * self.c, self.d * self.s)
+
+    def si_points(self) -> np.ndarray:
+        """``[x; y] + d [cos theta; sin theta]``, 2 x N."""
+        return self.states[:2] + self.offset()
+
+    def to_uni(self, dxi: np.ndarray) -> np.ndarray:
+        """SI velocities of the points (2 x N) to ``[v; omega]``."""
+        c, s = self.c, self.s
+        return _rows(c * dxi[0] + s * dxi[1], (c * dxi[1] - s * dxi[0]) / self.d)
+
+    def to_si(self, dxu: np.ndarray) -> np.ndarray:
+        """``[v; omega]`` (2 x N) to the SI velocities of the points."""
+        c, s = self.c, self.s
+        w = self.d * dxu[1]
+        return _rows(c * dxu[0] - s * w, s * dxu[0] + c * w)
+
+
+def _rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Stack two length-N rows into a new 2 x N array (``vstack`` without its Python overhead)."""
+    out = np.empty((2, a.shape[0]))
+    out[0] = a
+    out[1] = b
+    return out
+
+
 def _heading_frame(dxi: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Check ``dxi`` (2 x N) and ``states`` (3 x N); return ``dxi``'s components along and across each heading."""
     dxi, states = _pair("dxi", dxi, "states", states, (3,))
@@ -137,12 +179,10 @@ def create_si_to_uni_mapping(projection_distance=0.05) -> Tuple[ArrayFn, Callabl
 
     def si_to_uni_dyn(dxi: np.ndarray, states: np.ndarray) -> np.ndarray:
         dxi, states = _pair("dxi", dxi, "states", states, (3,))
-        c, s = np.cos(states[2]), np.sin(states[2])
-        return np.vstack((c * dxi[0] + s * dxi[1], (-s * dxi[0] + c * dxi[1]) / d))
+        return _Projected(states, d).to_uni(dxi)
 
     def uni_to_si_states(states: np.ndarray) -> np.ndarray:
-        states = check_array("states", states, (3, None))
-        return states[:2] + d * np.vstack((np.cos(states[2]), np.sin(states[2])))
+        return _Projected(check_array("states", states, (3, None)), d).si_points()
 
     return si_to_uni_dyn, uni_to_si_states
 
@@ -167,14 +207,12 @@ def create_uni_to_si_mapping(projection_distance=0.05) -> Tuple[ArrayFn, ArrayFn
 
     def uni_to_si_dyn(dxu: np.ndarray, states: np.ndarray) -> np.ndarray:
         dxu, states = _pair("dxu", dxu, "states", states, (3,))
-        c, s = np.cos(states[2]), np.sin(states[2])
-        w = d * dxu[1]
-        return np.vstack((c * dxu[0] - s * w, s * dxu[0] + c * w))
+        return _Projected(states, d).to_si(dxu)
 
     def si_to_uni_states(uni_states: np.ndarray, si_states: np.ndarray) -> np.ndarray:
         si_states, uni_states = _pair("si_states", si_states, "uni_states", uni_states, (3,))
         out = uni_states.copy()
-        out[:2] = si_states - d * np.vstack((np.cos(uni_states[2]), np.sin(uni_states[2])))
+        out[:2] = si_states - _Projected(uni_states, d).offset()
         return out
 
     return uni_to_si_dyn, si_to_uni_states
