@@ -18,15 +18,17 @@ each one's largest error (m/s, on the SI velocities) against the exact
 solution (quadprog, every row kept), plus the share of calls in which at
 least one pair row is active at the exact solution.
 
-``--dryrun`` instead times a 24-robot, 60 s headless dry run on our
-``rps.robotarium`` with the unicycle certificate with boundary and reports the
-share of wall time spent in the certificate.
+``--dryrun`` instead dry-runs a 24-robot, 60 s testbed-style script with
+``resilient run`` (headless, start-up drive included) and reports the share
+of its wall time spent in the unicycle certificate with boundary, for the
+whole dry run and for the control loop alone.
 
 Run: ``python bench/barrier.py [--quick] [--json PATH] [--dryrun]``.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import sys
@@ -297,57 +299,110 @@ COLUMNS = [
 
 
 # ------------------------------------------------------------------ dry run
-def dry_run(n=24, seconds=60.0, seed=0, show_figure=False, scenario="swap"):
-    """Wall time of a headless ``n``-robot dry run on our rps, and the part spent in the certificate.
+# A testbed-style script (only rps and numpy), timed from the inside: the loop's
+# wall time, and the time spent in every call of the unicycle certificate with
+# boundary, the start-up drive's included (Robotarium builds its certificate
+# through the same factory, patched here before the Robotarium is made).
+_DRY_RUN_SCRIPT = """
+import json
+import time
 
-    The script is a testbed-style one: SI position controller toward goals
+import numpy as np
+
+import rps.robotarium as robotarium
+import rps.utilities.barrier_certificates as barrier_certificates
+from rps.utilities.controllers import create_si_position_controller
+from rps.utilities.transformations import create_si_to_uni_dynamics_with_backwards_motion, create_si_to_uni_mapping
+
+spent = {{"startup_s": 0.0, "loop_s": 0.0}}
+phase = "startup_s"
+_factory = barrier_certificates.create_uni_barrier_certificate_with_boundary
+
+
+def timed_factory(*args, **kwargs):
+    certificate = _factory(*args, **kwargs)
+
+    def timed(*a, **k):
+        t = time.perf_counter()
+        out = certificate(*a, **k)
+        spent[phase] += time.perf_counter() - t
+        return out
+
+    return timed
+
+
+barrier_certificates.create_uni_barrier_certificate_with_boundary = timed_factory
+
+N = {n}
+x0 = np.array({x0})
+r = robotarium.Robotarium(number_of_robots=N, show_figure={show_figure}, initial_conditions=x0, sim_in_real_time=False)
+if {show_figure}:
+    r._fig  # a script that plots reaches for the figure; headless, it is then drawn every step
+cert = barrier_certificates.create_uni_barrier_certificate_with_boundary()
+ctrl = create_si_position_controller(velocity_magnitude_limit=0.2)
+si_to_uni = create_si_to_uni_dynamics_with_backwards_motion()
+_, uni_to_si_states = create_si_to_uni_mapping(projection_distance=0.03)
+goals = np.zeros((2, N)) if "{scenario}" == "gather" else -x0[:2] * 0.8
+phase = "loop_s"
+t0 = time.perf_counter()
+for k in range({steps}):
+    x = r.get_poses()
+    target = goals if "{scenario}" == "gather" or (k // 600) % 2 == 0 else x0[:2]
+    dxu = cert(si_to_uni(ctrl(uni_to_si_states(x), target), x), x)
+    r.set_velocities(np.arange(N), dxu)
+    r.step()
+loop_wall = time.perf_counter() - t0
+r.debug()
+with open("certificate_time.json", "w") as fh:
+    json.dump(dict(spent, loop_wall_s=loop_wall), fh)
+"""
+
+
+def dry_run(n=24, seconds=60.0, seed=0, show_figure=False, scenario="swap"):
+    """A headless ``n``-robot dry run through ``resilient run`` and the part of it spent in the certificate.
+
+    The script is a testbed-style one (:data:`_DRY_RUN_SCRIPT`): start-up drive
+    from the chargers, then an SI position controller toward goals
     (``scenario="swap"``: mirrored through the centre, so every robot crosses
-    the team, then returns, swapping every 600 steps; ``"gather"``: all to the
-    centre, as a consensus run ends), ``create_si_to_uni_dynamics_with_backwards_motion``,
+    the team, then back, every 600 steps; ``"gather"``: all to the centre, as
+    a consensus run ends), ``create_si_to_uni_dynamics_with_backwards_motion``,
     the unicycle certificate with boundary, ``set_velocities``/``step``. With
-    ``show_figure`` the robots are drawn each step on matplotlib's Agg canvas
-    (``RPS_HEADLESS=1``), as ``resilient run`` does for a script that asks
-    for a figure.
+    ``show_figure`` the script reaches for ``r._fig``, so the robots are drawn
+    each step on matplotlib's Agg canvas.
+
+    Two shares are reported: of the whole dry run (``resilient run``'s wall
+    time: interpreter, imports, start-up drive, loop, ``debug()``), and of
+    the control loop alone.
     """
-    os.environ["RPS_HEADLESS"] = "1"
-    os.environ["RPS_REALTIME"] = "0"
-    import rps.robotarium as robotarium
-    from rps.utilities.controllers import create_si_position_controller
-    from rps.utilities.transformations import create_si_to_uni_dynamics_with_backwards_motion, create_si_to_uni_mapping
+    import subprocess
+    import tempfile
 
     rng = np.random.default_rng(seed)
     x0 = initial_poses(rng, n, spacing=0.3)
-    r = robotarium.Robotarium(number_of_robots=n, show_figure=show_figure, initial_conditions=x0,
-                              sim_in_real_time=False, skip_initialization=True)
-    cert = create_uni_barrier_certificate_with_boundary()
-    ctrl = create_si_position_controller(velocity_magnitude_limit=0.2)
-    si_to_uni = create_si_to_uni_dynamics_with_backwards_motion()
-    _, uni_to_si_states = create_si_to_uni_mapping(projection_distance=0.03)
-    if scenario == "swap":
-        goals = -x0[:2] * 0.8  # start points mirrored through the centre
-    else:
-        goals = np.zeros((2, n))
     steps = int(round(seconds / DT))
-    t_cert = c_cert = 0.0
-    c0 = time.process_time()
-    t0 = time.perf_counter()
-    for k in range(steps):
-        x = r.get_poses()
-        dxi = ctrl(uni_to_si_states(x), goals if (k // 600) % 2 == 0 or scenario != "swap" else x0[:2])
-        dxu = si_to_uni(dxi, x)
-        cc = time.process_time()
-        tc = time.perf_counter()
-        dxu = cert(dxu, x)
-        t_cert += time.perf_counter() - tc
-        c_cert += time.process_time() - cc
-        r.set_velocities(np.arange(n), dxu)
-        r.step()
-    wall = time.perf_counter() - t0
-    cpu = time.process_time() - c0
-    return {"N": n, "scenario": scenario, "show_figure": show_figure, "steps": steps, "wall_s": wall, "certificate_s": t_cert,
-            "certificate_share": t_cert / wall, "cpu_s": cpu, "certificate_cpu_s": c_cert,
-            "certificate_cpu_share": c_cert / cpu,
-            "ms_per_step": 1e3 * wall / steps, "certificate_ms_per_step": 1e3 * t_cert / steps}
+    with tempfile.TemporaryDirectory() as tmp:
+        script = os.path.join(tmp, "dry_run_bench.py")
+        with open(script, "w") as fh:
+            fh.write(_DRY_RUN_SCRIPT.format(n=n, x0=np.round(x0, 6).tolist(), show_figure=bool(show_figure),
+                                            scenario=scenario, steps=steps))
+        out = os.path.join(tmp, "out")
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "resilient.cli.main", "run", script, "--out", out],
+                       check=True, capture_output=True)
+        outer = time.perf_counter() - t0
+        with open(os.path.join(out, "summary.json")) as fh:
+            summary = json.load(fh)
+        with open(os.path.join(out, "certificate_time.json")) as fh:
+            spent = json.load(fh)
+    wall = summary["wall_time_s"]
+    cert_total = spent["startup_s"] + spent["loop_s"]
+    return {"N": n, "scenario": scenario, "show_figure": bool(show_figure), "steps": steps,
+            "verdict": summary["verdict"], "wall_s": wall, "resilient_run_s": outer,
+            "certificate_s": cert_total, "certificate_share": cert_total / wall,
+            "loop_s": spent["loop_wall_s"], "loop_certificate_s": spent["loop_s"],
+            "loop_certificate_share": spent["loop_s"] / spent["loop_wall_s"],
+            "ms_per_step": 1e3 * spent["loop_wall_s"] / steps,
+            "certificate_ms_per_step": 1e3 * spent["loop_s"] / steps}
 
 
 def main(argv=None) -> int:
@@ -361,13 +416,15 @@ def main(argv=None) -> int:
         rows = [dry_run(seconds=15.0 if args.quick else 60.0, seed=args.seed, show_figure=fig, scenario=sc)
                 for sc in ("swap", "gather") for fig in (False, True)]
         print_table(rows, [Column("N", "N", "d"), Column("scenario", "scenario"), Column("show_figure", "figure"),
-                           Column("steps", "steps", "d"),
-                            Column("wall_s", "wall s", ".2f"),
-                            Column("certificate_s", "certificate s", ".2f"),
-                            Column("certificate_share", "share", ".1%"),
-                            Column("certificate_cpu_share", "cpu share", ".1%"), Column("ms_per_step", "ms/step", ".2f"),
-                            Column("certificate_ms_per_step", "cert ms/step", ".3f")],
-                    title="Dry run, unicycle certificate with boundary")
+                           Column("steps", "steps", "d"), Column("verdict", "verdict"),
+                           Column("wall_s", "dry run s", ".2f"),
+                           Column("certificate_s", "certificate s", ".2f"),
+                           Column("certificate_share", "share", ".1%"),
+                           Column("loop_s", "loop s", ".2f"),
+                           Column("loop_certificate_share", "loop share", ".1%"),
+                           Column("ms_per_step", "loop ms/step", ".3f"),
+                           Column("certificate_ms_per_step", "cert ms/step", ".3f")],
+                    title="Dry run (resilient run), unicycle certificate with boundary, 24 robots")
         if args.json:
             write_json(args.json, rows)
         return 0

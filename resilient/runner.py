@@ -135,6 +135,9 @@ class RunResult:
         The wall-clock timeout killed it.
     launch : dict
         The launcher's record (``_launch.json``): steps, reports, exception; empty if it wrote none.
+    video : pathlib.Path or None
+        The video this run wrote (``RunOptions.video``, or the GIF rps records
+        instead of an ``.mp4`` when ffmpeg is missing); None when none was written.
     """
 
     script: Path
@@ -143,6 +146,7 @@ class RunResult:
     wall_time_s: float
     timed_out: bool
     launch: dict[str, Any]
+    video: Path | None = None
 
 
 def default_out_dir(script: str | os.PathLike[str], root: str | os.PathLike[str] = "runs") -> Path:
@@ -213,6 +217,7 @@ def run_script(
         (out / stale).unlink(missing_ok=True)
     env = _child_env(options, out)
     cmd = [sys.executable, "-m", "resilient.runner", str(script)]
+    started = time.time()
     t0 = time.perf_counter()
     timed_out = False
     with open(out / STDOUT_FILE, "wb") as log:
@@ -236,7 +241,22 @@ def run_script(
         launch = json.loads((out / LAUNCH_FILE).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         pass
-    return RunResult(script=script, out_dir=out, returncode=proc.returncode, wall_time_s=wall, timed_out=timed_out, launch=launch)
+    return RunResult(script=script, out_dir=out, returncode=proc.returncode, wall_time_s=wall, timed_out=timed_out,
+                     launch=launch, video=_video_written(options.video, started))
+
+
+def _video_written(requested: str | None, since: float) -> Path | None:
+    """The video file this run wrote: the requested one or its GIF fallback, modified after ``since``."""
+    if not requested:
+        return None
+    path = Path(requested).resolve()
+    for candidate in (path, path.with_suffix(".gif")):
+        try:
+            if candidate.stat().st_mtime >= since - 1.0:  # file-system timestamps are coarse
+                return candidate
+        except OSError:
+            continue
+    return None
 
 
 def _pump(proc: subprocess.Popen, log: Any, echo: bool, deadline: float | None) -> None:
@@ -309,7 +329,8 @@ def summarize(result: RunResult, *, figures: bool = False) -> dict[str, Any]:
     (``sim_time_s / wall_time_s``), ``verdict`` ("ok" | "warnings" | "errors",
     ``None`` when no Robotarium stepped), ``errors`` (``robots_too_close``,
     ``robots_outside_boundaries``, ``exceeded_actuator_limits``), ``debug_called``,
-    ``log`` (None or the log's file name). With one of our logs, the keys of
+    ``log`` (None or the log's file name), ``video`` (None or the path of the
+    video written). With one of our logs, the keys of
     :func:`resilient.report.summarize_log` are added (``consensus``,
     ``consensus_criterion``, ``time_to_consensus_s``, ``attacked``,
     ``detections``, ``false_alarms`` ...). With ``figures=True`` the report
@@ -330,6 +351,7 @@ def summarize(result: RunResult, *, figures: bool = False) -> dict[str, Any]:
     summary["wall_time_s"] = round(result.wall_time_s, 4)
     sim = summary.get("sim_time_s")
     summary["realtime_factor"] = round(sim / result.wall_time_s, 3) if isinstance(sim, (int, float)) and result.wall_time_s > 0 else None
+    summary["video"] = None if result.video is None else str(result.video)
     summary["log"] = None
     from . import logs
 

@@ -68,6 +68,8 @@ def _one_line(s: dict, path: Path) -> str:
     if s.get("exception"):
         parts.append(f"exception={s['exception']}")
     text = f"resilient run: {', '.join(parts)}\n  summary: {path}"
+    if s.get("video"):
+        text += f"\n  video: {s['video']}"
     pngs = [f for f in s.get("figures") or [] if f.endswith(".png")]
     if pngs:
         text += "\n  figures: " + ", ".join(str(Path(s["out_dir"]) / f) for f in pngs)

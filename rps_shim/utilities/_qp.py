@@ -390,11 +390,11 @@ class BarrierQP:
         R = self.candidate_rows(rows)
         start = np.zeros(0, dtype=np.intp)
         if self.warm_start and self._last_active is not None and len(self._last_active):
-            # Positions, among this call's candidate rows, of the rows active last call.
-            pos = np.full(self.n_rows, -1, dtype=np.intp)
-            pos[R.ids] = np.arange(len(R.ids))
-            start = pos[self._last_active]
-            start = start[start >= 0]
+            # Positions, among this call's candidate rows (ids sorted), of the rows active
+            # last call that are still candidates.
+            last = self._last_active
+            pos = np.searchsorted(R.ids, last)
+            start = pos[R.ids.take(pos, mode="clip") == last]
         res = dual_active_set(R, u_hat, start)
         if res is None:
             return Solution(None, "failed", "active set: no certified answer")

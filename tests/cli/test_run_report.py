@@ -143,3 +143,41 @@ def test_run_cli_writes_summary_for_a_rps_script(tmp_path: Path, capsys: pytest.
     assert s["sim_time_s"] == pytest.approx(30 * 0.033)
     assert set(s["errors"]) == {"robots_too_close", "robots_outside_boundaries", "exceeded_actuator_limits"}
     assert "summary:" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name", ["clip.gif", "clip.mp4"])
+def test_run_cli_records_a_video(tmp_path: Path, name: str) -> None:
+    """``--video`` records the run headless; without ffmpeg an ``.mp4`` request becomes a GIF (rps warns)."""
+    from matplotlib import animation
+    from PIL import Image
+
+    script = _script(
+        tmp_path / "src",
+        """\
+        import numpy as np
+        import rps.robotarium as robotarium
+        r = robotarium.Robotarium(number_of_robots=2, show_figure=False, sim_in_real_time=True, skip_initialization=True,
+                                  initial_conditions=np.array([[-0.5, 0.5], [0.0, 0.0], [0.0, 0.0]]))
+        for _ in range(40):
+            r.get_poses()
+            r.set_velocities(np.arange(2), np.array([[0.1, 0.1], [0.5, -0.5]]))
+            r.step()
+        r.debug()
+        """,
+    )
+    out, video = tmp_path / "run", tmp_path / "videos" / name
+    assert main(["run", str(script), "--out", str(out), "--quiet", "--video", str(video)]) == 0
+    s = json.loads((out / runner.SUMMARY_FILE).read_text())
+    expected = video if video.suffix == ".gif" or animation.writers.is_available("ffmpeg") else video.with_suffix(".gif")
+    assert s["video"] == str(expected.resolve()) and s["verdict"] == "ok"
+    if expected.suffix == ".gif":
+        with Image.open(expected) as gif:
+            assert gif.n_frames > 1  # the robots move: several distinct frames
+    else:
+        assert expected.stat().st_size > 1000
+
+
+def test_run_summary_has_no_video_unless_asked(tmp_path: Path) -> None:
+    script = _script(tmp_path / "src", "print('no robots')\n")
+    result = runner.run_script(script, tmp_path / "run", runner.RunOptions(echo=False))
+    assert result.video is None and runner.summarize(result)["video"] is None

@@ -10,17 +10,22 @@ Two properties, because the wheel thresholding of ``Robotarium.step`` is not
 part of the certificate:
 
 * the certified commands themselves: no two SI points ever closer than the
-  safety radius minus 1 mm (measured worst over these scenarios: never below
-  the radius), no robot outside the arena;
+  SI radius (``safety_radius + 2 projection_distance`` = 0.18 m) minus 1 mm
+  (measured worst over these scenarios: never below it), hence no two robots
+  closer than the safety radius 0.12 m; no robot outside the arena;
 * the certified commands thresholded at the wheels as ``Robotarium.step``
   does (each wheel clipped at 12.5 rad/s): no wheel over its limit, no robot
-  outside the arena, and SI points at most ``CLIP_TOL`` inside the radius.
-  Clipping one wheel turns the commanded SI velocity, which voids the barrier
-  guarantee: the certificate bounds the SI speed by 0.2 m/s, but with the
+  outside the arena, no two robots closer than the safety radius minus 1 mm,
+  and no collision as the testbed counts them (collision circles 0.025 m
+  ahead of the poses at least 0.135 m apart). Clipping one wheel turns the
+  commanded SI velocity, which voids the certificate's own invariant on the
+  SI points: the certificate bounds the SI speed by 0.2 m/s, but with the
   projection distance 0.03 m that allows wheel speeds up to about 26 rad/s.
-  Measured worst over 60 random adversarial runs: 6 mm inside the radius; the
-  worst found at all: 40 mm (23 robots gathering, collision circles then
-  0.140 m apart, against the testbed's 0.135 m). See docs/barrier.md.
+  The SI points are held to ``CLIP_TOL`` inside their radius, the documented
+  bound: measured worst over 100 random adversarial runs 15 mm inside, the
+  worst found at all 40 mm (23 robots gathering; collision circles then
+  0.140 m apart). Robot centres never came closer than 0.144 m. See
+  docs/barrier.md.
 """
 
 from __future__ import annotations
@@ -39,7 +44,11 @@ MAX_WHEEL = 0.2 / 0.016
 BOUNDARIES = np.array([-1.6, 1.6, -1.0, 1.0])
 # Certificate defaults: SI points 0.03 ahead, kept 0.12 + 2 * 0.03 apart.
 D = 0.03
-SAFE = 0.12 + 2 * D
+RADIUS = 0.12
+SAFE = RADIUS + 2 * D
+# The testbed's collision check (shared/robotarium-api.md).
+COLLISION_OFFSET = 0.025
+COLLISION_DIAMETER = 0.135
 # Slack for the Euler discretisation of the unicycle (the SI point moves on an
 # arc, not along the commanded velocity).
 TOL = 1e-3
@@ -93,14 +102,18 @@ def _nominal(scenario, rng, x, goal):
     return np.vstack([c * dxi[0] + s * dxi[1], (-s * dxi[0] + c * dxi[1]) / D])
 
 
+def _smallest_gap(points, off):
+    return float(np.linalg.norm(points[:, :, None] - points[:, None, :], axis=0)[off].min())
+
+
 def _closed_loop(n, scenario, seed, threshold):
-    """Run STEPS steps; return the smallest SI-point gap (m) seen."""
+    """Run STEPS steps; return the smallest gaps (m) seen between SI points, robot centres and collision circles."""
     rng = np.random.default_rng(seed)
     x = _initial_poses(rng, n)
     goal = rng.uniform([-1.5, -0.9], [1.5, 0.9])  # may sit near a wall
     cert = create_uni_barrier_certificate_with_boundary()
     off = ~np.eye(n, dtype=bool)
-    worst = np.inf
+    worst = dict(si=np.inf, centre=np.inf, circle=np.inf)
     for _ in range(STEPS):
         dxu = cert(_nominal(scenario, rng, x, goal), x)
         assert np.all(np.isfinite(dxu))
@@ -111,8 +124,9 @@ def _closed_loop(n, scenario, seed, threshold):
         x[0] += DT * dxu[0] * np.cos(x[2])
         x[1] += DT * dxu[0] * np.sin(x[2])
         x[2] = np.angle(np.exp(1j * (x[2] + DT * dxu[1])))
-        p = x[:2] + D * np.vstack([np.cos(x[2]), np.sin(x[2])])
-        worst = min(worst, float(np.linalg.norm(p[:, :, None] - p[:, None, :], axis=0)[off].min()))
+        heading = np.vstack([np.cos(x[2]), np.sin(x[2])])
+        for key, points in (("si", x[:2] + D * heading), ("centre", x[:2]), ("circle", x[:2] + COLLISION_OFFSET * heading)):
+            worst[key] = min(worst[key], _smallest_gap(points, off))
         assert np.all(x[0] >= BOUNDARIES[0]) and np.all(x[0] <= BOUNDARIES[1])
         assert np.all(x[1] >= BOUNDARIES[2]) and np.all(x[1] <= BOUNDARIES[3])
     return worst
@@ -128,13 +142,18 @@ TEAMS = dict(
 @settings(max_examples=24, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(**TEAMS)
 def test_certified_closed_loop_keeps_the_safety_radius(n, scenario, seed):
-    assert _closed_loop(n, scenario, seed, threshold=False) >= SAFE - TOL
+    worst = _closed_loop(n, scenario, seed, threshold=False)
+    assert worst["si"] >= SAFE - TOL
+    assert worst["centre"] >= RADIUS - TOL
 
 
 @settings(max_examples=16, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(**TEAMS)
-def test_thresholded_closed_loop_stays_in_the_arena_and_near_the_radius(n, scenario, seed):
-    assert _closed_loop(n, scenario, seed, threshold=True) >= SAFE - CLIP_TOL
+def test_thresholded_closed_loop_keeps_robots_apart_and_in_the_arena(n, scenario, seed):
+    worst = _closed_loop(n, scenario, seed, threshold=True)
+    assert worst["centre"] >= RADIUS - TOL
+    assert worst["circle"] >= COLLISION_DIAMETER  # no collision on the testbed's count
+    assert worst["si"] >= SAFE - CLIP_TOL
 
 
 def test_gathering_team_packs_at_the_safety_radius():
