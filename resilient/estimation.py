@@ -131,8 +131,11 @@ class KalmanBank:
     Attributes
     ----------
     filters : list of filterpy.kalman.KalmanFilter
-        One per robot, started with ``P = P_post`` of the DARE solution so that
-        every prediction has ``P- = P`` and every gain is the steady one.
+        One per robot, holding the DARE solution: ``K`` the steady gain, ``P``
+        the a posteriori and ``S`` the residual covariance. Each step runs
+        filterpy's ``predict_steadystate`` / ``update_steadystate`` (the
+        estimate moves, ``K`` and ``P`` stay: the gain is constant, and a
+        skipped update cannot grow ``P``).
     x_post : ndarray, shape (N, n)
         Current estimates.
     """
@@ -146,7 +149,6 @@ class KalmanBank:
         if x0.shape[0] < 1:
             raise ValueError(f"x0: expected at least one robot, got shape {x0.shape}")
         self.steady = model.steady_state()
-        self._P_post = np.array(self.steady.P_post)
         self.filters = []
         for i in range(x0.shape[0]):
             kf = KalmanFilter(dim_x=model.n, dim_z=model.m, dim_u=model.p)
@@ -155,7 +157,9 @@ class KalmanBank:
             kf.H = np.array(model.C)
             kf.Q = np.array(model.Q)
             kf.R = np.array(model.R)
-            kf.P = self._P_post.copy()
+            kf.P = np.array(self.steady.P_post)
+            kf.K = np.array(self.steady.K)
+            kf.S = np.array(self.steady.S)
             kf.x = x0[i].reshape(model.n, 1).copy()
             self.filters.append(kf)
 
@@ -194,15 +198,13 @@ class KalmanBank:
         r = np.empty((N, m.m))
         x_post = np.empty((N, m.n))
         for i, kf in enumerate(self.filters):
-            kf.predict(u=u_prev[i].reshape(m.p, 1))
+            kf.predict_steadystate(u=u_prev[i].reshape(m.p, 1))
             x_prior[i] = kf.x[:, 0]
             z = y[i].reshape(m.m, 1)
             if stale is not None and stale[i]:
                 r[i] = (z - m.C @ kf.x)[:, 0]
             else:
-                kf.update(z)
+                kf.update_steadystate(z)
                 r[i] = kf.y[:, 0]
-            # Keep the steady covariance: a skipped update would otherwise grow P and change the gain.
-            kf.P = self._P_post.copy()
             x_post[i] = kf.x[:, 0]
         return Innovation(x_prior=x_prior, r=r, x_post=x_post)
