@@ -22,6 +22,25 @@ def _script(folder: Path, body: str, name: str = "plain.py") -> Path:
     return path
 
 
+def _two_robot_script(folder: Path, steps: int, velocities: str, show_figure: bool = False) -> Path:
+    """A testbed-style script: two robots, ``steps`` steps at the constant ``velocities`` (a 2 x 2 expression)."""
+    return _script(
+        folder,
+        f"""\
+        import numpy as np
+        import rps.robotarium as robotarium
+        r = robotarium.Robotarium(number_of_robots=2, show_figure={show_figure}, sim_in_real_time=True,
+                                  skip_initialization=True,
+                                  initial_conditions=np.array([[-0.5, 0.5], [0.0, 0.0], [0.0, 0.0]]))
+        for _ in range({steps}):
+            r.get_poses()
+            r.set_velocities(np.arange(2), {velocities})
+            r.step()
+        r.debug()
+        """,
+    )
+
+
 def test_runs_like_python_script_with_out_dir_as_cwd(tmp_path: Path) -> None:
     src = tmp_path / "src"
     _script(src, "VALUE = 41\n", "companion.py")
@@ -120,20 +139,7 @@ def test_report_cli_refuses_a_folder_without_logs(tmp_path: Path, capsys: pytest
 
 
 def test_run_cli_writes_summary_for_a_rps_script(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    script = _script(
-        tmp_path / "src",
-        """\
-        import numpy as np
-        import rps.robotarium as robotarium
-        r = robotarium.Robotarium(number_of_robots=2, show_figure=True, sim_in_real_time=True, skip_initialization=True,
-                                  initial_conditions=np.array([[-0.5, 0.5], [0.0, 0.0], [0.0, 0.0]]))
-        for _ in range(30):
-            r.get_poses()
-            r.set_velocities(np.arange(2), np.zeros((2, 2)))
-            r.step()
-        r.debug()
-        """,
-    )
+    script = _two_robot_script(tmp_path / "src", steps=30, velocities="np.zeros((2, 2))", show_figure=True)
     out = tmp_path / "run"
     assert main(["run", str(script), "--out", str(out), "--quiet"]) == 0
     s = json.loads((out / runner.SUMMARY_FILE).read_text())
@@ -151,20 +157,7 @@ def test_run_cli_records_a_video(tmp_path: Path, name: str) -> None:
     from matplotlib import animation
     from PIL import Image
 
-    script = _script(
-        tmp_path / "src",
-        """\
-        import numpy as np
-        import rps.robotarium as robotarium
-        r = robotarium.Robotarium(number_of_robots=2, show_figure=False, sim_in_real_time=True, skip_initialization=True,
-                                  initial_conditions=np.array([[-0.5, 0.5], [0.0, 0.0], [0.0, 0.0]]))
-        for _ in range(40):
-            r.get_poses()
-            r.set_velocities(np.arange(2), np.array([[0.1, 0.1], [0.5, -0.5]]))
-            r.step()
-        r.debug()
-        """,
-    )
+    script = _two_robot_script(tmp_path / "src", steps=40, velocities="np.array([[0.1, 0.1], [0.5, -0.5]])")
     out, video = tmp_path / "run", tmp_path / "videos" / name
     assert main(["run", str(script), "--out", str(out), "--quiet", "--video", str(video)]) == 0
     s = json.loads((out / runner.SUMMARY_FILE).read_text())
