@@ -277,8 +277,12 @@ def _pump(proc: subprocess.Popen, log: Any, echo: bool, deadline: float | None) 
             return
         log.write(chunk)
         if echo:
-            sys.stdout.buffer.write(chunk)
-            sys.stdout.flush()
+            try:
+                sys.stdout.buffer.write(chunk)
+                sys.stdout.flush()
+            except BrokenPipeError:
+                # Our reader went away: the script runs on and its output still goes to the log.
+                echo = False
 
 
 # ----------------------------------------------------------------------------- summary

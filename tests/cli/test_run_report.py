@@ -174,3 +174,21 @@ def test_run_summary_has_no_video_unless_asked(tmp_path: Path) -> None:
     script = _script(tmp_path / "src", "print('no robots')\n")
     result = runner.run_script(script, tmp_path / "run", runner.RunOptions(echo=False))
     assert result.video is None and runner.summarize(result)["video"] is None
+
+
+def test_run_survives_a_closed_stdout(tmp_path: Path) -> None:
+    """``resilient run ... | head``: the script still runs to the end, the summary is written, no traceback."""
+    import subprocess
+    import sys
+
+    script = _script(tmp_path / "src", "for i in range(20000):\n    print('line', i)\nopen('done.txt', 'w').write('yes')\n")
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "resilient.cli.main", "run", str(script), "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.read(10)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141
+    assert "Traceback" not in err
+    assert (out / "done.txt").read_text() == "yes"
+    assert json.loads((out / runner.SUMMARY_FILE).read_text())["returncode"] == 0
