@@ -139,3 +139,25 @@ def test_wilson_interval_properties():
     lo, hi = wilson_interval(k, np.full_like(k, 50))
     assert np.all(lo <= k / 50) and np.all(k / 50 <= hi) and np.all((0 <= lo) & (hi <= 1))
     np.testing.assert_allclose(lo, 1 - hi[::-1], atol=1e-12)  # symmetric in k <-> n - k
+
+
+def test_readme_table_script_reads_the_summary(reference):
+    """``scripts/sweep_table.py``: one markdown row per cell, the defences side by side, ours in bold."""
+    import importlib.util
+
+    out, _ = reference
+    path = Path(__file__).resolve().parents[2] / "scripts" / "sweep_table.py"
+    spec = importlib.util.spec_from_file_location("sweep_table", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    summary = module.read_summary(out)
+    lines = module.markdown_table(summary).splitlines()
+    assert len(lines) == 2 + 2  # header, rule, one row per (N, fraction, attack)
+    for attack, line in zip(("deception", "dos"), lines[2:]):
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        assert cells[:3] == ["5", "50 %", attack] and len(cells) == 9
+        ours = summary[(5, 0.5, attack, "switching")]
+        assert cells[5] == f"**{float(ours['consensus_rate']):.2f} [{float(ours['ci_low']):.2f}, {float(ours['ci_high']):.2f}]**"
+        assert cells[4] == "-"  # W-MSR was not in this sweep
+    with pytest.raises(FileNotFoundError, match="directory"):
+        module.read_summary(out / "missing")
