@@ -649,6 +649,10 @@ def _unique(rows, m: int) -> np.ndarray:
     return S
 
 
+# Rounds of the warm start before Goldfarb-Idnani takes over (each round: one factorization).
+_WARM_ROUNDS = 3
+
+
 def _warm_start(R: SparseRows, up_hat: np.ndarray, S: np.ndarray, tol: np.ndarray):
     """A valid Goldfarb-Idnani start near the answer, from a guess ``S`` of the active rows.
 
@@ -682,13 +686,14 @@ def _warm_start(R: SparseRows, up_hat: np.ndarray, S: np.ndarray, tol: np.ndarra
         s = R.times(up) - b
         rounds += 1
         viol = np.flatnonzero(s > tol)
-        if rounds > 3 or len(viol) == 0:
+        if rounds > _WARM_ROUNDS or len(viol) == 0:
             return S, L, lam, up, s, len(viol) == 0
         S_try = np.concatenate([S, viol[~np.isin(viol, S)]])
         act_try = R.active(S_try)
         L_try = _factor(act_try)
-        if L_try is None or _cho_solve(L_try, 2.0 * (act_try.times(up_hat) - act_try.b)).min() < 0.0:
+        if L_try is None:
             return S, L, lam, up, s, False  # keep the valid start S; Goldfarb-Idnani adds the rest
+        # The next round drops the rows of S_try whose multipliers come out negative.
         S, act, L = S_try, act_try, L_try
     s = R.times(up_hat) - b
     return np.zeros(0, dtype=np.intp), np.zeros((0, 0)), np.zeros(0), up_hat.copy(), s, not np.any(s > tol)

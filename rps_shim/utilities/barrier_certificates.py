@@ -28,7 +28,7 @@ import numpy as np
 from rps._checks import check_real, describe
 from rps.errors import ArgumentError, BarrierCertificateWarning
 from rps.utilities._qp import BarrierQP, BarrierSpec, load_lapack
-from rps.utilities.transformations import _Projected
+from rps.utilities.transformations import _Projected, as_robot_major
 
 __all__ = [
     "create_si_barrier_certificate",
@@ -153,8 +153,9 @@ def _through_projection(cert: "_Certificate", d: float, dxu: np.ndarray, x: np.n
     """Certify checked unicycle commands through the SI points ``d`` ahead (the maps of
     rps.utilities.transformations, sharing one cos/sin of the headings)."""
     frame = _Projected(x, d)
-    u = cert(frame.to_si(dxu).T, frame.si_points().T, None if obstacles is None else obstacles.T)
-    return frame.to_uni(u.T)
+    u = cert(as_robot_major(frame.to_si_c(dxu)), as_robot_major(frame.si_points_c()),
+             None if obstacles is None else obstacles.T)
+    return frame.to_uni_c(u.view(np.complex128).ravel())
 
 
 # --------------------------------------------------------------- factories

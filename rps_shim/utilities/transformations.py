@@ -46,35 +46,70 @@ def _pair(dx_name: str, dx: np.ndarray, st_name: str, states: np.ndarray, st_row
 class _Projected:
     """Unchecked kernels of the projection maps at one set of headings (computed once).
 
-    The public factories below check their arguments and call these; the
-    unicycle barrier certificates, which need all three maps at the same
-    poses every step, check once and share one ``cos``/``sin``.
+    Planar vectors are complex numbers here: the heading is ``z = cos theta +
+    i sin theta``, so ``R(theta) a`` is ``a z`` and ``R(-theta) a`` is
+    ``a conj(z)`` (the same products and sums as the 2 x 2 rotations, in the
+    same order, so the same bits). A complex array of length N viewed as
+    float64 is the robot-major ``(N, 2)`` layout the barrier QP works in: the
+    unicycle certificates check once, then map both ways with no transposed
+    copies. The public factories below check their arguments and use the 2 x N
+    forms.
     """
 
-    __slots__ = ("states", "d", "c", "s")
+    __slots__ = ("states", "d", "z")
 
     def __init__(self, states: np.ndarray, d: float) -> None:
         self.states, self.d = states, d
-        self.c, self.s = np.cos(states[2]), np.sin(states[2])
+        z = np.empty(states.shape[1], dtype=np.complex128)
+        z.real = np.cos(states[2])
+        z.imag = np.sin(states[2])
+        self.z = z
 
+    # ------------------------------------------- complex (robot-major) forms
+    def offset_c(self) -> np.ndarray:
+        """``d e^{i theta}``: from each pose to its SI point."""
+        return self.d * self.z
+
+    def si_points_c(self) -> np.ndarray:
+        """The SI points ``(x + i y) + d e^{i theta}``."""
+        xy = np.empty(self.z.shape[0], dtype=np.complex128)
+        xy.real = self.states[0]
+        xy.imag = self.states[1]
+        xy += self.offset_c()
+        return xy
+
+    def to_si_c(self, dxu: np.ndarray) -> np.ndarray:
+        """``[v; omega]`` (2 x N) to the SI velocities of the points, ``(v + i d omega) e^{i theta}``."""
+        u = np.empty(self.z.shape[0], dtype=np.complex128)
+        u.real = dxu[0]
+        u.imag = self.d * dxu[1]
+        u *= self.z
+        return u
+
+    def to_uni_c(self, u: np.ndarray) -> np.ndarray:
+        """SI velocities (complex, length N) to ``[v; omega]`` (2 x N): ``u e^{-i theta} = v + i d omega``."""
+        q = u * self.z.conjugate()
+        return _rows(q.real, q.imag / self.d)
+
+    # ------------------------------------------------------------ 2 x N forms
     def offset(self) -> np.ndarray:
         """``d [cos theta; sin theta]``, 2 x N: from each pose to its SI point."""
-        return _rows(self.d * self.c, self.d * self.s)
+        return _planar_rows(self.offset_c())
 
     def si_points(self) -> np.ndarray:
         """``[x; y] + d [cos theta; sin theta]``, 2 x N."""
-        return self.states[:2] + self.offset()
+        return _planar_rows(self.si_points_c())
 
     def to_uni(self, dxi: np.ndarray) -> np.ndarray:
         """SI velocities of the points (2 x N) to ``[v; omega]``."""
-        c, s = self.c, self.s
-        return _rows(c * dxi[0] + s * dxi[1], (c * dxi[1] - s * dxi[0]) / self.d)
+        u = np.empty(self.z.shape[0], dtype=np.complex128)
+        u.real = dxi[0]
+        u.imag = dxi[1]
+        return self.to_uni_c(u)
 
     def to_si(self, dxu: np.ndarray) -> np.ndarray:
         """``[v; omega]`` (2 x N) to the SI velocities of the points."""
-        c, s = self.c, self.s
-        w = self.d * dxu[1]
-        return _rows(c * dxu[0] - s * w, s * dxu[0] + c * w)
+        return _planar_rows(self.to_si_c(dxu))
 
 
 def _rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -83,6 +118,16 @@ def _rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out[0] = a
     out[1] = b
     return out
+
+
+def _planar_rows(v: np.ndarray) -> np.ndarray:
+    """Complex planar vectors (length N) as a new 2 x N array ``[re; im]``."""
+    return _rows(v.real, v.imag)
+
+
+def as_robot_major(v: np.ndarray) -> np.ndarray:
+    """Complex planar vectors (length N, contiguous) as an ``(N, 2)`` float64 view ``[re, im]`` (no copy)."""
+    return v.view(np.float64).reshape(v.shape[0], 2)
 
 
 def _heading_frame(dxi: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
