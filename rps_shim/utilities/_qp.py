@@ -395,7 +395,7 @@ class BarrierQP:
             last = self._last_active
             pos = np.searchsorted(R.ids, last)
             start = pos[R.ids.take(pos, mode="clip") == last]
-        res = dual_active_set(R, u_hat, start)
+        res = dual_active_set(R, u_hat, start, start_unique=True)  # distinct positions of distinct ids
         if res is None:
             return Solution(None, "failed", "active set: no certified answer")
         u, active = res
@@ -475,9 +475,7 @@ class SparseRows:
     # -------------------------------------------------- padded flat kernels
     def pad(self, u: np.ndarray) -> np.ndarray:
         """``u`` (n, 2) as a padded flat vector (2 n + 2,)."""
-        up = np.zeros(2 * self.n + 2)
-        up[:-2] = u.ravel()
-        return up
+        return np.concatenate((u.ravel(), _DUMMIES))
 
     def active(self, S: np.ndarray) -> "_Active":
         """The rows ``S`` (index array), gathered once for repeated products."""
@@ -524,6 +522,7 @@ class SparseRows:
         return A[:, :-2]
 
 
+_DUMMIES = np.zeros(2)  # the two padding entries of a flat velocity (always 0)
 _ROWS = np.arange(256, dtype=np.intp)[:, None]
 
 
@@ -699,7 +698,8 @@ def _warm_start(R: SparseRows, up_hat: np.ndarray, S: np.ndarray, tol: np.ndarra
     return np.zeros(0, dtype=np.intp), np.zeros((0, 0)), np.zeros(0), up_hat.copy(), s, not np.any(s > tol)
 
 
-def dual_active_set(R: SparseRows, u_hat: np.ndarray, start, max_iter: Optional[int] = None):
+def dual_active_set(R: SparseRows, u_hat: np.ndarray, start, max_iter: Optional[int] = None, *,
+                    start_unique: bool = False):
     """Projection of ``u_hat`` on ``{u : A u <= b}`` (Goldfarb-Idnani, Hessian ``2 I``).
 
     The method keeps a set ``S`` of active rows with multipliers
@@ -719,6 +719,9 @@ def dual_active_set(R: SparseRows, u_hat: np.ndarray, start, max_iter: Optional[
         valid: rows are dropped until the multipliers are non-negative.
     max_iter : int, optional
         Cap on added/dropped rows (default ``4 m + 20``).
+    start_unique : bool
+        ``start`` is an index array without repeats (the caller knows; skips
+        the check).
 
     Returns
     -------
@@ -745,7 +748,8 @@ def dual_active_set(R: SparseRows, u_hat: np.ndarray, start, max_iter: Optional[
         inv_norms = np.where(zero_rows, 0.0, 1.0 / np.where(zero_rows, 1.0, norms))
         tol_add = np.where(zero_rows, np.inf, tol)
     up_hat = R.pad(u_hat)
-    S, L, lam, up, s, done = _warm_start(R, up_hat, _unique(start, m), tol if tol_add is None else tol_add)
+    S = start if start_unique else _unique(start, m)
+    S, L, lam, up, s, done = _warm_start(R, up_hat, S, tol if tol_add is None else tol_add)
     if done:
         # The warm start's answer: lam >= 0 and no row violated, checked there.
         return up[:-2].reshape(R.n, 2), S
