@@ -337,7 +337,7 @@ N = {n}
 x0 = np.array({x0})
 r = robotarium.Robotarium(number_of_robots=N, show_figure={show_figure}, initial_conditions=x0, sim_in_real_time=False)
 if {show_figure}:
-    r._fig  # a script that plots reaches for the figure; headless, it is then drawn every step
+    r._fig  # a script that plots reaches for the figure: built now, its artists then follow every step
 cert = barrier_certificates.create_uni_barrier_certificate_with_boundary()
 ctrl = create_si_position_controller(velocity_magnitude_limit=0.2)
 si_to_uni = create_si_to_uni_dynamics_with_backwards_motion()
@@ -367,8 +367,9 @@ def dry_run(n=24, seconds=60.0, seed=0, show_figure=False, scenario="swap"):
     the team, then back, every 600 steps; ``"gather"``: all to the centre, as
     a consensus run ends), ``create_si_to_uni_dynamics_with_backwards_motion``,
     the unicycle certificate with boundary, ``set_velocities``/``step``. With
-    ``show_figure`` the script reaches for ``r._fig``, so the robots are drawn
-    each step on matplotlib's Agg canvas.
+    ``show_figure`` the script reaches for ``r._fig``, so the headless figure
+    is built and its robot artists are updated every step (rendered only for
+    a video frame or a savefig, as in any headless dry run).
 
     Two shares are reported: of the whole dry run (``resilient run``'s wall
     time: interpreter, imports, start-up drive, loop, ``debug()``), and of
