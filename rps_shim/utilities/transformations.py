@@ -60,10 +60,7 @@ class _Projected:
 
     def __init__(self, states: np.ndarray, d: float) -> None:
         self.states, self.d = states, d
-        z = np.empty(states.shape[1], dtype=np.complex128)
-        z.real = np.cos(states[2])
-        z.imag = np.sin(states[2])
-        self.z = z
+        self.z = np.exp(1j * states[2])  # exp(0 + i theta) = cos theta + i sin theta
 
     # ------------------------------------------- complex (robot-major) forms
     def offset_c(self) -> np.ndarray:
@@ -72,17 +69,15 @@ class _Projected:
 
     def si_points_c(self) -> np.ndarray:
         """The SI points ``(x + i y) + d e^{i theta}``."""
-        xy = np.empty(self.z.shape[0], dtype=np.complex128)
-        xy.real = self.states[0]
-        xy.imag = self.states[1]
+        xy = 1j * self.states[1]
+        xy += self.states[0]
         xy += self.offset_c()
         return xy
 
     def to_si_c(self, dxu: np.ndarray) -> np.ndarray:
         """``[v; omega]`` (2 x N) to the SI velocities of the points, ``(v + i d omega) e^{i theta}``."""
-        u = np.empty(self.z.shape[0], dtype=np.complex128)
-        u.real = dxu[0]
-        u.imag = self.d * dxu[1]
+        u = 1j * (self.d * dxu[1])
+        u += dxu[0]
         u *= self.z
         return u
 
