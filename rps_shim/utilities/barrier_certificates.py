@@ -132,7 +132,7 @@ class _Certificate:
     def __call__(self, u_hat: np.ndarray, p: np.ndarray, obstacles: Optional[np.ndarray]) -> np.ndarray:
         """Certified SI velocities (n, 2) for nominal ``u_hat`` (n, 2) at points ``p`` (n, 2)."""
         m_obs = 0 if obstacles is None else obstacles.shape[0]
-        # Robot-major copies (callers pass transposed 2 x N views): the QP gathers their rows.
+        # Robot-major (n, 2) C order: the QP gathers rows (the SI factories pass transposed views).
         u_hat, p = np.ascontiguousarray(u_hat), np.ascontiguousarray(p)
         if obstacles is not None:
             obstacles = np.ascontiguousarray(obstacles)
@@ -150,8 +150,11 @@ class _Certificate:
 # ------------------------------------------------------- unicycle mapping
 def _through_projection(cert: "_Certificate", d: float, dxu: np.ndarray, x: np.ndarray,
                         obstacles: Optional[np.ndarray]) -> np.ndarray:
-    """Certify checked unicycle commands through the SI points ``d`` ahead (the maps of
-    rps.utilities.transformations, sharing one cos/sin of the headings)."""
+    """Certify checked unicycle commands through the SI points ``d`` ahead.
+
+    The maps are rps.utilities.transformations' kernels on complex headings,
+    computed once per call; their robot-major views go to the QP uncopied.
+    """
     frame = _Projected(x, d)
     u = cert(as_robot_major(frame.to_si_c(dxu)), as_robot_major(frame.si_points_c()),
              None if obstacles is None else obstacles.T)
