@@ -175,6 +175,12 @@ class DetectionConfig:
         ``tau_doa`` of the DoA CUSUM.
     doa_iterations : int
         Trimmed least-squares passes per start.
+    doa_min_separation_m : float
+        Neighbours whose claim is closer than this to the robot's own claim
+        (m) are left out of its DoA rows; 0 (the default) keeps them all. At a
+        few centimetres a bearing cannot tell whose claim is off, and robots
+        that close occur only without collision avoidance (docs/detection.md,
+        "Limits", measures what 0.1 m changes in the Monte Carlo grid).
     use_range : bool
         When :func:`detect` gets the received power, add the range it implies
         to the consistency check (bearings see a claim error across the line of
@@ -197,6 +203,7 @@ class DetectionConfig:
     doa_bias: float = 2.0
     doa_threshold: float = 30.0
     doa_iterations: int = 2
+    doa_min_separation_m: float = 0.0
     use_range: bool = True
     hold_s: float = 1.0
 
@@ -217,6 +224,7 @@ class DetectionConfig:
         check_real("doa_bias", self.doa_bias, low=0.0)
         check_real("doa_threshold", self.doa_threshold, low=0.0, low_open=True)
         check_int("doa_iterations", self.doa_iterations, low=0, high=20)
+        check_real("doa_min_separation_m", self.doa_min_separation_m, low=0.0)
         check_bool("use_range", self.use_range)
         check_real("hold_s", self.hold_s, low=0.0, low_open=True)
 
@@ -689,6 +697,8 @@ def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, rang
     along += ty * dy
     rho2 = dx * dx
     rho2 += dy * dy
+    if config.doa_min_separation_m > 0.0:
+        adj = adj & (rho2 >= config.doa_min_separation_m**2)
     claim_var = 2.0 * config.claim_sigma_m**2
     rho2 *= config.doa_sigma_rad**2
     rho2 += claim_var

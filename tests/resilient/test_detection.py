@@ -424,3 +424,4 @@ def test_doa_evidence_is_blocked_by_rows_without_changing_a_number(monkeypatch):
     few = adj & (np.arange(n) < 2)[None, None, :]
     g0, s0 = dn.doa_evidence(CFG, pm.bearings, claimed, few, prev, **kw)
     assert (g0 == 0).all() and (s0 == 0).all()
+

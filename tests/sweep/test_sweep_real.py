@@ -161,3 +161,28 @@ def test_readme_table_script_reads_the_summary(reference):
         assert cells[4] == "-"  # W-MSR was not in this sweep
     with pytest.raises(FileNotFoundError, match="directory"):
         module.read_summary(out / "missing")
+
+
+def test_doa_min_separation_cuts_the_dense_dos_false_alarms():
+    """``DetectionConfig.doa_min_separation_m`` on real sweep runs (N = 20, 25 % DoS, 16 runs).
+
+    Collapsed single integrators put honest robots centimetres from dead-reckoning DoS'd ones,
+    the source of the grid's false alarms at N >= 20 (docs/detection.md, "Limits"). Leaving
+    neighbours claimed within 0.1 m out of the DoA rows removes most of them (measured: 137 -> 26)
+    and changes neither consensus nor any detection.
+    """
+    import dataclasses
+
+    from resilient import team
+
+    base = team.TeamConfig()
+    cfg = sweep.SweepConfig(sizes=(20,), fractions=(0.25,), attacks=("dos",), defences=("switching",), runs=16, seed=3)
+    results = {}
+    for sep in (0.0, 0.1):
+        tc = dataclasses.replace(base, detection=dataclasses.replace(base.detection, doa_min_separation_m=sep))
+        results[sep] = sweep.simulate_batch(sweep.plan_tasks(cfg, tc)[0])
+    default, separated = results[0.0], results[0.1]
+    assert separated.false_alarms.sum() * 3 <= default.false_alarms.sum()
+    np.testing.assert_array_equal(separated.consensus, default.consensus)
+    np.testing.assert_array_equal(separated.n_detected, default.n_detected)
+    assert default.n_detected.sum() == default.n_attacked.sum()  # every DoS'd robot flagged
