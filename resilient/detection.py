@@ -179,8 +179,10 @@ class DetectionConfig:
         Neighbours whose claim is closer than this to the robot's own claim
         (m) are left out of its DoA rows; 0 (the default) keeps them all. At a
         few centimetres a bearing cannot tell whose claim is off, and robots
-        that close occur only without collision avoidance (docs/detection.md,
-        "Limits", measures what 0.1 m changes in the Monte Carlo grid).
+        that close occur only without collision avoidance. A trade-off, not a
+        fix: in the Monte Carlo grid 0.1 m cuts the false alarms under DoS at
+        N >= 16 3-4x but raises them under deception at N = 12-16 and costs
+        N = 8 deception runs 1 % of consensus (docs/detection.md, "Limits").
     use_range : bool
         When :func:`detect` gets the received power, add the range it implies
         to the consistency check (bearings see a claim error across the line of
