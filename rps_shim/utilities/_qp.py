@@ -447,8 +447,8 @@ class SparseRows:
     measured 10-50 times slower on a loaded machine).
 
     The solver works on *padded* flat velocities ``(2 n + 2,)``, the two
-    dummies last and always 0 (:meth:`pad`); the public helpers take and
-    return ``(n, 2)`` arrays.
+    dummies last and always 0 (:meth:`pad`); :meth:`apply` takes an
+    ``(n, 2)`` array.
 
     Attributes
     ----------
@@ -486,20 +486,9 @@ class SparseRows:
         """``A u`` for a padded ``u``."""
         return np.einsum("ij,ij->i", self.coef, up.take(self.idx))
 
-    # ---------------------------------------------- (n, 2) helpers (tests)
-    def apply(self, u: np.ndarray, S=None) -> np.ndarray:
-        """``A u`` (or ``A_S u``) for ``u`` (n, 2)."""
-        up = self.pad(u)
-        return self.times(up) if S is None else self.active(np.asarray(S, dtype=np.intp)).times(up)
-
-    def apply_t(self, S, lam: np.ndarray) -> np.ndarray:
-        """``A_S' lam`` as an (n, 2) array."""
-        return self.active(np.asarray(S, dtype=np.intp)).times_t(lam)[:-2].reshape(self.n, 2)
-
-    def gram(self, S) -> np.ndarray:
-        """``A_S A_S'`` (k, k), symmetric."""
-        G = self.active(np.asarray(S, dtype=np.intp)).gram_lower()
-        return np.tril(G) + np.tril(G, -1).T
+    def apply(self, u: np.ndarray) -> np.ndarray:
+        """``A u`` for ``u`` (n, 2)."""
+        return self.times(self.pad(u))
 
     def gram_col(self, S, p: int) -> np.ndarray:
         """``A_S a_p`` (k,)."""
@@ -513,13 +502,6 @@ class SparseRows:
         np.add.at(g, self.idx[p], self.coef[p])
         g[-2:] = 0.0
         return g
-
-    def dense(self) -> np.ndarray:
-        """``A`` as a dense (m, 2 n) array (for tests and diagnostics)."""
-        m = len(self.b)
-        A = np.zeros((m, 2 * self.n + 2))
-        np.add.at(A, (np.repeat(np.arange(m), 4), self.idx.ravel()), self.coef.ravel())
-        return A[:, :-2]
 
 
 _DUMMIES = np.zeros(2)  # the two padding entries of a flat velocity (always 0)

@@ -128,8 +128,8 @@ def as_robot_major(v: np.ndarray) -> np.ndarray:
 def _heading_frame(dxi: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Check ``dxi`` (2 x N) and ``states`` (3 x N); return ``dxi``'s components along and across each heading."""
     dxi, states = _pair("dxi", dxi, "states", states, (3,))
-    c, s = np.cos(states[2]), np.sin(states[2])
-    return c * dxi[0] + s * dxi[1], -s * dxi[0] + c * dxi[1]
+    along, across = _Projected(states, 1.0).to_uni(dxi)  # dxi e^{-i theta}
+    return along, across
 
 
 def create_si_to_uni_dynamics(linear_velocity_gain=1, angular_velocity_limit=np.pi) -> ArrayFn:

@@ -41,13 +41,27 @@ def _blocker(folder: Path) -> Path:
     return folder
 
 
-def _run(script: Path, cwd: Path, extra_path: str | None) -> subprocess.CompletedProcess:
+def _run(script: Path, cwd: Path, extra_path: str | None, python: str = sys.executable) -> subprocess.CompletedProcess:
+    """Dry-run ``script`` headless for 4 s with ``python``, ``extra_path`` as the only PYTHONPATH; assert it passed."""
     env = dict(os.environ, RPS_HEADLESS="1", RPS_SHOW_FIGURE="0", RPS_REALTIME="0", MPLBACKEND="Agg", RESILIENT_DURATION_S="4")
-    env.pop("RPS_REPORT", None)
+    for key in ("RPS_REPORT", "PYTHONPATH"):
+        env.pop(key, None)
     if extra_path:
         env["PYTHONPATH"] = extra_path
     cwd.mkdir(parents=True, exist_ok=True)
-    return subprocess.run([sys.executable, str(script)], cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([python, str(script)], cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "Your script will run on the Robotarium" in proc.stdout
+    return proc
+
+
+def _assert_matches_the_plain_script(name: str, run_dir: Path, tmp_path: Path, *, atol: float) -> tuple[logs.Log, logs.Log]:
+    """Dry-run ``experiments/<name>.py`` itself and compare its log with the one in ``run_dir``."""
+    _run(EXPERIMENTS_DIR / f"{name}.py", tmp_path / "plain", None)
+    a = logs.load_log(run_dir / f"{name}_log.npz")
+    b = logs.load_log(tmp_path / "plain" / f"{name}_log.npz")
+    _assert_same_log(a, b, atol=atol)
+    return a, b
 
 
 def _assert_same_log(a: logs.Log, b: logs.Log, *, atol: float) -> None:
@@ -69,15 +83,8 @@ def test_bundle_runs_without_cvxpy_filterpy_resilient_and_matches_the_script(tmp
     assert {"_common", "resilient.team", "resilient.wrappers", "filterpy.kalman.kalman_filter"} <= embedded
     assert not any(m.startswith(("cvxpy", "rps")) for m in embedded)
 
-    blocked = _run(result.path, tmp_path / "bundled", str(_blocker(tmp_path / "blocker")))
-    assert blocked.returncode == 0, blocked.stderr[-3000:]
-    assert "Your script will run on the Robotarium" in blocked.stdout
-    plain = _run(EXPERIMENTS_DIR / f"{name}.py", tmp_path / "plain", None)
-    assert plain.returncode == 0, plain.stderr[-3000:]
-
-    a = logs.load_log(tmp_path / "bundled" / f"{name}_log.npz")
-    b = logs.load_log(tmp_path / "plain" / f"{name}_log.npz")
-    _assert_same_log(a, b, atol=0.0)
+    _run(result.path, tmp_path / "bundled", str(_blocker(tmp_path / "blocker")))
+    a, b = _assert_matches_the_plain_script(name, tmp_path / "bundled", tmp_path, atol=0.0)
     assert {k: v for k, v in a.meta.items() if k != "created_utc"} == {k: v for k, v in b.meta.items() if k != "created_utc"}
 
     # And the pre-flight check finds nothing blocking in the bundle.
@@ -136,17 +143,6 @@ def test_bundle_runs_in_a_venv_at_the_testbed_versions(tmp_path: Path) -> None:
 
     name = "deception"
     bundled = bundle_script(EXPERIMENTS_DIR / f"{name}.py", tmp_path / "upload").path
-    env = dict(os.environ, RPS_HEADLESS="1", RPS_SHOW_FIGURE="0", RPS_REALTIME="0", MPLBACKEND="Agg", RESILIENT_DURATION_S="4")
-    for key in ("RPS_REPORT", "PYTHONPATH"):
-        env.pop(key, None)
-    (tmp_path / "testbed").mkdir()
-    run = subprocess.run([str(python), str(bundled)], cwd=tmp_path / "testbed", env=env, capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stderr[-3000:]
-    assert "Your script will run on the Robotarium" in run.stdout
-
-    plain = _run(EXPERIMENTS_DIR / f"{name}.py", tmp_path / "plain", None)
-    assert plain.returncode == 0, plain.stderr[-3000:]
-    a = logs.load_log(tmp_path / "testbed" / f"{name}_log.npz")
-    b = logs.load_log(tmp_path / "plain" / f"{name}_log.npz")
+    _run(bundled, tmp_path / "testbed", None, python=str(python))
     # Another numpy/scipy build: the same numbers up to rounding in the last bits.
-    _assert_same_log(a, b, atol=1e-9)
+    _assert_matches_the_plain_script(name, tmp_path / "testbed", tmp_path, atol=1e-9)
