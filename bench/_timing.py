@@ -25,8 +25,9 @@ import platform
 import statistics
 import sys
 import time
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable, Optional, Sequence
+from typing import Any
 
 __all__ = [
     "Timing",
@@ -70,7 +71,7 @@ class Timing:
     cpu_max_ms: float = math.nan
 
     @classmethod
-    def from_seconds(cls, samples: Sequence[float], cpu_samples: Optional[Sequence[float]] = None) -> "Timing":
+    def from_seconds(cls, samples: Sequence[float], cpu_samples: Sequence[float] | None = None) -> Timing:
         """Build from per-call wall (and optionally CPU) durations in seconds (at least one)."""
         if len(samples) == 0:
             raise ValueError("samples: expected at least one duration, got none")
@@ -97,7 +98,7 @@ def time_per_call(
     inputs: Iterable[tuple],
     *,
     warmup: int = 1,
-    collect: Optional[list] = None,
+    collect: list | None = None,
 ) -> Timing:
     """Time ``fn(*args)`` once per ``args`` in ``inputs``, in order.
 
@@ -213,7 +214,7 @@ def environment() -> dict[str, Any]:
     return info
 
 
-def write_json(path: str, rows: Sequence[dict], *, meta: Optional[dict] = None) -> None:
+def write_json(path: str, rows: Sequence[dict], *, meta: dict | None = None) -> None:
     """Write ``rows`` as JSON to ``path`` (atomically): a list, or ``{"meta": ..., "rows": [...]}`` with ``meta``."""
     from resilient.config import atomic_write_text
 

@@ -39,7 +39,6 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _timing import Column, benchmark_parser, environment, print_table, time_per_call, write_json  # noqa: E402
-
 from rps.utilities.barrier_certificates import (  # noqa: E402
     create_si_barrier_certificate,
     create_uni_barrier_certificate_with_boundary,

@@ -56,7 +56,8 @@ import time
 
 import numpy as np
 
-from resilient import attacks, detection as dn, scenarios, team
+from resilient import attacks, scenarios, team
+from resilient import detection as dn
 from resilient.metrics import wilson_interval
 from resilient.model import LTIModel
 

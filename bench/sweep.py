@@ -38,8 +38,8 @@ import tempfile
 import time
 from pathlib import Path
 
-
-from resilient import sweep, team as team_mod
+from resilient import sweep
+from resilient import team as team_mod
 from resilient._sweep_script import run_script
 
 __all__ = ["main"]

@@ -71,7 +71,7 @@ class _Part1Timer:
         self.clock = clock
         self._orig = {}
 
-    def __enter__(self) -> "_Part1Timer":
+    def __enter__(self) -> _Part1Timer:
         for name in self.names:
             fn = getattr(team, name)
             self._orig[name] = fn

@@ -13,9 +13,9 @@ Environment (unset on the testbed, so the defaults apply): RESILIENT_DURATION_S
 The initial conditions and the loop are in _common.py beside this file (shared by the five scripts).
 """
 
+import _common
 import rps.robotarium as robotarium
 
-import _common
 from resilient.attacks import AttackSchedule, Deception
 
 # Compromised robots, 0-based (the paper's 1-based ids: 2, 4, 5, 8).

@@ -13,8 +13,9 @@ import logging
 import multiprocessing
 import os
 import time
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any
 
 __all__ = ["default_workers", "execute", "DaskUnavailableError"]
 

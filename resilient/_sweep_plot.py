@@ -6,8 +6,9 @@ Private helper of :mod:`resilient.sweep`. Uses matplotlib's object API
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 __all__ = ["plot_consensus_rates", "DEFENCE_STYLE"]
 

@@ -11,7 +11,8 @@ This module runs on the testbed, so it uses only the standard library and numpy.
 from __future__ import annotations
 
 import numbers
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 

@@ -37,7 +37,8 @@ This module runs on the testbed: standard library and numpy only.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -211,7 +212,7 @@ class AttackSchedule:
         """Sorted 0-based indices of every attacked robot."""
         return tuple(sorted({t for a in self.attacks for t in a.targets}))
 
-    def compile(self, n_robots: int, dt: float = 0.033, *, link_loss: float | Sequence[float] | np.ndarray = 0.0) -> "AttackPlan":
+    def compile(self, n_robots: int, dt: float = 0.033, *, link_loss: float | Sequence[float] | np.ndarray = 0.0) -> AttackPlan:
         """Turn the schedule into per-robot arrays over control steps.
 
         Parameters
@@ -350,7 +351,7 @@ class AttackPlan:
         return tuple(self.dec_start.shape[:-1])
 
     @classmethod
-    def stack(cls, plans: Sequence["AttackPlan"]) -> "AttackPlan":
+    def stack(cls, plans: Sequence[AttackPlan]) -> AttackPlan:
         """Stack plans of single runs (same N and dt) into a batch plan with a leading axis of runs."""
         plans = list(plans)
         if not plans:
@@ -367,14 +368,14 @@ class AttackPlan:
                 )
         return cls(dt=plans[0].dt, **{k: np.stack([getattr(p, k) for p in plans]) for k in _PLAN_ARRAYS})
 
-    def take(self, index: Sequence[int] | np.ndarray) -> "AttackPlan":
+    def take(self, index: Sequence[int] | np.ndarray) -> AttackPlan:
         """Return the plan of a subset of the runs of a batch (like :meth:`Streams.take`)."""
         if self.batch_shape == ():
             raise ValueError("take: a single-run plan has no batch to index")
         idx = np.asarray(index, dtype=np.intp).ravel()
         return AttackPlan(dt=self.dt, **{k: getattr(self, k)[idx] for k in _PLAN_ARRAYS})
 
-    def run(self, b: int) -> "AttackPlan":
+    def run(self, b: int) -> AttackPlan:
         """Return the single-run plan of run ``b`` of a batch."""
         if self.batch_shape == ():
             raise ValueError("run: a single-run plan has no batch to index")

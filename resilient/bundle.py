@@ -49,8 +49,8 @@ import importlib
 import importlib.util
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from .check import (
     BUNDLE_MODULES_NAME,

@@ -38,9 +38,10 @@ import dataclasses
 import os
 import re
 import sys
-from functools import lru_cache
+from collections.abc import Iterable, Mapping, Sequence
+from functools import cache
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 __all__ = [
     "Finding",
@@ -220,7 +221,7 @@ def _data_file() -> Path:
     return Path(__file__).with_name("data") / "testbed_libraries.txt"
 
 
-@lru_cache(maxsize=None)
+@cache
 def testbed_packages(path: str | None = None) -> dict[str, str]:
     """Return the testbed's packages as ``{distribution name: version}``.
 
@@ -245,7 +246,7 @@ def testbed_packages(path: str | None = None) -> dict[str, str]:
 _EXTRA_IMPORT_NAMES = {"matplotlib": ("mpl_toolkits", "pylab"), "pyyaml": ("_yaml",), "setuptools": ("pkg_resources",)}
 
 
-@lru_cache(maxsize=None)
+@cache
 def testbed_import_names(path: str | None = None) -> frozenset[str]:
     """Top-level import names the testbed's packages provide (``scikit-learn`` -> ``sklearn`` ...)."""
     names = set()

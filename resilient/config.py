@@ -17,8 +17,9 @@ import json
 import os
 import tempfile
 import typing
+from collections.abc import Callable
 from pathlib import Path
-from typing import IO, Any, Callable, TypeVar
+from typing import IO, Any, TypeVar
 
 import numpy as np
 

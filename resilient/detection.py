@@ -98,7 +98,8 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from typing import Any, NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -269,7 +270,7 @@ class DetectorState(NamedTuple):
     since_dos: np.ndarray
     hold_steps: int
     glr_sums: np.ndarray
-    signature: "BiasSignature"
+    signature: BiasSignature
 
 
 class Detection(NamedTuple):

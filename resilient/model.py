@@ -155,7 +155,7 @@ class LTIModel:
         q: float = 1e-4,
         r: float = 1e-2,
         p0: float = 1e-2,
-    ) -> "LTIModel":
+    ) -> LTIModel:
         """The paper's single-integrator model of one Robotarium robot.
 
         Parameters

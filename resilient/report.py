@@ -26,8 +26,9 @@ imported when a figure is drawn, not when this module is imported.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -174,7 +175,7 @@ def _detections(log: Log) -> dict[str, Any]:
 # ----------------------------------------------------------------------------- figures
 
 
-def _figure(figsize: tuple[float, float]) -> "Figure":
+def _figure(figsize: tuple[float, float]) -> Figure:
     from matplotlib.figure import Figure
 
     return Figure(figsize=figsize, layout="constrained")
@@ -187,7 +188,7 @@ def _colors(n: int) -> list[Any]:
     return [cmap(i % cmap.N) for i in range(n)]
 
 
-def _shade_windows(ax: "Axes", log: Log) -> None:
+def _shade_windows(ax: Axes, log: Log) -> None:
     """Shade each distinct attack window once (overlapping robots share a window), one legend entry per kind."""
     seen: set[tuple[int, float, float]] = set()
     labelled: set[int] = set()
@@ -202,7 +203,7 @@ def _shade_windows(ax: "Axes", log: Log) -> None:
         ax.axvspan(start, min(end, t_end), color=_KIND_COLORS[key[0]], alpha=0.12, lw=0, label=label)
 
 
-def plot_trajectories(log: Log, ax: "Axes | None" = None) -> "Figure":
+def plot_trajectories(log: Log, ax: Axes | None = None) -> Figure:
     """Trajectories with start, attack onsets, final positions and the consensus circle (paper Figs. 2-5 a)."""
     fig = _figure((6.4, 4.4)) if ax is None else ax.figure
     ax = ax or fig.add_subplot()
@@ -238,7 +239,7 @@ def plot_trajectories(log: Log, ax: "Axes | None" = None) -> "Figure":
     return fig
 
 
-def plot_detection(log: Log) -> "Figure":
+def plot_detection(log: Log) -> Figure:
     """Detector statistics against thresholds, attack windows shaded, and the alarms per robot (paper Figs. 3-5 b).
 
     The log records deception alarms without saying which test (CUSUM or DoA)
@@ -287,7 +288,7 @@ def plot_detection(log: Log) -> "Figure":
     return fig
 
 
-def plot_phi(log: Log, ax: "Axes | None" = None) -> "Figure":
+def plot_phi(log: Log, ax: Axes | None = None) -> Figure:
     """``phi`` per robot with the 0.4 m line and the attack windows (paper Figs. 3-5 c)."""
     fig = _figure((6.4, 3.6)) if ax is None else ax.figure
     ax = ax or fig.add_subplot()
@@ -306,7 +307,7 @@ def plot_phi(log: Log, ax: "Axes | None" = None) -> "Figure":
     return fig
 
 
-def plot_modes(log: Log) -> "Figure":
+def plot_modes(log: Log) -> Figure:
     """The protocol each robot ran over time (P0, P1, P2 leader, P2 follower, W-MSR), attack windows as bars."""
     from matplotlib.colors import ListedColormap
 

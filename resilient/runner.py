@@ -39,8 +39,9 @@ import subprocess
 import sys
 import time
 import traceback
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from ._validate import check_bool, check_int, check_real
 from .config import atomic_write_text

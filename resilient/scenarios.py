@@ -7,7 +7,7 @@ This module runs on the testbed: standard library and numpy only.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

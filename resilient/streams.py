@@ -22,7 +22,7 @@ This module runs on the testbed: standard library and numpy only.
 from __future__ import annotations
 
 import zlib
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -88,13 +88,13 @@ class Streams:
         self._cursor: dict[str, int] = {}
 
     @classmethod
-    def _from_parts(cls, batch, block, seeds, gens, bound, buffers, cursor) -> "Streams":
+    def _from_parts(cls, batch, block, seeds, gens, bound, buffers, cursor) -> Streams:
         new = cls.__new__(cls)
         new.batch, new.block, new._seeds = batch, block, seeds
         new._gens, new._bound, new._buffers, new._cursor = gens, bound, buffers, cursor
         return new
 
-    def take(self, index: Sequence[int] | np.ndarray) -> "Streams":
+    def take(self, index: Sequence[int] | np.ndarray) -> Streams:
         """Return the streams of a subset of the runs of a batch, continuing where they are."""
         if self.batch is None:
             raise ValueError("take: a single-run Streams has no batch to index")

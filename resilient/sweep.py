@@ -40,8 +40,9 @@ import statistics
 import sys
 import time
 import warnings
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -477,7 +478,8 @@ def simulate_batch(task: Task, *, record_traces: bool = False):
     SimResult
         The simulation's batched result (``record_traces`` for replays).
     """
-    from . import attacks, team as team_mod
+    from . import attacks
+    from . import team as team_mod
 
     x0s, plans, rngs = [], [], []
     for seed in task.seeds:

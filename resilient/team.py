@@ -33,11 +33,13 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from typing import Any, NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from . import network, protocols, supervisor as sv
+from . import network, protocols
+from . import supervisor as sv
 from ._validate import as_float_array, check_bool, check_choice, check_int, check_probability, check_real
 from .attacks import AttackPlan, attack_commands, attack_measurements, init_attack_state
 from .detection import DetectionConfig, DetectorState, detect, init_detector_state

@@ -45,7 +45,8 @@ This module runs on the testbed: standard library and numpy only.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import math
 import numbers
-from typing import Any, Optional, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
-
 from rps.errors import ArgumentError
 
 __all__ = [
@@ -42,7 +42,7 @@ def check_bool(name: str, value: Any) -> bool:
     return bool(value)
 
 
-def check_int(name: str, value: Any, low: Optional[int] = None, high: Optional[int] = None) -> int:
+def check_int(name: str, value: Any, low: int | None = None, high: int | None = None) -> int:
     """Return ``value`` as an int in ``[low, high]``; bools and floats are refused."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
         raise ArgumentError(f"{name}: expected an int, got {describe(value)}")
@@ -57,8 +57,8 @@ def check_int(name: str, value: Any, low: Optional[int] = None, high: Optional[i
 def check_real(
     name: str,
     value: Any,
-    low: Optional[float] = None,
-    high: Optional[float] = None,
+    low: float | None = None,
+    high: float | None = None,
     *,
     strict_low: bool = False,
 ) -> float:
@@ -76,7 +76,7 @@ def check_real(
     return value
 
 
-def _shape_text(shape: Sequence[Optional[int]], names: Sequence[str]) -> str:
+def _shape_text(shape: Sequence[int | None], names: Sequence[str]) -> str:
     parts = [str(s) if s is not None else n for s, n in zip(shape, names)]
     return "(" + ", ".join(parts) + (",)" if len(parts) == 1 else ")")
 
@@ -84,9 +84,9 @@ def _shape_text(shape: Sequence[Optional[int]], names: Sequence[str]) -> str:
 def check_array(
     name: str,
     value: Any,
-    shape: Sequence[Optional[int]],
+    shape: Sequence[int | None],
     *,
-    dim_names: Optional[Sequence[str]] = None,
+    dim_names: Sequence[str] | None = None,
     finite: bool = True,
     allow_lists: bool = False,
 ) -> np.ndarray:

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -239,7 +239,7 @@ class RobotFigure:
         show_distance_rays: bool = False,
         show_obstacles: bool = True,
         use_distance_sensors: bool = False,
-        video: Optional[Path] = None,
+        video: Path | None = None,
         time_step: float = 0.033,
     ) -> None:
         from matplotlib import patches
@@ -288,7 +288,7 @@ class RobotFigure:
             self.rays = ax.add_collection(LineCollection([], colors="tab:red", linewidths=0.5, alpha=0.6, zorder=1))
         if use_distance_sensors and show_distance_endpoints:
             (self.endpoints,) = ax.plot([], [], linestyle="none", marker=".", markersize=3, color="tab:red", zorder=4)
-        self.recorder: Optional[_Recorder] = None
+        self.recorder: _Recorder | None = None
         self.update(poses)
         if video is not None:
             self.recorder = _Recorder(self.fig, video, time_step)
@@ -301,8 +301,8 @@ class RobotFigure:
     def update(
         self,
         poses: np.ndarray,
-        endpoints: Optional[np.ndarray] = None,
-        origins: Optional[np.ndarray] = None,
+        endpoints: np.ndarray | None = None,
+        origins: np.ndarray | None = None,
     ) -> None:
         """Move the artists to ``poses`` (``3 x N``); sensor end points ``2 x K x N`` and ray origins alike.
 
@@ -333,7 +333,7 @@ class RobotFigure:
         if self.recorder is not None:
             self.recorder.grab()
 
-    def close_video(self) -> Optional[Path]:
+    def close_video(self) -> Path | None:
         """Finish the video file (idempotent); return its path, or None when not recording."""
         if self.recorder is None:
             return None

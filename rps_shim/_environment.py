@@ -26,9 +26,9 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, Optional
 
 from rps.errors import ArgumentError
 
@@ -54,7 +54,7 @@ _FALSE = {"0", "false", "no", "off"}
 _VIDEO_SUFFIXES = (".mp4", ".gif")
 
 
-def _flag(environ: Mapping[str, str], name: str) -> Optional[bool]:
+def _flag(environ: Mapping[str, str], name: str) -> bool | None:
     raw = environ.get(name, "").strip()
     if raw == "":
         return None
@@ -85,10 +85,10 @@ class DryRunSettings:
     """
 
     headless: bool = False
-    show_figure: Optional[bool] = None
-    realtime: Optional[bool] = None
-    video: Optional[Path] = None
-    report: Optional[Path] = None
+    show_figure: bool | None = None
+    realtime: bool | None = None
+    video: Path | None = None
+    report: Path | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.headless, bool):
@@ -123,7 +123,7 @@ class DryRunSettings:
         return self.headless or self.video is not None
 
 
-def read_settings(environ: Optional[Mapping[str, str]] = None) -> DryRunSettings:
+def read_settings(environ: Mapping[str, str] | None = None) -> DryRunSettings:
     """Read the ``RPS_*`` variables (from ``os.environ`` unless ``environ`` is given).
 
     Raises

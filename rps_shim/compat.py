@@ -36,10 +36,10 @@ from __future__ import annotations
 
 import threading
 import warnings
-from typing import Any, Callable, Tuple
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
-
 from rps.errors import LegacyNameWarning
 
 __all__ = [
@@ -269,7 +269,7 @@ def generate_initial_conditions(N, spacing=0.3, width=3, height=1.8) -> np.ndarr
     return generate_random_poses(N, spacing=spacing, width=width, height=height)
 
 
-def at_pose(states, poses, position_error=0.05, rotation_error=0.2) -> Tuple[np.ndarray, ...]:
+def at_pose(states, poses, position_error=0.05, rotation_error=0.2) -> tuple[np.ndarray, ...]:
     """V1 checker: indices of robots within ``position_error`` (m) and ``rotation_error`` (rad) of their poses.
 
     Returns what V1 returned, ``np.nonzero(mask)`` (a tuple holding one index
@@ -282,7 +282,7 @@ def at_pose(states, poses, position_error=0.05, rotation_error=0.2) -> Tuple[np.
     return np.nonzero(mask)
 
 
-def at_position(states, points, position_error=0.02) -> Tuple[np.ndarray, ...]:
+def at_position(states, points, position_error=0.02) -> tuple[np.ndarray, ...]:
     """V1 checker: indices of robots within ``position_error`` (m) of ``points`` (as ``np.nonzero``)."""
     warn_legacy("at_position")
     from rps.utilities.misc import create_at_position

@@ -27,12 +27,11 @@ import json
 import math
 import time
 import warnings
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
-
-from rps.errors import ArgumentError, CallOrderError
 from rps._environment import write_report_file
+from rps.errors import ArgumentError, CallOrderError
 from rps.robotarium_abc import ARobotarium
 
 __all__ = ["Robotarium", "STARTUP_MAX_STEPS", "STARTUP_STUCK_STEPS", "min_cost_assignment"]
@@ -208,12 +207,12 @@ class Robotarium(ARobotarium):
         self._startup_wall_s = 0.0
         self._startup_placed: list[int] = []
         self._errors = dict.fromkeys(_ERROR_KEYS, 0)
-        self._first_error: dict[str, Optional[int]] = dict.fromkeys(_ERROR_KEYS, None)
+        self._first_error: dict[str, int | None] = dict.fromkeys(_ERROR_KEYS, None)
         self._compute_s: list[float] = []
-        self._first_step_t: Optional[float] = None
-        self._last_step_end: Optional[float] = None
-        self._tick: Optional[float] = None
-        self._pairs: Optional[tuple[np.ndarray, np.ndarray]] = None
+        self._first_step_t: float | None = None
+        self._last_step_end: float | None = None
+        self._tick: float | None = None
+        self._pairs: tuple[np.ndarray, np.ndarray] | None = None
 
         n = self.number_of_robots
         goals = self.initial_conditions if self.initial_conditions.size else self._random_poses(n)

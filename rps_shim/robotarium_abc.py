@@ -14,10 +14,9 @@ import math
 import warnings
 import weakref
 from abc import ABC, abstractmethod
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
-
 from rps import _environment
 from rps._checks import check_array, check_bool, check_ids, check_int, check_obstacles, describe
 from rps._drawing import RobotFigure, robot_colormap
@@ -149,7 +148,7 @@ class ARobotarium(ABC):
         self._endpoints = np.full((2, self.DISTANCE_SENSORS_ORIENTATION.shape[1], n), np.nan)
         self._imu_cache: dict[str, np.ndarray] = {}
         self._iterations = 0
-        self._figure: Optional[RobotFigure] = None
+        self._figure: RobotFigure | None = None
         self._warned_sensors = False
         self._mount = _rotation_xyz(self.IMU_ORIENTATION)
 

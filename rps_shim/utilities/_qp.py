@@ -30,7 +30,6 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
@@ -123,7 +122,7 @@ class BarrierSpec:
     barrier_gain: float
     magnitude_limit: float
     first_row_full: bool
-    boundary: Optional[tuple] = None
+    boundary: tuple | None = None
 
     @property
     def limits(self) -> np.ndarray:
@@ -144,7 +143,7 @@ class Solution:
         Why it failed (empty when it did not).
     """
 
-    u: Optional[np.ndarray]
+    u: np.ndarray | None
     method: str
     message: str = ""
 
@@ -193,14 +192,14 @@ class BarrierQP:
         # Entries of u each pair row touches (robot i's two, then robot j's).
         self._pair_slots = np.stack([2 * self.I, 2 * self.I + 1, 2 * self.J, 2 * self.J + 1], axis=1)
         self._problem = None  # built lazily: the fast path rarely needs it
-        self._full: Optional[SparseRows] = None
-        self._last_active: Optional[np.ndarray] = None
+        self._full: SparseRows | None = None
+        self._last_active: np.ndarray | None = None
         #: Start each solve from the previous call's active set (speed only:
         #: the answer is unique and checked either way).
         self.warm_start = True
 
     # ------------------------------------------------------------------ rows
-    def rows(self, p: np.ndarray, obstacles: Optional[np.ndarray]) -> dict:
+    def rows(self, p: np.ndarray, obstacles: np.ndarray | None) -> dict:
         """Data of every row that depends on the SI points.
 
         Parameters
@@ -346,7 +345,7 @@ class BarrierQP:
             self._always[P + M:P + M + 8 * n] = True
         return self._full
 
-    def candidate_rows(self, rows: dict) -> "SparseRows":
+    def candidate_rows(self, rows: dict) -> SparseRows:
         """The rows that can be active, in sparse form, in the order of the full row space.
 
         A pair row is implied by the two polygons (so dropped) when
@@ -403,7 +402,7 @@ class BarrierQP:
         return Solution(u, "active-set")
 
     # ------------------------------------------------------------- dispatch
-    def solve(self, u_hat: np.ndarray, p: np.ndarray, obstacles: Optional[np.ndarray] = None) -> Solution:
+    def solve(self, u_hat: np.ndarray, p: np.ndarray, obstacles: np.ndarray | None = None) -> Solution:
         """Certified SI velocities for nominal ``u_hat`` (n, 2) at points ``p`` (n, 2).
 
         The exact active-set solver first; if it cannot certify an answer
@@ -477,7 +476,7 @@ class SparseRows:
         """``u`` (n, 2) as a padded flat vector (2 n + 2,)."""
         return np.concatenate((u.ravel(), _DUMMIES))
 
-    def active(self, S: np.ndarray) -> "_Active":
+    def active(self, S: np.ndarray) -> _Active:
         """The rows ``S`` (index array), gathered once for repeated products."""
         # take(): several times faster than fancy indexing for row gathers of these sizes.
         return _Active(self.idx.take(S, axis=0), self.coef.take(S, axis=0), self.b.take(S), 2 * self.n + 2)
@@ -605,7 +604,7 @@ def _cho_solve(L: np.ndarray, v: np.ndarray) -> np.ndarray:
     return x
 
 
-def _factor(act: _Active) -> Optional[np.ndarray]:
+def _factor(act: _Active) -> np.ndarray | None:
     """Lower Cholesky factor of ``A_S A_S'``, or None when the rows are (nearly) dependent."""
     if act.idx.shape[0] == 0:
         return np.zeros((0, 0))
@@ -680,7 +679,7 @@ def _warm_start(R: SparseRows, up_hat: np.ndarray, S: np.ndarray, tol: np.ndarra
     return np.zeros(0, dtype=np.intp), np.zeros((0, 0)), np.zeros(0), up_hat.copy(), s, not np.any(s > tol)
 
 
-def dual_active_set(R: SparseRows, u_hat: np.ndarray, start, max_iter: Optional[int] = None, *,
+def dual_active_set(R: SparseRows, u_hat: np.ndarray, start, max_iter: int | None = None, *,
                     start_unique: bool = False):
     """Projection of ``u_hat`` on ``{u : A u <= b}`` (Goldfarb-Idnani, Hessian ``2 I``).
 

@@ -21,10 +21,10 @@ from __future__ import annotations
 
 import warnings
 from collections import OrderedDict
-from typing import Any, Callable, Optional
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
-
 from rps._checks import check_real, describe
 from rps.errors import ArgumentError, BarrierCertificateWarning
 from rps.utilities._qp import BarrierQP, BarrierSpec, load_lapack
@@ -73,7 +73,7 @@ def _boundary(name: str, value: Any, default: tuple) -> tuple:
     return tuple(float(v) for v in arr)
 
 
-def _state_array(name: str, value: Any, rows: tuple, n: Optional[int] = None) -> np.ndarray:
+def _state_array(name: str, value: Any, rows: tuple, n: int | None = None) -> np.ndarray:
     """Check a ``rows x N`` float array (rows one of ``rows``); return a float64 copy-free view."""
     if not isinstance(value, np.ndarray):
         raise ArgumentError(f"{name}: expected a numpy ndarray of shape ({' or '.join(map(str, rows))}, N), "
@@ -93,7 +93,7 @@ def _state_array(name: str, value: Any, rows: tuple, n: Optional[int] = None) ->
     return arr
 
 
-def _obstacle_array(value: Any) -> Optional[np.ndarray]:
+def _obstacle_array(value: Any) -> np.ndarray | None:
     if value is None:
         return None
     if isinstance(value, np.ndarray) and value.size == 0:
@@ -129,7 +129,7 @@ class _Certificate:
             self._qps.move_to_end(key)
         return qp
 
-    def __call__(self, u_hat: np.ndarray, p: np.ndarray, obstacles: Optional[np.ndarray]) -> np.ndarray:
+    def __call__(self, u_hat: np.ndarray, p: np.ndarray, obstacles: np.ndarray | None) -> np.ndarray:
         """Certified SI velocities (n, 2) for nominal ``u_hat`` (n, 2) at points ``p`` (n, 2)."""
         m_obs = 0 if obstacles is None else obstacles.shape[0]
         # Robot-major (n, 2) C order: the QP gathers rows (the SI factories pass transposed views).
@@ -148,8 +148,8 @@ class _Certificate:
 
 
 # ------------------------------------------------------- unicycle mapping
-def _through_projection(cert: "_Certificate", d: float, dxu: np.ndarray, x: np.ndarray,
-                        obstacles: Optional[np.ndarray]) -> np.ndarray:
+def _through_projection(cert: _Certificate, d: float, dxu: np.ndarray, x: np.ndarray,
+                        obstacles: np.ndarray | None) -> np.ndarray:
     """Certify checked unicycle commands through the SI points ``d`` ahead.
 
     The maps are rps.utilities.transformations' kernels on complex headings,
@@ -217,7 +217,7 @@ def create_si_barrier_certificate_with_boundary(
     safety_radius: float = 0.15,
     barrier_gain: float = 100.0,
     magnitude_limit: float = 0.2,
-    boundary_points: Optional[np.ndarray] = None,
+    boundary_points: np.ndarray | None = None,
 ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """Barrier certificate for single-integrator robots inside a rectangular arena.
 
@@ -305,7 +305,7 @@ def create_uni_barrier_certificate_with_boundary(
     barrier_gain: float = 150.0,
     projection_distance: float = 0.03,
     velocity_magnitude_limit: float = 0.2,
-    boundary_points: Optional[np.ndarray] = None,
+    boundary_points: np.ndarray | None = None,
 ) -> Callable[..., np.ndarray]:
     """Barrier certificate for unicycle robots inside the arena, with static obstacles.
 
@@ -344,7 +344,7 @@ def create_uni_barrier_certificate_with_boundary(
     boundary = _boundary("boundary_points", boundary_points, _UNI_DEFAULT_BOUNDARY)
     cert = _Certificate(BarrierSpec(safety_radius + 2 * d, barrier_gain, limit, first_row_full=False, boundary=boundary))
 
-    def f(dxu: np.ndarray, x: np.ndarray, obstacles: Optional[np.ndarray] = None) -> np.ndarray:
+    def f(dxu: np.ndarray, x: np.ndarray, obstacles: np.ndarray | None = None) -> np.ndarray:
         dxu = _state_array("dxu", dxu, (2,))
         x = _state_array("x", x, (3,), dxu.shape[1])
         obs = _obstacle_array(obstacles)

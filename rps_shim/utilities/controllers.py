@@ -10,10 +10,7 @@ V1 names kept for old scripts (warn once): ``create_clf_unicycle_position_contro
 
 from __future__ import annotations
 
-from typing import Optional, Tuple, Union
-
 import numpy as np
-
 from rps._checks import check_array, check_real, describe
 from rps.errors import ArgumentError
 from rps.utilities.transformations import create_si_to_uni_dynamics, create_si_to_uni_mapping
@@ -121,7 +118,7 @@ def _make_clf_pose(
     approach_angle_gain,
     desired_angle_gain,
     rotation_error_gain,
-    wheel_velocity_limit: Optional[float],
+    wheel_velocity_limit: float | None,
     wheel_radius,
     base_length,
     parking: bool = False,
@@ -246,7 +243,7 @@ def _make_hybrid(
     rotation_error,
     *,
     parking: bool,
-    rotation_gain: Optional[float] = None,
+    rotation_gain: float | None = None,
 ):
     """Build the hybrid (approach, then rotate) pose controller.
 
@@ -266,8 +263,8 @@ def _make_hybrid(
     memory: dict[str, np.ndarray] = {}
 
     def pose_hybrid_controller(
-        states: np.ndarray, poses: np.ndarray, in_approach_state: Optional[np.ndarray] = None
-    ) -> Union[np.ndarray, Tuple[np.ndarray, np.ndarray]]:
+        states: np.ndarray, poses: np.ndarray, in_approach_state: np.ndarray | None = None
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         states, poses = _states_and_goals(states, (3,), poses, (3,))
         n = states.shape[1]
         given = in_approach_state is not None

@@ -11,7 +11,6 @@ V1 name kept for old scripts (warns once): ``cycle_GL``.
 from __future__ import annotations
 
 import numpy as np
-
 from rps._checks import check_array, check_int, check_real, describe
 from rps.errors import ArgumentError
 

@@ -12,10 +12,10 @@ from __future__ import annotations
 import math
 import os
 import time
-from typing import Any, Callable, Tuple
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
-
 from rps._checks import check_array, check_int, check_real, describe
 from rps.errors import ArgumentError
 
@@ -166,7 +166,7 @@ def _checked_pair(states, goals, goal_name: str, goal_rows: tuple, state_rows: t
     return _states_and_goals(states, state_rows, goals, goal_rows, goal_name)
 
 
-def create_at_pose(position_error=0.05, rotation_error=0.2) -> Callable[[np.ndarray, np.ndarray], Tuple[bool, np.ndarray]]:
+def create_at_pose(position_error=0.05, rotation_error=0.2) -> Callable[[np.ndarray, np.ndarray], tuple[bool, np.ndarray]]:
     """Checker of arrival at poses.
 
     Parameters
@@ -185,7 +185,7 @@ def create_at_pose(position_error=0.05, rotation_error=0.2) -> Callable[[np.ndar
     pe = check_real("position_error", position_error, 0.0)
     re = check_real("rotation_error", rotation_error, 0.0)
 
-    def at_pose(states: np.ndarray, poses: np.ndarray) -> Tuple[bool, np.ndarray]:
+    def at_pose(states: np.ndarray, poses: np.ndarray) -> tuple[bool, np.ndarray]:
         states, poses = _checked_pair(states, poses, "poses", (3,), (3,))
         d = np.hypot(states[0] - poses[0], states[1] - poses[1])
         h = np.abs(np.arctan2(np.sin(states[2] - poses[2]), np.cos(states[2] - poses[2])))
@@ -195,7 +195,7 @@ def create_at_pose(position_error=0.05, rotation_error=0.2) -> Callable[[np.ndar
     return at_pose
 
 
-def create_at_position(position_error=0.05) -> Callable[[np.ndarray, np.ndarray], Tuple[bool, np.ndarray]]:
+def create_at_position(position_error=0.05) -> Callable[[np.ndarray, np.ndarray], tuple[bool, np.ndarray]]:
     """Checker of arrival at positions.
 
     Parameters
@@ -211,7 +211,7 @@ def create_at_position(position_error=0.05) -> Callable[[np.ndarray, np.ndarray]
     """
     pe = check_real("position_error", position_error, 0.0)
 
-    def at_position(states: np.ndarray, points: np.ndarray) -> Tuple[bool, np.ndarray]:
+    def at_position(states: np.ndarray, points: np.ndarray) -> tuple[bool, np.ndarray]:
         states, points = _checked_pair(states, points, "points", (2, 3), (2, 3))
         mask = np.hypot(states[0] - points[0], states[1] - points[1]) <= pe
         return bool(mask.all()), mask

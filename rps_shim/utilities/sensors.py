@@ -25,7 +25,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-
 from rps._checks import check_array, check_obstacles, check_real, describe
 from rps.errors import ArgumentError
 

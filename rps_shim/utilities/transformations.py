@@ -11,10 +11,9 @@ V1 name kept for old scripts (warns once): ``create_uni_to_si_dynamics``.
 
 from __future__ import annotations
 
-from typing import Callable, Tuple
+from collections.abc import Callable
 
 import numpy as np
-
 from rps._checks import check_array, check_real, describe
 from rps.errors import ArgumentError
 
@@ -198,7 +197,7 @@ def _projection(projection_distance) -> float:
     return check_real("projection_distance", projection_distance, 0.0, strict_low=True)
 
 
-def create_si_to_uni_mapping(projection_distance=0.05) -> Tuple[ArrayFn, Callable[[np.ndarray], np.ndarray]]:
+def create_si_to_uni_mapping(projection_distance=0.05) -> tuple[ArrayFn, Callable[[np.ndarray], np.ndarray]]:
     """Exact map from the velocity of the point ``projection_distance`` ahead of each robot to ``[v; omega]``.
 
     ``[v; omega] = [[1, 0], [0, 1/d]] R(-theta) dxi``.
@@ -227,7 +226,7 @@ def create_si_to_uni_mapping(projection_distance=0.05) -> Tuple[ArrayFn, Callabl
     return si_to_uni_dyn, uni_to_si_states
 
 
-def create_uni_to_si_mapping(projection_distance=0.05) -> Tuple[ArrayFn, ArrayFn]:
+def create_uni_to_si_mapping(projection_distance=0.05) -> tuple[ArrayFn, ArrayFn]:
     """The inverse pair of :func:`create_si_to_uni_mapping`.
 
     Parameters

@@ -6,6 +6,7 @@ import textwrap
 from pathlib import Path
 
 import numpy as np
+
 from resilient.logs import KIND_DECEPTION, KIND_DOS, LogRecorder
 
 #: Packages the testbed does not have; the blocker makes importing them fail.

@@ -9,13 +9,12 @@ import sys
 from pathlib import Path
 
 import pytest
+from _cli_helpers import write_blocker
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from resilient.bundle import SCRIPT_MARKER, BundleError, bundle_script, string_literal
 from resilient.check import static_findings
-
-from _cli_helpers import write_blocker
 
 
 @settings(max_examples=150, deadline=None)

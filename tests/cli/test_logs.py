@@ -7,11 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _cli_helpers import make_log
 
 from resilient import logs
 from resilient.logs import LogFormatError, LogRecorder, load_log, save_log
-
-from _cli_helpers import make_log
 
 
 def _arrays(path: Path) -> dict:

@@ -8,11 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _cli_helpers import make_log
 
 from resilient import logs, report, runner
 from resilient.cli.main import main
-
-from _cli_helpers import make_log
 
 
 def _script(folder: Path, body: str, name: str = "plain.py") -> Path:

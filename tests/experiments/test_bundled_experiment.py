@@ -10,12 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _experiment_helpers import EXPERIMENTS_DIR
 
 from resilient import logs
 from resilient.bundle import bundle_script
 from resilient.check import check_script
-
-from _experiment_helpers import EXPERIMENTS_DIR
 
 HIDDEN = ("cvxpy", "filterpy", "resilient", "osqp", "clarabel", "scs", "ecos")
 

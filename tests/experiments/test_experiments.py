@@ -7,11 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _experiment_helpers import EXPERIMENTS_DIR, SCENARIOS, TEST_DURATION_S
 
 from resilient import logs, scenarios
 from resilient.check import static_findings
-
-from _experiment_helpers import EXPERIMENTS_DIR, SCENARIOS, TEST_DURATION_S
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
@@ -102,9 +101,9 @@ def test_static_check_finds_only_the_need_to_bundle(name: str) -> None:
 
 
 def test_seed_parameter_changes_the_noise_not_the_setup(tmp_path: Path) -> None:
-    from _experiment_helpers import dry_run
-
     from concurrent.futures import ThreadPoolExecutor
+
+    from _experiment_helpers import dry_run
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         fa = pool.submit(dry_run, "deception", tmp_path / "a", 2.0, 1)

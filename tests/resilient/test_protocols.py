@@ -2,9 +2,11 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from resilient import network, protocols as pr
+from resilient import network
+from resilient import protocols as pr
 from resilient.gains import default_follower_gains
 from resilient.model import LTIModel
 

@@ -1,15 +1,14 @@
 """The team: consensus under the paper's scenarios, batched == one-at-a-time, logs, options."""
 
-import dataclasses
 
 import numpy as np
 import pytest
 
 from resilient import attacks, network, scenarios, team
+from resilient import supervisor as sv
 from resilient.attacks import attack_commands, attack_measurements, init_attack_state
 from resilient.sensing import measure
 from resilient.streams import Streams
-from resilient import supervisor as sv
 
 DT = 0.033
 
@@ -244,7 +243,8 @@ def test_run_does_not_end_before_its_last_attack_window_opens():
 
 
 def test_team_log_carries_the_glr_and_round_trips_through_the_schema(tmp_path):
-    from resilient import config as rconfig, logs
+    from resilient import config as rconfig
+    from resilient import logs
 
     x0 = scenarios.experiment_initial_positions()
     cfg = team.TeamConfig()

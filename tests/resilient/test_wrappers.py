@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 import rps.robotarium as robotarium
+
 from resilient import attacks as at
 from resilient.model import LTIModel
 from resilient.wrappers import AttackLayer, RobotariumWrapper, SensorLayer

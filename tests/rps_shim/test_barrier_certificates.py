@@ -16,7 +16,6 @@ import warnings
 import numpy as np
 import pytest
 import quadprog
-
 import rps.compat as compat
 from rps.errors import ArgumentError, BarrierCertificateWarning, LegacyNameWarning
 from rps.utilities import _qp

@@ -35,7 +35,6 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
-
 from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
 
 # Robotarium constants (shared/robotarium-api.md).

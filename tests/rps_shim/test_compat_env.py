@@ -5,12 +5,10 @@ import json
 import os
 import subprocess
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
-
 from rps import compat
 from rps.errors import ArgumentError, LegacyNameWarning
 

@@ -5,7 +5,6 @@ import warnings
 
 import numpy as np
 import pytest
-
 import rps.robotarium as robotarium
 from rps.errors import ArgumentError, CallOrderError, LegacyNameWarning, NonFiniteVelocityError
 
@@ -353,9 +352,8 @@ def test_same_seed_same_trajectory():
 
 # ---------------------------------------------------------------- charger assignment (no scipy.optimize)
 def test_min_cost_assignment_matches_scipy():
-    from scipy.optimize import linear_sum_assignment
-
     from rps.robotarium import min_cost_assignment
+    from scipy.optimize import linear_sum_assignment
 
     rng = np.random.default_rng(7)
     for _ in range(60):
@@ -399,10 +397,9 @@ def test_min_cost_assignment_ties_and_edges():
 
 def test_startup_assigns_chargers_like_scipy():
     """The start-up path (which robot leaves which charger) is the one scipy's assignment gave."""
-    from scipy.optimize import linear_sum_assignment
-
     import rps.robotarium as robotarium
     from rps.utilities.misc import generate_initial_poses, generate_random_poses
+    from scipy.optimize import linear_sum_assignment
 
     np.random.seed(4)
     goals = generate_random_poses(12, spacing=0.5, width=2.75, height=1.75)

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from rps.errors import ArgumentError
 from rps.utilities import controllers as C
 from rps.utilities import graph as G

@@ -19,11 +19,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _sweep_toy import ToyTeam, toy_runner
 
 from resilient import sweep
 from resilient._sweep_io import DirectoryLock, read_table
-
-from _sweep_toy import ToyTeam, toy_runner
 
 HERE = Path(__file__).resolve().parent
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from resilient._sweep_io import append_rows, create_table, first_difference, format_value, read_table, repair_tail
 

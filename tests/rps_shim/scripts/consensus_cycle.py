@@ -1,7 +1,6 @@
 """Consensus on a cycle graph, testbed style: u_i = sum over cycle neighbours of (x_j - x_i)."""
 
 import numpy as np
-
 import rps.robotarium as robotarium
 from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
 from rps.utilities.graph import cycleGL, topological_neighbors

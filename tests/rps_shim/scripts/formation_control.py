@@ -1,7 +1,6 @@
 """Formation control, testbed style: distance-based pentagon on a complete graph (rigid)."""
 
 import numpy as np
-
 import rps.robotarium as robotarium
 from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
 from rps.utilities.graph import completeGL, topological_neighbors

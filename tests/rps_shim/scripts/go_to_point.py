@@ -4,7 +4,6 @@ Run as ``python go_to_point.py``; ends with ``r.debug()`` like every testbed scr
 """
 
 import numpy as np
-
 import rps.robotarium as robotarium
 from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
 from rps.utilities.controllers import create_si_position_controller

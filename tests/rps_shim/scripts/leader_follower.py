@@ -1,7 +1,6 @@
 """Leader-follower, testbed style: robot 0 visits waypoints, the others follow in a chain (line graph)."""
 
 import numpy as np
-
 import rps.robotarium as robotarium
 from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
 from rps.utilities.controllers import create_si_position_controller
