@@ -57,6 +57,8 @@ import dataclasses
 import datetime as _dt
 import json
 import os
+import zipfile
+import zlib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -82,6 +84,7 @@ __all__ = [
     "is_log",
     "find_logs",
     "attack_windows_array",
+    "LOG_DESCRIPTION",
 ]
 
 SCHEMA_NAME = "resilient-log"
@@ -350,6 +353,13 @@ def save_log(path: str | os.PathLike[str], arrays: Mapping[str, Any]) -> Path:
     return path
 
 
+#: What a log of this package is, for messages about files that are not one.
+LOG_DESCRIPTION = (
+    f"a resilient experiment log: the .npz archive (schema {SCHEMA_NAME!r}) an experiment script writes "
+    "with Team.log() or resilient.logs.save_log"
+)
+
+
 def load_log(path: str | os.PathLike[str]) -> Log:
     """Load and validate a log written by :func:`save_log` (never unpickles anything).
 
@@ -358,17 +368,52 @@ def load_log(path: str | os.PathLike[str]) -> Log:
     FileNotFoundError
         If ``path`` does not exist.
     LogFormatError
-        If the file is not an npz archive or does not follow the schema.
+        If the file cannot be read as a log (a folder, an empty, truncated or
+        foreign file) or does not follow the schema; the message starts with
+        the file's path and says what a log is.
     """
     path = Path(path)
+    if path.is_dir():
+        raise LogFormatError(f"{path}: is a folder; expected {LOG_DESCRIPTION}")
     try:
-        with np.load(path, allow_pickle=False) as f:
-            arrays = {k: f[k] for k in f.files}
+        size = path.stat().st_size
     except FileNotFoundError:
-        raise
-    except (ValueError, OSError) as exc:
-        raise LogFormatError(f"path: {path} is not a readable npz log ({exc})") from None
-    meta = validate_arrays(arrays)
+        raise FileNotFoundError(f"{path}: no such file; expected {LOG_DESCRIPTION}") from None
+    except OSError as exc:
+        raise LogFormatError(f"{path}: cannot be read ({exc.strerror}); expected {LOG_DESCRIPTION}") from None
+    if size == 0:
+        raise LogFormatError(f"{path}: is empty (0 bytes); expected {LOG_DESCRIPTION}")
+    try:
+        f = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+        # numpy's own words (its allow_pickle hint, "No data left") would mislead: say what we expected.
+        raise LogFormatError(
+            f"{path}: not an npz archive ({size} bytes: truncated, or another kind of file); expected {LOG_DESCRIPTION}"
+        ) from None
+    if not isinstance(f, np.lib.npyio.NpzFile):  # a bare .npy array
+        raise LogFormatError(f"{path}: a single numpy array, not an npz archive; expected {LOG_DESCRIPTION}")
+    try:
+        with f:
+            arrays = {k: f[k] for k in f.files}
+    except ValueError as exc:
+        if "allow_pickle" in str(exc):
+            raise LogFormatError(
+                f"{path}: holds pickled Python objects, which a log never does; expected {LOG_DESCRIPTION}"
+            ) from None
+        raise LogFormatError(f"{path}: a damaged npz archive ({exc}); expected {LOG_DESCRIPTION}") from None
+    except (OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise LogFormatError(
+            f"{path}: a damaged npz archive (truncated or corrupt: {exc}); expected {LOG_DESCRIPTION}"
+        ) from None
+    if "meta" not in arrays:
+        keys = ", ".join(sorted(arrays)[:6]) or "none"
+        raise LogFormatError(
+            f"{path}: an npz archive of other data (keys: {keys}), not a log; expected {LOG_DESCRIPTION}"
+        )
+    try:
+        meta = validate_arrays(arrays)
+    except LogFormatError as exc:
+        raise LogFormatError(f"{path}: {exc}") from None
     return Log(
         path=path,
         arrays=arrays,
@@ -385,7 +430,7 @@ def is_log(path: str | os.PathLike[str]) -> bool:
             if "meta" not in f.files:
                 return False
             meta = json.loads(str(f["meta"][()]))
-    except (OSError, ValueError):
+    except (OSError, ValueError, EOFError, AttributeError, zipfile.BadZipFile, zlib.error):  # unreadable: not a log
         return False
     return isinstance(meta, dict) and meta.get("schema") == SCHEMA_NAME
 

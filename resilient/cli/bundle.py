@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+
+from ._errors import FAILURE, USAGE, CommandError, guarded, input_file, output_folder
 
 __all__ = ["register", "run"]
 
@@ -27,18 +28,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+@guarded("bundle")
 def run(args: argparse.Namespace) -> int:
     """Execute ``resilient bundle``."""
     from resilient.bundle import BundleError, bundle_script
 
-    if not args.script.is_file():
-        print(f"resilient bundle: no such script {args.script}", file=sys.stderr)
-        return 2
+    input_file(args.script, "a Python script to bundle")
+    if args.name is not None and (not args.name or Path(args.name).name != args.name):
+        raise CommandError(f"--name {args.name!r}: expected a plain file name (no folder), e.g. main.py", USAGE)
+    output_folder(args.out, "--out")
     try:
         result = bundle_script(args.script, args.out, name=args.name)
     except BundleError as exc:
-        print(f"resilient bundle: {exc}", file=sys.stderr)
-        return 1
+        raise CommandError(str(exc), FAILURE) from None
+    except SyntaxError as exc:
+        raise CommandError(f"{args.script}: line {exc.lineno}: {exc.msg}; expected a Python script", FAILURE) from None
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise CommandError(f"{args.script}: {exc}; expected a Python script (UTF-8 text)", FAILURE) from None
     print(f"wrote {result.path} ({result.size_bytes / 1024:.0f} KiB, {len(result.modules)} embedded modules)")
     for m in result.modules:
         print(f"  {m.name}")
@@ -47,7 +53,9 @@ def run(args: argparse.Namespace) -> int:
     if args.check:
         from resilient.check import check_script
 
+        from .check import format_report
+
         report = check_script(result.path, dynamic=False)
-        print(report.format_text())
+        print(format_report(report))
         return 0 if report.ready else 1
     return 0

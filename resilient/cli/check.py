@@ -4,10 +4,23 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
+from typing import Any
 
-__all__ = ["register", "run"]
+from ._errors import guarded, input_file
+from ._words import outcome_in_words
+
+__all__ = ["register", "run", "format_report"]
+
+
+def _timeout(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a wall-clock limit in seconds, got {text!r}") from None
+    if not (0.0 < value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a positive finite wall-clock limit in seconds, got {text}")
+    return value
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -19,7 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "Static: imports the testbed lacks, V1 names, missing debug(), robot count outside 1-20. "
             "Dynamic (a dry run on our rps): collisions, boundary exits, actuator warnings, duration over 900 s, "
             "a loop that does not end, per-step compute time against the 0.5 s stop limit. "
-            "Exit 0 when ready, 1 with each finding named and located."
+            "Exit 0 when ready, 1 with each finding named and located, 2 for a bad command line."
         ),
     )
     p.add_argument("script", type=Path)
@@ -29,23 +42,43 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed passed to the script as RESILIENT_SEED")
     p.add_argument("--with", dest="travelling", action="append", default=[], metavar="MODULE",
                    help="a module uploaded with the script (repeatable; sibling files are found automatically)")
-    p.add_argument("--timeout", type=float, default=600.0, metavar="S", help="wall-clock limit of the dry run (s)")
+    p.add_argument("--timeout", type=_timeout, default=600.0, metavar="S", help="wall-clock limit of the dry run (s)")
     p.set_defaults(func=run)
 
 
+def format_report(report: Any) -> str:
+    """The report as text: one finding a line, what the dry run did in words, then the verdict."""
+    lines = [f.format() for f in report.findings]
+    d = report.dry_run
+    if d is not None:
+        comp = d.get("step_compute_s") or {}
+        timing = ""
+        if comp.get("median") is not None:
+            timing = f"; step compute median {1e3 * comp['median']:.1f} ms, max {1e3 * comp['max']:.1f} ms"
+        wall = d.get("wall_time_s")
+        wall_text = f"; {wall:.1f} s wall" if isinstance(wall, (int, float)) else ""
+        lines.append(f"dry run: {outcome_in_words(d)}{wall_text}{timing}")
+    n_err = sum(f.severity == "error" for f in report.findings)
+    n_warn = sum(f.severity == "warning" for f in report.findings)
+    if report.ready:
+        lines.append(f"{report.script}: ready for the testbed ({n_warn} warning(s))")
+    else:
+        lines.append(f"{report.script}: NOT ready for the testbed: {n_err} error(s), {n_warn} warning(s)")
+    return "\n".join(lines)
+
+
+@guarded("check")
 def run(args: argparse.Namespace) -> int:
     """Execute ``resilient check``."""
     from resilient.check import check_script
 
-    if not args.script.is_file():
-        print(f"resilient check: no such script {args.script}", file=sys.stderr)
-        return 2
+    input_file(args.script, "a Python script to check")
     report = check_script(
         args.script, dynamic=not args.static_only, seed=args.seed, timeout_s=args.timeout, travelling=args.travelling
     )
     if args.json:
         print(json.dumps(report.to_dict(), indent=2, default=str))
     else:
-        print(report.format_text())
+        print(format_report(report))
     failed = not report.ready or (args.strict and any(f.severity == "warning" for f in report.findings))
     return 1 if failed else 0

@@ -24,11 +24,14 @@ def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser with every available subcommand registered."""
     from resilient import __version__
 
-    parser = argparse.ArgumentParser(
+    from ._errors import OneLineParser
+
+    parser: argparse.ArgumentParser = OneLineParser(
         prog="resilient",
         description="Attack-resilient multi-robot consensus on the Robotarium: dry-run, check, bundle, report, sweep.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    # Subparsers are made of the parent's class: their errors are one line too.
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in SUBCOMMAND_MODULES:
         module = importlib.import_module(f"resilient.cli.{name}")
@@ -41,10 +44,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
-        parser.print_help()
+        parser.print_help(sys.stderr)
         return 2
     try:
         return int(args.func(args) or 0)
+    except KeyboardInterrupt:  # Ctrl-C outside a subcommand's own handling (e.g. while importing)
+        print(f"resilient {args.command}: error: interrupted (Ctrl-C)", file=sys.stderr)
+        return 130
     except BrokenPipeError:
         # The reader went away (``resilient run ... | head``): the work is done and its
         # files are written; drop the rest of the output quietly, as a killed pipe would.

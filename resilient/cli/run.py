@@ -6,7 +6,20 @@ import argparse
 import sys
 from pathlib import Path
 
+from ._errors import INTERRUPTED, USAGE, CommandError, guarded, input_file, output_folder, say
+from ._words import run_in_words, script_traceback
+
 __all__ = ["register", "run"]
+
+
+def _timeout(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a wall-clock limit in seconds, got {text!r}") from None
+    if not (0.0 < value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a positive finite wall-clock limit in seconds, got {text}")
+    return value
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -17,7 +30,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Run SCRIPT as `python SCRIPT` would (its folder first on sys.path), with --out DIR as the working "
             "directory, headless and without real-time pacing unless asked. Writes DIR/summary.json (validation, "
-            "and consensus/detections when the script saved a resilient log), DIR/stdout.txt and the figures."
+            "and consensus/detections when the script saved a resilient log), DIR/stdout.txt and the figures. "
+            "Exit 0 when the script ran through and rps found no error, 1 otherwise, 2 for a bad command line."
         ),
     )
     p.add_argument("script", type=Path, help="the script to run")
@@ -26,19 +40,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--realtime", action="store_true", help="pace steps to TIME_STEP of wall time")
     p.add_argument("--show", action="store_true", help="show the figure window")
     p.add_argument("--video", type=Path, default=None, help="record a video to FILE")
-    p.add_argument("--timeout", type=float, default=None, metavar="S", help="wall-clock limit of the run (s)")
+    p.add_argument("--timeout", type=_timeout, default=None, metavar="S", help="wall-clock limit of the run (s)")
     p.add_argument("--no-figures", action="store_true", help="do not draw the report figures")
     p.add_argument("--quiet", action="store_true", help="do not echo the script's output")
     p.set_defaults(func=run)
 
 
+@guarded("run")
 def run(args: argparse.Namespace) -> int:
     """Execute ``resilient run``; exit 0 when the script ran and rps found no errors, 1 otherwise, 2 for bad usage."""
     from resilient import runner
 
-    if not args.script.is_file():
-        print(f"resilient run: no such script {args.script}", file=sys.stderr)
-        return 2
+    input_file(args.script, "a Python script to dry-run")
+    if args.video is not None:
+        if args.video.is_dir():
+            raise CommandError(f"--video {args.video}: is a folder; expected a video file to write (.mp4, .gif)", USAGE)
+        output_folder(args.video.parent, "--video")
     opts = runner.RunOptions(
         seed=args.seed,
         realtime=args.realtime,
@@ -48,26 +65,34 @@ def run(args: argparse.Namespace) -> int:
         echo=not args.quiet,
         figures=not args.no_figures,
     )
-    out = args.out if args.out is not None else runner.default_out_dir(args.script)
-    result = runner.run_script(args.script, out, opts)
+    out = output_folder(args.out if args.out is not None else runner.default_out_dir(args.script), "--out")
+    try:
+        result = runner.run_script(args.script, out, opts)
+    except KeyboardInterrupt:
+        return say("run", f"interrupted (Ctrl-C): {args.script} was stopped; its output so far is in "
+                          f"{out / runner.STDOUT_FILE}", INTERRUPTED)
     summary = runner.summarize(result, figures=opts.figures)
     path = runner.write_summary(summary, result.out_dir)
-    print(_one_line(summary, path))
+    ok = result.returncode == 0 and summary.get("verdict") != "errors"
+    # The outcome on stdout when all went well; when not, on stderr as the last line before the script's traceback.
+    if ok:
+        print(f"resilient run: {run_in_words(summary)}")
+        print(_files(summary, path))
+    else:
+        print(_files(summary, path))
+        sys.stdout.flush()
+        print(f"resilient run: failed: {run_in_words(summary)}", file=sys.stderr)
+    if summary.get("exception") and not summary.get("step_limit_hit"):
+        tb = script_traceback((result.out_dir / runner.STDOUT_FILE).read_text(encoding="utf-8", errors="replace"))
+        if tb:
+            print(tb, file=sys.stderr)
     # Exit 0 when the script ran through and rps found no collision or boundary error
     # (a script without a Robotarium has no verdict: only its exit status counts).
-    ok = result.returncode == 0 and summary.get("verdict") != "errors"
     return 0 if ok else 1
 
 
-def _one_line(s: dict, path: Path) -> str:
-    parts = [f"verdict={s.get('verdict')}", f"steps={s.get('steps')}", f"sim={s.get('sim_time_s')} s", f"wall={s.get('wall_time_s')} s"]
-    if s.get("log"):
-        parts.append(f"consensus={s.get('consensus')} ({s.get('consensus_criterion')})")
-        if s.get("time_to_consensus_s") is not None:
-            parts.append(f"t_consensus={s['time_to_consensus_s']} s")
-    if s.get("exception"):
-        parts.append(f"exception={s['exception']}")
-    text = f"resilient run: {', '.join(parts)}\n  summary: {path}"
+def _files(s: dict, path: Path) -> str:
+    text = f"  summary: {path}"
     if s.get("video"):
         text += f"\n  video: {s['video']}"
     pngs = [f for f in s.get("figures") or [] if f.endswith(".png")]

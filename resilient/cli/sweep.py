@@ -12,6 +12,19 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from ._errors import (
+    FAILURE,
+    INTERRUPTED,
+    TERMINATED,
+    USAGE,
+    CommandError,
+    Terminated,
+    guarded,
+    input_folder,
+    output_folder,
+    say,
+)
+
 __all__ = ["register", "run_sweep_command", "run_replay_command"]
 
 _ATTACKS = ("deception", "dos", "hybrid")
@@ -130,7 +143,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "(needs the optional extra: pip install 'resilient-robotarium[dask]')")
     p.add_argument("--out", type=Path, default=Path("runs/sweep"), metavar="DIR",
                    help="output directory (default runs/sweep)")
-    p.add_argument("--resume", action="store_true", help="continue the sweep in DIR, skipping finished runs")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the sweep in DIR, skipping finished runs (refused when DIR holds no sweep)")
+    p.add_argument("--start-if-missing", action="store_true",
+                   help="with --resume: start the sweep when DIR holds none yet (for scripts that rerun one command)")
     p.add_argument("--barrier", action="store_true",
                    help="unicycles behind the barrier certificate (consensus judged against the centroid)")
     p.add_argument("--batch-size", type=_int(1, "the batch size"), default=None, metavar="B",
@@ -161,10 +177,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _error(command: str, message: str) -> int:
-    print(f"resilient {command}: error: {message}", file=sys.stderr)
-    return 2
+    return say(command, message, USAGE)
 
 
+def _check_out(args: argparse.Namespace) -> None:
+    """Refuse an --out that cannot hold the sweep, and --resume where there is no sweep to resume."""
+    out: Path = args.out
+    if args.start_if_missing and not args.resume:
+        raise CommandError("--start-if-missing: only means something with --resume (a new folder starts anyway)", USAGE)
+    if args.resume and not args.start_if_missing:
+        if not out.exists():
+            raise CommandError(
+                f"--resume --out {out}: no such folder, so no sweep to resume; expected a folder a sweep wrote "
+                "(with its config.json); add --start-if-missing to start one there", USAGE)
+        if out.is_dir() and not (out / "config.json").is_file():
+            raise CommandError(
+                f"--resume --out {out}: holds no sweep (no config.json); expected a folder a sweep wrote; "
+                "add --start-if-missing to start one there", USAGE)
+    output_folder(out, "--out")
+
+
+@guarded("sweep")
 def run_sweep_command(args: argparse.Namespace) -> int:
     """Run ``resilient sweep``; return the exit status."""
     from resilient import sweep
@@ -181,6 +214,8 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         config = sweep.SweepConfig(**kwargs)
     except (TypeError, ValueError) as exc:
         return _error("sweep", str(exc))
+    _check_out(args)
+    runs_csv = args.out / "runs.csv"
     try:
         result = sweep.run_sweep(
             config,
@@ -191,15 +226,20 @@ def run_sweep_command(args: argparse.Namespace) -> int:
             batch_size=args.batch_size,
             progress=not args.no_progress,
         )
-    except KeyboardInterrupt:
-        print(
-            f"resilient sweep: interrupted; finished runs are kept in {args.out / 'runs.csv'}; "
+    except KeyboardInterrupt as exc:
+        how, status = ("interrupted (Ctrl-C)", INTERRUPTED)
+        if isinstance(exc, Terminated):
+            how, status = "terminated (SIGTERM)", TERMINATED
+        return say(
+            "sweep",
+            f"{how}; the {_count_rows(runs_csv)} finished runs are kept in {runs_csv}; "
             "rerun the same command with --resume to continue",
-            file=sys.stderr,
+            status,
         )
-        return 130
     except (FileExistsError, sweep.ConfigMismatchError, sweep.SweepLockedError, sweep.DaskUnavailableError) as exc:
         return _error("sweep", str(exc))
+    except (ValueError, RuntimeError) as exc:  # a damaged runs.csv / config.json in DIR
+        raise CommandError(f"{exc}; expected the files of a sweep this package wrote", FAILURE) from None
     print(
         f"{result.total_runs} runs ({result.new_runs} now, {result.skipped_runs} resumed) in "
         f"{result.wall_s:.1f} s -> {result.out / 'runs.csv'}, {result.out / 'summary.csv'}"
@@ -209,14 +249,34 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _count_rows(runs_csv: Path) -> int:
+    """Finished runs in a runs.csv: complete lines after the header (an unfinished last line does not count)."""
+    try:
+        data = runs_csv.read_bytes()
+    except OSError:
+        return 0
+    return max(0, data.count(b"\n") - 1)
+
+
+@guarded("replay")
 def run_replay_command(args: argparse.Namespace) -> int:
     """Run ``resilient replay``; return the exit status."""
     from resilient import sweep
 
+    input_folder(args.dir, "a sweep folder (with its config.json and runs.csv)")
+    if not (args.dir / "config.json").is_file():
+        return _error("replay", f"{args.dir}: not a sweep directory (no config.json); expected a folder a sweep wrote")
+    if args.out is not None:
+        output_folder(args.out, "--out")
     try:
         replay = sweep.replay(args.dir, args.key, out=args.out)
-    except (FileNotFoundError, ValueError, KeyError) as exc:
-        return _error("replay", str(exc))
+    except (FileNotFoundError, KeyError) as exc:
+        return _error("replay", str(exc).strip("'\""))
+    except ValueError as exc:
+        status = USAGE if str(exc).startswith("key:") else FAILURE
+        if status == USAGE:
+            return _error("replay", str(exc))
+        raise CommandError(f"{exc}; expected the files of a sweep this package wrote", FAILURE) from None
     if not replay.matches:
         print(f"resilient replay: warning: {replay.mismatch}", file=sys.stderr)
     for path in replay.files:
