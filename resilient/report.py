@@ -205,7 +205,8 @@ def _shade_windows(ax: Axes, log: Log) -> None:
 
 def plot_trajectories(log: Log, ax: Axes | None = None) -> Figure:
     """Trajectories with start, attack onsets, final positions and the consensus circle (paper Figs. 2-5 a)."""
-    fig = _figure((6.4, 4.4)) if ax is None else ax.figure
+    own = ax is None
+    fig = _figure((7.6, 4.2)) if ax is None else ax.figure
     ax = ax or fig.add_subplot()
     x = log["x"]
     n = log.n_robots
@@ -215,7 +216,8 @@ def plot_trajectories(log: Log, ax: Axes | None = None) -> Figure:
     attacked = set(int(r) for r in log.attacked)
     for i in range(n):
         ls = "--" if i in attacked else "-"
-        ax.plot(x[:, i, 0], x[:, i, 1], ls, color=colors[i], lw=1.2, label=f"robot {i}" + (" (attacked)" if i in attacked else ""))
+        label = f"robot {i}" + (" (attacked)" if i in attacked else "")
+        ax.plot(x[:, i, 0], x[:, i, 1], ls, color=colors[i], lw=1.2, label=label)
         ax.plot(*x[0, i], "o", mfc="none", color=colors[i], ms=6)
         ax.plot(*x[-1, i], "o", color=colors[i], ms=7, mec="k", mew=0.5)
         for kind, start, _ in log.windows_of(i):
@@ -228,69 +230,127 @@ def plot_trajectories(log: Log, ax: Axes | None = None) -> Figure:
 
     ax.add_patch(Circle(c, CONSENSUS_TOL_M, fill=False, ls=":", color="k", lw=1))
     ax.plot(*c, "+", color="k", ms=10)
-    ax.set_aspect("equal")
-    ax.set_xlim(xmin - 0.05, xmax + 0.05)
-    ax.set_ylim(ymin - 0.05, ymax + 0.05)
+    # "datalim": the axes keep the room constrained layout gave them (labels never clipped); the limits widen.
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.margins(0.02)  # the arena's outline sets the limits (fixed limits would fight the aspect)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     title = log.meta.get("scenario") or (log.path.stem if log.path else "")
-    ax.set_title(f"{title}: trajectories (x: attack onset; circle: {CONSENSUS_TOL_M} m around the centroid)", fontsize=9)
-    ax.legend(fontsize=6, ncol=2, loc="upper right", framealpha=0.7)
+    ax.set_title(f"{title}: where the robots went (o start, filled: end, x: attack onset, D deception, S DoS)",
+                 fontsize=9)
+    from matplotlib.lines import Line2D
+
+    handles, _ = ax.get_legend_handles_labels()
+    handles += [Line2D([], [], color="k", ls=":", lw=1, label=f"{CONSENSUS_TOL_M} m around\nthe final centroid (+)")]
+    if own:  # beside the arena, where constrained layout makes room for it
+        fig.legend(handles=handles, fontsize=7, loc="outside right center", frameon=False)
+    else:
+        ax.legend(handles=handles, fontsize=6, loc="upper right", framealpha=0.7)
     return fig
 
 
-def plot_detection(log: Log) -> Figure:
-    """Detector statistics against thresholds, attack windows shaded, and the alarms per robot (paper Figs. 3-5 b).
+#: Time bins of the detection heat maps at most (each shows the largest value of its steps).
+_HEAT_BINS = 400
+_STAT_PANELS = (
+    ("cusum", "CUSUM $S_k$\n(deception)"),
+    ("glr", "bias GLR\n(deception)"),
+    ("bernoulli", "Bernoulli $G_k$\n(DoS)"),
+    ("doa", "DoA $D_k$\n(deception)"),
+)
 
-    The log records deception alarms without saying which test (CUSUM or DoA)
-    raised them, so alarms are drawn in their own panel, one row per robot
-    (red: deception, blue: DoS), not on either statistic.
+
+def _bin_max(values: np.ndarray, bins: int) -> np.ndarray:
+    """``(K, N)`` -> ``(bins, N)``: the largest value of each run of consecutive steps (NaN-aware)."""
+    k = values.shape[0]
+    if k <= bins:
+        return values
+    edges = np.linspace(0, k, bins + 1).astype(int)
+    out = np.full((bins, values.shape[1]), np.nan)
+    for b in range(bins):
+        chunk = values[edges[b]:edges[b + 1]]
+        if chunk.size and np.isfinite(chunk).any():
+            out[b] = np.nanmax(np.where(np.isfinite(chunk), chunk, -np.inf), axis=0)
+    return out
+
+
+def _window_boxes(ax: Axes, log: Log, t_end: float) -> None:
+    """Outline each robot's attack windows on a robots-by-time panel (the ground truth the alarms answer)."""
+    from matplotlib.patches import Rectangle
+
+    for robot, kind, start, end in log["attack_windows"]:
+        stop = min(float(end), t_end)
+        ax.add_patch(Rectangle((float(start), float(robot) - 0.48), stop - float(start), 0.96, fill=False,
+                               edgecolor="k", lw=1.0))
+        ax.annotate(_KIND_LETTER[int(kind)], (float(start), float(robot)), xytext=(-3, 0), textcoords="offset points",
+                    ha="right", va="center", fontsize=6)
+
+
+def _robot_axis(ax: Axes, n: int) -> None:
+    step = 1 if n <= 12 else 2 if n <= 24 else 5
+    ax.set_yticks(range(0, n, step))
+    ax.tick_params(axis="y", labelsize=7)
+    ax.set_ylim(n - 0.5, -0.5)
+
+
+def plot_detection(log: Log) -> Figure:
+    """Which robot's detectors neared or crossed their thresholds when, and the alarms raised (paper Figs. 3-5 b).
+
+    One row per robot, time across. Each statistic is a heat map of
+    statistic / threshold (each time bin shows its largest value, so no
+    crossing is hidden; above 1, red); the last panel shows the alarms (red
+    deception, blue DoS, purple both) with each robot's attack windows
+    outlined. The log does not say whether a deception alarm came from the
+    CUSUM, the GLR or the DoA test, so alarms get their own panel.
     """
-    panels = [("cusum", "CUSUM $S_k$ (deception)")]
-    if "glr" in log.arrays:  # logs of schema 1 before the bias GLR have no such statistic
-        panels.append(("glr", "bias GLR (deception)"))
-    panels += [("bernoulli", "Bernoulli CUSUM $G_k$ (DoS)"), ("doa", "DoA consistency $D_k$")]
-    fig = _figure((7.0, 1.9 * len(panels) + 1.7))
-    axes = fig.subplots(len(panels) + 1, 1, sharex=True, gridspec_kw={"height_ratios": (3,) * len(panels) + (2,)})
-    t = log.t
-    colors = _colors(log.n_robots)
-    for ax, (key, label) in zip(axes, panels):
-        stat = log[key]
-        thr = log.threshold(key)
-        _shade_windows(ax, log)
-        for i in range(log.n_robots):
-            ax.plot(t, stat[:, i], color=colors[i], lw=0.7, label=f"robot {i}")
-        if np.allclose(thr, thr[:1, :1], equal_nan=True):
-            ax.axhline(float(thr[0, 0]), color="k", ls="--", lw=1, label="threshold")
-        else:
-            for i in range(log.n_robots):
-                ax.plot(t, thr[:, i], color=colors[i], ls="--", lw=0.7)
-        finite = stat[np.isfinite(stat)]
-        top = max(float(np.nanmax(thr)) * 3 if np.isfinite(thr).any() else 1.0, 1e-9)
-        if finite.size and finite.max() > top:
-            ax.set_ylim(bottom=min(0.0, float(finite.min())), top=top)  # keep the threshold readable
+    from matplotlib import colormaps
+    from matplotlib.colors import ListedColormap
+
+    panels = [(k, label) for k, label in _STAT_PANELS if k in log.arrays]  # old logs have no GLR
+    n, t = log.n_robots, log.t
+    t_end = float(t[-1] + log.dt) if log.n_steps else log.dt
+    extent = (0.0, t_end, n - 0.5, -0.5)
+    row_h = max(1.0, 0.35 + 0.09 * n)  # room for a two-line label even with two robots
+    fig = _figure((7.2, row_h * (len(panels) + 1) + 1.0))
+    axes = fig.subplots(len(panels) + 1, 1, sharex=True)
+    cmap = colormaps["Greys"].with_extremes(over="tab:red", bad="white")
+    im = None
+    for ax, (key, label) in zip(axes[:-1], panels, strict=True):
+        stat = np.asarray(log[key], dtype=float)
+        thr = np.broadcast_to(np.asarray(log.threshold(key), dtype=float), stat.shape)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(thr > 0, stat / thr, np.nan)
+        im = ax.imshow(_bin_max(ratio, _HEAT_BINS).T, aspect="auto", interpolation="nearest", cmap=cmap,
+                       vmin=0.0, vmax=1.0, extent=extent)
+        _robot_axis(ax, n)
         ax.set_ylabel(label, fontsize=8)
-    raster = axes[-1]
-    _shade_windows(raster, log)
-    for key, color, dy in (("alarm_deception", _KIND_COLORS[KIND_DECEPTION], -0.15), ("alarm_dos", _KIND_COLORS[KIND_DOS], 0.15)):
-        ks, robots = np.nonzero(log[key])
-        if ks.size:
-            raster.plot(t[ks], robots + dy, "|", color=color, ms=5, mew=1.0)
-    raster.set_ylim(log.n_robots - 0.5, -0.5)
-    raster.set_yticks(range(log.n_robots))
-    raster.tick_params(axis="y", labelsize=6)
-    raster.set_ylabel("alarms\n(robot)", fontsize=8)
-    axes[0].legend(fontsize=6, ncol=4, loc="upper left", framealpha=0.7)
-    raster.set_xlabel("time (s)")
-    axes[0].set_title(
-        "detector statistics (dashed: threshold; shaded: attack windows); alarms: red deception, blue DoS", fontsize=9
-    )
+    if im is not None:
+        cb = fig.colorbar(im, ax=list(axes[:-1]), extend="max", shrink=0.8, pad=0.01)
+        cb.set_label("statistic / threshold\n(red: above it)", fontsize=8)
+        cb.ax.tick_params(labelsize=7)
+    alarms = axes[-1]
+    code = np.asarray(log["alarm_deception"], dtype=int) + 2 * np.asarray(log["alarm_dos"], dtype=int)
+    shown = _bin_max(code.astype(float), _HEAT_BINS)  # 3 (both) wins a bin over 1 or 2: no alarm hidden
+    alarm_map = ListedColormap(["white", _KIND_COLORS[KIND_DECEPTION], _KIND_COLORS[KIND_DOS], "tab:purple"])
+    alarms.imshow(shown.T, aspect="auto", interpolation="nearest", cmap=alarm_map, vmin=-0.5, vmax=3.5, extent=extent)
+    _window_boxes(alarms, log, t_end)
+    _robot_axis(alarms, n)
+    alarms.set_ylabel("alarms", fontsize=8)
+    alarms.set_xlabel("time (s)")
+    alarms.set_xlim(0.0, t_end)
+    from matplotlib.patches import Patch
+
+    handles = [Patch(color=_KIND_COLORS[KIND_DECEPTION], label="deception alarm"),
+               Patch(color=_KIND_COLORS[KIND_DOS], label="DoS alarm"),
+               Patch(color="tab:purple", label="both"),
+               Patch(fill=False, edgecolor="k", label="attack window (D deception, S DoS)")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=7, frameon=False)
+    axes[0].set_title("each robot (a row) over time: detector statistic / threshold, then the alarms", fontsize=9)
     return fig
 
 
 def plot_phi(log: Log, ax: Axes | None = None) -> Figure:
     """``phi`` per robot with the 0.4 m line and the attack windows (paper Figs. 3-5 c)."""
-    fig = _figure((6.4, 3.6)) if ax is None else ax.figure
+    fig = _figure((7.6, 3.6)) if ax is None else ax.figure
     ax = ax or fig.add_subplot()
     colors = _colors(log.n_robots)
     _shade_windows(ax, log)
@@ -302,8 +362,9 @@ def plot_phi(log: Log, ax: Axes | None = None) -> Figure:
     ax.set_xlabel("time (s)")
     ax.set_ylabel(r"$\phi_{k,i}$ (m)")
     ax.set_ylim(bottom=0)
-    ax.legend(fontsize=6, ncol=3, framealpha=0.7)
-    ax.set_title(r"performance $\phi = \|\hat x - x\| + \|\bar x - x\|$", fontsize=9)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+    ax.set_title(r"estimate error plus distance to the centroid, $\phi = \|\hat x - x\| + \|\bar x - x\|$",
+                 fontsize=9)
     return fig
 
 
@@ -316,8 +377,9 @@ def plot_modes(log: Log) -> Figure:
     mode = np.asarray(log["mode"], dtype=float).T
     cmap = ListedColormap(["0.92", "tab:red", "tab:green", "tab:blue", "tab:purple"])
     t_end = float(log.t[-1] + log.dt) if log.n_steps else log.dt
-    im = ax.imshow(mode, aspect="auto", interpolation="nearest", cmap=cmap, vmin=-0.5, vmax=4.5, extent=(0, t_end, log.n_robots - 0.5, -0.5))
-    for robot, kind, start, end in log["attack_windows"]:
+    im = ax.imshow(mode, aspect="auto", interpolation="nearest", cmap=cmap, vmin=-0.5, vmax=4.5,
+                   extent=(0, t_end, log.n_robots - 0.5, -0.5))
+    for robot, _kind, start, end in log["attack_windows"]:
         ax.plot([start, min(end, t_end)], [robot, robot], color="k", lw=2, solid_capstyle="butt")
     cb = fig.colorbar(im, ax=ax, ticks=range(len(_MODE_NAMES)))
     cb.ax.set_yticklabels(_MODE_NAMES, fontsize=7)

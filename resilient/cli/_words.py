@@ -18,6 +18,13 @@ def _num(value: Any, digits: int = 1) -> str:
     return f"{float(value):.{digits}f}"
 
 
+def _after(s: Mapping[str, Any]) -> str:
+    steps = s.get("steps")
+    if not isinstance(steps, int) or steps == 0:
+        return "before its first step"
+    return f"after {_steps(s)}"
+
+
 def _steps(s: Mapping[str, Any]) -> str:
     steps = s.get("steps")
     if not isinstance(steps, int):
@@ -36,14 +43,14 @@ def outcome_in_words(s: Mapping[str, Any]) -> str:
     steps = s.get("steps")
     stepped = isinstance(steps, int) and steps > 0
     if s.get("timed_out"):
-        end = f"{name} was stopped at the wall-clock timeout after {_steps(s)}"
+        end = f"{name} was stopped at the wall-clock timeout {_after(s)}"
     elif s.get("step_limit_hit"):
-        end = f"{name} was stopped at the simulated-time limit after {_steps(s)}"
+        end = f"{name} was stopped at the simulated-time limit {_after(s)}"
     elif s.get("exception"):
         where = f" at line {s['exception_line']}" if s.get("exception_line") else ""
-        end = f"{name} raised {s['exception']}{where} after {_steps(s)}"
+        end = f"{name} raised {s['exception']}{where} {_after(s)}"
     elif s.get("returncode") not in (0, None):
-        end = f"{name} exited with status {s['returncode']} after {_steps(s)}"
+        end = f"{name} exited with status {s['returncode']} {_after(s)}"
     elif not robotarium:
         end = f"{name} ran to its end without creating a Robotarium: nothing was simulated or validated"
     elif not stepped:
