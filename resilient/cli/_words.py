@@ -7,6 +7,7 @@ sentence that says so.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -101,5 +102,23 @@ def script_traceback(stdout_text: str) -> str:
     # The block ends at the first unindented line after the header: the exception itself.
     for j in range(1, len(block)):
         if block[j] and not block[j].startswith((" ", "\t")):
-            return "\n".join(block[: j + 1])
-    return "\n".join(block)
+            block = block[: j + 1]
+            break
+    return "\n".join(_without_launcher_frames(block))
+
+
+def _without_launcher_frames(block: list[str]) -> list[str]:
+    """Drop the frames of our launcher (``resilient/runner.py``, runpy): the traceback is the script's own."""
+    out = block[:1]
+    skipping = False
+    for line in block[1:]:
+        if line.startswith("  File "):
+            skipping = any(m in line for m in _LAUNCHER_FRAMES)
+        elif not line.startswith("    "):
+            skipping = False  # the exception line
+        if not skipping:
+            out.append(line)
+    return out
+
+
+_LAUNCHER_FRAMES = (f"resilient{os.sep}runner.py", "<frozen runpy>", f"{os.sep}runpy.py")

@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     if not src.exists():
         raise CommandError(f"{src}: no such file or folder; expected {LOG_DESCRIPTION}, or a folder of them", USAGE)
     if src.is_dir() and not find_logs(src):
-        raise CommandError(f"{src}: no log in this folder; expected {LOG_DESCRIPTION} (or a folder of them)", FAILURE)
+        raise CommandError(f"{src}: no resilient log in this folder; expected {LOG_DESCRIPTION} (or a folder of them)", FAILURE)
     out = args.out
     if out is not None:
         output_folder(out, "--out")
