@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 
 from ._errors import FAILURE, USAGE, CommandError, guarded, output_folder
@@ -42,12 +43,14 @@ def run(args: argparse.Namespace) -> int:
     if not src.exists():
         raise CommandError(f"{src}: no such file or folder; expected {LOG_DESCRIPTION}, or a folder of them", USAGE)
     if src.is_dir() and not find_logs(src):
-        raise CommandError(f"{src}: no resilient log in this folder; expected {LOG_DESCRIPTION} (or a folder of them)", FAILURE)
+        raise CommandError(f"{src}: no resilient log in this folder; expected {LOG_DESCRIPTION}", FAILURE)
     out = args.out
     if out is not None:
         output_folder(out, "--out")
     else:
-        output_folder(src if src.is_dir() else src.parent, "the log's folder (choose another with -o)")
+        folder = src if src.is_dir() else src.parent
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise CommandError(f"{folder}: the log's folder is not writable; expected -o DIR for the figures", USAGE)
     try:
         results = report(src, out, formats=tuple(args.formats or ("png", "pdf")))
     except LogFormatError as exc:

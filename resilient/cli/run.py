@@ -6,7 +6,17 @@ import argparse
 import sys
 from pathlib import Path
 
-from ._errors import INTERRUPTED, USAGE, CommandError, guarded, input_file, output_folder, say
+from ._errors import (
+    INTERRUPTED,
+    TERMINATED,
+    USAGE,
+    CommandError,
+    Terminated,
+    guarded,
+    input_file,
+    output_folder,
+    say,
+)
 from ._words import run_in_words, script_traceback
 
 __all__ = ["register", "run"]
@@ -68,9 +78,11 @@ def run(args: argparse.Namespace) -> int:
     out = output_folder(args.out if args.out is not None else runner.default_out_dir(args.script), "--out")
     try:
         result = runner.run_script(args.script, out, opts)
-    except KeyboardInterrupt:
-        return say("run", f"interrupted (Ctrl-C): {args.script} was stopped; its output so far is in "
-                          f"{out / runner.STDOUT_FILE}", INTERRUPTED)
+    except KeyboardInterrupt as exc:
+        how, status = ("terminated (SIGTERM)", TERMINATED) if isinstance(exc, Terminated) else ("interrupted (Ctrl-C)",
+                                                                                                 INTERRUPTED)
+        return say("run", f"{how}: {args.script} was stopped; its output so far is in {out / runner.STDOUT_FILE}",
+                   status)
     summary = runner.summarize(result, figures=opts.figures)
     path = runner.write_summary(summary, result.out_dir)
     ok = result.returncode == 0 and summary.get("verdict") != "errors"

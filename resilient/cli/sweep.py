@@ -264,7 +264,7 @@ def run_replay_command(args: argparse.Namespace) -> int:
     from resilient import sweep
 
     if not args.dir.exists():
-        return _error("replay", f"{args.dir}: no such folder, so not a sweep directory; expected a folder a sweep wrote")
+        return _error("replay", f"{args.dir}: no such folder, so not a sweep directory; expected a sweep's folder")
     input_folder(args.dir, "a sweep folder (with its config.json and runs.csv)")
     if not (args.dir / "config.json").is_file():
         return _error("replay", f"{args.dir}: not a sweep directory (no config.json); expected a folder a sweep wrote")

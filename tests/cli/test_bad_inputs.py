@@ -17,10 +17,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _cli_helpers import make_log
 
 from resilient.cli.main import main
-
-from _cli_helpers import make_log
 
 TINY_SWEEP = ["--sizes", "4", "--fractions", "0.5", "--attacks", "dos", "--defences", "none", "--workers", "1",
               "--max-duration", "1", "--attack-start", "0.2,0.5", "--no-progress"]
@@ -91,7 +90,8 @@ CASES = {
     "bundle missing script": (lambda f: ["bundle", str(f["missing"]), "-o", str(f["dir"] / "b")], 2, ["missing.py"]),
     "bundle folder as script": (lambda f: ["bundle", str(f["dir"]), "-o", str(f["dir"] / "b")], 2, ["is a folder"]),
     "bundle no -o": (lambda f: ["bundle", str(f["script.py"])], 2, ["-o/--out", "required"]),
-    "bundle -o is a file": (lambda f: ["bundle", str(f["script.py"]), "-o", str(f["a_file"])], 2, ["--out", "is a file"]),
+    "bundle -o is a file": (lambda f: ["bundle", str(f["script.py"]), "-o", str(f["a_file"])], 2,
+                            ["--out", "is a file"]),
     "bundle binary script": (lambda f: ["bundle", str(f["binary.py"]), "-o", str(f["dir"] / "b")], 1,
                              ["binary.py", "Python script"]),
     "bundle --name with a folder": (lambda f: ["bundle", str(f["script.py"]), "-o", str(f["dir"] / "b"), "--name",
@@ -118,7 +118,8 @@ CASES = {
                                      ["--resume", "empty_dir", "holds no sweep", "--start-if-missing"]),
     "sweep --resume, no folder": (lambda f: ["sweep", *TINY_SWEEP, "--resume", "--out", str(f["dir"] / "none")], 2,
                                   ["--resume", "none", "no such folder", "--start-if-missing"]),
-    "sweep --start-if-missing alone": (lambda f: ["sweep", "--start-if-missing"], 2, ["--start-if-missing", "--resume"]),
+    "sweep --start-if-missing alone": (lambda f: ["sweep", "--start-if-missing"], 2,
+                                       ["--start-if-missing", "--resume"]),
     # replay
     "replay missing folder": (lambda f: ["replay", str(f["dir"] / "none"), "n4_f0.5_dos_none_r0"], 2,
                               ["none", "no such folder", "not a sweep directory"]),
@@ -200,7 +201,8 @@ _ROBOTARIUM = (
 
 def test_users_script_raising_gives_our_line_then_their_traceback(tmp_path, capsys):
     script = tmp_path / "boom.py"
-    script.write_text(_ROBOTARIUM + "for _ in range(3):\n    r.get_poses()\n    r.step()\nraise ValueError('their bug')\n")
+    loop = "for _ in range(3):\n    r.get_poses()\n    r.step()\n"
+    script.write_text(_ROBOTARIUM + loop + "raise ValueError('their bug')\n")
     got, _, err = _invoke(["run", str(script), "--out", str(tmp_path / "o"), "--quiet"], capsys)
     assert got == 1
     lines = err.strip().splitlines()
@@ -210,13 +212,15 @@ def test_users_script_raising_gives_our_line_then_their_traceback(tmp_path, caps
     assert "None" not in lines[0]
 
 
+_TWO_STEPS = "for _ in range(2):\n    r.get_poses()\n    r.step()\n"
+
+
 @pytest.mark.parametrize(
     ("body", "words"),
     [
         ("print('no robots here')\n", "ran to its end without creating a Robotarium"),
         (_ROBOTARIUM, "created a Robotarium but never called step()"),
-        (_ROBOTARIUM + "for _ in range(2):\n    r.get_poses()\n    r.step()\n", "ran 2 steps (0.1 s simulated); rps verdict: ok; debug() "
-                                                             "was never called"),
+        (_ROBOTARIUM + _TWO_STEPS, "ran 2 steps (0.1 s simulated); rps verdict: ok; debug() was never called"),
     ],
     ids=["no Robotarium", "never stepped", "no debug()"],
 )
@@ -269,6 +273,5 @@ def test_interrupted_sweep_keeps_its_finished_runs(sig, status, words, tmp_path)
     assert proc.returncode == status, err
     kept = runs.read_bytes().count(b"\n") - 1
     assert kept >= 2
-    line = _one_line(err, "sweep", words, f"the {kept} finished runs are kept", str(runs), "--resume")
-    assert json.loads((out / "config.json").read_text())  # the sweep resumes from what it kept
-    assert line
+    _one_line(err, "sweep", words, f"the {kept} finished runs are kept", str(runs), "--resume")
+    assert json.loads((out / "config.json").read_text())["sweep"]["runs"] == 5000  # what --resume continues from
