@@ -10,11 +10,14 @@ and PDF:
     deception, S for DoS) and final positions (filled), the arena boundary,
     the consensus point (centroid) with the 0.4 m circle of the criterion;
 ``b_detection``
-    the detector statistics (CUSUM ``S_k``, Bernoulli CUSUM ``G_k``, DoA
-    statistic) per robot against their thresholds, attack windows shaded
-    (red deception, blue DoS), and the alarm times per robot in a last panel;
+    one row per robot, time across: a heat map per detector statistic (CUSUM
+    ``S_k``, bias GLR, Bernoulli CUSUM ``G_k``, DoA CUSUM) of statistic /
+    threshold (white 0, black 1, red above; each time bin shows its largest
+    value), then the alarms (red deception, blue DoS) with each robot's
+    attack windows outlined;
 ``c_phi``
-    ``phi`` per robot with the 0.4 m line and the attack windows;
+    ``phi`` per robot and the team mean with the 0.4 m line and the attack
+    windows shaded;
 ``d_modes``
     the protocol each robot ran at each step (P0, P1, P2 leader/follower).
 
