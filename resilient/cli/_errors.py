@@ -14,9 +14,9 @@ user sees:
   Ctrl-C, 143 (128 + SIGTERM) after ``kill``: what was finished is kept.
 
 The message is ``resilient COMMAND: error: INPUT: what was expected``, one
-line, never a traceback. An exception that none of the rules foresaw is a
-bug: it too ends in one line, which says how to see the traceback
-(``RESILIENT_TRACEBACK=1``).
+line, never a traceback; warnings print as ``resilient COMMAND: warning: ...``.
+An exception that none of the rules foresaw is a bug: it too ends in one
+line, which says how to see the traceback (``RESILIENT_TRACEBACK=1``).
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ import functools
 import os
 import signal
 import sys
+import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import NoReturn
@@ -143,6 +144,22 @@ def output_folder(path: Path, option: str) -> Path:
 
 
 @contextlib.contextmanager
+def _one_line_warnings(command: str) -> Iterator[None]:
+    """While inside, a Python warning prints as ``resilient COMMAND: warning: MESSAGE`` (no file, line or source)."""
+
+    def one_line(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                 line: str | None = None) -> str:
+        return f"resilient {command}: warning: {' '.join(str(message).split())}\n"
+
+    previous = warnings.formatwarning
+    warnings.formatwarning = one_line
+    try:
+        yield
+    finally:
+        warnings.formatwarning = previous
+
+
+@contextlib.contextmanager
 def _sigterm_as_exception() -> Iterator[None]:
     """While inside, SIGTERM raises :class:`Terminated` in the main thread (``finally`` blocks and our message run)."""
 
@@ -173,7 +190,7 @@ def guarded(command: str) -> Callable[[Callable[[argparse.Namespace], int]], Cal
         @functools.wraps(func)
         def run(args: argparse.Namespace) -> int:
             try:
-                with _sigterm_as_exception():
+                with _sigterm_as_exception(), _one_line_warnings(command):
                     return int(func(args) or 0)
             except CommandError as exc:
                 return say(command, exc.message, exc.status)
