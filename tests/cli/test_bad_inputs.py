@@ -275,3 +275,18 @@ def test_interrupted_sweep_keeps_its_finished_runs(sig, status, words, tmp_path)
     assert kept >= 2
     _one_line(err, "sweep", words, f"the {kept} finished runs are kept", str(runs), "--resume")
     assert json.loads((out / "config.json").read_text())["sweep"]["runs"] == 5000  # what --resume continues from
+
+
+def test_warnings_print_as_one_line():
+    code = (
+        "import argparse, warnings\n"
+        "from resilient.cli._errors import guarded\n"
+        "@guarded('sweep')\n"
+        "def run(args):\n"
+        "    warnings.warn('resume: dropped an unfinished line', RuntimeWarning)\n"
+        "    return 0\n"
+        "raise SystemExit(run(argparse.Namespace()))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0
+    assert proc.stderr == "resilient sweep: warning: resume: dropped an unfinished line\n"
