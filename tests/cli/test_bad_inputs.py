@@ -290,3 +290,16 @@ def test_warnings_print_as_one_line():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0
     assert proc.stderr == "resilient sweep: warning: resume: dropped an unfinished line\n"
+
+
+def test_resume_starts_a_sweep_only_when_asked(tmp_path, capsys):
+    out = tmp_path / "new"
+    got, _, err = _invoke(["sweep", *TINY_SWEEP, "--runs", "1", "--resume", "--out", str(out)], capsys)
+    assert got == 2 and not out.exists()
+    _one_line(err, "sweep", str(out), "--start-if-missing")
+    got, stdout, err = _invoke(["sweep", *TINY_SWEEP, "--runs", "1", "--resume", "--start-if-missing", "--out",
+                                str(out)], capsys)
+    assert got == 0, err
+    assert "1 runs (1 now, 0 resumed)" in stdout and (out / "config.json").is_file()
+    got, stdout, err = _invoke(["sweep", *TINY_SWEEP, "--runs", "1", "--resume", "--out", str(out)], capsys)
+    assert got == 0 and "(0 now, 1 resumed)" in stdout, err
