@@ -385,7 +385,7 @@ def load_log(path: str | os.PathLike[str]) -> Log:
         raise LogFormatError(f"{path}: is empty (0 bytes); expected {LOG_DESCRIPTION}")
     try:
         f = np.load(path, allow_pickle=False)
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile):
         # numpy's own words (its allow_pickle hint, "No data left") would mislead: say what we expected.
         raise LogFormatError(
             f"{path}: not an npz archive ({size} bytes: truncated, or another kind of file); expected {LOG_DESCRIPTION}"

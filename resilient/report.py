@@ -184,6 +184,14 @@ def _figure(figsize: tuple[float, float]) -> Figure:
     return Figure(figsize=figsize, layout="constrained")
 
 
+def _figure_of(ax: Axes) -> Figure:
+    """The top-level figure of ``ax`` (through any subfigure)."""
+    from matplotlib.figure import Figure
+
+    fig = ax.figure
+    return fig if isinstance(fig, Figure) else fig.figure  # a SubFigure's .figure is its root Figure
+
+
 def _colors(n: int) -> list[Any]:
     from matplotlib import colormaps
 
@@ -209,7 +217,7 @@ def _shade_windows(ax: Axes, log: Log) -> None:
 def plot_trajectories(log: Log, ax: Axes | None = None) -> Figure:
     """Trajectories with start, attack onsets, final positions and the consensus circle (paper Figs. 2-5 a)."""
     own = ax is None
-    fig = _figure((7.6, 4.2)) if ax is None else ax.figure
+    fig = _figure((7.6, 4.2)) if ax is None else _figure_of(ax)
     ax = ax or fig.add_subplot()
     x = log["x"]
     n = log.n_robots
@@ -353,7 +361,7 @@ def plot_detection(log: Log) -> Figure:
 
 def plot_phi(log: Log, ax: Axes | None = None) -> Figure:
     """``phi`` per robot with the 0.4 m line and the attack windows (paper Figs. 3-5 c)."""
-    fig = _figure((7.6, 3.6)) if ax is None else ax.figure
+    fig = _figure((7.6, 3.6)) if ax is None else _figure_of(ax)
     ax = ax or fig.add_subplot()
     colors = _colors(log.n_robots)
     _shade_windows(ax, log)

@@ -33,7 +33,7 @@ def test_detection_figure_has_a_row_per_robot_and_labelled_axes(tmp_path: Path):
     assert len(maps) == len(stats) + 1  # one map per statistic, then the alarms
     for ax in maps:
         assert ax.get_ylabel()
-        image = ax.images[0].get_array()
+        image = np.asarray(ax.images[0].get_array())
         assert image.shape[0] == log.n_robots  # robots on the rows
     assert maps[-1].get_xlabel() == "time (s)"
     # The alarm panel: robot 1 raised deception alarms, so its row holds the deception code (1).
