@@ -58,11 +58,12 @@ import numpy as np
 
 from resilient import attacks, scenarios, team
 from resilient import detection as dn
+from resilient.constants import TIME_STEP
 from resilient.metrics import wilson_interval
 from resilient.model import LTIModel
 
 STEPS_27K = 27000
-DT = 0.033
+DT = TIME_STEP
 N_ROBOTS = 8
 
 

@@ -25,12 +25,12 @@ import time
 import numpy as np
 
 from resilient import attacks, scenarios, team
+from resilient.constants import DEFENCES, TIME_STEP
 from resilient.metrics import wilson_interval
 
 SCENARIOS = ("deception", "dos", "hybrid")
-DEFENCES = ("none", "wmsr", "switching")
 N_ROBOTS = 8
-DT = 0.033
+DT = TIME_STEP
 
 
 def run(runs: int, max_steps: int, batch: int, mus=(None,), scenario_names=SCENARIOS, defences=DEFENCES) -> list[dict]:

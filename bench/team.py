@@ -41,12 +41,13 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _timing import Column, benchmark_parser, environment, print_table, write_json  # noqa: E402
 
 from resilient import attacks, scenarios, team  # noqa: E402
+from resilient.constants import TIME_STEP  # noqa: E402
 from resilient.sensing import measure as _measure  # noqa: E402
 from resilient.streams import Streams  # noqa: E402
 
 KINDS = ("deception", "dos", "hybrid")
 FRACTIONS = (0.25, 0.5, 0.75)
-DT = 0.033
+DT = TIME_STEP
 
 
 def make_runs(n: int, seeds: range, attack: str, fraction: float):

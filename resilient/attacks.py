@@ -43,6 +43,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ._validate import as_float_array, check_choice, check_int, check_probability, check_real
+from .constants import KIND_DECEPTION, KIND_DOS, KIND_NONE, TIME_STEP
 from .streams import Streams
 
 __all__ = [
@@ -65,8 +66,6 @@ __all__ = [
 NEVER = np.iinfo(np.int64).max // 4
 #: Deception profiles and their integer codes in an :class:`AttackPlan` (0 = no deception).
 PROFILES = ("bias", "ramp", "random")
-#: Bits of :attr:`AttackPlan.kind` / :meth:`AttackPlan.kind_at`.
-KIND_NONE, KIND_DECEPTION, KIND_DOS = 0, 1, 2
 
 
 def _targets(value: Any) -> tuple[int, ...]:
@@ -212,7 +211,7 @@ class AttackSchedule:
         """Sorted 0-based indices of every attacked robot."""
         return tuple(sorted({t for a in self.attacks for t in a.targets}))
 
-    def compile(self, n_robots: int, dt: float = 0.033, *, link_loss: float | Sequence[float] | np.ndarray = 0.0) -> AttackPlan:
+    def compile(self, n_robots: int, dt: float = TIME_STEP, *, link_loss: float | Sequence[float] | np.ndarray = 0.0) -> AttackPlan:
         """Turn the schedule into per-robot arrays over control steps.
 
         Parameters

@@ -43,6 +43,8 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from .constants import TIME_STEP
+
 __all__ = [
     "Finding",
     "CheckReport",
@@ -63,7 +65,6 @@ TESTBED_MAX_ROBOTS = 20
 TESTBED_MAX_DURATION_S = 900.0
 #: Robots stop when no command arrives within this time (s).
 TESTBED_STOP_LIMIT_S = 0.5
-_TIME_STEP_S = 0.033
 
 #: V1 name -> V2 replacement (``robotarium-api.md``, table "V1 names").
 V1_NAMES: dict[str, str] = {
@@ -810,12 +811,12 @@ def dynamic_findings(
                     step_line,
                 )
             )
-    if isinstance(med, (int, float)) and med > _TIME_STEP_S:
+    if isinstance(med, (int, float)) and med > TIME_STEP:
         out.append(
             Finding(
                 "step-compute",
                 "warning",
-                f"median step computes {med:.3f} s, slower than TIME_STEP ({_TIME_STEP_S} s): the testbed runs slower than real time",
+                f"median step computes {med:.3f} s, slower than TIME_STEP ({TIME_STEP} s): the testbed runs slower than real time",
                 file,
                 step_line,
             )

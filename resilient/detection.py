@@ -104,6 +104,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ._validate import as_float_array, check_bool, check_int, check_real
+from .constants import FLAG_DECEPTION, FLAG_DOS, FLAG_NONE, TIME_STEP
 from .model import LTIModel
 from .sensing import ChannelConfig, range_from_power
 
@@ -125,7 +126,6 @@ __all__ = [
     "doa_evidence",
 ]
 
-FLAG_NONE, FLAG_DECEPTION, FLAG_DOS = 0, 1, 2
 _FAR = np.iinfo(np.int64).max // 4
 
 
@@ -428,7 +428,7 @@ def init_detector_state(
     batch_shape: Sequence[int] | int | None,
     n_robots: int,
     *,
-    dt: float = 0.033,
+    dt: float = TIME_STEP,
     model: LTIModel | None = None,
 ) -> DetectorState:
     """Return the detectors' state before the first step.

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._validate import as_float_array, check_int, check_real
+from .constants import TIME_STEP
 
 __all__ = ["FollowerGains", "DEFAULT_FOLLOWER_GAINS", "default_follower_gains"]
 
@@ -103,7 +104,6 @@ _DEFAULT_F = ((-1.93543139, 0.0), (0.0, -1.93543139))
 _DEFAULT_L = ((-0.99999233, 0.0), (0.0, -0.99999233))
 _DEFAULT_Q = ((1.00000767, 0.0), (0.0, 1.00000767))
 _DEFAULT_C = 0.65876658
-_DEFAULT_DT = 0.033
 _DEFAULT_MAX_DEGREE = 23
 
 
@@ -114,7 +114,7 @@ def default_follower_gains() -> FollowerGains:
         L=np.array(_DEFAULT_L),
         c=_DEFAULT_C,
         Q=np.array(_DEFAULT_Q),
-        dt=_DEFAULT_DT,
+        dt=TIME_STEP,
         max_degree=_DEFAULT_MAX_DEGREE,
         decay_rate=2.0,
     )

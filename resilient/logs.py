@@ -65,6 +65,7 @@ import numpy as np
 
 from ._validate import check_int, check_real
 from .config import atomic_write
+from .constants import KIND_DECEPTION, KIND_DOS, KIND_NONE
 
 __all__ = [
     "SCHEMA_NAME",
@@ -87,8 +88,6 @@ __all__ = [
 SCHEMA_NAME = "resilient-log"
 SCHEMA_VERSION = 1
 
-#: Attack/flag type codes shared by ``flag`` (detection) and ``attack_windows`` (ground truth).
-KIND_NONE, KIND_DECEPTION, KIND_DOS = 0, 1, 2
 
 # key -> (dtype kinds accepted, trailing shape after (K,) with "N" for the robot count)
 _PER_STEP: dict[str, tuple[str, tuple[Any, ...]]] = {

@@ -25,7 +25,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ._validate import as_float_array, check_choice, check_real
-from .attacks import KIND_DECEPTION, KIND_DOS, AttackPlan
+from .attacks import AttackPlan
+from .constants import KIND_DECEPTION, KIND_DOS, TIME_STEP
 
 __all__ = [
     "phi",
@@ -223,7 +224,7 @@ def detection_delays(flag_history: np.ndarray, plan: AttackPlan, dt: float | Non
 
 
 def false_alarms_per_robot_minute(
-    flag_history: np.ndarray, plan: AttackPlan | None = None, dt: float = 0.033
+    flag_history: np.ndarray, plan: AttackPlan | None = None, dt: float = TIME_STEP
 ) -> float:
     """Flag raises on robots not under attack, per robot-minute.
 

@@ -23,10 +23,10 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ._validate import as_float_array, check_real
+from .constants import TIME_STEP
 
 __all__ = ["LTIModel", "SteadyState", "is_detectable"]
 
-_TIME_STEP = 0.033  # s, ARobotarium.TIME_STEP (not imported: rps is not part of the runtime closure)
 
 
 class SteadyState(NamedTuple):
@@ -150,7 +150,7 @@ class LTIModel:
     @classmethod
     def robotarium(
         cls,
-        dt: float = _TIME_STEP,
+        dt: float = TIME_STEP,
         *,
         q: float = 1e-4,
         r: float = 1e-2,

@@ -45,6 +45,7 @@ from typing import Any
 
 from ._validate import check_bool, check_int, check_real
 from .config import atomic_write_text
+from .constants import TIME_STEP
 
 __all__ = [
     "RunOptions",
@@ -63,7 +64,6 @@ LAUNCH_FILE = "_launch.json"
 RPS_REPORT_FILE = "rps_report.json"
 STDOUT_FILE = "stdout.txt"
 SUMMARY_FILE = "summary.json"
-_TIME_STEP_S = 0.033
 
 
 @dataclasses.dataclass(frozen=True)
@@ -319,7 +319,7 @@ def _validation_part(result: RunResult) -> dict[str, Any]:
         part["step_compute_s"] = report.get("step_compute_s")
         part["rps_wall_time_s"] = report.get("wall_time_s")
         if part["sim_time_s"] is None and isinstance(part["steps"], int):
-            part["sim_time_s"] = part["steps"] * _TIME_STEP_S
+            part["sim_time_s"] = part["steps"] * TIME_STEP
     if len(reports) > 1:
         part["other_robotariums"] = reports[1:]
     return part
@@ -453,7 +453,7 @@ def _launch(argv: list[str]) -> int:
     max_steps = None
     if limit:
         # Steps of TIME_STEP seconds; one step of slack so a script of exactly the limit passes.
-        max_steps = int(math.ceil(float(limit) / _TIME_STEP_S)) + 1
+        max_steps = int(math.ceil(float(limit) / TIME_STEP)) + 1
     state: dict[str, Any] = {"instances": [], "steps": 0, "step_limit_hit": False, "debug_called": False}
     try:
         source = Path(script).read_text(encoding="utf-8", errors="replace")

@@ -29,6 +29,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._validate import check_real
+from .constants import FLAG_DECEPTION, FLAG_DOS, FLAG_NONE, TIME_STEP
 
 __all__ = [
     "P0",
@@ -52,7 +53,6 @@ P0, P1, P2_LEADER, P2_FOLLOWER = 0, 1, 2, 3
 WMSR = 4
 #: Mode codes to names, as written in logs.
 MODE_NAMES = {P0: "P0", P1: "P1", P2_LEADER: "P2-leader", P2_FOLLOWER: "P2-follower", WMSR: "W-MSR"}
-FLAG_NONE, FLAG_DECEPTION, FLAG_DOS = 0, 1, 2
 
 # Ages saturate here (int32 steps), far beyond any dwell, so they never overflow.
 _AGE_CAP = np.int32(1 << 30)
@@ -74,7 +74,7 @@ class SupervisorConfig:
     """
 
     dwell_s: float = 2.0
-    dt: float = 0.033
+    dt: float = TIME_STEP
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "dwell_s", check_real("dwell_s", self.dwell_s, low=0.0))

@@ -60,6 +60,7 @@ from ._sweep_io import (
 )
 from ._validate import check_bool, check_choice, check_int, check_real
 from .config import save_json, to_dict
+from .constants import DEFENCES, TIME_STEP
 from .streams import child_generator
 
 __all__ = [
@@ -102,8 +103,6 @@ logger = logging.getLogger("resilient.sweep")
 
 #: Attack kinds of the grid (``"hybrid"``: each compromised robot draws a type).
 ATTACKS = ("deception", "dos", "hybrid")
-#: Defences compared: protocol 0 only, W-MSR, and the paper's switching method.
-DEFENCES = ("none", "wmsr", "switching")
 
 #: Columns of ``runs.csv`` that identify a run.
 ID_COLUMNS = ("key", "seed", "n", "fraction", "attack", "defence", "run", "criterion")
@@ -252,7 +251,7 @@ class SweepConfig:
         """Motion model passed to the simulation: ``"si"`` or ``"unicycle"``."""
         return "unicycle" if self.barrier else "si"
 
-    def max_steps(self, dt: float = 0.033) -> int:
+    def max_steps(self, dt: float = TIME_STEP) -> int:
         """Longest run in control steps of ``dt`` s (the team's control period)."""
         dt = check_real("dt", dt, low=0.0, low_open=True)
         return int(math.ceil(self.max_duration_s / dt - 1e-9))

@@ -42,6 +42,7 @@ from . import network, protocols
 from . import supervisor as sv
 from ._validate import as_float_array, check_bool, check_choice, check_int, check_probability, check_real
 from .attacks import AttackPlan, attack_commands, attack_measurements, init_attack_state
+from .constants import DEFENCES, TIME_STEP
 from .detection import DetectionConfig, DetectorState, detect, init_detector_state
 from .estimation import Innovation, kalman_step
 from .metrics import consensus_error, phi
@@ -67,14 +68,11 @@ __all__ = [
 
 logger = logging.getLogger("resilient.team")
 
-#: Defences selectable by name.
-DEFENCES = ("none", "wmsr", "switching")
 #: Plant models of :func:`simulate`.
 DYNAMICS = ("si", "unicycle")
 #: Consensus criteria: every pair within tol, or every robot within tol of the centroid.
 CRITERIA = ("auto", "pairwise", "centroid")
 
-_TIME_STEP = 0.033  # s, ARobotarium.TIME_STEP
 
 
 @dataclasses.dataclass(frozen=True)
@@ -136,7 +134,7 @@ class TeamConfig:
     defence: str = "switching"
     radius: float = 0.8
     packet_loss: float = 0.0
-    dt: float = _TIME_STEP
+    dt: float = TIME_STEP
     process_noise: bool = False
     consensus_tol_m: float = 0.4
     hold_s: float = 1.0

@@ -52,6 +52,7 @@ import numpy as np
 
 from ._validate import as_float_array, check_generator
 from .attacks import AttackPlan, AttackSchedule, attack_commands, attack_measurements, init_attack_state
+from .constants import TIME_STEP
 from .model import LTIModel
 from .sensing import measure
 from .streams import Streams
@@ -259,7 +260,7 @@ class AttackLayer(RobotariumWrapper):
             raise ValueError(f"commands: expected one of {', '.join(map(repr, _COMMAND_KINDS))}, got {commands!r}")
         n = self.number_of_robots
         if isinstance(schedule, AttackSchedule):
-            plan = schedule.compile(n, float(getattr(env, "TIME_STEP", 0.033)), link_loss=link_loss)
+            plan = schedule.compile(n, float(getattr(env, "TIME_STEP", TIME_STEP)), link_loss=link_loss)
         elif isinstance(schedule, AttackPlan):
             plan = schedule
         else:

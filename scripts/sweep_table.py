@@ -18,9 +18,10 @@ import math
 import sys
 from pathlib import Path
 
+from resilient.constants import DEFENCES
+
 __all__ = ["read_summary", "markdown_table", "main"]
 
-DEFENCES = ("none", "wmsr", "switching")
 HEADER = (
     "| N | compromised | attack | none | W-MSR | ours | ours, connected starts only (share connected) "
     "| ours: median detection delay (s) | ours: false alarms per robot-min |\n"

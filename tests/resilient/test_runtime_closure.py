@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-RUNTIME = ["model", "sensing", "attacks", "wrappers", "estimation", "detection", "metrics", "streams", "config", "_validate"]
+RUNTIME = ["constants", "model", "sensing", "attacks", "wrappers", "estimation", "detection", "metrics", "streams", "config", "_validate"]
 FORBIDDEN = ("cvxpy", "dask", "distributed", "tqdm", "hypothesis", "osqp", "clarabel", "scs", "pytest")
 
 
