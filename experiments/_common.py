@@ -47,9 +47,8 @@ import numpy as np
 from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
 from rps.utilities.transformations import create_si_to_uni_mapping, create_uni_to_si_mapping
 
-from resilient import config as rconfig
 from resilient import logs
-from resilient.attacks import AttackSchedule, Deception
+from resilient.attacks import AttackSchedule
 from resilient.team import Team, TeamConfig
 from resilient.wrappers import AttackLayer, SensorLayer
 
@@ -128,15 +127,6 @@ def limit_wheel_speeds(dxu: np.ndarray, r: Any) -> np.ndarray:
     return dxu * scale
 
 
-def _attack_windows(schedule: AttackSchedule) -> list[tuple[int, int, float, float | None]]:
-    rows = []
-    for a in schedule.attacks:
-        kind = logs.KIND_DECEPTION if isinstance(a, Deception) else logs.KIND_DOS
-        for t in a.targets:
-            rows.append((int(t), kind, float(a.start_s), None if a.end_s is None else float(a.end_s)))
-    return rows
-
-
 def _save(
     team: Team,
     true_poses: list,
@@ -153,13 +143,11 @@ def _save(
     initial_conditions: np.ndarray,
 ) -> Any:
     """Write the log of the steps done (``meta["complete"]`` says whether the run finished)."""
-    arrays: dict[str, Any] = dict(team.log())
-    k = arrays["t"].shape[0]  # steps the team completed; a pose read before an interruption is dropped
+    team_log = team.log()
+    k = team_log["t"].shape[0]  # steps the team completed; a pose read before an interruption is dropped
     n = team.n_robots
-    arrays["extra_phi_mean"] = arrays.pop("phi_mean")
-    arrays["poses"] = np.stack(true_poses[:k]) if k else np.zeros((0, n, 3))
-    arrays["attack_windows"] = logs.attack_windows_array(_attack_windows(schedule))
-    arrays["meta"] = {
+    poses = np.stack(true_poses[:k]) if k else np.zeros((0, n, 3))
+    meta = {
         "scenario": scenario,
         "seed": run_seed,
         "defence": defence,
@@ -172,8 +160,7 @@ def _save(
         "projection_distance_m": PROJECTION_DISTANCE_M,
         "initial_conditions": np.asarray(initial_conditions, dtype=float).tolist(),
     }
-    arrays["config"] = rconfig.to_dict(team_config)
-    arrays["schedule"] = rconfig.to_dict(schedule)
+    arrays = logs.run_log_arrays(team_log, poses, schedule, team_config, meta)
     return logs.save_log(os.path.join(os.getcwd(), log_file or f"{scenario}_log.npz"), arrays)
 
 

@@ -11,25 +11,11 @@ those of the batched run up to the 1e-12 agreement of the two Kalman filters.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
-__all__ = ["run_script", "attack_windows"]
-
-
-def attack_windows(schedule: Any) -> list[tuple[int, int, float, float]]:
-    """``(robot, kind, start_s, end_s)`` rows of a schedule (kind 1 deception, 2 DoS; ``inf`` = open)."""
-    from .attacks import Deception
-
-    rows = []
-    for attack in schedule.attacks:
-        kind = 1 if isinstance(attack, Deception) else 2
-        end = math.inf if attack.end_s is None else float(attack.end_s)
-        for robot in attack.targets:
-            rows.append((int(robot), kind, float(attack.start_s), end))
-    return sorted(rows)
+__all__ = ["run_script"]
 
 
 def run_script(

@@ -57,6 +57,7 @@ __all__ = [
     "KIND_NONE",
     "KIND_DECEPTION",
     "KIND_DOS",
+    "window_step",
     "init_attack_state",
     "attack_measurements",
     "attack_commands",
@@ -89,8 +90,12 @@ def _window(start_s: Any, end_s: Any) -> tuple[float, float | None]:
     return start, end
 
 
-def _to_step(t: float | None, dt: float) -> int:
-    # First step k with k * dt >= t (the tiny slack absorbs float error in t / dt).
+def window_step(t: float | None, dt: float) -> int:
+    """First step ``k`` with ``k * dt >= t`` (s -> step of a window edge); :data:`NEVER` for ``None``.
+
+    The tiny slack absorbs float error in ``t / dt``. :meth:`AttackSchedule.compile` and
+    :func:`resilient.metrics.open_kinds_from_windows` use it, so plans and logs agree.
+    """
     if t is None:
         return int(NEVER)
     return int(np.ceil(t / dt - 1e-9))
@@ -211,6 +216,19 @@ class AttackSchedule:
         """Sorted 0-based indices of every attacked robot."""
         return tuple(sorted({t for a in self.attacks for t in a.targets}))
 
+    def windows(self) -> list[tuple[int, int, float, float]]:
+        """The attack windows, sorted: ``(robot, kind, start_s, end_s)`` (kind 1 deception, 2 DoS; ``inf`` = open).
+
+        The one place windows are built from a schedule: logs (``attack_windows``) and
+        the sweep's replay take them from here.
+        """
+        rows = []
+        for a in self.attacks:
+            kind = KIND_DECEPTION if isinstance(a, Deception) else KIND_DOS
+            end = float("inf") if a.end_s is None else float(a.end_s)
+            rows.extend((int(t), kind, float(a.start_s), end) for t in a.targets)
+        return sorted(rows)
+
     def compile(self, n_robots: int, dt: float = TIME_STEP, *, link_loss: float | Sequence[float] | np.ndarray = 0.0) -> AttackPlan:
         """Turn the schedule into per-robot arrays over control steps.
 
@@ -254,14 +272,14 @@ class AttackSchedule:
                     raise ValueError(f"attacks[{i}].targets: robot {t} does not exist in a team of {n} (0-based)")
             idx = list(a.targets)
             if isinstance(a, Deception):
-                f["dec_start"][idx] = _to_step(a.start_s, dt)
-                f["dec_end"][idx] = _to_step(a.end_s, dt)
+                f["dec_start"][idx] = window_step(a.start_s, dt)
+                f["dec_end"][idx] = window_step(a.end_s, dt)
                 f["dec_profile"][idx] = PROFILES.index(a.profile) + 1
                 f["dec_low"][idx], f["dec_high"][idx] = a.magnitude
                 f["dec_ramp_steps"][idx] = max(1.0, a.ramp_s / dt)
             else:
-                f["dos_start"][idx] = _to_step(a.start_s, dt)
-                f["dos_end"][idx] = _to_step(a.end_s, dt)
+                f["dos_start"][idx] = window_step(a.start_s, dt)
+                f["dos_end"][idx] = window_step(a.end_s, dt)
                 f["dos_mu"][idx] = a.mu
         return AttackPlan(dt=dt, **f)
 

@@ -83,6 +83,7 @@ __all__ = [
     "is_log",
     "find_logs",
     "attack_windows_array",
+    "run_log_arrays",
 ]
 
 SCHEMA_NAME = "resilient-log"
@@ -142,6 +143,44 @@ def attack_windows_array(windows: Any) -> np.ndarray:
         end = np.inf if end is None or end == np.inf else check_real(f"windows[{i}] end_s", end, low=start)
         rows.append((float(robot), float(kind), start, end))
     return np.asarray(rows, dtype=np.float64).reshape(-1, 4)
+
+
+def run_log_arrays(
+    team_log: Mapping[str, np.ndarray],
+    poses: np.ndarray,
+    schedule: Any,
+    team_config: Any,
+    meta: Mapping[str, Any],
+) -> dict[str, Any]:
+    """Assemble the arrays of a run's log (the one place a log is put together).
+
+    Parameters
+    ----------
+    team_log : mapping
+        ``Team.log()`` (per-step keys of the schema and the thresholds).
+    poses : array_like, shape (K, N, 3)
+        True poses per step (m, rad).
+    schedule : resilient.attacks.AttackSchedule
+        Gives ``attack_windows`` (:meth:`AttackSchedule.windows`) and the ``schedule`` JSON.
+    team_config : resilient.team.TeamConfig
+        Stored as ``config``.
+    meta : mapping
+        Entries of ``meta`` (``scenario``, ``seed``, ``defence``, ``dt`` ...).
+
+    Returns
+    -------
+    dict
+        Ready for :func:`save_log`.
+    """
+    from .config import to_dict
+
+    arrays: dict[str, Any] = dict(team_log)
+    arrays["poses"] = np.asarray(poses, dtype=np.float64)
+    arrays["attack_windows"] = attack_windows_array(schedule.windows())
+    arrays["meta"] = dict(meta)
+    arrays["config"] = to_dict(team_config)
+    arrays["schedule"] = to_dict(schedule)
+    return arrays
 
 
 def _meta_of(arrays: Mapping[str, Any]) -> dict[str, Any]:

@@ -20,13 +20,13 @@ This module runs on the testbed: standard library and numpy only.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ._validate import as_float_array, check_choice, check_real
-from .attacks import AttackPlan
-from .constants import KIND_DECEPTION, KIND_DOS, TIME_STEP
+from .attacks import AttackPlan, window_step
+from .constants import CONSENSUS_HOLD_S, CONSENSUS_TOL_M, TIME_STEP
 
 __all__ = [
     "phi",
@@ -34,8 +34,15 @@ __all__ = [
     "pairwise_max",
     "centroid_max",
     "consensus_error",
+    "hold_steps",
+    "consensus_held",
     "consensus_reached",
     "time_to_consensus",
+    "open_kinds",
+    "open_kinds_from_windows",
+    "DetectionOutcome",
+    "DetectionTally",
+    "detection_outcome",
     "DetectionDelays",
     "detection_delays",
     "flag_raises",
@@ -97,52 +104,92 @@ def _errors(history: np.ndarray, criterion: str) -> np.ndarray:
     return h
 
 
+def hold_steps(hold_s: float, dt: float) -> int:
+    """The consensus hold time in steps, ``round(hold_s / dt)`` (:attr:`TeamConfig.hold_steps` uses it)."""
+    return int(round(check_real("hold_s", hold_s, low=0.0) / check_real("dt", dt, low=0.0, low_open=True)))
+
+
+def consensus_held(streak: np.ndarray, k: int | np.ndarray, last_onset_step: np.ndarray | int, hold: int) -> np.ndarray:
+    """The consensus rule at sample ``k``: the one definition behind :func:`time_to_consensus` and ``simulate``.
+
+    Consensus holds at sample ``k`` (positions at the start of step ``k``) when
+    the last ``hold`` samples (at least one) were all within tolerance *and*
+    came after every attack had acted: the sample of step ``j`` is the first one
+    an attack starting at step ``j - 1`` can move, so a streak counts from
+    ``last_onset_step + 1``; a streak that began earlier is not lost.
+
+    Parameters
+    ----------
+    streak : array_like of int, shape (...)
+        Number of trailing samples, up to and including ``k``, within tolerance.
+    k : int or array_like of int
+        Sample index (step).
+    last_onset_step : int or array_like of int, shape (...)
+        First step of the last attack window to open (-1: no attack).
+    hold : int
+        Hold time in steps (:func:`hold_steps`).
+
+    Returns
+    -------
+    ndarray of bool, shape (...)
+    """
+    return np.minimum(streak, np.asarray(k) - last_onset_step) >= max(int(hold), 1)
+
+
 def time_to_consensus(
-    history: np.ndarray, dt: float, tol: float = 0.4, hold_s: float = 1.0, criterion: str = "pairwise"
+    history: np.ndarray,
+    dt: float,
+    tol: float = CONSENSUS_TOL_M,
+    hold_s: float = CONSENSUS_HOLD_S,
+    criterion: str = "pairwise",
+    last_onset_step: int | np.ndarray = -1,
 ) -> np.ndarray:
-    """First time (s) from which the consensus error stays within ``tol`` until the end, if that lasts ``hold_s``.
+    """Start (s) of the final within-tolerance stretch, if :func:`consensus_held` holds at the last sample.
 
     Parameters
     ----------
     history : array_like, shape (T, ..., N, 2) or (T, ...)
-        True positions per step, or the per-step consensus error (m) already computed.
+        True positions at the start of each step, or the per-step consensus error (m) already computed.
     dt : float
         Step (s).
     tol : float
         Consensus tolerance (m); 0.4 in the paper.
     hold_s : float
-        The error must have been within ``tol`` for at least the last ``hold_s`` s.
+        The error must have been within ``tol`` for the last ``hold_s`` s (:func:`hold_steps` of them).
     criterion : {"pairwise", "centroid"}
+    last_onset_step : int or array_like of int, shape (...)
+        First step of the last attack window to open (-1, the default: no attack); the hold
+        counts only samples after it (:func:`consensus_held`).
 
     Returns
     -------
     ndarray, shape (...)
-        Seconds from step 0 (``k * dt``) of the start of the final within-tolerance
-        stretch; NaN where consensus is not reached (or not held long enough).
+        Seconds from step 0 (``s * dt``, ``s`` the first sample of the stretch); NaN where
+        consensus does not hold at the end.
     """
     dt = check_real("dt", dt, low=0.0, low_open=True)
     tol = check_real("tol", tol, low=0.0, low_open=True)
-    hold_s = check_real("hold_s", hold_s, low=0.0)
+    hold = hold_steps(hold_s, dt)
     e = _errors(history, criterion)
     T = e.shape[0]
-    ok = e <= tol
+    viol = ~(e <= tol)
     # Index of the last violation; the final stretch starts right after it.
-    viol = ~ok
     last_bad = np.where(viol.any(axis=0), T - 1 - np.argmax(viol[::-1], axis=0), -1)
     start = last_bad + 1
-    held = (T - start) * dt >= hold_s - 1e-12
-    reached = held & (start < T)
+    reached = consensus_held(T - start, T - 1, np.asarray(last_onset_step), hold) & (start < T)
     return np.where(reached, start * dt, np.nan)
 
 
 def consensus_reached(
-    history: np.ndarray, dt: float, tol: float = 0.4, hold_s: float = 1.0, criterion: str = "pairwise"
+    history: np.ndarray,
+    dt: float,
+    tol: float = CONSENSUS_TOL_M,
+    hold_s: float = CONSENSUS_HOLD_S,
+    criterion: str = "pairwise",
+    last_onset_step: int | np.ndarray = -1,
 ) -> np.ndarray:
-    """Whether consensus holds at the end of the run for at least ``hold_s`` (bool, shape ``(...)``).
-
-    Arguments as :func:`time_to_consensus`.
-    """
-    return ~np.isnan(time_to_consensus(history, dt, tol, hold_s, criterion))
+    """Whether consensus holds at the end of the record (bool, shape ``(...)``); arguments as :func:`time_to_consensus`."""
+    return ~np.isnan(time_to_consensus(history, dt, tol, hold_s, criterion, last_onset_step))
 
 
 def flag_raises(flag_history: np.ndarray) -> np.ndarray:
@@ -154,22 +201,180 @@ def flag_raises(flag_history: np.ndarray) -> np.ndarray:
     return (f != 0) & (prev == 0)
 
 
+def open_kinds(plan: AttackPlan, n_steps: int) -> np.ndarray:
+    """``(T, ..., N)`` int8: the bit set of the attack windows open on each robot at each step (1 deception, 2 DoS)."""
+    if not isinstance(plan, AttackPlan):
+        raise TypeError(f"plan: expected an AttackPlan, got {type(plan).__name__}")
+    steps = np.arange(int(n_steps)).reshape((-1,) + (1,) * (len(plan.batch_shape) + 1))
+    return plan.kind_at(steps)
+
+
+def open_kinds_from_windows(windows: np.ndarray, n_robots: int, n_steps: int, dt: float) -> np.ndarray:
+    """:func:`open_kinds` of a log's ``attack_windows`` rows ``(robot, kind, start_s, end_s)``, shape ``(T, N)``.
+
+    Window edges become steps as :meth:`AttackSchedule.compile` makes them (first step ``k`` with
+    ``k dt >= t``), so a log and the plan of its schedule give the same array.
+    """
+    w = np.asarray(windows, dtype=np.float64).reshape(-1, 4)
+    out = np.zeros((int(n_steps), int(n_robots)), np.int8)
+    k = np.arange(int(n_steps))
+    for robot, kind, start, end in w:
+        first, stop = window_step(start, dt), window_step(None if math.isinf(end) else end, dt)
+        out[(k >= first) & (k < stop), int(robot)] |= np.int8(kind)
+    return out
+
+
+class DetectionOutcome(NamedTuple):
+    """Detection outcome of runs (arrays; robot axis last where it has one). See :class:`DetectionTally`.
+
+    Attributes
+    ----------
+    detected : ndarray of bool, shape (..., N)
+        A flag of the right type was up while a window was open on the robot.
+    delay_s : ndarray of float, shape (..., N)
+        Step of that flag minus the robot's onset (first open step), times dt (s); NaN where not detected.
+    first_flag_type : ndarray of int8, shape (..., N)
+        Type of the first flag up while a window was open (0 if none).
+    wrong_type : ndarray of bool, shape (..., N)
+        That first flag named no attack open on the robot at that step.
+    false_alarms : ndarray of int, shape (...)
+        Flag raisings (0 -> type) on robots with no window open at that step.
+    exposure_robot_min : ndarray of float, shape (...)
+        Robot-minutes with no window open: where a false alarm can happen.
+    false_alarms_per_robot_min : ndarray of float, shape (...)
+        ``false_alarms / exposure_robot_min``; NaN without exposure.
+    """
+
+    detected: np.ndarray
+    delay_s: np.ndarray
+    first_flag_type: np.ndarray
+    wrong_type: np.ndarray
+    false_alarms: np.ndarray
+    exposure_robot_min: np.ndarray
+    false_alarms_per_robot_min: np.ndarray
+
+
+class DetectionTally:
+    """Detection and false alarms, one step at a time: the single definition used everywhere.
+
+    ``simulate`` feeds it step by step (with its batch compactions, :meth:`take`),
+    :func:`detection_outcome` feeds it a whole log. Per step ``k`` it receives each
+    robot's flag (0 none, 1 deception, 2 DoS) and the bit set of the attack windows
+    open on it at ``k`` (:func:`open_kinds`). Definitions (docs/method.md, "Reported numbers"):
+
+    * *onset*: the robot's first step with a window open;
+    * *detected*: a flag naming an open attack (``flag & kinds != 0``) is up at some
+      step in a window; *delay* = that first step minus the onset (s);
+    * *correct type*: the first flag up in a window names an open attack (else ``wrong_type``);
+    * *false alarm*: a flag raising (0 -> type) on a robot with no window open at that
+      step, counted per robot-minute of *exposure* (robot-steps with no window open).
+
+    Parameters
+    ----------
+    shape : tuple of int
+        ``(..., N)``: batch shape and robots.
+    dt : float
+        Step (s).
+    """
+
+    def __init__(self, shape: tuple[int, ...], dt: float):
+        self.dt = check_real("dt", dt, low=0.0, low_open=True)
+        shape = tuple(int(s) for s in shape)
+        self.k = 0
+        self._prev = np.zeros(shape, np.int8)
+        self._onset = np.full(shape, -1, np.int64)
+        self._first = np.full(shape, -1, np.int64)
+        self._first_type = np.zeros(shape, np.int8)
+        self._wrong = np.zeros(shape, bool)
+        self._detect = np.full(shape, -1, np.int64)
+        self._alarms = np.zeros(shape[:-1], np.int64)
+        self._exposed = np.zeros(shape[:-1], np.int64)
+
+    def update(self, flag: np.ndarray, kinds: np.ndarray) -> None:
+        """Account step ``self.k``: flags ``(..., N)`` int and open kinds ``(..., N)`` int (bit set)."""
+        flag = np.asarray(flag)
+        kinds = np.asarray(kinds)
+        up = flag != 0
+        open_ = kinds != 0
+        self._onset = np.where(open_ & (self._onset < 0), self.k, self._onset)
+        closed = ~open_
+        self._alarms += (up & (self._prev == 0) & closed).sum(axis=-1)
+        self._exposed += closed.sum(axis=-1)
+        in_window = up & open_
+        if in_window.any():
+            named = (flag & kinds) != 0
+            first = in_window & (self._first < 0)
+            self._first = np.where(first, self.k, self._first)
+            self._first_type = np.where(first, flag, self._first_type).astype(np.int8)
+            self._wrong |= first & ~named
+            self._detect = np.where(in_window & named & (self._detect < 0), self.k, self._detect)
+        self._prev = flag.astype(np.int8)
+        self.k += 1
+
+    def take(self, idx: np.ndarray) -> None:
+        """Keep the runs ``idx`` of the leading (batch) axis (``simulate``'s compaction)."""
+        for name in ("_prev", "_onset", "_first", "_first_type", "_wrong", "_detect", "_alarms", "_exposed"):
+            setattr(self, name, getattr(self, name)[idx])
+
+    def outcome(self, rows: np.ndarray | slice | None = None) -> DetectionOutcome:
+        """The outcome so far (of the batch rows ``rows``, all by default)."""
+        sel: Any = Ellipsis if rows is None else rows
+        detect, onset = self._detect[sel], self._onset[sel]
+        exposure = self._exposed[sel] * self.dt / 60.0
+        alarms = self._alarms[sel]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rate = np.where(exposure > 0, alarms / np.where(exposure > 0, exposure, 1.0), np.nan)
+        detected = detect >= 0
+        return DetectionOutcome(
+            detected=detected,
+            delay_s=np.where(detected, (detect - onset) * self.dt, np.nan),
+            first_flag_type=self._first_type[sel].copy(),
+            wrong_type=self._wrong[sel].copy(),
+            false_alarms=alarms.copy(),
+            exposure_robot_min=exposure,
+            false_alarms_per_robot_min=rate,
+        )
+
+
+def detection_outcome(flag_history: np.ndarray, kinds: np.ndarray, dt: float) -> DetectionOutcome:
+    """:class:`DetectionTally` over a whole record.
+
+    Parameters
+    ----------
+    flag_history : array_like of int, shape (T, ..., N)
+        Flags per step (a log's ``flag``).
+    kinds : array_like of int, shape (T, ..., N)
+        Attack windows open per step (:func:`open_kinds`, :func:`open_kinds_from_windows`).
+    dt : float
+        Step (s).
+
+    Returns
+    -------
+    DetectionOutcome
+    """
+    f = np.asarray(flag_history)
+    kk = np.asarray(kinds)
+    if f.dtype.kind not in "iu" or f.ndim < 2:
+        raise ValueError(f"flag_history: expected an integer array of shape (T, ..., N), got {f.dtype} {f.shape}")
+    if kk.shape != f.shape or kk.dtype.kind not in "iu":
+        raise ValueError(f"kinds: expected an integer array of shape {f.shape} like flag_history, got {kk.dtype} {kk.shape}")
+    tally = DetectionTally(f.shape[1:], dt)
+    for k in range(f.shape[0]):
+        tally.update(f[k], kk[k])
+    return tally.outcome()
+
+
 class DetectionDelays(NamedTuple):
-    """Per-robot detection outcome of attacked robots (arrays ``(..., N)``).
+    """Per-robot detection outcome of attacked robots (arrays ``(..., N)``), from :class:`DetectionTally`.
 
     Attributes
     ----------
     attacked : ndarray of bool
         The robot has an attack window.
-    detected : ndarray of bool
-        Attacked and flagged at or after the onset of its first attack.
-    delay_s : ndarray of float
-        First flag step minus onset step, times dt (s); NaN where not detected.
+    detected, delay_s, wrong_type : ndarray
+        As :class:`DetectionOutcome`.
     flag_type : ndarray of int8
-        Flag value at the first detection (1 deception, 2 DoS), 0 if none.
-    wrong_type : ndarray of bool
-        Detected with a type that is not among the attacks active at that step
-        (robots under both at once accept either).
+        Type of the first flag up in a window (1 deception, 2 DoS), 0 if none.
     """
 
     attacked: np.ndarray
@@ -180,7 +385,7 @@ class DetectionDelays(NamedTuple):
 
 
 def detection_delays(flag_history: np.ndarray, plan: AttackPlan, dt: float | None = None) -> DetectionDelays:
-    """Detection delay and type per attacked robot.
+    """Detection delay and type per attacked robot (:class:`DetectionTally` on the plan's windows).
 
     Parameters
     ----------
@@ -201,56 +406,51 @@ def detection_delays(flag_history: np.ndarray, plan: AttackPlan, dt: float | Non
     f = np.asarray(flag_history)
     want = plan.batch_shape + (plan.n_robots,)
     if f.dtype.kind not in "iu" or f.ndim < 2 or f.shape[1:] != want:
-        raise ValueError(f"flag_history: expected an integer array of shape (T, {', '.join(map(str, want))}), got {f.dtype} {f.shape}")
-    T = f.shape[0]
-    onset = plan.onset_step
-    steps = np.arange(T).reshape((T,) + (1,) * len(want))
-    after = (steps >= onset) & (f != 0)
-    detected = after.any(axis=0) & plan.attacked
-    first = np.argmax(after, axis=0)
-    ftype = np.take_along_axis(f, first[None], axis=0)[0].astype(np.int8)
-    ftype = np.where(detected, ftype, 0).astype(np.int8)
-    kind_then = plan.kind_at(first)
-    # The attack active at the flag; if none is active any more (flag after the window), its kind.
-    kind_then = np.where(kind_then == 0, plan.kind, kind_then)
-    ok = ((ftype == 1) & ((kind_then & KIND_DECEPTION) > 0)) | ((ftype == 2) & ((kind_then & KIND_DOS) > 0))
+        raise ValueError(
+            f"flag_history: expected an integer array of shape (T, {', '.join(map(str, want))}), got {f.dtype} {f.shape}"
+        )
+    out = detection_outcome(f, open_kinds(plan, f.shape[0]), dt)
     return DetectionDelays(
         attacked=plan.attacked,
-        detected=detected,
-        delay_s=np.where(detected, (first - np.minimum(onset, T)) * dt, np.nan),
-        flag_type=ftype,
-        wrong_type=detected & ~ok,
+        detected=out.detected,
+        delay_s=out.delay_s,
+        flag_type=out.first_flag_type,
+        wrong_type=out.wrong_type,
     )
 
 
-def false_alarms_per_robot_minute(
-    flag_history: np.ndarray, plan: AttackPlan | None = None, dt: float = TIME_STEP
-) -> float:
-    """Flag raises on robots not under attack, per robot-minute.
+def false_alarms_per_robot_minute(flag_history: np.ndarray, plan: AttackPlan | None = None, dt: float = TIME_STEP) -> float:
+    """False alarms (:class:`DetectionTally`) per robot-minute of exposure, pooled over the batch.
 
     Parameters
     ----------
     flag_history : array_like of int, shape (T, ..., N)
     plan : AttackPlan, optional
-        Robots with an attack window are left out (a plan of batch shape ``...``); all robots count if None.
+        The attack windows (batch shape ``...``); no window anywhere if None.
     dt : float
         Step (s).
 
     Returns
     -------
     float
-        Raises per robot-minute (0 if no clean robot).
+        Raisings per robot-minute; NaN without exposure.
     """
     dt = check_real("dt", dt, low=0.0, low_open=True)
-    raises = flag_raises(flag_history)
-    T = raises.shape[0]
-    clean = np.ones(raises.shape[1:], bool) if plan is None else ~plan.attacked
-    if plan is not None and clean.shape != raises.shape[1:]:
-        raise ValueError(f"plan: expected batch shape and N matching flag_history {raises.shape[1:]}, got {clean.shape}")
-    robot_minutes = clean.sum() * T * dt / 60.0
-    if robot_minutes == 0:
-        return 0.0
-    return float((raises & clean).sum() / robot_minutes)
+    f = np.asarray(flag_history)
+    if f.ndim < 2 or f.dtype.kind not in "iu":
+        raise ValueError(f"flag_history: expected an integer array of shape (T, ..., N), got {f.dtype} {f.shape}")
+    if plan is None:
+        kinds = np.zeros(f.shape, np.int8)
+    else:
+        if plan.batch_shape + (plan.n_robots,) != f.shape[1:]:
+            raise ValueError(
+                f"plan: expected batch shape and N matching flag_history {f.shape[1:]}, "
+                f"got {plan.batch_shape + (plan.n_robots,)}"
+            )
+        kinds = open_kinds(plan, f.shape[0])
+    out = detection_outcome(f, kinds, dt)
+    exposure = float(np.sum(out.exposure_robot_min))
+    return float(np.sum(out.false_alarms)) / exposure if exposure > 0 else math.nan
 
 
 def wilson_interval(successes: int | np.ndarray, n: int | np.ndarray, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:

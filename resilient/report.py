@@ -32,7 +32,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .logs import KIND_DECEPTION, KIND_DOS, Log, load_log
+from .attacks import window_step
+from .constants import CONSENSUS_HOLD_S, CONSENSUS_TOL_M, KIND_DECEPTION, KIND_DOS, KIND_NAMES
+from .logs import Log, load_log
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -50,10 +52,6 @@ __all__ = [
     "report",
 ]
 
-#: The paper's consensus distance (m) and how long it must hold at the end (s).
-CONSENSUS_TOL_M = 0.4
-CONSENSUS_HOLD_S = 1.0
-_KIND_NAMES = {KIND_DECEPTION: "deception", KIND_DOS: "dos"}
 _KIND_LABELS = {KIND_DECEPTION: "deception", KIND_DOS: "DoS"}
 _KIND_COLORS = {KIND_DECEPTION: "tab:red", KIND_DOS: "tab:blue"}
 _KIND_LETTER = {KIND_DECEPTION: "D", KIND_DOS: "S"}
@@ -72,18 +70,23 @@ def _criterion_of(log: Log) -> str:
     return "centroid" if log.meta.get("collision_avoidance", True) else "pairwise"
 
 
-def summarize_log(log: Log, *, tol: float = CONSENSUS_TOL_M, hold_s: float = CONSENSUS_HOLD_S) -> dict[str, Any]:
-    """Results of one logged run: consensus, detections, false alarms.
+def _team_setting(log: Log, key: str, default: float) -> float:
+    value = log.config.get(key) if isinstance(getattr(log, "config", None), dict) else None
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else default
+
+
+def summarize_log(log: Log, *, tol: float | None = None, hold_s: float | None = None) -> dict[str, Any]:
+    """Results of one logged run: consensus, detections, false alarms (definitions: :mod:`resilient.metrics`).
 
     Parameters
     ----------
     log : Log
         A loaded log.
-    tol : float
-        Consensus distance (m).
-    hold_s : float
-        The criterion must hold over the last ``hold_s`` seconds (and
-        ``time_to_consensus_s`` is when it started holding for good).
+    tol : float, optional
+        Consensus distance (m); default the log's team configuration ``consensus_tol_m`` (else 0.4).
+    hold_s : float, optional
+        The criterion must hold over the last ``hold_s`` seconds after every attack has acted
+        (:func:`resilient.metrics.consensus_held`); default the configuration's ``hold_s`` (else 1).
 
     Returns
     -------
@@ -93,21 +96,25 @@ def summarize_log(log: Log, *, tol: float = CONSENSUS_TOL_M, hold_s: float = CON
         positions, used with collision avoidance on; "pairwise": every pair
         within ``tol``), ``consensus_tol_m``, ``time_to_consensus_s`` (None if
         not reached), ``max_pairwise_final_m``, ``max_centroid_distance_final_m``,
-        ``attacked`` (0-based ids), ``detections`` (per attacked robot id, a
-        list with one entry per attack window: ``type`` the attack,
-        ``detected_type`` the first flag raised after onset or None,
-        ``correct``, ``delay_s``), ``all_detected_correctly``, ``false_alarms``
-        (flag raisings on robots outside their attack windows) and
-        ``false_alarms_per_robot_minute``.
+        ``attacked`` (0-based ids); per attacked robot (:class:`resilient.metrics.DetectionTally`)
+        ``detection_delays_s`` (robot id -> delay or None), ``n_detected``,
+        ``wrong_type``; ``detections`` (per attacked robot id, one entry per
+        attack window, the same definitions applied to that window alone:
+        ``type``, ``detected_type`` the first flag up in it or None, ``correct``,
+        ``delay_s``), ``all_detected_correctly``, ``false_alarms``,
+        ``exposure_robot_min`` and ``false_alarms_per_robot_minute``.
     """
     from . import metrics
 
+    tol = _team_setting(log, "consensus_tol_m", CONSENSUS_TOL_M) if tol is None else tol
+    hold_s = _team_setting(log, "hold_s", CONSENSUS_HOLD_S) if hold_s is None else hold_s
     x = np.asarray(log["x"], dtype=np.float64)
     dt = log.dt
     crit = _criterion_of(log)
-    reached = bool(metrics.consensus_reached(x, dt, tol=tol, hold_s=hold_s, criterion=crit))
-    ttc = metrics.time_to_consensus(x, dt, tol=tol, hold_s=hold_s, criterion=crit) if reached else None
-    centroid = x.mean(axis=-2, keepdims=True)
+    windows = np.asarray(log["attack_windows"], dtype=np.float64).reshape(-1, 4)
+    last_onset = max((window_step(float(w[2]), dt) for w in windows), default=-1)
+    ttc = metrics.time_to_consensus(x, dt, tol=tol, hold_s=hold_s, criterion=crit, last_onset_step=last_onset)
+    reached = bool(np.isfinite(ttc))
     out: dict[str, Any] = {
         "scenario": log.meta.get("scenario"),
         "defence": log.meta.get("defence"),
@@ -115,60 +122,56 @@ def summarize_log(log: Log, *, tol: float = CONSENSUS_TOL_M, hold_s: float = CON
         "consensus_criterion": crit,
         "consensus_tol_m": tol,
         "consensus_hold_s": hold_s,
-        "time_to_consensus_s": None if ttc is None or not np.isfinite(ttc) else round(float(ttc), 3),
+        "time_to_consensus_s": round(float(ttc), 3) if reached else None,
         "max_pairwise_final_m": round(float(metrics.pairwise_max(x[-1])), 4),
-        "max_centroid_distance_final_m": round(float(np.linalg.norm(x[-1] - centroid[-1], axis=-1).max()), 4),
+        "max_centroid_distance_final_m": round(float(metrics.centroid_max(x[-1])), 4),
         "mean_phi_final_m": round(float(np.asarray(log["phi"])[-1].mean()), 4),
     }
-    out.update(_detections(log))
+    out.update(_detections(log, windows))
     return out
 
 
-def _detections(log: Log) -> dict[str, Any]:
+def _detections(log: Log, windows: np.ndarray) -> dict[str, Any]:
+    from . import metrics
+
     flag = np.asarray(log["flag"])
-    t = log.t
     k_steps, n = flag.shape
-    in_window = np.zeros((k_steps, n), dtype=bool)
+    dt = log.dt
+    total = metrics.detection_outcome(flag, metrics.open_kinds_from_windows(windows, n, k_steps, dt), dt)
     detections: dict[str, list[dict[str, Any]]] = {}
     for robot in log.attacked:
+        robot = int(robot)
         entries = []
-        for kind, start, end in log.windows_of(int(robot)):
-            kind = int(kind)
-            live = (t >= start) & (t < end)
-            in_window[live, robot] = True
-            after = np.nonzero((t >= start) & (flag[:, robot] != 0))[0]
-            if after.size:
-                k0 = int(after[0])
-                got = int(flag[k0, robot])
-                # The first flag of the right type after onset gives the delay.
-                right = np.nonzero((t >= start) & (flag[:, robot] == kind))[0]
-                delay = float(t[right[0]] - start) if right.size else None
-                entries.append(
-                    {
-                        "type": _KIND_NAMES[kind],
-                        "onset_s": round(float(start), 3),
-                        "detected_type": _KIND_NAMES.get(got),
-                        "correct": got == kind,
-                        "delay_s": None if delay is None else round(delay, 3),
-                    }
-                )
-            else:
-                entries.append(
-                    {"type": _KIND_NAMES[kind], "onset_s": round(float(start), 3), "detected_type": None, "correct": False, "delay_s": None}
-                )
-        detections[str(int(robot))] = entries
-    # A false alarm is a flag raised (0 -> nonzero) on a robot outside its attack windows.
-    raised = np.zeros_like(flag, dtype=bool)
-    raised[0] = flag[0] != 0
-    raised[1:] = (flag[1:] != 0) & (flag[:-1] == 0)
-    false = int(np.count_nonzero(raised & ~in_window))
-    minutes = k_steps * log.dt / 60.0
+        for row in windows[windows[:, 0] == robot]:
+            kind = int(row[1])
+            # The same definitions on this window alone: its first flag, and the first flag of its type.
+            one = metrics.detection_outcome(flag[:, robot : robot + 1], metrics.open_kinds_from_windows(
+                np.array([[0, kind, row[2], row[3]]]), 1, k_steps, dt), dt)
+            got = int(one.first_flag_type[0])
+            entries.append(
+                {
+                    "type": KIND_NAMES[kind],
+                    "onset_s": round(float(row[2]), 3),
+                    "detected_type": KIND_NAMES.get(got),
+                    "correct": got == kind,
+                    "delay_s": round(float(one.delay_s[0]), 3) if one.detected[0] else None,
+                }
+            )
+        detections[str(robot)] = entries
+    attacked = [int(r) for r in log.attacked]
+    exposure = float(total.exposure_robot_min)
     return {
-        "attacked": [int(r) for r in log.attacked],
+        "attacked": attacked,
+        "detection_delays_s": {
+            str(r): round(float(total.delay_s[r]), 3) if total.detected[r] else None for r in attacked
+        },
+        "n_detected": int(sum(bool(total.detected[r]) for r in attacked)),
+        "wrong_type": int(sum(bool(total.wrong_type[r]) for r in attacked)),
         "detections": detections,
         "all_detected_correctly": bool(detections) and all(e["correct"] for v in detections.values() for e in v),
-        "false_alarms": false,
-        "false_alarms_per_robot_minute": round(false / (n * minutes), 4) if minutes > 0 else None,
+        "false_alarms": int(total.false_alarms),
+        "exposure_robot_min": round(exposure, 4),
+        "false_alarms_per_robot_minute": round(float(total.false_alarms_per_robot_min), 4) if exposure > 0 else None,
     }
 
 

@@ -963,34 +963,25 @@ def replay(directory: str | Path, key: str, *, out: str | Path | None = None) ->
     steps = int(result.end_step[0])
     if not config.barrier:
         from . import logs, report
-        from ._sweep_script import attack_windows, run_script
+        from ._sweep_script import run_script
 
         x0, schedule, rng = run_scenario(task, seed)
         team_cfg = team_config_for(base, cell.defence)
         arrays = run_script(team_cfg, x0, schedule, rng, steps)
         deviation = float(np.max(np.abs(arrays["x"] - result.traces["x"][0, :steps]))) if steps else 0.0
-        thresholds = {
-            "cusum": arrays.pop("threshold_cusum"),
-            "bernoulli": arrays.pop("threshold_bernoulli"),
-            "doa": arrays.pop("threshold_doa"),
+        poses = arrays.pop("poses")
+        meta = {
+            "scenario": f"sweep {key}",
+            "n_robots": cell.n,
+            "dt": float(team_cfg.dt),
+            "seed": str(seed),
+            "defence": cell.defence,
+            "sweep_dir": str(directory),
+            "plant": "single integrator (no heading: poses hold theta = 0)",
+            "collision_avoidance": False,
+            "consensus_criterion": result.criterion,
         }
-        arrays["extra_phi_mean"] = arrays.pop("phi_mean")
-        arrays.update(
-            meta={
-                "scenario": f"sweep {key}",
-                "n_robots": cell.n,
-                "dt": float(team_cfg.dt),
-                "seed": str(seed),
-                "defence": cell.defence,
-                "sweep_dir": str(directory),
-                "plant": "single integrator (no heading: poses hold theta = 0)",
-            },
-            config=to_dict(team_cfg),
-            schedule=to_dict(schedule),
-            attack_windows=logs.attack_windows_array(attack_windows(schedule)),
-            **{f"threshold_{k}": v for k, v in thresholds.items()},
-        )
-        log_path = logs.save_log(target / f"{key}.npz", arrays)
+        log_path = logs.save_log(target / f"{key}.npz", logs.run_log_arrays(arrays, poses, schedule, team_cfg, meta))
         files.append(log_path)
         files.extend(report.draw_all(logs.load_log(log_path), target))
     else:

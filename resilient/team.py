@@ -45,7 +45,7 @@ from .attacks import AttackPlan, attack_commands, attack_measurements, init_atta
 from .constants import DEFENCES, TIME_STEP
 from .detection import DetectionConfig, DetectorState, detect, init_detector_state
 from .estimation import Innovation, kalman_step
-from .metrics import consensus_error, phi
+from .metrics import DetectionTally, consensus_error, consensus_held, hold_steps, phi
 from .model import LTIModel
 from .protocols import ProtocolConfig
 from .sensing import ChannelConfig, PhysicalMeasurements, measure, physical_measurements
@@ -179,8 +179,8 @@ class TeamConfig:
 
     @property
     def hold_steps(self) -> int:
-        """Consensus hold time in steps."""
-        return int(round(self.hold_s / self.dt))
+        """Consensus hold time in steps (:func:`resilient.metrics.hold_steps`)."""
+        return hold_steps(self.hold_s, self.dt)
 
     @property
     def stall_steps(self) -> int:
@@ -599,7 +599,8 @@ class Team:
         dict of str to numpy.ndarray
             ``t (K,)``, ``x``, ``y``, ``x_hat``, ``residual``, ``u`` ``(K, N, 2)``;
             ``stale``, ``cusum``, ``bernoulli``, ``doa``, ``glr``, ``alarm_deception``,
-            ``alarm_dos``, ``flag``, ``mode``, ``phi`` ``(K, N)``; ``phi_mean (K,)``;
+            ``alarm_dos``, ``flag``, ``mode``, ``phi`` ``(K, N)``; ``extra_phi_mean (K,)``
+            (the team mean of ``phi``, an ``extra_`` key of the schema);
             ``threshold_cusum``, ``threshold_bernoulli``, ``threshold_doa``,
             ``threshold_glr`` scalars.
         """
@@ -615,7 +616,7 @@ class Team:
                 out[name] = np.zeros((0, n), bool)
             out["flag"] = np.zeros((0, n), np.int8)
             out["mode"] = np.zeros((0, n), np.int8)
-            out["phi_mean"] = np.zeros(0)
+            out["extra_phi_mean"] = np.zeros(0)
         else:
             out["x"] = np.stack([i[2] for i in self._inputs])
             out["y"] = np.stack([i[0] for i in self._inputs])
@@ -623,7 +624,7 @@ class Team:
             for name in _LOG_FIELDS:
                 out[name] = np.stack([getattr(r, name) for r in self._records])
             out["phi"] = phi(out["x_hat"], out["x"])
-            out["phi_mean"] = out["phi"].mean(axis=-1)
+            out["extra_phi_mean"] = out["phi"].mean(axis=-1)
         last = self._records[-1] if self._records else None
         det = self.config.detection
         out["threshold_cusum"] = np.array(last.tau if last else det.cusum_threshold)
@@ -647,9 +648,10 @@ class SimResult:
         Consensus criterion used ("pairwise" or "centroid"), with ``tol_m``.
     tol_m, hold_s, dt : float
     consensus : numpy.ndarray of bool, shape (B,)
-        Consensus held for ``hold_s`` after every attack had started.
+        :func:`resilient.metrics.consensus_held` at the last step (the run ends there).
     time_to_consensus_s : numpy.ndarray, shape (B,)
-        Start of that holding window (s); NaN without consensus.
+        Start of the within-tolerance stretch (s); NaN without consensus
+        (:func:`resilient.metrics.time_to_consensus` of the positions logged).
     max_pairwise_final_m, max_centroid_final_m : numpy.ndarray, shape (B,)
         Largest pairwise distance / distance to the centroid of the true
         positions at the end (m).
@@ -658,21 +660,13 @@ class SimResult:
     duration_s : numpy.ndarray, shape (B,)
     attacked : numpy.ndarray of bool, shape (B, N)
     n_attacked : numpy.ndarray of int, shape (B,)
-    detection_delay_s : numpy.ndarray, shape (B, N)
-        First flag after the robot's attack onset minus the onset (s); NaN
-        when not attacked or never flagged.
-    detected : numpy.ndarray of bool, shape (B, N)
-    first_flag_type : numpy.ndarray of int8, shape (B, N)
-        Type of that first flag (0 none, 1 deception, 2 DoS).
-    wrong_type : numpy.ndarray of bool, shape (B, N)
-        First flag names a type the robot is not attacked with at that moment.
+    detection_delay_s, detected, first_flag_type, wrong_type : numpy.ndarray, shape (B, N)
+        ``delay_s``, ``detected``, ``first_flag_type``, ``wrong_type`` of
+        :class:`resilient.metrics.DetectionOutcome` (the definitions are in
+        :class:`resilient.metrics.DetectionTally`).
     n_detected : numpy.ndarray of int, shape (B,)
-    false_alarms : numpy.ndarray of int, shape (B,)
-        Alarms (deception or DoS crossings) of robots outside their attack
-        windows (honest robots, or before onset / after the end).
-    observed_robot_min : numpy.ndarray, shape (B,)
-        Robot-minutes outside attack windows over which false alarms were counted.
-    false_alarms_per_robot_min : numpy.ndarray, shape (B,)
+    false_alarms, observed_robot_min, false_alarms_per_robot_min : numpy.ndarray, shape (B,)
+        ``false_alarms``, ``exposure_robot_min``, ``false_alarms_per_robot_min`` of the outcome.
     isolated_followers : numpy.ndarray of int, shape (B,)
         P2 followers with no path to a leader at the last step.
     connected_at_start : numpy.ndarray of bool, shape (B,)
@@ -868,14 +862,17 @@ def simulate(
     last_onset = np.maximum(
         np.where(plans.has_deception, plans.dec_start, -1), np.where(plans.has_dos, plans.dos_start, -1)
     ).max(axis=-1)
-    onset = plans.onset_step  # (B, N)
     attacked = plans.attacked.copy()
     connected_at_start = network.is_connected(network.disk_adjacency(x, config.radius))
-    first_flag_step = np.full((B, N), -1, np.int64)
+    # Detection outcome (metrics.DetectionTally: the one definition), copied out per run as it ends.
+    tally = DetectionTally((B, N), dt)
+    delay = np.full((B, N), np.nan)
+    detected = np.zeros((B, N), bool)
     first_flag_type = np.zeros((B, N), np.int8)
     wrong_type = np.zeros((B, N), bool)
     false_alarms = np.zeros(B, np.int64)
-    observed_steps = np.zeros(B, np.int64)
+    observed_min = np.zeros(B)
+    fa_rate = np.full(B, np.nan)
     end_step = np.full(B, max_steps, np.int64)
     consensus = np.zeros(B, bool)
     t_cons = np.full(B, np.nan)
@@ -900,8 +897,7 @@ def simulate(
     stalled = np.zeros(B, bool)
     ids = np.arange(B)  # original run ids of the live batch
     # Live copies of per-run arrays, compacted with the batch (no fancy indexing per step).
-    onset_l, attacked_l, last_onset_l = onset.copy(), attacked.copy(), last_onset.copy()
-    seen_l = np.zeros((B, N), bool)  # first flag already recorded
+    last_onset_l = last_onset.copy()
     held = np.zeros(B, np.int64)
     ref = np.full(B, np.inf)  # centroid spread at the last progress (m)
     ref_k = np.zeros(B, np.int64)  # step of the last progress
@@ -915,28 +911,10 @@ def simulate(
         u_a, atk = attack_commands(plan, k, u, atk, stale)
         modes = rec.mode
 
-        # Detection bookkeeping (per original run id); runs that ended wait for the
-        # next compaction and are masked out.
+        # Detection (runs that ended are read out when they end; what the tally adds to
+        # them until the next compaction is never read).
         dec_on, dos_on = plan.active(k)
-        in_window = dec_on | dos_on
-        flagged = rec.flag > 0
-        if n_pending:
-            live = ~finished_pending[:, None]
-            flagged &= live
-            outside = ~in_window & live
-        else:
-            outside = ~in_window
-        first = flagged & attacked_l & ~seen_l & (k >= onset_l)
-        if first.any():
-            seen_l |= first
-            r_, c_ = np.nonzero(first)
-            rid = ids[r_]
-            first_flag_step[rid, c_] = k
-            ft = rec.flag[r_, c_]
-            first_flag_type[rid, c_] = ft
-            wrong_type[rid, c_] = np.where(ft == sv.FLAG_DECEPTION, ~dec_on[r_, c_], ~dos_on[r_, c_])
-        false_alarms[ids] += ((rec.alarm_deception | rec.alarm_dos) & outside).sum(axis=-1)
-        observed_steps[ids] += outside.sum(axis=-1)
+        tally.update(rec.flag, plan.kind_at(k))
         if traces is not None:
             lv = ~finished_pending
             tid = ids[lv]
@@ -948,19 +926,9 @@ def simulate(
             traces["alarm_dos"][tid, k] = rec.alarm_dos[lv]
             traces["stale"][tid, k] = stale[lv]
 
-        # Plant. The filter predicts the next step with the velocity the plant applied
-        # (after the actuator attack, behind the certificate), not the one commanded.
-        if plant is None:
-            x = x @ model.A.T + u_a @ model.B.T
-            if config.process_noise:
-                x = x + streams.normal("process", (N, model.n)) @ chol_q.T
-            state = state._replace(u_prev=u_a)
-        else:
-            x, u_si = plant.advance(u_a)
-            state = state._replace(u_prev=u_si)
-
-        # Consensus on the positions reached after this step. The centroid spread is a
-        # cheap lower bound of the pairwise one: only runs within tol of it pay for pairs.
+        # Consensus on the positions at the start of this step (the samples a log holds,
+        # metrics.consensus_held). The centroid spread is a cheap lower bound of the
+        # pairwise one: only runs within tol of it pay for pairs.
         spread = consensus_error(x, "centroid")
         value = spread
         if criterion == "pairwise":
@@ -972,10 +940,8 @@ def simulate(
             traces["criterion_value"][ids[~finished_pending], k] = value[~finished_pending]
         ok = value <= tol
         held = np.where(ok, held + 1, 0)
-        started = k + 1 >= last_onset_l  # every scheduled attack has started
-        # Consensus must hold for hold steps *after* the last attack window opened; a
-        # streak that began earlier counts from that opening (it is not lost).
-        done = np.minimum(held, k + 1 - last_onset_l) >= max(hold, 1)
+        started = k > last_onset_l  # every scheduled attack has acted on x
+        done = consensus_held(held, k, last_onset_l, hold)
         if stall:
             # Progress = the centroid spread fell by stall_tol below its value at the last
             # progress. The clock restarts until the last attack window has opened and
@@ -1000,6 +966,13 @@ def simulate(
             consensus[rid] = done[r_]
             stalled[rid] = stuck[r_] & ~done[r_]
             t_cons[rid] = np.where(done[r_], (k + 1 - held[r_]) * dt, np.nan)
+            out = tally.outcome(r_)
+            delay[rid], detected[rid], first_flag_type[rid], wrong_type[rid] = (
+                out.delay_s, out.detected, out.first_flag_type, out.wrong_type
+            )
+            false_alarms[rid], observed_min[rid], fa_rate[rid] = (
+                out.false_alarms, out.exposure_robot_min, out.false_alarms_per_robot_min
+            )
             final_pair[rid] = consensus_error(x[r_], "pairwise")
             final_centroid[rid] = spread[r_]
             fol = modes[r_] == sv.P2_FOLLOWER
@@ -1011,6 +984,18 @@ def simulate(
             n_pending += r_.size
         if last or n_pending == finished_pending.size:
             break
+        # Plant (runs that just ended move too, until the next compaction). The filter predicts
+        # the next step with the velocity the plant applied (after the actuator attack, behind
+        # the certificate), not the one commanded.
+        if plant is None:
+            x = x @ model.A.T + u_a @ model.B.T
+            if config.process_noise:
+                x = x + streams.normal("process", (N, model.n)) @ chol_q.T
+            state = state._replace(u_prev=u_a)
+        else:
+            x, u_si = plant.advance(u_a)
+            state = state._replace(u_prev=u_si)
+
         if n_pending and ((k + 1) % compact_every == 0 or 4 * n_pending >= finished_pending.size):
             keep = np.nonzero(~finished_pending)[0]
             ids = ids[keep]
@@ -1020,17 +1005,13 @@ def simulate(
             streams = streams.take(keep)
             x = x[keep]
             held, ref, ref_k, phase_prev = held[keep], ref[keep], ref_k[keep], phase_prev[keep]
-            onset_l, attacked_l, last_onset_l, seen_l = onset_l[keep], attacked_l[keep], last_onset_l[keep], seen_l[keep]
+            last_onset_l = last_onset_l[keep]
+            tally.take(keep)
             finished_pending = finished_pending[keep]
             n_pending = 0
             if plant is not None:
                 plant.take(keep)
 
-    delay = np.where(first_flag_step >= 0, (first_flag_step - onset) * dt, np.nan)
-    detected = first_flag_step >= 0
-    observed_min = observed_steps * dt / 60.0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        fa_rate = np.where(observed_min > 0, false_alarms / np.where(observed_min > 0, observed_min, 1.0), np.nan)
     return SimResult(
         criterion=criterion,
         tol_m=tol,
@@ -1047,8 +1028,8 @@ def simulate(
         detection_delay_s=delay,
         detected=detected,
         first_flag_type=first_flag_type,
-        wrong_type=wrong_type & detected,
-        n_detected=detected.sum(axis=-1),
+        wrong_type=wrong_type,
+        n_detected=(detected & attacked).sum(axis=-1),
         false_alarms=false_alarms,
         observed_robot_min=observed_min,
         false_alarms_per_robot_min=fa_rate,

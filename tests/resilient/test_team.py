@@ -130,7 +130,7 @@ def test_team_log_matches_the_log_schema():
     for key in logs.STEP_KEYS:
         if key != "poses":
             assert key in log, key
-    assert np.allclose(log["phi"].mean(axis=-1), log["phi_mean"])
+    assert np.allclose(log["phi"].mean(axis=-1), log["extra_phi_mean"])
 
 
 def test_unicycle_with_barrier_keeps_robots_apart():
@@ -256,7 +256,6 @@ def test_team_log_carries_the_glr_and_round_trips_through_the_schema(tmp_path):
     # the bias GLR is what sees the onset transient: it crosses its threshold on the liars
     assert (log["glr"][91:, attacked] > cfg.detection.glr_threshold).any(axis=0).sum() >= 3
     arrays = dict(log)
-    arrays["extra_phi_mean"] = arrays.pop("phi_mean")
     arrays["poses"] = np.concatenate([log["x"], np.zeros((150, 8, 1))], axis=-1)
     arrays["attack_windows"] = logs.attack_windows_array([(i, 1, 3.0, None) for i in attacked])
     arrays["meta"] = {"scenario": "deception", "n_robots": 8, "dt": DT}
