@@ -24,21 +24,20 @@ Two parts.
    starts (``scenarios.random_initial_positions``), 2 of 8 robots attacked
    with onsets U(2, 6) s (``scenarios.random_schedule``), each run observed
    for 10 s after the last onset. Detection = the attacked robot's own flag
-   raised after its onset; delay = first flag minus onset; wrong type = that
-   flag's type is not the attack's. False alarms: alarms (threshold crossings
-   of any detector) with no attack at all, counted over ``--null-steps``
+   naming the attack, up in its window (``resilient.metrics.DetectionTally``);
+   delay = that flag's step minus onset; wrong type = the first flag in the
+   window names another type. False alarms: flag raisings
+   (``SimResult.false_alarms``; until 2026-12-17 detector threshold
+   crossings) with no attack at all, counted over ``--null-steps``
    steps per run and scaled to alarms per robot per 27,000 steps (the
    testbed's 15-minute maximum). Also: flag up during the attack window
    (the DoA evidence keeps it), honest robots flagged; the hard case (4 of 8
-   robots deceived, 0.3 m); the rows again with the step's received power
-   passed to ``detect`` (measured through :func:`team_passes_power` before
-   team.py passed it; since 2026-12-12 it does, so the "rows" parts include it
-   and "power" repeats them); no attack with nominal link loss mu0 (the
+   robots deceived, 0.3 m); no attack with nominal link loss mu0 (the
    Bernoulli CUSUM's null); no attack with unicycles behind the barrier
-   certificate (the experiment scripts' plant), with the filter fed the
-   applied velocity (``team.simulate`` does since 2026-12-12; the commanded
-   velocity row of docs/detection.md is from before, measured with
-   :func:`filter_fed_applied_velocity` as the change).
+   certificate (the experiment scripts' plant), the filter fed the applied
+   velocity. (The received power passed to ``detect`` and the applied
+   velocity were first measured here as changes to team.py; team.py has done
+   both since 2026-12-12, and the harnesses that measured them are gone.)
 
 Every number is seeded (run ``b`` of a row uses ``default_rng([row_seed, b])``).
 """
@@ -46,9 +45,7 @@ Every number is seeded (run ``b`` of a row uses ``default_rng([row_seed, b])``).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
-import inspect
 import json
 import math
 import sys
@@ -214,85 +211,16 @@ def _simulate_chunks(config, x0, plans, rngs, steps, chunk, traces=False):
     return results
 
 
-@contextlib.contextmanager
-def team_passes_power():
-    """Measure the team.py change requested in docs/detection.md: detect() also gets the step's received power.
-
-    ``team._step_core`` draws ``physical_measurements`` once per step and passes
-    only the bearings to ``detect``; this harness hands the same draw's power
-    to ``detect`` as well (no extra random draw). A no-op once team.py passes it.
-    """
-    if "power=" in inspect.getsource(team._step_core):
-        yield
-        return
-    stash = {}
-    orig_pm, orig_detect = team.physical_measurements, team.detect
-
-    def pm(*a, **k):
-        out = orig_pm(*a, **k)
-        stash["power"], stash["channel"] = out.power, (a[2] if len(a) > 2 else k.get("channel"))
-        return out
-
-    def detect(*a, **k):
-        return orig_detect(*a, power=stash["power"], channel=stash["channel"], **k)
-
-    team.physical_measurements, team.detect = pm, detect
-    try:
-        yield
-    finally:
-        team.physical_measurements, team.detect = orig_pm, orig_detect
-
-
-@contextlib.contextmanager
-def filter_fed_applied_velocity():
-    """Measure the team.py change requested in docs/detection.md: behind the barrier certificate,
-    the filter predicts with the SI velocity the robot applied, not the commanded one.
-
-    The applied velocity is the SI point's displacement over the step divided
-    by dt (what a script approximates by mapping the certified unicycle
-    command back to the SI point). Only ``dynamics="unicycle"`` is affected.
-    A no-op once ``team.simulate`` does it itself (it does since 2026-12-12:
-    the "commanded" row of docs/detection.md is then the history of before).
-    """
-    if "u_prev=u_si" in inspect.getsource(team.simulate):
-        yield
-        return
-    stash = {}
-    uni = team._Unicycle
-    orig_advance, orig_take, orig_core = uni.advance, uni.take, team._step_core
-
-    def advance(self, u):
-        before = self.si_points()
-        orig_advance(self, u)
-        stash["u"] = (self.si_points() - before) / self.dt
-
-    def take(self, idx):
-        orig_take(self, idx)
-        if "u" in stash:
-            stash["u"] = stash["u"][idx]
-
-    def core(config, state, *a):
-        if "u" in stash and stash["u"].shape == state.u_prev.shape:
-            state = state._replace(u_prev=stash["u"])
-        return orig_core(config, state, *a)
-
-    uni.advance, uni.take, team._step_core = advance, take, core
-    try:
-        yield
-    finally:
-        uni.advance, uni.take, team._step_core = orig_advance, orig_take, orig_core
-
-
 def null_row(runs, steps, chunk, detection=None, seed=41, dynamics="si", link_loss=0.0):
     x0, plans, rngs = _batch(seed, runs, lambda rng: attacks.AttackSchedule(()), link_loss)
     alarms = 0
+    robot_steps = 0
     cfg = _config(detection)
     for lo in range(0, runs, chunk):
         hi = min(lo + chunk, runs)
         res = team.simulate(cfg, x0[lo:hi], plans.take(np.arange(lo, hi)), rngs[lo:hi], steps, dynamics=dynamics)
         alarms += int(res.false_alarms.sum())
-        robot_steps_sim = int(res.end_step.sum()) * N_ROBOTS
-        robot_steps = robot_steps + robot_steps_sim if lo else robot_steps_sim
+        robot_steps += int(res.end_step.sum()) * N_ROBOTS
     rate = alarms / robot_steps * STEPS_27K
     lo, hi = (c * STEPS_27K / robot_steps for c in _poisson_interval(alarms))
     return {"dynamics": dynamics, "link_loss": link_loss, "runs": runs, "steps": steps, "robot_steps": robot_steps, "alarms": alarms,
@@ -373,7 +301,7 @@ def _fmt(v):
     return str(v)
 
 
-PARTS = ("tables", "null", "rows", "hard", "power", "loss", "unicycle", "unicycle_applied")
+PARTS = ("tables", "null", "rows", "hard", "loss", "unicycle")
 
 
 def main(argv=None):
@@ -385,9 +313,8 @@ def main(argv=None):
     ap.add_argument("--unicycle-runs", type=int, default=100, help="no-attack runs behind the barrier certificate")
     ap.add_argument("--parts", default=",".join(PARTS),
                     help="comma list of: tables (threshold tables), null (no attack), rows (the issue's rows), "
-                         "hard (4 of 8 deceived), power (rows with received power passed to detect), "
-                         "loss (no attack with nominal link loss mu0), unicycle (no attack behind the certificate), "
-                         "unicycle_applied (the same, filter fed the applied velocity)")
+                         "hard (4 of 8 deceived), loss (no attack with nominal link loss mu0), "
+                         "unicycle (no attack behind the certificate)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     parts = set(args.parts.split(","))
@@ -421,13 +348,6 @@ def main(argv=None):
         hard = attack_row("deception", 0.3, args.runs, args.chunk, seed=70, fraction=0.5)
         out["hard_case_4_of_8"] = hard
         _print_rows("Hard case: 4 of 8 deceived (0.3 m)", [hard])
-    if "power" in parts:
-        with team_passes_power():
-            extra = [attack_row("deception", 0.3, args.runs, args.chunk, seed=70, fraction=0.5),
-                     attack_row("deception", 0.2, args.runs, args.chunk, seed=50)]
-            nullp = null_row(args.runs, args.null_steps, args.chunk)
-        out["with_power"] = {"hard_case_4_of_8": extra[0], "deception_0.2": extra[1], "null": nullp}
-        _print_rows("With received power passed to detect (team.py passes it since 2026-12-12)", extra + [nullp])
     if "loss" in parts:
         mu0 = dn.DetectionConfig().mu0
         nl = null_row(args.runs, args.null_steps, args.chunk, seed=42, link_loss=mu0)
@@ -437,11 +357,6 @@ def main(argv=None):
         uni = null_row(args.unicycle_runs, args.null_steps, args.chunk, dynamics="unicycle", seed=43)
         out["null_unicycle"] = uni
         _print_rows("No attack, unicycles behind the barrier certificate (filter fed what team.simulate feeds it)", [uni])
-    if "unicycle_applied" in parts:
-        with filter_fed_applied_velocity():
-            uni = null_row(args.unicycle_runs, args.null_steps, args.chunk, dynamics="unicycle", seed=43)
-        out["null_unicycle_applied_velocity"] = uni
-        _print_rows("No attack, unicycles, filter fed the applied SI velocity (team.simulate's own since 2026-12-12)", [uni])
     out["seconds"] = time.time() - t0
     print(f"total {out['seconds']:.0f} s")
     if args.json:

@@ -134,7 +134,6 @@ def test_team_log_matches_the_log_schema():
 
 
 def test_unicycle_with_barrier_keeps_robots_apart():
-    pytest.importorskip("rps.utilities.barrier_certificates")
     x0 = scenarios.experiment_initial_positions()[None]
     plan = attacks.AttackPlan.stack([attacks.AttackSchedule(()).compile(8, DT)])
     res = team.simulate(team.TeamConfig(), x0, plan, [np.random.default_rng(0)], 60, dynamics="unicycle", record_traces=True)

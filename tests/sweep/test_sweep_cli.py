@@ -69,11 +69,9 @@ def test_bad_options_are_refused_naming_the_option(argv, option, words, capsys):
 
 
 def test_through_the_resilient_command(capsys):
-    main = pytest.importorskip("resilient.cli.main")
-    try:
-        parser = main.build_parser()
-    except ImportError as exc:  # another subcommand's module is not written yet
-        pytest.skip(f"resilient command not complete yet: {exc}")
+    from resilient.cli import main
+
+    parser = main.build_parser()
     with pytest.raises(SystemExit) as info:
         parser.parse_args(["sweep", "--fractions", "1.5"])
     assert info.value.code == 2 and "--fractions" in capsys.readouterr().err
