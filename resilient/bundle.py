@@ -52,13 +52,13 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .check import (
+from .testbed import (
     BUNDLE_MODULES_NAME,
     RPS_V2_MODULES,
-    _guarded_lines,
-    _module_level_nodes,
-    _type_checking_lines,
+    guarded_lines,
+    module_level_nodes,
     testbed_import_names,
+    type_checking_lines,
 )
 
 __all__ = ["BundleError", "BundleResult", "EmbeddedModule", "bundle_script", "bundle_text", "string_literal", "SCRIPT_MARKER"]
@@ -179,9 +179,9 @@ def _resolve_relative(module: str | None, level: int, package: str) -> str:
 
 def _imports_of(source: str, filename: str, package: str) -> list[_Import]:
     tree = ast.parse(source, filename=filename)
-    skip = _type_checking_lines(tree)
-    guarded = _guarded_lines(tree)
-    top_level = _module_level_nodes(tree)
+    skip = type_checking_lines(tree)
+    guarded = guarded_lines(tree)
+    top_level = module_level_nodes(tree)
     out: list[_Import] = []
     for node in ast.walk(tree):
         if not isinstance(node, (ast.Import, ast.ImportFrom)) or node.lineno in skip:

@@ -52,6 +52,14 @@ __all__ = [
     "follower_step",
     "wmsr_velocity",
     "preserve_links",
+    "limit_kernel",
+    "preserve_kernel",
+    "consensus_kernel",
+    "bearing_kernel",
+    "wmsr_kernel",
+    "follower_input_kernel",
+    "follower_update_kernel",
+    "follower_kernel",
 ]
 
 
@@ -126,16 +134,20 @@ class ProtocolConfig:
 
 
 # ---------------------------------------------------------------------------
-# Unchecked kernels (the team step validates once and calls these)
+# Unchecked kernels: the production path (``team.team_step``, validated once per
+# step by its config and state) calls these; the checked forms below validate
+# their arguments and call them too.
 
 
-def _limit(u: np.ndarray, v_max: float) -> np.ndarray:
+def limit_kernel(u: np.ndarray, v_max: float) -> np.ndarray:
+    """Unchecked :func:`limit_speed`: ``u`` scaled to norm at most ``v_max`` (m/s), shape kept."""
     speed = np.sqrt(np.einsum("...k,...k->...", u, u))
     scale = np.minimum(1.0, v_max / np.maximum(speed, 1e-300))
     return u * scale[..., None]
 
 
-def _preserve(u: np.ndarray, x: np.ndarray, mask: np.ndarray, reach: float, dt: float) -> np.ndarray:
+def preserve_kernel(u: np.ndarray, x: np.ndarray, mask: np.ndarray, reach: float, dt: float) -> np.ndarray:
+    """Unchecked :func:`preserve_links` with ``reach = radius - margin`` (m); ``mask`` bool ``(..., N, N)``."""
     # Pairwise terms through matmuls (BLAS) instead of an (N, N, 2) difference array,
     # in place where possible (this runs every step on (B, N, N) arrays).
     xt = np.swapaxes(x, -1, -2)
@@ -162,7 +174,8 @@ def _preserve(u: np.ndarray, x: np.ndarray, mask: np.ndarray, reach: float, dt: 
     return u * scale[..., None]
 
 
-def _p0(x_self: np.ndarray, x_recv: np.ndarray, mask: np.ndarray, kappa: float) -> np.ndarray:
+def consensus_kernel(x_self: np.ndarray, x_recv: np.ndarray, mask: np.ndarray, kappa: float) -> np.ndarray:
+    """Unchecked :func:`consensus_velocity` (P0); ``mask`` bool links or float weights ``(..., N, N)``."""
     # mask: bool links, or float link weights in [0, 1] (P2 leaders weigh followers down)
     m = mask if mask.dtype == x_self.dtype else mask.astype(x_self.dtype)
     deg = m.sum(axis=-1)
@@ -177,7 +190,8 @@ def _bearing_weights(power: np.ndarray, mask: np.ndarray, flagged: np.ndarray, t
     return np.divide(w, total, out=np.zeros_like(w), where=total > 0.0)
 
 
-def _p1(bearings, power, mask, flagged, trust, v_b, p_tau) -> np.ndarray:
+def bearing_kernel(bearings, power, mask, flagged, trust, v_b, p_tau) -> np.ndarray:
+    """Unchecked :func:`bearing_velocity` (P1); ``bearings`` angles (rad) or their ``(cos, sin)``."""
     # bearings: angles (rad), or their (cos, sin) when the physical layer made them
     wbar = _bearing_weights(power, mask, flagged, trust, p_tau)
     if isinstance(bearings, tuple):
@@ -191,7 +205,8 @@ def _p1(bearings, power, mask, flagged, trust, v_b, p_tau) -> np.ndarray:
     return v_b * np.stack((np.einsum("...ij,...ij->...i", wbar, c), np.einsum("...ij,...ij->...i", wbar, s)), axis=-1)
 
 
-def _wmsr(x_self: np.ndarray, x_recv: np.ndarray, mask: np.ndarray, f: int, kappa: float) -> np.ndarray:
+def wmsr_kernel(x_self: np.ndarray, x_recv: np.ndarray, mask: np.ndarray, f: int, kappa: float) -> np.ndarray:
+    """Unchecked :func:`wmsr_velocity`: P0 after trimming ``f`` neighbour values per side and axis."""
     d = x_recv[..., None, :, :] - x_self[..., :, None, :]  # (..., N, N, k): [i, j, axis] = x_j - x_i
     m = mask[..., None]
     keep = np.broadcast_to(m, d.shape).copy()
@@ -210,13 +225,13 @@ def _wmsr(x_self: np.ndarray, x_recv: np.ndarray, mask: np.ndarray, f: int, kapp
     return kappa * np.where(keep, d, 0.0).sum(axis=-2)
 
 
-def _follower_input(v, follower, gains: FollowerGains, v_max: float) -> np.ndarray:
+def follower_input_kernel(v, follower, gains: FollowerGains, v_max: float) -> np.ndarray:
     """``u = sat(F v)`` for followers, zero for leaders."""
     fol = follower[..., None]
-    return np.where(fol, _limit(np.matmul(np.where(fol, v, 0.0), gains.F.T), v_max), 0.0)
+    return np.where(fol, limit_kernel(np.matmul(np.where(fol, v, 0.0), gains.F.T), v_max), 0.0)
 
 
-def _follower_update(v, u, y_hat, mask, follower, A, B, C, gains: FollowerGains) -> np.ndarray:
+def follower_update_kernel(v, u, y_hat, mask, follower, A, B, C, gains: FollowerGains) -> np.ndarray:
     """Next observer state, integrating the input ``u`` the follower actually commanded."""
     fol = follower[..., None]
     v = np.where(fol, v, 0.0)
@@ -227,9 +242,10 @@ def _follower_update(v, u, y_hat, mask, follower, A, B, C, gains: FollowerGains)
     return np.where(fol, v_next, 0.0)
 
 
-def _follower(v, y_hat, mask, follower, A, B, C, gains: FollowerGains, v_max: float):
-    u = _follower_input(v, follower, gains, v_max)
-    return u, _follower_update(v, u, y_hat, mask, follower, A, B, C, gains)
+def follower_kernel(v, y_hat, mask, follower, A, B, C, gains: FollowerGains, v_max: float):
+    """Unchecked :func:`follower_step`: ``(u, v_next)``."""
+    u = follower_input_kernel(v, follower, gains, v_max)
+    return u, follower_update_kernel(v, u, y_hat, mask, follower, A, B, C, gains)
 
 
 # ---------------------------------------------------------------------------
@@ -260,7 +276,7 @@ def limit_speed(u: np.ndarray, v_max: float) -> np.ndarray:
     numpy.ndarray, shape (..., N, d)
     """
     u = as_float_array("u", u, min_ndim=2)
-    return _limit(u, check_real("v_max", v_max, low=0.0, low_open=True))
+    return limit_kernel(u, check_real("v_max", v_max, low=0.0, low_open=True))
 
 
 def preserve_links(u: np.ndarray, x_hat: np.ndarray, mask: np.ndarray, radius: float, margin: float, dt: float) -> np.ndarray:
@@ -299,7 +315,7 @@ def preserve_links(u: np.ndarray, x_hat: np.ndarray, mask: np.ndarray, radius: f
     radius = check_real("radius", radius, low=0.0, low_open=True)
     margin = check_real("margin", margin, high=radius)
     dt = check_real("dt", dt, low=0.0, low_open=True)
-    return _preserve(u, x_hat, mask, radius - margin, dt)
+    return preserve_kernel(u, x_hat, mask, radius - margin, dt)
 
 
 def consensus_velocity(
@@ -330,7 +346,7 @@ def consensus_velocity(
     mask = _mask("received_mask", received_mask, x_self.shape[:-1] + (x_self.shape[-2],))
     kappa = check_real("kappa", kappa, low=0.0, low_open=True)
     v_max = check_real("v_max", v_max, low=0.0, low_open=True)
-    return _limit(_p0(x_self, x_recv, mask, kappa), v_max)
+    return limit_kernel(consensus_kernel(x_self, x_recv, mask, kappa), v_max)
 
 
 def bearing_velocity(
@@ -385,7 +401,7 @@ def bearing_velocity(
     v_b = check_real("v_b", v_b, low=0.0, low_open=True)
     v_max = check_real("v_max", v_max, low=0.0, low_open=True)
     p_tau = check_real("p_tau", p_tau, low=0.0)
-    return _limit(_p1(bearings, power, received, flagged_mask, trust, v_b, p_tau), v_max)
+    return limit_kernel(bearing_kernel(bearings, power, received, flagged_mask, trust, v_b, p_tau), v_max)
 
 
 def wmsr_velocity(
@@ -425,7 +441,7 @@ def wmsr_velocity(
     f = check_int("f", f, low=0)
     kappa = check_real("kappa", kappa, low=0.0, low_open=True)
     v_max = check_real("v_max", v_max, low=0.0, low_open=True)
-    return _limit(_wmsr(x_self, x_recv, mask, f, kappa), v_max)
+    return limit_kernel(wmsr_kernel(x_self, x_recv, mask, f, kappa), v_max)
 
 
 def follower_step(
@@ -482,4 +498,4 @@ def follower_step(
             f"(A {A.shape}, B {B.shape}, C {C.shape})"
         )
     v_max = check_real("v_max", v_max, low=0.0, low_open=True)
-    return _follower(v, y_hat, received, follower, A, B, C, gains, v_max)
+    return follower_kernel(v, y_hat, received, follower, A, B, C, gains, v_max)

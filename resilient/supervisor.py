@@ -45,6 +45,7 @@ __all__ = [
     "SupervisorState",
     "init_supervisor_state",
     "supervise",
+    "supervise_kernel",
     "own_flags_live",
 ]
 
@@ -153,10 +154,11 @@ def supervise(
             f"adjacency: expected a bool array of shape {flags.shape + (flags.shape[-1],)}, got "
             f"{adjacency.dtype} {adjacency.shape}"
         )
-    return _supervise(config.dwell_steps, state, flags, adjacency)
+    return supervise_kernel(config.dwell_steps, state, flags, adjacency)
 
 
-def _supervise(dwell: int, state: SupervisorState, flags: np.ndarray, adjacency: np.ndarray):
+def supervise_kernel(dwell: int, state: SupervisorState, flags: np.ndarray, adjacency: np.ndarray):
+    """Unchecked :func:`supervise` with the dwell in steps (the production path's form): ``(state, modes)``."""
     raised = np.stack((flags == FLAG_DECEPTION, flags == FLAG_DOS), axis=-1)
     own = np.where(raised, 0, np.minimum(state.own_age + 1, _AGE_CAP)).astype(np.int32)
     prev = state.known_age

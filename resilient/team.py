@@ -318,10 +318,10 @@ def _velocities(
     """
     pc = config.protocol
     if config.defence == "none":
-        return protocols._p0(x_hat, x_hat, received, pc.kappa), None
+        return protocols.consensus_kernel(x_hat, x_hat, received, pc.kappa), None
     if config.defence == "wmsr":
-        return protocols._wmsr(x_hat, x_hat, received, pc.wmsr_f, pc.kappa), None
-    u = protocols._p0(x_hat, x_hat, received, pc.kappa)
+        return protocols.wmsr_kernel(x_hat, x_hat, received, pc.wmsr_f, pc.kappa), None
+    u = protocols.consensus_kernel(x_hat, x_hat, received, pc.kappa)
     p1 = modes == sv.P1
     if p1.any():
         live = sv.own_flags_live(config.supervisor, sup_state)[..., 0]
@@ -330,13 +330,13 @@ def _velocities(
             # Only the runs with a robot in P1 pay for the bearing protocol.
             rec = received[rows]
             flagged = rec & live[rows][:, None, :]  # [i, j]: j broadcasts a live deception flag
-            u1 = protocols._p1(
+            u1 = protocols.bearing_kernel(
                 (phys.cos[rows], phys.sin[rows]), phys.power[rows], rec, flagged, pc.trust, pc.v_b, config.channel.p_tau_w
             )
             u[rows] = np.where(p1[rows][..., None], u1, u[rows])
         else:
             flagged = received & live[None, :]
-            u1 = protocols._p1((phys.cos, phys.sin), phys.power, received, flagged, pc.trust, pc.v_b, config.channel.p_tau_w)
+            u1 = protocols.bearing_kernel((phys.cos, phys.sin), phys.power, received, flagged, pc.trust, pc.v_b, config.channel.p_tau_w)
             u = np.where(p1[..., None], u1, u)
     follower = modes == sv.P2_FOLLOWER
     if not follower.any():
@@ -352,9 +352,9 @@ def _velocities(
         links = np.where(rec, np.where(fol[..., None, :], w_f, 1.0), 0.0)
     else:
         links = rec & ~fol[..., None, :]
-    u2 = protocols._p0(xh, xh, links, pc.kappa)
+    u2 = protocols.consensus_kernel(xh, xh, links, pc.kappa)
     u2 = np.where((modes[sub] == sv.P2_LEADER)[..., None], u2, u[sub])
-    uf = protocols._follower_input(v_obs[sub], fol, pc.follower, pc.v_max)
+    uf = protocols.follower_input_kernel(v_obs[sub], fol, pc.follower, pc.v_max)
     u[sub] = np.where(fol[..., None], uf, u2)
     return u, follower
 
@@ -380,23 +380,23 @@ def _step_core(
         power=phys.power, channel=config.channel, directions=(phys.cos, phys.sin),
     )
     if config.defence == "switching":
-        sup_state, modes = sv._supervise(config.supervisor.dwell_steps, state.supervisor, det.flag, received)
+        sup_state, modes = sv.supervise_kernel(config.supervisor.dwell_steps, state.supervisor, det.flag, received)
     else:
         sup_state = state.supervisor
         modes = np.full(det.flag.shape, sv.P0 if config.defence == "none" else sv.WMSR, dtype=np.int8)
     u, follower = _velocities(config, sup_state, modes, x_hat, received, phys, state.v_obs)
-    u = protocols._limit(u, config.protocol.v_max)
+    u = protocols.limit_kernel(u, config.protocol.v_max)
     if config.protocol.link_margin >= 0.0:
         # Keep links of every position-based protocol; P1 (bearings) keeps its own
         # far-neighbour weighting and must not read exchanged positions.
-        guarded = protocols._preserve(u, x_hat, received, config.radius - config.protocol.link_margin, config.dt)
+        guarded = protocols.preserve_kernel(u, x_hat, received, config.radius - config.protocol.link_margin, config.dt)
         u = np.where((modes == sv.P1)[..., None], u, guarded)
     if follower is None:
         v_next = np.zeros_like(state.v_obs)
     else:
         # The observer integrates what was finally commanded (after limit and guard).
         m = config.model
-        v_next = protocols._follower_update(
+        v_next = protocols.follower_update_kernel(
             state.v_obs, u, x_hat @ m.C.T, received, follower, m.A, m.B, m.C, config.protocol.follower
         )
     if not np.all(np.isfinite(u)):
