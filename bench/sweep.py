@@ -40,7 +40,7 @@ from pathlib import Path
 
 from resilient import sweep
 from resilient import team as team_mod
-from resilient._sweep_script import run_script
+from resilient.script_loop import run_model_loop
 
 __all__ = ["main"]
 
@@ -115,7 +115,7 @@ def bench(args: argparse.Namespace) -> dict:
             cfg_d = sweep.team_config_for(base, task.cell.defence)
             steps = int(result.end_step[i])
             t0, p0 = time.perf_counter(), time.process_time()
-            run_script(cfg_d, x0, schedule, rng, steps)
+            run_model_loop(cfg_d, x0, schedule, rng, steps)
             script_s += time.perf_counter() - t0
             script_cpu += time.process_time() - p0
             script_steps += steps

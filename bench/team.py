@@ -42,8 +42,7 @@ from _timing import Column, benchmark_parser, environment, print_table, write_js
 
 from resilient import attacks, scenarios, team  # noqa: E402
 from resilient.constants import TIME_STEP  # noqa: E402
-from resilient.sensing import measure as _measure  # noqa: E402
-from resilient.streams import Streams  # noqa: E402
+from resilient.script_loop import run_model_loop  # noqa: E402
 
 KINDS = ("deception", "dos", "hybrid")
 FRACTIONS = (0.25, 0.5, 0.75)
@@ -93,17 +92,8 @@ class _Part1Timer:
 
 
 def script_loop(config, x0: np.ndarray, plan, rng: np.random.Generator, steps: int) -> None:
-    """One run stepped as an experiment script steps it (per-script Team, one step at a time)."""
-    streams = Streams(rng)
-    tm = team.Team(config, x0.shape[0], x0, streams)
-    atk = attacks.init_attack_state(plan)
-    x = x0.copy()
-    for k in range(steps):
-        y = _measure(x, config.model, streams)
-        y_a, stale, atk = attacks.attack_measurements(plan, k, y, atk, streams)
-        u = tm.step(y_a, stale, x)
-        u_a, atk = attacks.attack_commands(plan, k, u, atk, stale)
-        x = x @ config.model.A.T + u_a @ config.model.B.T
+    """One run stepped as an experiment script steps it (:func:`resilient.script_loop.run_model_loop`)."""
+    run_model_loop(config, x0, plan, rng, steps)
 
 
 def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, fraction: float, single: int) -> dict:

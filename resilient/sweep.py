@@ -963,11 +963,11 @@ def replay(directory: str | Path, key: str, *, out: str | Path | None = None) ->
     steps = int(result.end_step[0])
     if not config.barrier:
         from . import logs, report
-        from ._sweep_script import run_script
+        from .script_loop import run_model_loop
 
         x0, schedule, rng = run_scenario(task, seed)
         team_cfg = team_config_for(base, cell.defence)
-        arrays = run_script(team_cfg, x0, schedule, rng, steps)
+        arrays = run_model_loop(team_cfg, x0, schedule, rng, steps)
         deviation = float(np.max(np.abs(arrays["x"] - result.traces["x"][0, :steps]))) if steps else 0.0
         poses = arrays.pop("poses")
         meta = {

@@ -6,7 +6,7 @@ import pytest
 
 from resilient import attacks, network, scenarios, team
 from resilient import supervisor as sv
-from resilient.attacks import attack_commands, attack_measurements, init_attack_state
+from resilient.script_loop import run_model_loop
 from resilient.sensing import measure
 from resilient.streams import Streams
 
@@ -74,22 +74,9 @@ def test_dos_on_half_followers_inside_leader_hull_and_consensus():
 
 
 def _one_at_a_time(config, x0, plan, seed, steps):
-    """The per-script loop: Team (filterpy) + the same sensor, attack and plant functions."""
-    streams = Streams(np.random.default_rng(seed))
-    tm = team.Team(config, x0.shape[0], x0, streams)
-    atk = init_attack_state(plan)
-    x = x0.copy()
-    xs = []
-    u_a = np.zeros_like(x0)
-    for k in range(steps):
-        xs.append(x.copy())
-        y = measure(x, config.model, streams)
-        y_a, stale, atk = attack_measurements(plan, k, y, atk, streams)
-        # the filter predicts with what the plant applied (a DoS'd actuator repeats old commands)
-        u = tm.step(y_a, stale, x, u_applied=u_a)
-        u_a, atk = attack_commands(plan, k, u, atk, stale)
-        x = x @ config.model.A.T + u_a @ config.model.B.T
-    return np.array(xs), tm.log()
+    """The per-script loop (resilient.script_loop): Team (filterpy) + the same sensor, attack and plant functions."""
+    log = run_model_loop(config, x0, plan, np.random.default_rng(seed), steps)
+    return log["x"], log
 
 
 @pytest.mark.parametrize("defence", ["switching", "wmsr"])

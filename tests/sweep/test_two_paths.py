@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from resilient import logs, report, sweep
-from resilient._sweep_script import run_script
+from resilient.script_loop import run_model_loop
 from resilient.detection import DetectionConfig
 from resilient.team import TeamConfig
 
@@ -41,7 +41,7 @@ def _both_paths(tmp_path, attack: str, run: int = 0, team: TeamConfig | None = N
     row = sweep.run_task(task)[0]
     x0, schedule, rng = sweep.run_scenario(task, seed)
     team_cfg = sweep.team_config_for(task.team, cell.defence)
-    arrays = run_script(team_cfg, x0, schedule, rng, int(result.end_step[0]))
+    arrays = run_model_loop(team_cfg, x0, schedule, rng, int(result.end_step[0]))
     poses = arrays.pop("poses")
     meta = {"scenario": "two paths", "n_robots": cell.n, "dt": team_cfg.dt, "consensus_criterion": result.criterion}
     path = logs.save_log(tmp_path / f"{attack}.npz", logs.run_log_arrays(arrays, poses, schedule, team_cfg, meta))
