@@ -119,9 +119,9 @@ class TeamConfig:
         protocol ends, without consensus
         (``SimResult.stalled``); an attack window opening or closing restarts
         the clock too. 0 disables the rule (runs then last until consensus or
-        ``max_steps``). Default 10 s: measured, it changed no outcome of our
-        defence in 1,200 sweep-like runs, where 5 s changed 2 of 900
-        (docs/method.md, "Team and simulation").
+        ``max_steps``). Default 10 s, the shortest window that changed no
+        outcome of our defence in the measurement of docs/method.md ("Team
+        and simulation").
     stall_tol_m : float
         Smallest decrease of the centroid spread (m) that counts as progress.
     """
@@ -566,10 +566,9 @@ class Team:
             point's displacement over the step divided by ``dt``). The filter
             predicts with it. Default: the velocity this object returned at
             the previous step (zero at the first), right only when nothing
-            between the team and the wheels changes the command. Behind the
-            certificate, predicting with the command costs 1.26 false alarms
-            per robot per 27,000 steps against 0.05 with the applied velocity
-            (docs/detection.md).
+            between the team and the wheels changes the command; behind the
+            certificate, predicting with the command raises the false-alarm
+            rate (measured in docs/detection.md).
 
         Returns
         -------

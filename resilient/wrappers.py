@@ -10,9 +10,10 @@ path (:func:`resilient.sensing.measure`, :func:`resilient.attacks.attack_measure
 :func:`resilient.attacks.attack_commands`), transposing at the ``3 x N``
 boundary.
 
-* :class:`RobotariumWrapper` forwards explicitly (no ``__getattr__`` magic):
+* :class:`RobotariumWrapper` forwards the Robotarium API explicitly:
   ``get_poses``, ``set_velocities``, ``step``, ``debug``, the sensor getters,
-  ``number_of_robots`` and the ARobotarium constants; ``.unwrapped`` is the
+  ``number_of_robots``; its ``__getattr__`` forwards only the ARobotarium
+  constants and the figure handles scripts draw on; ``.unwrapped`` is the
   innermost object and ``.physical_poses`` the true ``3 x N`` poses of the
   last ``get_poses``, for the barrier certificate and the physical channel.
 * :class:`SensorLayer` adds ``v ~ N(0, R)`` to the position rows of
