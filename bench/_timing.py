@@ -180,7 +180,7 @@ def format_table(rows: Sequence[dict], columns: Sequence[Column], *, markdown: b
     edge = ("| ", " |") if markdown else ("", "")
 
     def line(items: Sequence[str]) -> str:
-        return edge[0] + sep.join(s.rjust(w) for s, w in zip(items, widths)) + edge[1]
+        return edge[0] + sep.join(s.rjust(w) for s, w in zip(items, widths, strict=False)) + edge[1]
 
     out = [line(heads)]
     if markdown:

@@ -99,7 +99,7 @@ def glr_table(thresholds, runs, seed=300, biases=(0.2, 0.3, 0.45, 0.6), horizon_
         for r in _null_residuals(model, rng, runs, STEPS_27K, pn):
             sums, _, a = dn.glr_update(sig, sums, np.broadcast_to(r, (h.shape[0],) + r.shape), h)
             alarms += a.sum(axis=1)
-        for t, n_a in zip(thresholds, alarms):
+        for t, n_a in zip(thresholds, alarms, strict=False):
             out[float(t)][label] = n_a / runs
     horizon = int(round(horizon_s / DT))
     for a_m in biases:
@@ -137,7 +137,7 @@ def cusum_table(pairs, runs, seed=200, biases=(0.2, 0.3, 0.45, 0.6), horizon_s=2
         for r in _null_residuals(model, rng, runs, STEPS_27K, pn):
             s, a = dn.cusum_update(s, dn.normalised_residual(r, st.S_inv)[None] - b, tau)
             alarms += a.sum(axis=1)
-        for row, n in zip(rows, alarms):
+        for row, n in zip(rows, alarms, strict=False):
             row[label] = n / runs
     horizon = int(round(horizon_s / DT))
     for a_m in biases:
@@ -150,7 +150,7 @@ def cusum_table(pairs, runs, seed=200, biases=(0.2, 0.3, 0.45, 0.6), horizon_s=2
             r = r + alpha @ sig.G[j].T
             s, a = dn.cusum_update(s, dn.normalised_residual(r, st.S_inv)[None] - b, tau)
             hit |= a
-        for row, hh in zip(rows, hit):
+        for row, hh in zip(rows, hit, strict=False):
             row[f"detect_{a_m}"] = float(hh.mean())
     return rows
 
@@ -223,8 +223,16 @@ def null_row(runs, steps, chunk, detection=None, seed=41, dynamics="si", link_lo
         robot_steps += int(res.end_step.sum()) * N_ROBOTS
     rate = alarms / robot_steps * STEPS_27K
     lo, hi = (c * STEPS_27K / robot_steps for c in _poisson_interval(alarms))
-    return {"dynamics": dynamics, "link_loss": link_loss, "runs": runs, "steps": steps, "robot_steps": robot_steps, "alarms": alarms,
-            "per_robot_27k": rate, "ci95": [lo, hi]}
+    return {
+        "dynamics": dynamics,
+        "link_loss": link_loss,
+        "runs": runs,
+        "steps": steps,
+        "robot_steps": robot_steps,
+        "alarms": alarms,
+        "per_robot_27k": rate,
+        "ci95": [lo, hi],
+    }
 
 
 def _poisson_interval(n, z=1.96):
@@ -235,10 +243,10 @@ def _poisson_interval(n, z=1.96):
 
 
 def attack_row(kind, magnitude, runs, chunk, seed, fraction=0.25, detection=None, observe_s=10.0):
-    if kind == "deception":
-        fn = lambda rng: scenarios.random_schedule(N_ROBOTS, fraction, "deception", rng, magnitude=(magnitude, magnitude))
-    else:
-        fn = lambda rng: scenarios.random_schedule(N_ROBOTS, fraction, "dos", rng, mu=magnitude)
+    def fn(rng):
+        if kind == "deception":
+            return scenarios.random_schedule(N_ROBOTS, fraction, "deception", rng, magnitude=(magnitude, magnitude))
+        return scenarios.random_schedule(N_ROBOTS, fraction, "dos", rng, mu=magnitude)
     x0, plans, rngs = _batch(seed, runs, fn)
     steps = int(round((6.0 + observe_s) / DT))
     det, wrong, delay, honest_acc, honest_runs_acc = [], [], [], 0, 0
@@ -311,10 +319,13 @@ def main(argv=None):
     ap.add_argument("--table-runs", type=int, default=200, help="robots x 27,000 steps per threshold-table entry")
     ap.add_argument("--chunk", type=int, default=250, help="runs simulated together")
     ap.add_argument("--unicycle-runs", type=int, default=100, help="no-attack runs behind the barrier certificate")
-    ap.add_argument("--parts", default=",".join(PARTS),
-                    help="comma list of: tables (threshold tables), null (no attack), rows (the issue's rows), "
-                         "hard (4 of 8 deceived), loss (no attack with nominal link loss mu0), "
-                         "unicycle (no attack behind the certificate)")
+    ap.add_argument(
+        "--parts",
+        default=",".join(PARTS),
+        help="comma list of: tables (threshold tables), null (no attack), rows (the issue's rows), "
+        "hard (4 of 8 deceived), loss (no attack with nominal link loss mu0), "
+        "unicycle (no attack behind the certificate)",
+    )
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     parts = set(args.parts.split(","))
@@ -325,9 +336,13 @@ def main(argv=None):
     t0 = time.time()
     if "tables" in parts:
         out["glr_table"] = glr_table([20.0, 22.0, 24.0, 26.0, 28.0], args.table_runs)
-        _print_rows("Bias GLR (W = 40): false alarms per 27k steps; onset-transient detection within 2 s", out["glr_table"])
+        _print_rows(
+            "Bias GLR (W = 40): false alarms per 27k steps; onset-transient detection within 2 s", out["glr_table"]
+        )
         out["cusum_table"] = cusum_table([(4.0, 20.0), (6.0, 25.0), (8.0, 30.0)], args.table_runs)
-        _print_rows("Residual CUSUM on z: false alarms per 27k steps; onset-transient detection within 2 s", out["cusum_table"])
+        _print_rows(
+            "Residual CUSUM on z: false alarms per 27k steps; onset-transient detection within 2 s", out["cusum_table"]
+        )
         out["bernoulli_table"] = bernoulli_table([8.0, 10.0, 12.0], args.table_runs)
         _print_rows("Bernoulli CUSUM (mu0 = 0.05, mu1 = 0.3)", out["bernoulli_table"])
     if "null" in parts:
@@ -356,7 +371,9 @@ def main(argv=None):
     if "unicycle" in parts:
         uni = null_row(args.unicycle_runs, args.null_steps, args.chunk, dynamics="unicycle", seed=43)
         out["null_unicycle"] = uni
-        _print_rows("No attack, unicycles behind the barrier certificate (filter fed what team.simulate feeds it)", [uni])
+        _print_rows(
+            "No attack, unicycles behind the barrier certificate (filter fed what team.simulate feeds it)", [uni]
+        )
     out["seconds"] = time.time() - t0
     print(f"total {out['seconds']:.0f} s")
     if args.json:

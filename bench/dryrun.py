@@ -56,7 +56,9 @@ def create_uni_barrier_certificate_with_boundary(
     safety_radius=0.12, barrier_gain=150.0, projection_distance=0.03, velocity_magnitude_limit=0.2, boundary_points=None
 ):
     def certificate(dxu, x, obstacles=None):
-        return testbed_uni_with_boundary(dxu, x, safety_radius, barrier_gain, projection_distance, velocity_magnitude_limit)
+        return testbed_uni_with_boundary(
+            dxu, x, safety_radius, barrier_gain, projection_distance, velocity_magnitude_limit
+        )
 
     return certificate
 
@@ -68,7 +70,9 @@ runpy.run_path({script!r}, run_name="__main__")
 
 
 def _one(script: Path, out: Path, duration_s: float) -> dict:
-    opts = runner.RunOptions(echo=False, figures=False, timeout_s=1800.0, env=(("RESILIENT_DURATION_S", repr(duration_s)),))
+    opts = runner.RunOptions(
+        echo=False, figures=False, timeout_s=1800.0, env=(("RESILIENT_DURATION_S", repr(duration_s)),)
+    )
     return runner.summarize(runner.run_script(script, out, opts))
 
 
@@ -97,7 +101,9 @@ def _row(name: str, variant: str, runs: list[dict]) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = benchmark_parser(__doc__.split("\n\n")[0])
-    parser.add_argument("--repeat", type=int, default=3, help="runs per experiment and variant (median reported; default 3)")
+    parser.add_argument(
+        "--repeat", type=int, default=3, help="runs per experiment and variant (median reported; default 3)"
+    )
     parser.add_argument("--duration", type=float, default=60.0, help="experiment length (s), via RESILIENT_DURATION_S")
     parser.add_argument("--no-reference", action="store_true", help="skip the testbed-style certificate runs")
     parser.add_argument("--only", action="append", choices=EXPERIMENTS, help="run only these experiments (repeatable)")
@@ -115,7 +121,9 @@ def main(argv: list[str] | None = None) -> int:
                 if variant == "reference":
                     target = tmp_path / f"reference_{name}.py"
                     target.write_text(
-                        _REFERENCE_DRIVER.format(script=str(script), bench=str(ROOT / "bench"), experiments=str(script.parent))
+                        _REFERENCE_DRIVER.format(
+                            script=str(script), bench=str(ROOT / "bench"), experiments=str(script.parent)
+                        )
                     )
                 runs = [_one(target, tmp_path / f"{name}-{variant}-{i}", duration) for i in range(max(1, args.repeat))]
                 rows.append(_row(name, variant, runs))
@@ -142,7 +150,9 @@ def main(argv: list[str] | None = None) -> int:
     if duration == 60.0 and ours:
         worst = max(r["wall_time_s"] for r in ours)
         verdict = "met" if worst <= TARGET_WALL_S else "NOT met"
-        print(f"\ntarget: 8 robots, 60 s dry run <= {TARGET_WALL_S} s wall: {verdict} (slowest experiment {worst:.2f} s)")
+        print(
+            f"\ntarget: 8 robots, 60 s dry run <= {TARGET_WALL_S} s wall: {verdict} (slowest experiment {worst:.2f} s)"
+        )
     for r in ours:
         ref = next((x for x in rows if x["script"] == r["script"] and x["variant"] == "reference"), None)
         if ref:

@@ -97,7 +97,10 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout.write("\n")
         return 0
     print(f"{N_ROBOTS} robots, single integrator, criterion: every pair within 0.4 m held 1 s, {a.runs} runs each")
-    print(f"{'scenario':10s} {'mu':>4s} {'defence':10s} {'rate':>6s} {'95% CI':>15s} {'t_cons med s':>13s} {'delay med s':>12s} {'stalled':>8s} {'run-steps/s':>12s}")
+    print(
+        f"{'scenario':10s} {'mu':>4s} {'defence':10s} {'rate':>6s} {'95% CI':>15s} {'t_cons med s':>13s} "
+        f"{'delay med s':>12s} {'stalled':>8s} {'run-steps/s':>12s}"
+    )
     for r in rows:
         fmt = lambda v: "-" if v is None else f"{v:.2f}"  # noqa: E731
         print(

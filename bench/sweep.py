@@ -107,7 +107,7 @@ def bench(args: argparse.Namespace) -> dict:
         }
 
     # 3. The same runs one at a time through the per-script path.
-    for n, row in per_n.items():
+    for row in per_n.values():
         task, result = row.pop("probe")
         script_s, script_cpu, script_steps = 0.0, 0.0, 0
         for i in range(min(args.script_runs, len(task.runs))):
@@ -141,8 +141,12 @@ def bench(args: argparse.Namespace) -> dict:
     # Full grid: every cell of each N has 1000 runs costing, per run, that N's measured
     # steps per run x CPU per run-step; spread over the workers.
     cells_per_n = len(full.fractions) * len(full.attacks) * len(full.defences)
-    grid_cpu = sum(cells_per_n * full.runs * r["steps_per_run"] * r["batched_cpu_s_per_run_step"] for r in per_n.values())
-    grid_script_cpu = sum(cells_per_n * full.runs * r["steps_per_run"] * r["script_cpu_s_per_step"] for r in per_n.values())
+    grid_cpu = sum(
+        cells_per_n * full.runs * r["steps_per_run"] * r["batched_cpu_s_per_run_step"] for r in per_n.values()
+    )
+    grid_script_cpu = sum(
+        cells_per_n * full.runs * r["steps_per_run"] * r["script_cpu_s_per_step"] for r in per_n.values()
+    )
     scale = full.runs / cfg.runs
     return {
         "defence": args.defence,
@@ -204,7 +208,8 @@ def _table(res: dict) -> str:
         f"{res['cpu_count']} cores); x {res['full_grid_runs'] // res['slice_runs']}: "
         f"{res['slice_extrapolated_full_grid_s']:.0f} s wall here, "
         f"{res['slice_extrapolated_full_grid_s_idle_machine']:.0f} s idle (small batches: an upper bound)",
-        f"peak RSS: default batch of {res['default_batch_probe']['batch']} runs at N = {res['default_batch_probe']['n']}: "
+        f"peak RSS: default batch of {res['default_batch_probe']['batch']} runs "
+        f"at N = {res['default_batch_probe']['n']}: "
         f"{mem:.0f} MB (target < {TARGET_MEMORY_MB:.0f} MB: {ok(mem < TARGET_MEMORY_MB)}); "
         f"workers {res['peak_rss_mb_workers']:.0f} MB; driver {res['peak_rss_mb_driver']:.0f} MB",
     ]
@@ -214,9 +219,15 @@ def _table(res: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Command line of the benchmark."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--runs-per-cell", type=int, default=20, help="runs per cell of the slice (default 20; the docs quote 100)")
-    p.add_argument("--batch-runs", type=int, default=160,
-                   help="runs of the per-N batch (default 160: the cost per run-step has levelled off by then)")
+    p.add_argument(
+        "--runs-per-cell", type=int, default=20, help="runs per cell of the slice (default 20; the docs quote 100)"
+    )
+    p.add_argument(
+        "--batch-runs",
+        type=int,
+        default=160,
+        help="runs of the per-N batch (default 160: the cost per run-step has levelled off by then)",
+    )
     p.add_argument("--script-runs", type=int, default=2, help="one-at-a-time runs per N (default 2)")
     p.add_argument("--workers", type=int, default=sweep.default_workers(), help="engine workers (default: cores)")
     p.add_argument("--defence", default="switching", choices=sweep.DEFENCES)

@@ -2,7 +2,8 @@
 
 Robotarium experiment script (V2 API): 8 robots, fixed initial conditions, the
 unicycle barrier certificate with boundary on every step, the sensor and attack
-layers and the team of ``resilient`` (defence "switching"). Expected: the four robots are flagged 'deception', the team switches to P1 (bearings) and reaches consensus.
+layers and the team of ``resilient`` (defence "switching"). Expected: the four robots are flagged
+'deception', the team switches to P1 (bearings) and reaches consensus.
 
 Dry run:   resilient run experiments/deception.py --out runs/deception
 Submit:    resilient bundle experiments/deception.py -o upload/   (then upload upload/deception.py)
@@ -25,7 +26,12 @@ SCHEDULE = AttackSchedule((Deception(targets=COMPROMISED, start_s=ATTACK_START_S
 DEFENCE = "switching"
 
 r = robotarium.Robotarium(
-    number_of_robots=_common.N_ROBOTS, show_figure=True, initial_conditions=_common.INITIAL_CONDITIONS, sim_in_real_time=True
+    number_of_robots=_common.N_ROBOTS,
+    show_figure=True,
+    initial_conditions=_common.INITIAL_CONDITIONS,
+    sim_in_real_time=True,
 )
-_common.run_experiment(r, scenario="deception", schedule=SCHEDULE, defence=DEFENCE, initial_conditions=_common.INITIAL_CONDITIONS)
+_common.run_experiment(
+    r, scenario="deception", schedule=SCHEDULE, defence=DEFENCE, initial_conditions=_common.INITIAL_CONDITIONS
+)
 r.debug()

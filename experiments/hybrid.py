@@ -2,7 +2,8 @@
 
 Robotarium experiment script (V2 API): 8 robots, fixed initial conditions, the
 unicycle barrier certificate with boundary on every step, the sensor and attack
-layers and the team of ``resilient`` (defence "switching"). Expected: each period is detected with its type, the team runs P1 then P2 and returns to P0 in between, and reaches consensus.
+layers and the team of ``resilient`` (defence "switching"). Expected: each period is detected with its type,
+the team runs P1 then P2 and returns to P0 in between, and reaches consensus.
 
 Dry run:   resilient run experiments/hybrid.py --out runs/hybrid
 Submit:    resilient bundle experiments/hybrid.py -o upload/   (then upload upload/hybrid.py)
@@ -34,7 +35,12 @@ SCHEDULE = AttackSchedule(
 DEFENCE = "switching"
 
 r = robotarium.Robotarium(
-    number_of_robots=_common.N_ROBOTS, show_figure=True, initial_conditions=_common.INITIAL_CONDITIONS, sim_in_real_time=True
+    number_of_robots=_common.N_ROBOTS,
+    show_figure=True,
+    initial_conditions=_common.INITIAL_CONDITIONS,
+    sim_in_real_time=True,
 )
-_common.run_experiment(r, scenario="hybrid", schedule=SCHEDULE, defence=DEFENCE, initial_conditions=_common.INITIAL_CONDITIONS)
+_common.run_experiment(
+    r, scenario="hybrid", schedule=SCHEDULE, defence=DEFENCE, initial_conditions=_common.INITIAL_CONDITIONS
+)
 r.debug()

@@ -22,7 +22,12 @@ SCHEDULE = AttackSchedule(())
 DEFENCE = "switching"
 
 r = robotarium.Robotarium(
-    number_of_robots=_common.N_ROBOTS, show_figure=True, initial_conditions=_common.INITIAL_CONDITIONS, sim_in_real_time=True
+    number_of_robots=_common.N_ROBOTS,
+    show_figure=True,
+    initial_conditions=_common.INITIAL_CONDITIONS,
+    sim_in_real_time=True,
 )
-_common.run_experiment(r, scenario="no_attack", schedule=SCHEDULE, defence=DEFENCE, initial_conditions=_common.INITIAL_CONDITIONS)
+_common.run_experiment(
+    r, scenario="no_attack", schedule=SCHEDULE, defence=DEFENCE, initial_conditions=_common.INITIAL_CONDITIONS
+)
 r.debug()

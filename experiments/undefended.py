@@ -25,7 +25,12 @@ SCHEDULE = AttackSchedule((Deception(targets=COMPROMISED, start_s=ATTACK_START_S
 DEFENCE = "none"
 
 r = robotarium.Robotarium(
-    number_of_robots=_common.N_ROBOTS, show_figure=True, initial_conditions=_common.INITIAL_CONDITIONS, sim_in_real_time=True
+    number_of_robots=_common.N_ROBOTS,
+    show_figure=True,
+    initial_conditions=_common.INITIAL_CONDITIONS,
+    sim_in_real_time=True,
 )
-_common.run_experiment(r, scenario="undefended", schedule=SCHEDULE, defence=DEFENCE, initial_conditions=_common.INITIAL_CONDITIONS)
+_common.run_experiment(
+    r, scenario="undefended", schedule=SCHEDULE, defence=DEFENCE, initial_conditions=_common.INITIAL_CONDITIONS
+)
 r.debug()

@@ -196,7 +196,7 @@ def read_table(path: str | os.PathLike[str], columns: Sequence[str] | None = Non
     for lineno, fields in enumerate(lines[1:], start=2):
         if len(fields) != len(header):
             raise ValueError(f"{path}: line {lineno}: expected {len(header)} fields, got {len(fields)}")
-        out.append(dict(zip(header, fields)))
+        out.append(dict(zip(header, fields, strict=False)))
     return out
 
 
@@ -219,7 +219,7 @@ def first_difference(saved: Any, given: Any, prefix: str = "") -> str | None:
     if isinstance(saved, (list, tuple)) and isinstance(given, (list, tuple)):
         if len(saved) != len(given):
             return prefix or "<root>"
-        for i, (a, b) in enumerate(zip(saved, given)):
+        for i, (a, b) in enumerate(zip(saved, given, strict=False)):
             diff = first_difference(a, b, f"{prefix}[{i}]")
             if diff is not None:
                 return diff

@@ -23,11 +23,11 @@ DEFENCE_STYLE = {
 def _panel(ax: Any, summary: Sequence[Mapping[str, Any]], config: Any, fraction: float, attack: str) -> None:
     sizes = list(config.sizes)
     k = len(config.defences)
-    width = 0.8 * (min(b - a for a, b in zip(sizes, sizes[1:])) if len(sizes) > 1 else 1.0)
+    width = 0.8 * (min(b - a for a, b in zip(sizes, sizes[1:], strict=False)) if len(sizes) > 1 else 1.0)
     for j, defence in enumerate(config.defences):
         label, colour, marker = DEFENCE_STYLE[defence]
         xs, ys, lo, hi = [], [], [], []
-        for n_i, n in enumerate(sizes):
+        for _n_i, n in enumerate(sizes):
             row = next(
                 (
                     r

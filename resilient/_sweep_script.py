@@ -1,4 +1,4 @@
-"""Old home of the sweep's per-script run: :func:`resilient.script_loop.run_model_loop` (re-exported as ``run_script``)."""
+"""Old home of the sweep's per-script run: ``run_script`` is :func:`resilient.script_loop.run_model_loop`."""
 
 from __future__ import annotations
 

@@ -79,12 +79,12 @@ def as_float_array(
     if min_ndim is not None and arr.ndim < min_ndim:
         raise ValueError(f"{name}: expected at least {min_ndim} dimensions, got shape {arr.shape}")
     if shape is not None:
-        if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
+        if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape, strict=False)):
             want = "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"
             raise ValueError(f"{name}: expected shape {want}, got {arr.shape}")
     if trailing is not None:
         t = len(trailing)
-        if arr.ndim < t or any(s is not None and s != a for s, a in zip(trailing, arr.shape[-t:])):
+        if arr.ndim < t or any(s is not None and s != a for s, a in zip(trailing, arr.shape[-t:], strict=False)):
             want = "(..., " + ", ".join("any" if s is None else str(s) for s in trailing) + ")"
             raise ValueError(f"{name}: expected shape {want}, got {arr.shape}")
     if finite and not np.all(np.isfinite(arr)):

@@ -222,14 +222,16 @@ class AttackSchedule:
         The one place windows are built from a schedule: logs (``attack_windows``) and
         the sweep's replay take them from here.
         """
-        rows = []
+        rows: list[tuple[int, int, float, float]] = []
         for a in self.attacks:
             kind = KIND_DECEPTION if isinstance(a, Deception) else KIND_DOS
             end = float("inf") if a.end_s is None else float(a.end_s)
             rows.extend((int(t), kind, float(a.start_s), end) for t in a.targets)
         return sorted(rows)
 
-    def compile(self, n_robots: int, dt: float = TIME_STEP, *, link_loss: float | Sequence[float] | np.ndarray = 0.0) -> AttackPlan:
+    def compile(
+        self, n_robots: int, dt: float = TIME_STEP, *, link_loss: float | Sequence[float] | np.ndarray = 0.0
+    ) -> AttackPlan:
         """Turn the schedule into per-robot arrays over control steps.
 
         Parameters
@@ -426,7 +428,10 @@ class AttackPlan:
         return np.minimum(np.where(self.has_deception, self.dec_start, NEVER), self.dos_start)
 
     def active(self, k: int | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return ``(deception_on, dos_on)``, ``(..., N)`` bool, at step ``k`` (an int or an array broadcasting to ``(..., N)``)."""
+        """Return ``(deception_on, dos_on)``, ``(..., N)`` bool, at step ``k``.
+
+        ``k`` is an int or an array broadcasting to ``(..., N)``.
+        """
         k = np.asarray(k, dtype=np.int64)
         dec = self.has_deception & (self.dec_start <= k) & (k < self.dec_end)
         dos = (self.dos_start <= k) & (k < self.dos_end)

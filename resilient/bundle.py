@@ -61,7 +61,15 @@ from .testbed import (
     type_checking_lines,
 )
 
-__all__ = ["BundleError", "BundleResult", "EmbeddedModule", "bundle_script", "bundle_text", "string_literal", "SCRIPT_MARKER"]
+__all__ = [
+    "BundleError",
+    "BundleResult",
+    "EmbeddedModule",
+    "bundle_script",
+    "bundle_text",
+    "string_literal",
+    "SCRIPT_MARKER",
+]
 
 #: The line after which the original script follows unchanged.
 SCRIPT_MARKER = "# ===== original script (unchanged from here to the end of the file) ====="
@@ -290,7 +298,10 @@ class _Graph:
                 if imp.strict:
                     raise BundleError(msg)
                 # Guarded or inside a function: the code runs without it unless that path is taken.
-                self.skipped.append(f"{imp.module} ({'function-level' if imp.nested else 'guarded'} import at {Path(filename).name}:{imp.line}: not on the testbed)")
+                self.skipped.append(
+                    f"{imp.module} ({'function-level' if imp.nested else 'guarded'} import at "
+                    f"{Path(filename).name}:{imp.line}: not on the testbed)"
+                )
                 continue
             if not imp.strict:
                 # A function-level (or guarded) import: embed its target only if that is testbed-loadable.
@@ -443,7 +454,9 @@ def _split_script(source: str) -> tuple[str, str]:
     return "".join(lines[:end]), "".join(lines[end:])
 
 
-def bundle_text(script: str | os.PathLike[str], *, libraries_file: str | os.PathLike[str] | None = None) -> tuple[str, tuple[EmbeddedModule, ...], tuple[str, ...]]:
+def bundle_text(
+    script: str | os.PathLike[str], *, libraries_file: str | os.PathLike[str] | None = None
+) -> tuple[str, tuple[EmbeddedModule, ...], tuple[str, ...]]:
     """Return ``(text, modules, skipped)`` of the bundle of ``script`` without writing it.
 
     Raises

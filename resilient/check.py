@@ -319,7 +319,8 @@ def _is_robotarium_call(node: ast.AST) -> bool:
     if not isinstance(node, ast.Call):
         return False
     f = node.func
-    return (isinstance(f, ast.Name) and f.id == "Robotarium") or (isinstance(f, ast.Attribute) and f.attr == "Robotarium")
+    by_name = isinstance(f, ast.Name) and f.id == "Robotarium"
+    return by_name or (isinstance(f, ast.Attribute) and f.attr == "Robotarium")
 
 
 # ----------------------------------------------------------------------------- static check
@@ -333,7 +334,8 @@ def _sibling_module(folder: Path, name: str) -> Path | None:
     return None
 
 
-def _classify_imports(
+# One branch per kind of import the testbed can or cannot satisfy, in the order a reader checks them.
+def _classify_imports(  # noqa: C901
     tree: ast.Module,
     file: str,
     folder: Path,
@@ -347,7 +349,8 @@ def _classify_imports(
     guarded = guarded_lines(tree)
     skip = type_checking_lines(tree)
     top_ids = module_level_nodes(tree)
-    module_level = {n.lineno for n in ast.walk(tree) if id(n) in top_ids}
+    imports = (ast.Import, ast.ImportFrom)
+    module_level = {n.lineno for n in ast.walk(tree) if id(n) in top_ids and isinstance(n, imports)}
     stdlib = set(sys.stdlib_module_names)
     for module, level, line, names in _imports(tree):
         if line in skip:
@@ -359,7 +362,13 @@ def _classify_imports(
         if level:
             if is_main:
                 findings.append(
-                    Finding("relative-import", "error", "relative import in a main file (it is not inside a package)", file, line)
+                    Finding(
+                        "relative-import",
+                        "error",
+                        "relative import in a main file (it is not inside a package)",
+                        file,
+                        line,
+                    )
                 )
             continue
         top = module.split(".")[0]
@@ -371,7 +380,8 @@ def _classify_imports(
                     Finding(
                         "rps-module-not-on-testbed",
                         severity,
-                        f"{module} is not a module of the testbed's rps (V2 layout: {', '.join(sorted(RPS_V2_MODULES))})",
+                        f"{module} is not a module of the testbed's rps "
+                        f"(V2 layout: {', '.join(sorted(RPS_V2_MODULES))})",
                         file,
                         line,
                     )
@@ -380,7 +390,13 @@ def _classify_imports(
                 bad = [n for n in names if f"rps.{n}" not in RPS_V2_MODULES and n != "*"]
                 for n in bad:
                     findings.append(
-                        Finding("rps-module-not-on-testbed", severity, f"rps.{n} is not a module of the testbed's rps", file, line)
+                        Finding(
+                            "rps-module-not-on-testbed",
+                            severity,
+                            f"rps.{n} is not a module of the testbed's rps",
+                            file,
+                            line,
+                        )
                     )
             continue
         if module in travelling or top in travelling:
@@ -404,7 +420,9 @@ def _classify_imports(
                 seen.add(sub)
                 findings.extend(_static_file(sibling, travelling, libraries, seen, is_main=False))
             continue
-        hint = _NOT_ON_TESTBED_HINTS.get(top, f"{top} is not in the testbed's package list and does not travel with the script")
+        hint = _NOT_ON_TESTBED_HINTS.get(
+            top, f"{top} is not in the testbed's package list and does not travel with the script"
+        )
         code = "needs-bundle" if top == "resilient" else "import-not-on-testbed"
         if nested:
             hint += " (imported inside a function of an embedded module: fails only if that function runs)"
@@ -423,7 +441,13 @@ def _v1_findings(tree: ast.Module, file: str) -> list[Finding]:
         if (line, name) not in reported:
             reported.add((line, name))
             findings.append(
-                Finding("v1-name", "error", f"V1 name {name}: it does not run on the testbed; use {V1_NAMES[name]}", file, line)
+                Finding(
+                    "v1-name",
+                    "error",
+                    f"V1 name {name}: it does not run on the testbed; use {V1_NAMES[name]}",
+                    file,
+                    line,
+                )
             )
 
     for node in ast.walk(tree):
@@ -433,9 +457,14 @@ def _v1_findings(tree: ast.Module, file: str) -> list[Finding]:
                     add(a.name, node.lineno)
         elif isinstance(node, ast.Attribute) and node.attr in V1_NAMES:
             add(node.attr, node.lineno)
-        elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Load) and node.id in V1_NAMES and node.id not in defined:
+        elif (
+            isinstance(node, ast.Name)
+            and isinstance(node.ctx, ast.Load)
+            and node.id in V1_NAMES
+            and node.id not in defined
+        ):
             add(node.id, node.lineno)
-        if _is_robotarium_call(node) and node.args:  # type: ignore[union-attr]
+        if isinstance(node, ast.Call) and _is_robotarium_call(node) and node.args:
             findings.append(
                 Finding(
                     "v1-positional",
@@ -482,7 +511,7 @@ def _debug_findings(tree: ast.Module, file: str) -> list[Finding]:
     # r.debug() takes no arguments; logging's debug(msg) is not it.
     if any(c.func.attr == "debug" and not c.args and not c.keywords for c in calls):  # type: ignore[attr-defined]
         return []
-    ctor = next((n.lineno for n in ast.walk(tree) if _is_robotarium_call(n)), None)
+    ctor = next((n.lineno for n in ast.walk(tree) if isinstance(n, ast.Call) and _is_robotarium_call(n)), None)
     return [
         Finding(
             "missing-debug",
@@ -498,7 +527,9 @@ def _misc_findings(tree: ast.Module, file: str) -> list[Finding]:
     findings = []
     for node in ast.walk(tree):
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "input":
-            findings.append(Finding("reads-stdin", "error", "input(): the testbed has no standard input", file, node.lineno))
+            findings.append(
+                Finding("reads-stdin", "error", "input(): the testbed has no standard input", file, node.lineno)
+            )
     if not any(_is_robotarium_call(n) for n in ast.walk(tree)):
         findings.append(Finding("no-robotarium", "warning", "no Robotarium(...) is created in this file", file, None))
     return findings
@@ -537,7 +568,9 @@ def _static_tree(
             try:
                 sub = ast.parse(source, filename=f"{file}::{name}")
             except SyntaxError as exc:
-                findings.append(Finding("syntax-error", "error", f"embedded module {name} does not parse: {exc.msg}", file, None))
+                findings.append(
+                    Finding("syntax-error", "error", f"embedded module {name} does not parse: {exc.msg}", file, None)
+                )
                 continue
             findings += _classify_imports(
                 sub, f"{file}::{name}", folder, travel, libraries, seen, is_main=False, lenient_nested=True
@@ -638,20 +671,40 @@ def dynamic_findings(
         )
     n = int(errors.get("robots_too_close", 0) or 0)
     if n:
-        out.append(Finding("collision", "error", f"{n} collision count(s): robots closer than the collision diameter{at}", file, step_line))
+        out.append(
+            Finding(
+                "collision",
+                "error",
+                f"{n} collision count(s): robots closer than the collision diameter{at}",
+                file,
+                step_line,
+            )
+        )
     n = int(errors.get("robots_outside_boundaries", 0) or 0)
     if n:
-        out.append(Finding("boundary", "error", f"{n} step(s) with a robot outside the arena boundaries{at}", file, step_line))
+        out.append(
+            Finding("boundary", "error", f"{n} step(s) with a robot outside the arena boundaries{at}", file, step_line)
+        )
     n = int(errors.get("exceeded_actuator_limits", 0) or 0)
     if n:
         frac = summary.get("actuator_limit_fraction")
         pct = f" ({100 * frac:.1f} % of steps)" if isinstance(frac, (int, float)) else ""
         out.append(
-            Finding("actuator-limit", "warning", f"{n} step(s) with wheel speeds over the actuator limits{pct}", file, step_line)
+            Finding(
+                "actuator-limit",
+                "warning",
+                f"{n} step(s) with wheel speeds over the actuator limits{pct}",
+                file,
+                step_line,
+            )
         )
     sim = summary.get("sim_time_s")
     if isinstance(sim, (int, float)) and sim > limit_s and not summary.get("step_limit_hit"):
-        out.append(Finding("duration", "error", f"runs {sim:.1f} s; the testbed allows at most {limit_s:.0f} s", file, debug_line))
+        out.append(
+            Finding(
+                "duration", "error", f"runs {sim:.1f} s; the testbed allows at most {limit_s:.0f} s", file, debug_line
+            )
+        )
     rc = summary.get("returncode")
     if rc not in (0, None) and not summary.get("step_limit_hit") and not summary.get("timed_out"):
         exc = summary.get("exception") or f"exit status {rc}"
@@ -664,7 +717,8 @@ def dynamic_findings(
                 Finding(
                     "step-compute",
                     "error",
-                    f"slowest step computes {mx:.3f} s: robots stop when no command comes within {TESTBED_STOP_LIMIT_S} s",
+                    f"slowest step computes {mx:.3f} s: "
+                    f"robots stop when no command comes within {TESTBED_STOP_LIMIT_S} s",
                     file,
                     step_line,
                 )
@@ -684,13 +738,18 @@ def dynamic_findings(
             Finding(
                 "step-compute",
                 "warning",
-                f"median step computes {med:.3f} s, slower than TIME_STEP ({TIME_STEP} s): the testbed runs slower than real time",
+                f"median step computes {med:.3f} s, slower than TIME_STEP ({TIME_STEP} s): "
+                "the testbed runs slower than real time",
                 file,
                 step_line,
             )
         )
     if summary.get("verdict") is None and rc == 0:
-        out.append(Finding("no-validation", "warning", "the dry run gave no validation report (no Robotarium stepped?)", file, None))
+        out.append(
+            Finding(
+                "no-validation", "warning", "the dry run gave no validation report (no Robotarium stepped?)", file, None
+            )
+        )
     return out
 
 
@@ -733,7 +792,9 @@ def check_script(
 
         from . import runner
 
-        opts = runner.RunOptions(seed=seed, timeout_s=timeout_s, max_sim_time_s=max_duration_s, echo=False, figures=False)
+        opts = runner.RunOptions(
+            seed=seed, timeout_s=timeout_s, max_sim_time_s=max_duration_s, echo=False, figures=False
+        )
         if out_dir is None:
             with tempfile.TemporaryDirectory(prefix="resilient-check-") as tmp:
                 result = runner.run_script(path, tmp, opts)
@@ -743,4 +804,3 @@ def check_script(
             dry = runner.summarize(result)
         findings += dynamic_findings(dry, path, limit_s=max_duration_s)
     return CheckReport(script=str(path), findings=tuple(_sorted(findings)), dry_run=dry)
-

@@ -19,7 +19,7 @@ import tempfile
 import typing
 from collections.abc import Callable
 from pathlib import Path
-from typing import IO, Any, TypeVar
+from typing import IO, Any, TypeVar, cast
 
 import numpy as np
 
@@ -71,7 +71,7 @@ def from_dict(cls: type[T], data: dict[str, Any]) -> T:
     """
     if not isinstance(data, dict):
         raise TypeError(f"data: expected a dict for {cls.__name__}, got {type(data).__name__}")
-    names = {f.name: f for f in dataclasses.fields(cls)}
+    names = {f.name: f for f in dataclasses.fields(cast(Any, cls))}
     unknown = sorted(k for k in data if k not in names and k != "__type__")
     if unknown:
         raise ValueError(
@@ -106,7 +106,8 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], None],
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8", "newline": ""})) as fh:
+        fh: IO[Any]
+        with os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
@@ -123,7 +124,10 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], None],
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` to ``path`` atomically (see :func:`atomic_write`)."""
-    atomic_write(path, lambda fh: fh.write(text))
+    def write(fh: IO[Any]) -> None:
+        fh.write(text)
+
+    atomic_write(path, write)
 
 
 def save_json(config: Any, path: str | os.PathLike[str]) -> None:

@@ -552,8 +552,8 @@ def glr_update(
         w_, m_ = sums.shape[-2:]
         flat_sums = sums.reshape(-1, w_, m_)
         flat_r = r.reshape(-1, m_)
-        new = np.empty(flat_sums.shape)
-        stat = np.empty(flat_r.shape[0])
+        new: np.ndarray = np.empty(flat_sums.shape)
+        stat: np.ndarray = np.empty(flat_r.shape[0])
         block = max(1, _DOA_BLOCK_ELEMENTS // (w_ * m_))
         for lo in range(0, flat_r.shape[0], block):
             sl = slice(lo, lo + block)
@@ -820,7 +820,7 @@ class _DoaRows:
         return self._normal
 
     def cost(self, ax, ay, c2, total=True):
-        """Capped cost ``J(a)`` per row (``None`` unless ``total``), the uncapped terms ``q`` and the radial weights at ``a``."""
+        """Capped cost ``J(a)`` per row (``None`` unless ``total``), uncapped terms ``q``, radial weights at ``a``."""
         ax, ay = ax[:, None], ay[:, None]
         e = self.ty * ax
         np.subtract(self.eps, e, out=e)
@@ -886,6 +886,13 @@ def _check_state(state: Any) -> DetectorState:
     if not isinstance(state, DetectorState):
         raise TypeError(f"state: expected a DetectorState (init_detector_state), got {type(state).__name__}")
     return state
+
+
+def _channel_of(channel: ChannelConfig | None) -> ChannelConfig:
+    # ranges are only computed from a power with its channel (checked in detect).
+    if channel is None:
+        raise ValueError("channel: the received power needs its ChannelConfig")
+    return channel
 
 
 def detect(
@@ -956,12 +963,17 @@ def detect(
         raise ValueError(f"claimed: expected shape {lead + (2,)}, got {claimed.shape}")
     adjacency = np.asarray(adjacency)
     if adjacency.dtype != bool or adjacency.shape != lead + (n,):
-        raise ValueError(f"adjacency: expected a bool array of shape {lead + (n,)}, got {adjacency.dtype} {adjacency.shape}")
+        raise ValueError(
+            f"adjacency: expected a bool array of shape {lead + (n,)}, got {adjacency.dtype} {adjacency.shape}"
+        )
     adjacency = adjacency & ~np.eye(n, dtype=bool)
     if directions is not None:
         if not (isinstance(directions, tuple) and len(directions) == 2):
             raise TypeError(f"directions: expected a (cos, sin) pair of arrays, got {type(directions).__name__}")
-        directions = tuple(as_float_array(f"directions[{i}]", v, shape=bearings.shape) for i, v in enumerate(directions))
+        directions = (
+            as_float_array("directions[0]", directions[0], shape=bearings.shape),
+            as_float_array("directions[1]", directions[1], shape=bearings.shape),
+        )
     ranges = None
     if power is not None and config.use_range:
         if channel is None:
@@ -992,8 +1004,15 @@ def detect(
         g, shift = doa_evidence(config, bearings, claimed, references, state.shift, directions=directions)
     else:
         g, shift = doa_evidence(
-            config, bearings, claimed, references, state.shift, ranges=ranges,
-            range_log_sigma=channel.log_range_sigma, range_floor_m=channel.range_floor_m, directions=directions,
+            config,
+            bearings,
+            claimed,
+            references,
+            state.shift,
+            ranges=ranges,
+            range_log_sigma=_channel_of(channel).log_range_sigma,
+            range_floor_m=_channel_of(channel).range_floor_m,
+            directions=directions,
         )
     doa, alarm_doa = cusum_update(state.doa, g - config.doa_bias, config.doa_threshold)
 

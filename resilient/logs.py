@@ -194,7 +194,8 @@ def _meta_of(arrays: Mapping[str, Any]) -> dict[str, Any]:
     return meta
 
 
-def validate_arrays(arrays: Mapping[str, Any]) -> dict[str, Any]:
+# One check per rule of the schema table, in its order: split, the rules would scatter.
+def validate_arrays(arrays: Mapping[str, Any]) -> dict[str, Any]:  # noqa: C901
     """Check a mapping of log arrays against the schema; return its parsed ``meta``.
 
     Raises
@@ -205,7 +206,9 @@ def validate_arrays(arrays: Mapping[str, Any]) -> dict[str, Any]:
     """
     missing = [k for k in _REQUIRED if k not in arrays]
     if missing:
-        raise LogFormatError(f"{missing[0]}: required key missing from the log (schema {SCHEMA_NAME} v{SCHEMA_VERSION})")
+        raise LogFormatError(
+            f"{missing[0]}: required key missing from the log (schema {SCHEMA_NAME} v{SCHEMA_VERSION})"
+        )
     optional = (*_OPTIONAL_PER_STEP, *_OPTIONAL_THRESHOLDS.values())
     unknown = sorted(k for k in arrays if k not in _REQUIRED and k not in optional and not k.startswith("extra_"))
     if unknown:
@@ -448,7 +451,8 @@ class LogRecorder:
     --------
     >>> rec = LogRecorder(8, 0.033)                       # doctest: +SKIP
     >>> rec.record(poses=p, x=x, y=y, ...)                # once per step   # doctest: +SKIP
-    >>> rec.save("deception_log.npz", meta=..., config=..., schedule=..., thresholds=..., attack_windows=...)  # doctest: +SKIP
+    >>> rec.save("deception_log.npz", meta=..., config=..., schedule=...,
+    ...          thresholds=..., attack_windows=...)  # doctest: +SKIP
     """
 
     def __init__(self, n_robots: int, dt: float):
@@ -520,7 +524,10 @@ class LogRecorder:
         for name, key in _OPTIONAL_THRESHOLDS.items():
             if name in thresholds:
                 data[key] = np.asarray(thresholds[name], dtype=np.float64)
-        w = np.asarray(attack_windows, dtype=np.float64) if isinstance(attack_windows, np.ndarray) else attack_windows_array(attack_windows)
+        w = (
+            np.asarray(attack_windows, dtype=np.float64)
+            if isinstance(attack_windows, np.ndarray)
+            else attack_windows_array(attack_windows)
+        )
         data["attack_windows"] = w.reshape(-1, 4)
         return save_log(path, data)
-

@@ -188,7 +188,7 @@ def consensus_reached(
     criterion: str = "pairwise",
     last_onset_step: int | np.ndarray = -1,
 ) -> np.ndarray:
-    """Whether consensus holds at the end of the record (bool, shape ``(...)``); arguments as :func:`time_to_consensus`."""
+    """Whether consensus holds at the end of the record (bool, ``(...)``); arguments as :func:`time_to_consensus`."""
     return ~np.isnan(time_to_consensus(history, dt, tol, hold_s, criterion, last_onset_step))
 
 
@@ -357,7 +357,9 @@ def detection_outcome(flag_history: np.ndarray, kinds: np.ndarray, dt: float) ->
     if f.dtype.kind not in "iu" or f.ndim < 2:
         raise ValueError(f"flag_history: expected an integer array of shape (T, ..., N), got {f.dtype} {f.shape}")
     if kk.shape != f.shape or kk.dtype.kind not in "iu":
-        raise ValueError(f"kinds: expected an integer array of shape {f.shape} like flag_history, got {kk.dtype} {kk.shape}")
+        raise ValueError(
+            f"kinds: expected an integer array of shape {f.shape} like flag_history, got {kk.dtype} {kk.shape}"
+        )
     tally = DetectionTally(f.shape[1:], dt)
     for k in range(f.shape[0]):
         tally.update(f[k], kk[k])
@@ -407,7 +409,8 @@ def detection_delays(flag_history: np.ndarray, plan: AttackPlan, dt: float | Non
     want = plan.batch_shape + (plan.n_robots,)
     if f.dtype.kind not in "iu" or f.ndim < 2 or f.shape[1:] != want:
         raise ValueError(
-            f"flag_history: expected an integer array of shape (T, {', '.join(map(str, want))}), got {f.dtype} {f.shape}"
+            f"flag_history: expected an integer array of shape (T, {', '.join(map(str, want))}), "
+            f"got {f.dtype} {f.shape}"
         )
     out = detection_outcome(f, open_kinds(plan, f.shape[0]), dt)
     return DetectionDelays(
@@ -419,7 +422,9 @@ def detection_delays(flag_history: np.ndarray, plan: AttackPlan, dt: float | Non
     )
 
 
-def false_alarms_per_robot_minute(flag_history: np.ndarray, plan: AttackPlan | None = None, dt: float = TIME_STEP) -> float:
+def false_alarms_per_robot_minute(
+    flag_history: np.ndarray, plan: AttackPlan | None = None, dt: float = TIME_STEP
+) -> float:
     """False alarms (:class:`DetectionTally`) per robot-minute of exposure, pooled over the batch.
 
     Parameters
@@ -453,7 +458,9 @@ def false_alarms_per_robot_minute(flag_history: np.ndarray, plan: AttackPlan | N
     return float(np.sum(out.false_alarms)) / exposure if exposure > 0 else math.nan
 
 
-def wilson_interval(successes: int | np.ndarray, n: int | np.ndarray, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
+def wilson_interval(
+    successes: int | np.ndarray, n: int | np.ndarray, confidence: float = 0.95
+) -> tuple[Any, Any]:
     """Wilson score interval of a binomial rate.
 
     Parameters

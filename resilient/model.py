@@ -140,7 +140,9 @@ class LTIModel:
         for name, M in (("Q", Q), ("R", R), ("P0", P0)):
             _check_spd(name, M)
         if not is_detectable(A, C):
-            raise ValueError("A, C: expected a detectable pair (every mode with |eigenvalue| >= 1 observed), got an undetectable one")
+            raise ValueError(
+                "A, C: expected a detectable pair (every mode with |eigenvalue| >= 1 observed), got an undetectable one"
+            )
         for name, M in (("A", A), ("B", B), ("C", C), ("Q", Q), ("R", R), ("P0", P0)):
             M = np.array(M, dtype=np.float64, copy=True)
             M.setflags(write=False)
@@ -211,7 +213,10 @@ class LTIModel:
         return hash(tuple(getattr(self, f).tobytes() for f in ("A", "B", "C", "Q", "R", "P0")))
 
     def __repr__(self) -> str:
-        return f"LTIModel(n={self.n}, p={self.p}, m={self.m}, A={self.A.tolist()}, B={self.B.tolist()}, C={self.C.tolist()}, Q={self.Q.tolist()}, R={self.R.tolist()}, P0={self.P0.tolist()})"
+        return (
+            f"LTIModel(n={self.n}, p={self.p}, m={self.m}, A={self.A.tolist()}, B={self.B.tolist()}, "
+            f"C={self.C.tolist()}, Q={self.Q.tolist()}, R={self.R.tolist()}, P0={self.P0.tolist()})"
+        )
 
 
 @functools.lru_cache(maxsize=64)

@@ -118,7 +118,9 @@ class ProtocolConfig:
             raise TypeError(f"follower: expected FollowerGains, got {type(self.follower).__name__}")
         object.__setattr__(self, "link_margin", check_real("link_margin", self.link_margin, high=0.5))
         object.__setattr__(
-            self, "leader_follower_weight", check_real("leader_follower_weight", self.leader_follower_weight, low=0.0, high=1.0)
+            self,
+            "leader_follower_weight",
+            check_real("leader_follower_weight", self.leader_follower_weight, low=0.0, high=1.0),
         )
 
     def check_perron(self, dt: float, n_robots: int) -> None:
@@ -129,7 +131,8 @@ class ProtocolConfig:
         if bound >= 1.0:
             raise ValueError(
                 f"kappa: the P0 update is a Perron matrix only if kappa * dt * d_max < 1; "
-                f"got {self.kappa} * {dt} * {n_robots - 1} = {bound:.3f} (use kappa < {1.0 / (dt * (n_robots - 1)):.3f})"
+                f"got {self.kappa} * {dt} * {n_robots - 1} = {bound:.3f} "
+                f"(use kappa < {1.0 / (dt * (n_robots - 1)):.3f})"
             )
 
 
@@ -182,7 +185,9 @@ def consensus_kernel(x_self: np.ndarray, x_recv: np.ndarray, mask: np.ndarray, k
     return kappa * (np.matmul(m, x_recv) - deg[..., None] * x_self)
 
 
-def _bearing_weights(power: np.ndarray, mask: np.ndarray, flagged: np.ndarray, trust: float, p_tau: float) -> np.ndarray:
+def _bearing_weights(
+    power: np.ndarray, mask: np.ndarray, flagged: np.ndarray, trust: float, p_tau: float
+) -> np.ndarray:
     ok = mask & (power > p_tau)
     w = np.where(ok, 1.0 / np.where(ok, power - p_tau, 1.0), 0.0)
     w = np.where(flagged, trust * w, w)
@@ -238,7 +243,11 @@ def follower_update_kernel(v, u, y_hat, mask, follower, A, B, C, gains: Follower
     xi = np.matmul(v, C.T) - y_hat  # leaders' protocol state is zero
     m = mask.astype(v.dtype)
     coupling = m.sum(axis=-1)[..., None] * xi - np.matmul(m, xi)
-    v_next = np.matmul(v, A.T) + np.matmul(np.where(fol, u, 0.0), B.T) + (gains.dt * gains.c) * np.matmul(coupling, gains.L.T)
+    v_next = (
+        np.matmul(v, A.T)
+        + np.matmul(np.where(fol, u, 0.0), B.T)
+        + (gains.dt * gains.c) * np.matmul(coupling, gains.L.T)
+    )
     return np.where(fol, v_next, 0.0)
 
 
@@ -279,7 +288,9 @@ def limit_speed(u: np.ndarray, v_max: float) -> np.ndarray:
     return limit_kernel(u, check_real("v_max", v_max, low=0.0, low_open=True))
 
 
-def preserve_links(u: np.ndarray, x_hat: np.ndarray, mask: np.ndarray, radius: float, margin: float, dt: float) -> np.ndarray:
+def preserve_links(
+    u: np.ndarray, x_hat: np.ndarray, mask: np.ndarray, radius: float, margin: float, dt: float
+) -> np.ndarray:
     """Scale velocities down so that no link of the disk graph breaks within one step.
 
     Robot *i* moves away from neighbour *j* at most ``(radius - margin - d_ij) / (2 dt)``

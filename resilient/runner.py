@@ -222,7 +222,9 @@ def run_script(
     t0 = time.perf_counter()
     timed_out = False
     with open(out / STDOUT_FILE, "wb") as log:
-        proc = subprocess.Popen(cmd, cwd=out, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            cmd, cwd=out, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT
+        )
         assert proc.stdout is not None
         deadline = None if options.timeout_s is None else t0 + options.timeout_s
         try:
@@ -242,8 +244,15 @@ def run_script(
         launch = json.loads((out / LAUNCH_FILE).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         pass
-    return RunResult(script=script, out_dir=out, returncode=proc.returncode, wall_time_s=wall, timed_out=timed_out,
-                     launch=launch, video=_video_written(options.video, started))
+    return RunResult(
+        script=script,
+        out_dir=out,
+        returncode=proc.returncode,
+        wall_time_s=wall,
+        timed_out=timed_out,
+        launch=launch,
+        video=_video_written(options.video, started),
+    )
 
 
 def _video_written(requested: str | None, since: float) -> Path | None:
@@ -264,6 +273,8 @@ def _pump(proc: subprocess.Popen, log: Any, echo: bool, deadline: float | None) 
     """Copy the child's output to the log file (and our stdout) until it exits or the deadline passes."""
     import selectors
 
+    if proc.stdout is None:
+        raise ValueError("proc: expected a process started with stdout=PIPE")
     sel = selectors.DefaultSelector()
     sel.register(proc.stdout, selectors.EVENT_READ)
     fd = proc.stdout.fileno()
@@ -355,7 +366,9 @@ def summarize(result: RunResult, *, figures: bool = False) -> dict[str, Any]:
     summary.update(_validation_part(result))
     summary["wall_time_s"] = round(result.wall_time_s, 4)
     sim = summary.get("sim_time_s")
-    summary["realtime_factor"] = round(sim / result.wall_time_s, 3) if isinstance(sim, (int, float)) and result.wall_time_s > 0 else None
+    summary["realtime_factor"] = (
+        round(sim / result.wall_time_s, 3) if isinstance(sim, (int, float)) and result.wall_time_s > 0 else None
+    )
     summary["video"] = None if result.video is None else str(result.video)
     summary["log"] = None
     from . import logs
@@ -402,7 +415,10 @@ def write_summary(summary: Mapping[str, Any], out_dir: str | os.PathLike[str]) -
 
 
 class _StepLimitExceeded(BaseException):
-    """Raised inside ``Robotarium.step`` once the simulated-time limit is passed (BaseException: scripts' ``except Exception`` do not swallow it)."""
+    """Raised inside ``Robotarium.step`` once the simulated-time limit is passed.
+
+    A BaseException: scripts' ``except Exception`` do not swallow it.
+    """
 
 
 def _install_hooks(state: dict[str, Any], max_steps: int | None) -> None:

@@ -8,6 +8,7 @@ This module runs on the testbed: standard library and numpy only.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -190,10 +191,10 @@ def random_schedule(
         if g[0] <= 0.0 or g[1] < g[0]:
             raise ValueError(f"hybrid_gap_s: expected 0 < low <= high, got {tuple(g)}")
         gaps = g[0] + (g[1] - g[0]) * rng.random(count)
-    dec_kw = {} if magnitude is None else {"magnitude": tuple(magnitude)}
-    dos_kw = {} if mu is None else {"mu": mu}
+    dec_kw: dict[str, Any] = {} if magnitude is None else {"magnitude": tuple(magnitude)}
+    dos_kw: dict[str, Any] = {} if mu is None else {"mu": mu}
     attacks: list[Deception | DoS] = []
-    for i, (t, s) in enumerate(zip(targets.tolist(), onsets.tolist())):
+    for i, (t, s) in enumerate(zip(targets.tolist(), onsets.tolist(), strict=False)):
         if attack == "deception" or (attack == "hybrid" and gaps is None and kinds[i]):
             attacks.append(Deception(targets=(t,), start_s=s, **dec_kw))
         elif attack == "dos" or gaps is None:
@@ -240,8 +241,8 @@ def experiment_schedule(
     """
     name = check_choice("name", name, EXPERIMENTS)
     t = _TARGETS[name]
-    dec_kw = {} if magnitude is None else {"magnitude": tuple(magnitude)}
-    dos_kw = {} if mu is None else {"mu": mu}
+    dec_kw: dict[str, Any] = {} if magnitude is None else {"magnitude": tuple(magnitude)}
+    dos_kw: dict[str, Any] = {} if mu is None else {"mu": mu}
     if name == "no_attack":
         return AttackSchedule(())
     if name in ("undefended", "deception"):

@@ -29,7 +29,7 @@ This module runs on the testbed: standard library and numpy only.
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 
@@ -294,7 +294,8 @@ def physical_measurements(
                 x[b], None if doa_noise is None else doa_noise[b], None if rss_noise is None else rss_noise[b],
                 channel, *(None if a is None else a[b] for a in (beta, c, s, pw)),
             )
-    return PhysicalMeasurements(bearings=beta, power=pw, cos=c, sin=s)
+    # None where the caller asked for no bearings / no power.
+    return PhysicalMeasurements(bearings=cast(np.ndarray, beta), power=cast(np.ndarray, pw), cos=c, sin=s)
 
 
 # Pairwise entries per block of runs (256 KiB of float64 per temporary).

@@ -128,10 +128,10 @@ class Streams:
             # views handed out before the refill stay valid.
             buf = np.empty((len(gens), self.block, *shape))
             if kind == "normal":
-                for g, row in zip(gens, buf):
+                for g, row in zip(gens, buf, strict=False):
                     g.standard_normal(out=row)
             else:
-                for g, row in zip(gens, buf):
+                for g, row in zip(gens, buf, strict=False):
                     g.random(out=row)
             self._buffers[name] = buf
             self._cursor[name] = 0

@@ -950,7 +950,7 @@ def replay(directory: str | Path, key: str, *, out: str | Path | None = None) ->
     diffs = [] if row is None else [c for c in RUN_COLUMNS if row[c] != rerun[c]]
     mismatch = (
         ""
-        if not diffs
+        if not diffs or row is None
         else f"replay: the rerun of {key} differs from runs.csv in {', '.join(diffs)} "
         f"(e.g. {diffs[0]}: saved {row[diffs[0]]!r}, rerun {rerun[diffs[0]]!r}); was the code changed since the sweep?"
     )

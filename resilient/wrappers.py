@@ -267,7 +267,10 @@ class AttackLayer(RobotariumWrapper):
         else:
             raise TypeError(f"schedule: expected an AttackSchedule or AttackPlan, got {type(schedule).__name__}")
         if plan.batch_shape != () or plan.n_robots != n:
-            raise ValueError(f"schedule: expected a single-run plan for {n} robots, got batch {plan.batch_shape}, N = {plan.n_robots}")
+            raise ValueError(
+                f"schedule: expected a single-run plan for {n} robots, "
+                f"got batch {plan.batch_shape}, N = {plan.n_robots}"
+            )
         if safety is not None and not callable(safety):
             raise TypeError(f"safety: expected a callable safety(dxu, poses) or None, got {type(safety).__name__}")
         if safety is None and commands == "nominal":
@@ -337,7 +340,10 @@ class AttackLayer(RobotariumWrapper):
         if self.commands == "nominal":
             # The layer owns the certificate: once, last, on what the robots execute.
             self._dxu = cmd  # robots not named keep their last nominal command
-            self._executed = np.asarray(self.safety(dxu.copy(), self.physical_poses), dtype=float)
+            safety = self.safety
+            if safety is None:  # __init__ refuses commands="nominal" without one; this keeps the types honest
+                raise RuntimeError("safety: commands='nominal' needs a safety certificate")
+            self._executed = np.asarray(safety(dxu.copy(), self.physical_poses), dtype=float)
             return self.env.set_velocities(np.arange(n), self._executed.copy())
         changed = not np.array_equal(dxu, cmd)
         if (changed or self._tampered) and self.safety is not None:

@@ -41,7 +41,9 @@ _SHORT = {"deception": "D", "dos": "S"}
 
 
 def _run(name: str, runs: Path, duration: float, seed: int) -> dict:
-    opts = runner.RunOptions(seed=seed, echo=False, figures=True, timeout_s=1800.0, env=(("RESILIENT_DURATION_S", repr(duration)),))
+    opts = runner.RunOptions(
+        seed=seed, echo=False, figures=True, timeout_s=1800.0, env=(("RESILIENT_DURATION_S", repr(duration)),)
+    )
     result = runner.run_script(ROOT / "experiments" / f"{name}.py", runs / name, opts)
     summary = runner.summarize(result, figures=True)
     runner.write_summary(summary, result.out_dir)
@@ -69,7 +71,8 @@ def table(summaries: dict[str, dict], duration: float, seed: int) -> str:
     """Markdown of the results (one row per scenario)."""
     head = (
         "| scenario | compromised (0-based) | attack | consensus | time to consensus (s) | "
-        "max dist. to centroid (m) | largest pair (m) | detections: robot: type delay | false alarms | verdict | wall (s) |"
+        "max dist. to centroid (m) | largest pair (m) | detections: robot: type delay | "
+        "false alarms | verdict | wall (s) |"
     )
     lines = [head, "|" + "---|" * 11]
     for name, robots, attack in SCENARIOS:
@@ -77,7 +80,8 @@ def table(summaries: dict[str, dict], duration: float, seed: int) -> str:
         cons = "yes" if s.get("consensus") else "no"
         lines.append(
             f"| {name} | {robots} | {attack} | {cons} | {_fmt(s.get('time_to_consensus_s'))} | "
-            f"{_fmt(s.get('max_centroid_distance_final_m'))} | {_fmt(s.get('max_pairwise_final_m'))} | {_detections(s)} | "
+            f"{_fmt(s.get('max_centroid_distance_final_m'))} | {_fmt(s.get('max_pairwise_final_m'))} | "
+            f"{_detections(s)} | "
             f"{s.get('false_alarms', '-')} | {s.get('verdict')} | {_fmt(s.get('wall_time_s'), '.1f')} |"
         )
     return "\n".join(lines)

@@ -61,7 +61,8 @@ def markdown_table(summary: dict[tuple[int, float, str, str], dict[str, str]]) -
             extra = ["-", "-", "-"]
         else:
             extra = [
-                f"{_number(ours['consensus_rate_connected'], '.2f')} ({_number(ours['connected_at_start_rate'], '.2f')})",
+                f"{_number(ours['consensus_rate_connected'], '.2f')} "
+                f"({_number(ours['connected_at_start_rate'], '.2f')})",
                 _number(ours["detection_delay_median_s"], ".2f"),
                 _number(ours["false_alarms_per_robot_min"], ".2f"),
             ]

@@ -42,7 +42,9 @@ def _blocker(folder: Path) -> Path:
 
 def _run(script: Path, cwd: Path, extra_path: str | None, python: str = sys.executable) -> subprocess.CompletedProcess:
     """Dry-run ``script`` headless for 4 s with ``python``, ``extra_path`` as the only PYTHONPATH; assert it passed."""
-    env = dict(os.environ, RPS_HEADLESS="1", RPS_SHOW_FIGURE="0", RPS_REALTIME="0", MPLBACKEND="Agg", RESILIENT_DURATION_S="4")
+    env = dict(
+        os.environ, RPS_HEADLESS="1", RPS_SHOW_FIGURE="0", RPS_REALTIME="0", MPLBACKEND="Agg", RESILIENT_DURATION_S="4"
+    )
     for key in ("RPS_REPORT", "PYTHONPATH"):
         env.pop(key, None)
     if extra_path:
@@ -54,7 +56,9 @@ def _run(script: Path, cwd: Path, extra_path: str | None, python: str = sys.exec
     return proc
 
 
-def _assert_matches_the_plain_script(name: str, run_dir: Path, tmp_path: Path, *, atol: float) -> tuple[logs.Log, logs.Log]:
+def _assert_matches_the_plain_script(
+    name: str, run_dir: Path, tmp_path: Path, *, atol: float
+) -> tuple[logs.Log, logs.Log]:
     """Dry-run ``experiments/<name>.py`` itself and compare its log with the one in ``run_dir``."""
     _run(EXPERIMENTS_DIR / f"{name}.py", tmp_path / "plain", None)
     a = logs.load_log(run_dir / f"{name}_log.npz")
@@ -84,7 +88,9 @@ def test_bundle_runs_without_cvxpy_filterpy_resilient_and_matches_the_script(tmp
 
     _run(result.path, tmp_path / "bundled", str(_blocker(tmp_path / "blocker")))
     a, b = _assert_matches_the_plain_script(name, tmp_path / "bundled", tmp_path, atol=0.0)
-    assert {k: v for k, v in a.meta.items() if k != "created_utc"} == {k: v for k, v in b.meta.items() if k != "created_utc"}
+    assert {k: v for k, v in a.meta.items() if k != "created_utc"} == {
+        k: v for k, v in b.meta.items() if k != "created_utc"
+    }
 
     # And the pre-flight check finds nothing blocking in the bundle.
     report = check_script(result.path, dynamic=False)
@@ -106,7 +112,9 @@ def _testbed_python() -> Path:
     import venv
 
     root = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "resilient-robotarium"
-    env_dir = root / ("testbed-venv-py%d%d-" % sys.version_info[:2] + "-".join(p.replace("==", "") for p in TESTBED_PINS))
+    env_dir = root / (
+        "testbed-venv-py{}{}-".format(*sys.version_info[:2]) + "-".join(p.replace("==", "") for p in TESTBED_PINS)
+    )
     python = env_dir / "bin" / "python"
     marker = env_dir / ".complete"
     if not marker.exists():
@@ -114,14 +122,18 @@ def _testbed_python() -> Path:
         venv.EnvBuilder(with_pip=True, clear=True).create(env_dir)
         pip = subprocess.run(
             [str(python), "-m", "pip", "install", "-q", "--disable-pip-version-check", *TESTBED_PINS],
-            capture_output=True, text=True, timeout=900,
+            capture_output=True,
+            text=True,
+            timeout=900,
         )
         if pip.returncode != 0:
             pytest.skip(f"cannot build a venv at the testbed's versions here: {pip.stderr.strip()[-300:]}")
         marker.write_text("\n".join(TESTBED_PINS) + "\n")
     site = subprocess.run(
         [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-        capture_output=True, text=True, check=True,
+        capture_output=True,
+        text=True,
+        check=True,
     ).stdout.strip()
     rps_src = Path(__file__).resolve().parents[2] / "rps_shim"
     shutil.rmtree(Path(site) / "rps", ignore_errors=True)
@@ -132,10 +144,18 @@ def _testbed_python() -> Path:
 def test_bundle_runs_in_a_venv_at_the_testbed_versions(tmp_path: Path) -> None:
     python = _testbed_python()
     probe = subprocess.run(
-        [str(python), "-c", "import numpy, scipy, matplotlib, importlib.util as u; "
-         "print(numpy.__version__, scipy.__version__, matplotlib.__version__, "
-         "[m for m in ('cvxpy', 'filterpy', 'resilient') if u.find_spec(m)])"],
-        capture_output=True, text=True, check=True, cwd=tmp_path, env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"},
+        [
+            str(python),
+            "-c",
+            "import numpy, scipy, matplotlib, importlib.util as u; "
+            "print(numpy.__version__, scipy.__version__, matplotlib.__version__, "
+            "[m for m in ('cvxpy', 'filterpy', 'resilient') if u.find_spec(m)])",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=tmp_path,
+        env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"},
     )
     assert probe.stdout.split()[:3] == [p.split("==")[1] for p in TESTBED_PINS]
     assert probe.stdout.strip().endswith("[]")  # no cvxpy, filterpy or resilient there

@@ -25,7 +25,9 @@ def test_dry_run_is_valid_for_the_testbed(experiment_runs: dict, name: str) -> N
 
 
 @pytest.mark.parametrize("name", ["deception", "dos", "hybrid"])
-def test_defended_attacks_are_detected_with_their_type_and_consensus_is_reached(experiment_runs: dict, name: str) -> None:
+def test_defended_attacks_are_detected_with_their_type_and_consensus_is_reached(
+    experiment_runs: dict, name: str
+) -> None:
     s = experiment_runs[name]
     assert s["consensus"] is True and s["time_to_consensus_s"] is not None
     assert s["max_centroid_distance_final_m"] <= 0.4
@@ -46,7 +48,9 @@ def test_no_attack_reaches_consensus_and_never_flags_dos(experiment_runs: dict) 
     log = logs.load_log(Path(s["out_dir"]) / "no_attack_log.npz")
     # No stale sample without an attack (no nominal loss configured): the DoS detector stays silent.
     assert not log["stale"].any() and not (log["flag"] == logs.KIND_DOS).any()
-    assert s["false_alarms"] == int(np.count_nonzero((log["flag"][1:] != 0) & (log["flag"][:-1] == 0)) + np.count_nonzero(log["flag"][0]))
+    assert s["false_alarms"] == int(
+        np.count_nonzero((log["flag"][1:] != 0) & (log["flag"][:-1] == 0)) + np.count_nonzero(log["flag"][0])
+    )
 
 
 def test_undefended_deception_prevents_consensus(experiment_runs: dict) -> None:
@@ -66,13 +70,30 @@ def test_log_holds_the_schedule_and_configuration(experiment_runs: dict, name: s
     expected = scenarios.experiment_schedule(name)
     windows = sorted((int(r), int(k), s, e) for r, k, s, e in log["attack_windows"])
     want = sorted(
-        (t, logs.KIND_DECEPTION if type(a).__name__ == "Deception" else logs.KIND_DOS, a.start_s, np.inf if a.end_s is None else a.end_s)
+        (
+            t,
+            logs.KIND_DECEPTION if type(a).__name__ == "Deception" else logs.KIND_DOS,
+            a.start_s,
+            np.inf if a.end_s is None else a.end_s,
+        )
         for a in expected.attacks
         for t in a.targets
     )
     assert windows == want
     assert log.config["defence"] == scenarios.experiment_defence(name)
-    for key in ("poses", "x_hat", "residual", "cusum", "bernoulli", "doa", "alarm_deception", "alarm_dos", "flag", "mode", "phi"):
+    for key in (
+        "poses",
+        "x_hat",
+        "residual",
+        "cusum",
+        "bernoulli",
+        "doa",
+        "alarm_deception",
+        "alarm_dos",
+        "flag",
+        "mode",
+        "phi",
+    ):
         assert log[key].shape[:2] == (log.n_steps, 8)
 
 

@@ -17,8 +17,16 @@ def _load(path: Path):
 
 def test_scenario_table_rows() -> None:
     st = _load(ROOT / "scripts" / "scenario_table.py")
-    base = {"verdict": "ok", "wall_time_s": 3.21, "false_alarms": 0, "max_centroid_distance_final_m": 0.3, "max_pairwise_final_m": 0.55}
-    summaries = {name: dict(base, consensus=True, time_to_consensus_s=7.5, detections={}) for name, _, _ in st.SCENARIOS}
+    base = {
+        "verdict": "ok",
+        "wall_time_s": 3.21,
+        "false_alarms": 0,
+        "max_centroid_distance_final_m": 0.3,
+        "max_pairwise_final_m": 0.55,
+    }
+    summaries = {
+        name: dict(base, consensus=True, time_to_consensus_s=7.5, detections={}) for name, _, _ in st.SCENARIOS
+    }
     summaries["undefended"].update(consensus=False, time_to_consensus_s=None)
     summaries["hybrid"]["detections"] = {
         "2": [
@@ -30,8 +38,8 @@ def test_scenario_table_rows() -> None:
     lines = st.table(summaries, 60.0, 1).splitlines()
     assert len(lines) == 2 + len(st.SCENARIOS)
     assert all(line.count("|") == 12 for line in lines)
-    undefended = next(l for l in lines if l.startswith("| undefended"))
+    undefended = next(line for line in lines if line.startswith("| undefended"))
     assert "| no | - |" in undefended
-    hybrid = next(l for l in lines if l.startswith("| hybrid"))
+    hybrid = next(line for line in lines if line.startswith("| hybrid"))
     assert "2: D 0.50 s; 2: S 1.25 s (flagged deception); 10: S missed" in hybrid
     assert hybrid.endswith("| ok | 3.2 |")

@@ -10,7 +10,11 @@ DT = 0.033
 
 
 def _run(plan, steps, y_fn, rng_seed=0, batch=None):
-    s = Streams(np.random.default_rng(rng_seed) if batch is None else [np.random.default_rng([rng_seed, b]) for b in range(batch)])
+    s = Streams(
+        np.random.default_rng(rng_seed)
+        if batch is None
+        else [np.random.default_rng([rng_seed, b]) for b in range(batch)]
+    )
     st = at.init_attack_state(plan)
     out, stale = [], []
     for k in range(steps):
@@ -23,7 +27,9 @@ def _run(plan, steps, y_fn, rng_seed=0, batch=None):
 def test_bias_inside_window_only_and_magnitude_bounds():
     sched = at.AttackSchedule((at.Deception((1, 3), start_s=1.0, end_s=2.0, magnitude=(0.3, 0.6)),))
     plan = sched.compile(5, DT)
-    y = lambda k: np.zeros((5, 2))
+    def y(k):
+        return np.zeros((5, 2))
+
     ya, stale = _run(plan, 100, y)
     k0, k1 = int(np.ceil(1.0 / DT - 1e-9)), int(np.ceil(2.0 / DT - 1e-9))
     assert not stale.any()
@@ -37,7 +43,10 @@ def test_bias_inside_window_only_and_magnitude_bounds():
 
 def test_ramp_and_random_profiles():
     plan = at.AttackSchedule(
-        (at.Deception((0,), 0.0, profile="ramp", magnitude=(0.5, 0.5), ramp_s=1.0), at.Deception((1,), 0.0, profile="random", magnitude=(0.1, 0.2)))
+        (
+            at.Deception((0,), 0.0, profile="ramp", magnitude=(0.5, 0.5), ramp_s=1.0),
+            at.Deception((1,), 0.0, profile="random", magnitude=(0.1, 0.2)),
+        )
     ).compile(2, DT)
     ya, _ = _run(plan, 80, lambda k: np.zeros((2, 2)))
     ramp = np.linalg.norm(ya[:, 0], axis=-1)
@@ -87,11 +96,17 @@ def test_hybrid_schedule_and_plan_queries():
 
 
 def test_batch_equals_single_runs_with_different_schedules():
-    scheds = [at.AttackSchedule((at.Deception((0,), 0.5),)), at.AttackSchedule((at.DoS((1, 2), 0.2, mu=0.7),)), at.AttackSchedule()]
+    scheds = [
+        at.AttackSchedule((at.Deception((0,), 0.5),)),
+        at.AttackSchedule((at.DoS((1, 2), 0.2, mu=0.7),)),
+        at.AttackSchedule(),
+    ]
     plans = [s.compile(3, DT, link_loss=0.05) for s in scheds]
     big = at.AttackPlan.stack(plans)
     assert big.batch_shape == (3,)
-    y = lambda k: np.tile(np.arange(6.0).reshape(3, 2) * k, (3, 1, 1))
+    def y(k):
+        return np.tile(np.arange(6.0).reshape(3, 2) * k, (3, 1, 1))
+
     yb, sb = _run(big, 60, y, batch=3)
     for b, p in enumerate(plans):
         s = Streams(np.random.default_rng([0, b]))

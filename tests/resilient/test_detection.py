@@ -140,7 +140,10 @@ def test_deception_flag_stays_up_during_attack_and_clears_after():
 
 
 def test_dos_flag_type_and_clear():
-    f = _detect_run(lambda k: 0.0, lambda k, rng: (rng.random(6) < np.where(np.arange(6) == 4, 0.8 if 30 <= k < 130 else 0.0, 0.0)))
+    def lost(k, rng):
+        return rng.random(6) < np.where(np.arange(6) == 4, 0.8 if 30 <= k < 130 else 0.0, 0.0)
+
+    f = _detect_run(lambda k: 0.0, lost)
     assert np.all(f[40:130, 4] == dn.FLAG_DOS)
     assert np.all(f[130 + int(round(CFG.hold_s / 0.033)) + 1 :, 4] == 0)
     assert np.all(f[:, [0, 1, 2, 3, 5]] == 0)
@@ -162,17 +165,43 @@ def test_batched_detect_equals_single_runs():
         p = pw[k] if k % 2 else None
         sb, db = dn.detect(CFG, sb, r[k], S_inv, stale[k], b[k], cl[k], np.broadcast_to(adj, (B, 6, 6)), power=p)
         for i in range(B):
-            singles[i], d1 = dn.detect(CFG, singles[i], r[k, i], S_inv, stale[k, i], b[k, i], cl[k, i], adj,
-                                       power=None if p is None else p[i])
-            for name in ("z", "cusum", "bernoulli", "doa", "doa_evidence", "shift", "glr", "alarm_glr",
-                         "alarm_deception", "alarm_dos", "flag"):
+            singles[i], d1 = dn.detect(
+                CFG, singles[i], r[k, i], S_inv, stale[k, i], b[k, i], cl[k, i], adj, power=None if p is None else p[i]
+            )
+            for name in (
+                "z",
+                "cusum",
+                "bernoulli",
+                "doa",
+                "doa_evidence",
+                "shift",
+                "glr",
+                "alarm_glr",
+                "alarm_deception",
+                "alarm_dos",
+                "flag",
+            ):
                 np.testing.assert_allclose(getattr(d1, name), getattr(db, name)[i], rtol=0, atol=1e-12)
 
 
 def test_errors_name_the_argument():
     st_ = dn.init_detector_state(CFG, (), 3)
-    good = dict(r=np.zeros((3, 2)), S_inv=np.eye(2), stale=np.zeros(3, bool), bearings=np.zeros((3, 3)), claimed=np.zeros((3, 2)), adjacency=np.ones((3, 3), bool))
-    for name, bad in [("r", np.zeros((4, 2))), ("stale", np.zeros(3)), ("bearings", np.zeros((3, 2))), ("claimed", np.zeros((3, 3))), ("adjacency", np.ones((3, 3))), ("power", np.ones((3, 2)))]:
+    good = dict(
+        r=np.zeros((3, 2)),
+        S_inv=np.eye(2),
+        stale=np.zeros(3, bool),
+        bearings=np.zeros((3, 3)),
+        claimed=np.zeros((3, 2)),
+        adjacency=np.ones((3, 3), bool),
+    )
+    for name, bad in [
+        ("r", np.zeros((4, 2))),
+        ("stale", np.zeros(3)),
+        ("bearings", np.zeros((3, 2))),
+        ("claimed", np.zeros((3, 3))),
+        ("adjacency", np.ones((3, 3))),
+        ("power", np.ones((3, 2))),
+    ]:
         kw = dict(good, **{name: bad})
         with pytest.raises(ValueError, match=name):
             dn.detect(CFG, st_, **kw)
@@ -276,12 +305,28 @@ def test_glr_detects_a_03m_bias_from_its_transient_and_is_quiet_without():
 def test_detect_refuses_an_S_inv_of_another_model():
     st_ = dn.init_detector_state(CFG, (), 3)
     with pytest.raises(ValueError, match="S_inv"):
-        dn.detect(CFG, st_, np.zeros((3, 2)), np.eye(2), np.zeros(3, bool), np.zeros((3, 3)), np.zeros((3, 2)),
-                  np.ones((3, 3), bool))
+        dn.detect(
+            CFG,
+            st_,
+            np.zeros((3, 2)),
+            np.eye(2),
+            np.zeros(3, bool),
+            np.zeros((3, 3)),
+            np.zeros((3, 2)),
+            np.ones((3, 3), bool),
+        )
     other = LTIModel.robotarium(r=4e-2)
     st2 = dn.init_detector_state(CFG, (), 3, model=other)
-    _, det = dn.detect(CFG, st2, np.zeros((3, 2)), other.steady_state().S_inv, np.zeros(3, bool),
-                       np.zeros((3, 3)), np.zeros((3, 2)), np.ones((3, 3), bool))
+    _, det = dn.detect(
+        CFG,
+        st2,
+        np.zeros((3, 2)),
+        other.steady_state().S_inv,
+        np.zeros(3, bool),
+        np.zeros((3, 3)),
+        np.zeros((3, 2)),
+        np.ones((3, 3), bool),
+    )
     assert det.glr.shape == (3,) and not det.alarm_glr.any()
 
 
@@ -315,8 +360,17 @@ def _hard_case(seeds, use_power, steps=150):
     for _ in range(steps):
         pm = sensing.physical_measurements(x, streams)
         claimed = x + off + noise.normal(0, 0.031, (B, 8, 2))
-        state, det = dn.detect(CFG, state, noise.normal(0, 0.1, (B, 8, 2)), S_inv, np.zeros((B, 8), bool),
-                               pm.bearings, claimed, adj, power=pm.power if use_power else None)
+        state, det = dn.detect(
+            CFG,
+            state,
+            noise.normal(0, 0.1, (B, 8, 2)),
+            S_inv,
+            np.zeros((B, 8), bool),
+            pm.bearings,
+            claimed,
+            adj,
+            power=pm.power if use_power else None,
+        )
         honest_flagged += int((det.flag[~liar] != 0).sum())
         liar_up += int((det.flag[liar] == dn.FLAG_DECEPTION).sum())
     return honest_flagged / (steps * 4 * B), liar_up / (steps * 4 * B)
@@ -352,8 +406,17 @@ def test_range_sees_a_bias_along_every_line_of_sight():
         c = claimed + rng.normal(0, 0.005, claimed.shape)
         g_b.append(dn.doa_evidence(CFG, pm.bearings, c, ~np.eye(5, dtype=bool))[0])
         rho = sensing.range_from_power(pm.power, ch)
-        g_r.append(dn.doa_evidence(CFG, pm.bearings, c, ~np.eye(5, dtype=bool), ranges=rho,
-                                   range_log_sigma=ch.log_range_sigma, range_floor_m=ch.range_floor_m)[0])
+        g_r.append(
+            dn.doa_evidence(
+                CFG,
+                pm.bearings,
+                c,
+                ~np.eye(5, dtype=bool),
+                ranges=rho,
+                range_log_sigma=ch.log_range_sigma,
+                range_floor_m=ch.range_floor_m,
+            )[0]
+        )
     g_b, g_r = np.array(g_b), np.array(g_r)
     assert np.mean(g_r[:, 0] > 0) > 0.9 and np.mean(g_b[:, 0] > 0) < 0.1
     assert np.all(g_r[:, 1:] == 0.0)
@@ -362,17 +425,25 @@ def test_range_sees_a_bias_along_every_line_of_sight():
 def _coupled_model():
     dt = 0.033
     return LTIModel(
-        A=np.array([[1.0, 0.02], [0.0, 1.0]]), B=dt * np.eye(2), C=np.eye(2),
-        Q=np.array([[1e-4, 3e-5], [3e-5, 2e-4]]), R=np.array([[1e-2, 4e-3], [4e-3, 2e-2]]), P0=1e-2 * np.eye(2),
+        A=np.array([[1.0, 0.02], [0.0, 1.0]]),
+        B=dt * np.eye(2),
+        C=np.eye(2),
+        Q=np.array([[1e-4, 3e-5], [3e-5, 2e-4]]),
+        R=np.array([[1e-2, 4e-3], [4e-3, 2e-2]]),
+        P0=1e-2 * np.eye(2),
     )
 
 
 def _scalar_model():
     dt = 0.033
-    return LTIModel(A=np.eye(1), B=dt * np.eye(1), C=np.eye(1), Q=1e-4 * np.eye(1), R=1e-2 * np.eye(1), P0=1e-2 * np.eye(1))
+    return LTIModel(
+        A=np.eye(1), B=dt * np.eye(1), C=np.eye(1), Q=1e-4 * np.eye(1), R=1e-2 * np.eye(1), P0=1e-2 * np.eye(1)
+    )
 
 
-@pytest.mark.parametrize("make", [LTIModel.robotarium, _coupled_model, _scalar_model], ids=["diagonal", "coupled", "scalar"])
+@pytest.mark.parametrize(
+    "make", [LTIModel.robotarium, _coupled_model, _scalar_model], ids=["diagonal", "coupled", "scalar"]
+)
 def test_glr_every_code_path_equals_the_brute_force_ratio(make):
     # the planar fast path (diagonal signature, or not) and the general einsum path
     m = make()
@@ -425,4 +496,3 @@ def test_doa_evidence_is_blocked_by_rows_without_changing_a_number(monkeypatch):
     few = adj & (np.arange(n) < 2)[None, None, :]
     g0, s0 = dn.doa_evidence(CFG, pm.bearings, claimed, few, prev, **kw)
     assert (g0 == 0).all() and (s0 == 0).all()
-

@@ -28,7 +28,7 @@ def test_bank_and_batched_twin_agree_on_the_same_noise():
         a = bank.step(ya, u, stale)
         b = kalman_step(st, m, xp, u, ya, stale)
         xp = b.x_post
-        worst = max(worst, *(float(np.abs(p - q).max()) for p, q in zip(a, b)))
+        worst = max(worst, *(float(np.abs(p - q).max()) for p, q in zip(a, b, strict=False)))
         u = 0.5 * (x.mean(0) - x)
         x = x + u @ m.B.T
     assert worst <= 1e-12
@@ -72,7 +72,9 @@ def test_constant_bias_is_absorbed_in_about_ten_steps():
 
 def test_stale_sample_skips_the_update():
     m = LTIModel.robotarium()
-    inn = kalman_step(m.steady_state(), m, np.zeros((2, 2)), np.ones((2, 2)), np.full((2, 2), 5.0), np.array([True, False]))
+    inn = kalman_step(
+        m.steady_state(), m, np.zeros((2, 2)), np.ones((2, 2)), np.full((2, 2), 5.0), np.array([True, False])
+    )
     np.testing.assert_array_equal(inn.x_post[0], inn.x_prior[0])
     assert np.all(inn.x_post[1] != inn.x_prior[1])
 

@@ -35,7 +35,7 @@ def test_detection_delays_and_wrong_type():
 
 
 def test_tally_definitions_delay_of_right_type_and_alarms_outside_windows():
-    """Delay = first flag naming an open attack; first flag of the wrong type is counted; raisings outside windows alarm."""
+    """Delay = first flag naming an open attack; a wrong first type counts; raisings outside windows alarm."""
     T, dt = 40, 0.5
     kinds = np.zeros((T, 2), np.int8)
     kinds[10:20, 0] = mt_kind = 2  # robot 0: DoS window, steps 10..19

@@ -94,4 +94,6 @@ def test_physical_layer_directions_blocks_and_fast_wrap():
     a = rng.uniform(-2.9 * np.pi, 2.9 * np.pi, 1000)
     ref = np.mod(a + np.pi, 2 * np.pi) - np.pi
     np.testing.assert_allclose(sn.wrap_angle(a), np.where(ref == -np.pi, np.pi, ref), atol=1e-12)
-    assert sn.wrap_angle(np.array([-np.pi]))[0] == np.pi and sn.wrap_angle(np.array([100.0]))[0] == pytest.approx(100.0 - 32 * np.pi)
+    assert sn.wrap_angle(np.array([-np.pi]))[0] == np.pi and sn.wrap_angle(np.array([100.0]))[0] == pytest.approx(
+        100.0 - 32 * np.pi
+    )

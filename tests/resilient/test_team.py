@@ -123,7 +123,8 @@ def test_team_log_matches_the_log_schema():
 def test_unicycle_with_barrier_keeps_robots_apart():
     x0 = scenarios.experiment_initial_positions()[None]
     plan = attacks.AttackPlan.stack([attacks.AttackSchedule(()).compile(8, DT)])
-    res = team.simulate(team.TeamConfig(), x0, plan, [np.random.default_rng(0)], 60, dynamics="unicycle", record_traces=True)
+    rngs = [np.random.default_rng(0)]
+    res = team.simulate(team.TeamConfig(), x0, plan, rngs, 60, dynamics="unicycle", record_traces=True)
     assert res.criterion == "centroid"
     x = res.traces["x"][0, : res.end_step[0]]
     d = network.pairwise_distances(x)
@@ -270,7 +271,7 @@ def test_team_step_predicts_with_the_applied_velocity():
         tm = team.Team(cfg, n, x0, streams)
         x = x0.copy()
         u_a = np.zeros_like(x0)
-        for k in range(40):
+        for _k in range(40):
             y = measure(x, cfg.model, streams)
             u = tm.step(y, np.zeros(n, bool), x, u_applied=u_a if applied else None)
             u_a = 0.5 * u  # the actuator delivers half of every command

@@ -12,7 +12,13 @@ IC = np.array([[-0.6, -0.2, 0.2, 0.6], [0.0, 0.3, -0.3, 0.1], [0.0, 1.0, -1.0, 2
 
 
 def _env():
-    return robotarium.Robotarium(number_of_robots=4, show_figure=False, initial_conditions=IC.copy(), sim_in_real_time=False, skip_initialization=True)
+    return robotarium.Robotarium(
+        number_of_robots=4,
+        show_figure=False,
+        initial_conditions=IC.copy(),
+        sim_in_real_time=False,
+        skip_initialization=True,
+    )
 
 
 def _drive(r, steps=60):
@@ -31,7 +37,9 @@ def test_unattacked_run_is_bit_for_bit_unchanged():
     wrapped = AttackLayer(RobotariumWrapper(_env()), at.AttackSchedule(), np.random.default_rng(0), safety=None)
     got = _drive(wrapped)
     np.testing.assert_array_equal(got, ref)
-    np.testing.assert_array_equal(wrapped.physical_poses, wrapped.unwrapped.get_poses() if False else wrapped.physical_poses)
+    np.testing.assert_array_equal(
+        wrapped.physical_poses, wrapped.unwrapped.get_poses() if False else wrapped.physical_poses
+    )
     assert wrapped.TIME_STEP == 0.033 and wrapped.number_of_robots == 4
     assert isinstance(wrapped.unwrapped, robotarium.Robotarium)
 
@@ -109,7 +117,9 @@ def test_nominal_commands_unattacked_is_the_unwrapped_script_bit_for_bit():
         ref_env.set_velocities(np.arange(4), safety_ref(_nominal(k), x))
         ref_env.step()
     calls = []
-    r = AttackLayer(_env(), at.AttackSchedule(), np.random.default_rng(0), safety=_counting_safety(calls), commands="nominal")
+    r = AttackLayer(
+        _env(), at.AttackSchedule(), np.random.default_rng(0), safety=_counting_safety(calls), commands="nominal"
+    )
     got = []
     for k in range(40):
         got.append(r.get_poses())

@@ -203,14 +203,14 @@ def test_summary_matches_the_rows(tmp_path, reference):
 def test_resume_after_sigkill_gives_the_files_of_an_uninterrupted_sweep(tmp_path, reference):
     out = tmp_path / "killed"
     script = (
-        "import sys; sys.path.insert(0, %r)\n"
+        f"import sys; sys.path.insert(0, {str(HERE)!r})\n"
         "from resilient import sweep\n"
         "from _sweep_toy import ToyTeam, toy_runner\n"
         "cfg = sweep.SweepConfig(sizes=(4, 6), fractions=(0.25, 0.5), attacks=('deception', 'hybrid'),"
         " defences=('none', 'switching'), runs=7, seed=3)\n"
-        "sweep.run_sweep(cfg, %r, team=ToyTeam(), runner=toy_runner, workers=1, batch_size=2,"
+        f"sweep.run_sweep(cfg, {str(out)!r}, team=ToyTeam(), runner=toy_runner, workers=1, batch_size=2,"
         " progress=False, figures=False)\n"
-    ) % (str(HERE), str(out))
+    )
     env = dict(os.environ, TOY_SLEEP_S="0.05")
     proc = subprocess.Popen([sys.executable, "-c", script], env=env, start_new_session=True)
     runs = out / "runs.csv"

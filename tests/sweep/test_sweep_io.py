@@ -37,7 +37,7 @@ def test_a_cut_file_repairs_to_whole_rows(tmp_path_factory, batches, cut):
     assert path.read_bytes().endswith(b"\n")
     assert dropped == keep - len(path.read_bytes())
     assert [r["key"] for r in after] == [r["key"] for r in rows[: len(after)]]
-    for got, want in zip(after, rows):
+    for got, want in zip(after, rows, strict=False):
         assert float(got["x"]) == want["x"] and got["flag"] == ("1" if want["flag"] else "0")
 
 

@@ -153,11 +153,12 @@ def test_readme_table_script_reads_the_summary(reference):
     summary = module.read_summary(out)
     lines = module.markdown_table(summary).splitlines()
     assert len(lines) == 2 + 2  # header, rule, one row per (N, fraction, attack)
-    for attack, line in zip(("deception", "dos"), lines[2:]):
+    for attack, line in zip(("deception", "dos"), lines[2:], strict=False):
         cells = [c.strip() for c in line.strip("|").split("|")]
         assert cells[:3] == ["5", "50 %", attack] and len(cells) == 9
         ours = summary[(5, 0.5, attack, "switching")]
-        assert cells[5] == f"**{float(ours['consensus_rate']):.2f} [{float(ours['ci_low']):.2f}, {float(ours['ci_high']):.2f}]**"
+        rate, low, high = (float(ours[k]) for k in ("consensus_rate", "ci_low", "ci_high"))
+        assert cells[5] == f"**{rate:.2f} [{low:.2f}, {high:.2f}]**"
         assert cells[4] == "-"  # W-MSR was not in this sweep
     with pytest.raises(FileNotFoundError, match="directory"):
         module.read_summary(out / "missing")

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from resilient import logs, report, sweep
-from resilient.script_loop import run_model_loop
 from resilient.detection import DetectionConfig
+from resilient.script_loop import run_model_loop
 from resilient.team import TeamConfig
 
 CONFIG = sweep.SweepConfig(
