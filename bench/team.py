@@ -40,7 +40,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _timing import Column, benchmark_parser, environment, print_table, write_json  # noqa: E402
 
-from resilient import attacks, scenarios, team  # noqa: E402
+from resilient import attacks, scenarios, team, team_step  # noqa: E402
 from resilient.constants import TIME_STEP  # noqa: E402
 from resilient.script_loop import run_model_loop  # noqa: E402
 
@@ -73,7 +73,7 @@ class _Part1Timer:
 
     def __enter__(self) -> _Part1Timer:
         for name in self.names:
-            fn = getattr(team, name)
+            fn = getattr(team_step, name)
             self._orig[name] = fn
 
             def timed(*a, _fn=fn, **kw):
@@ -83,12 +83,12 @@ class _Part1Timer:
                 finally:
                     self.seconds += self.clock() - t0
 
-            setattr(team, name, timed)
+            setattr(team_step, name, timed)
         return self
 
     def __exit__(self, *exc) -> None:
         for name, fn in self._orig.items():
-            setattr(team, name, fn)
+            setattr(team_step, name, fn)
 
 
 def script_loop(config, x0: np.ndarray, plan, rng: np.random.Generator, steps: int) -> None:
@@ -181,9 +181,12 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 print(_line(rows[-1]), flush=True)
     print()
-    print_table(rows, _COLUMNS, title=f"team.simulate, defence {a.defence}, attack {a.attack}, one process, rates per CPU second")
+    title = f"team.simulate, defence {a.defence}, attack {a.attack}, one process, rates per CPU second"
+    print_table(rows, _COLUMNS, title=title)
     if a.json:
-        write_json(a.json, rows, meta={**environment(), "defence": a.defence, "attack": a.attack, "max_steps": a.max_steps})
+        write_json(
+            a.json, rows, meta={**environment(), "defence": a.defence, "attack": a.attack, "max_steps": a.max_steps}
+        )
     return 0
 
 

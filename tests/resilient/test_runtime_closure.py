@@ -6,7 +6,22 @@ import sys
 
 import pytest
 
-RUNTIME = ["constants", "model", "sensing", "attacks", "wrappers", "estimation", "detection", "metrics", "streams", "config", "_validate"]
+RUNTIME = [
+    "constants",
+    "team_step",
+    "simulation",
+    "team",
+    "model",
+    "sensing",
+    "attacks",
+    "wrappers",
+    "estimation",
+    "detection",
+    "metrics",
+    "streams",
+    "config",
+    "_validate",
+]
 FORBIDDEN = ("cvxpy", "dask", "distributed", "tqdm", "hypothesis", "osqp", "clarabel", "scs", "pytest")
 
 
