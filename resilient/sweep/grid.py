@@ -1,0 +1,368 @@
+"""The grid of a sweep: its configuration, cells, run keys and seeds, and the tasks it is cut into.
+
+Part of :mod:`resilient.sweep`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import re
+from collections.abc import Callable, Iterable
+from typing import Any
+
+import numpy as np
+
+from .._validate import check_bool, check_choice, check_int, check_real
+from ..constants import DEFENCES, TIME_STEP
+from ..streams import child_generator
+
+__all__ = [
+    "CONFIG_FORMAT",
+    "ATTACKS",
+    "ID_COLUMNS",
+    "RESULT_COLUMNS",
+    "RUN_COLUMNS",
+    "SUMMARY_COLUMNS",
+    "ConfigMismatchError",
+    "SweepConfig",
+    "Cell",
+    "cells",
+    "scenario_key",
+    "run_key",
+    "parse_key",
+    "run_seed",
+    "run_generators",
+    "Task",
+    "default_batch_size",
+    "plan_tasks",
+]
+
+#: Attack kinds of the grid (``"hybrid"``: each compromised robot draws a type).
+ATTACKS = ("deception", "dos", "hybrid")
+
+#: Columns of ``runs.csv`` that identify a run.
+ID_COLUMNS = ("key", "seed", "n", "fraction", "attack", "defence", "run", "criterion")
+#: Columns of ``runs.csv`` a batch runner fills in, per run.
+RESULT_COLUMNS = (
+    "consensus",  # 1/0: consensus held for the last hold time (criterion column)
+    "time_to_consensus_s",  # first time consensus held for the hold time, s (nan if never)
+    "max_pairwise_final_m",  # largest pairwise distance of the true positions at the end, m
+    "duration_s",  # simulated time of the run, s
+    "n_attacked",  # compromised robots
+    "n_detected",  # compromised robots flagged after their attack started
+    "detection_delays_s",  # per compromised robot (0-based index order), space-separated, nan = missed
+    "wrong_type",  # compromised robots whose first flag named the wrong attack type
+    "false_alarms",  # alarms raised by honest robots / outside attack windows
+    "false_alarms_per_robot_min",  # false_alarms per robot-minute of observation
+    "observed_robot_min",  # robot-minutes over which false alarms were counted
+    "isolated_followers",  # P2 followers with no path to a leader at the end
+    "connected_at_start",  # 1/0: the 0.8 m disk graph was connected at t = 0
+    "stalled",  # 1/0: ended early without consensus (no progress for TeamConfig.stall_s)
+)
+#: All columns of ``runs.csv``, in file order.
+RUN_COLUMNS = ID_COLUMNS + RESULT_COLUMNS
+#: Columns of ``summary.csv``, one row per cell.
+SUMMARY_COLUMNS = (
+    "n",
+    "fraction",
+    "attack",
+    "defence",
+    "criterion",
+    "runs",
+    "consensus_rate",
+    "ci_low",
+    "ci_high",
+    "time_to_consensus_median_s",
+    "detection_delay_median_s",
+    "false_alarms_per_robot_min",
+    "connected_at_start_rate",
+    "consensus_rate_connected",
+)
+
+#: Format tag of a sweep's ``config.json``.
+CONFIG_FORMAT = "resilient.sweep/1"
+
+
+class ConfigMismatchError(ValueError):
+    """Raised by a resume when the directory's config.json differs from the one given."""
+
+
+# --------------------------------------------------------------------------- config
+
+
+def _tuple_of(name: str, value: Any, check: Callable[[str, Any], Any]) -> tuple:
+    if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
+        raise TypeError(f"{name}: expected a sequence, got {type(value).__name__} {value!r}")
+    out = tuple(check(f"{name}[{i}]", v) for i, v in enumerate(value))
+    if not out:
+        raise ValueError(f"{name}: expected at least one value, got an empty sequence")
+    if len(set(out)) != len(out):
+        raise ValueError(f"{name}: expected distinct values, got {list(out)}")
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepConfig:
+    """The grid of a Monte Carlo sweep and everything that changes its numbers.
+
+    Execution choices (batch size, workers, engine) are *not* part of it:
+    they never change a result, so a sweep may be resumed with other ones.
+
+    Parameters
+    ----------
+    sizes : tuple of int
+        Team sizes N (each >= 2).
+    fractions : tuple of float
+        Fractions of compromised robots, each in [0, 1] (the count is
+        ``scenarios.random_schedule``'s rounding of ``fraction * N``).
+    attacks : tuple of str
+        Attack kinds among :data:`ATTACKS`.
+    defences : tuple of str
+        Defences among :data:`DEFENCES`.
+    runs : int
+        Runs per cell (>= 1).
+    seed : int
+        Root seed (>= 0); with the run key it fixes every run.
+    max_duration_s : float
+        Longest simulated time of a run, s; a run stops earlier once
+        consensus has held for the hold time after every attack started.
+        30 s is twice the longest time to consensus we measured (15.3 s over
+        100 runs, N = 8, deception; 13.7 s over 60 runs, N = 24, hybrid), so
+        a run that has not converged by then is counted as failed.
+    barrier : bool
+        ``False`` (the paper's simulations): single-integrator motion without
+        collision avoidance, consensus judged pairwise (every pair within
+        0.4 m). ``True``: unicycles behind the barrier certificate, consensus
+        judged against the centroid (every robot within 0.4 m of it), see
+        SPEC "Packing check".
+    attack_start_s : (float, float)
+        Range of the attack onsets, s; each compromised robot draws its own
+        uniformly (``scenarios.random_schedule``).
+    require_connected : bool
+        ``False`` (the paper's condition): initial positions only need every
+        robot within 0.8 m of another; whether the disk graph was connected is
+        recorded (``connected_at_start``). ``True`` redraws until it is.
+    """
+
+    sizes: tuple[int, ...] = (8, 12, 16, 20, 24)
+    fractions: tuple[float, ...] = (0.25, 0.5, 0.75)
+    attacks: tuple[str, ...] = ATTACKS
+    defences: tuple[str, ...] = DEFENCES
+    runs: int = 1000
+    seed: int = 0
+    max_duration_s: float = 30.0
+    barrier: bool = False
+    attack_start_s: tuple[float, float] = (2.0, 6.0)
+    require_connected: bool = False
+
+    def __post_init__(self) -> None:
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        set_("sizes", _tuple_of("sizes", self.sizes, lambda n, v: check_int(n, v, low=2)))
+        set_("fractions", _tuple_of("fractions", self.fractions, lambda n, v: check_real(n, v, low=0.0, high=1.0)))
+        set_("attacks", _tuple_of("attacks", self.attacks, lambda n, v: check_choice(n, v, ATTACKS)))
+        set_("defences", _tuple_of("defences", self.defences, lambda n, v: check_choice(n, v, DEFENCES)))
+        set_("runs", check_int("runs", self.runs, low=1))
+        set_("seed", check_int("seed", self.seed, low=0))
+        set_("max_duration_s", check_real("max_duration_s", self.max_duration_s, low=0.0, low_open=True))
+        set_("barrier", check_bool("barrier", self.barrier))
+        start = tuple(self.attack_start_s) if isinstance(self.attack_start_s, (tuple, list)) else self.attack_start_s
+        if not isinstance(start, tuple) or len(start) != 2:
+            raise ValueError(f"attack_start_s: expected (low, high) in s, got {self.attack_start_s!r}")
+        low = check_real("attack_start_s[0]", start[0], low=0.0)
+        high = check_real("attack_start_s[1]", start[1], low=low)
+        if high >= self.max_duration_s:
+            raise ValueError(
+                f"attack_start_s: expected attacks to start before max_duration_s = {self.max_duration_s} s, "
+                f"got up to {high} s"
+            )
+        set_("attack_start_s", (low, high))
+        set_("require_connected", check_bool("require_connected", self.require_connected))
+
+    @property
+    def criterion(self) -> str:
+        """Consensus criterion of this sweep's rows: ``"pairwise"`` or ``"centroid"``."""
+        return "centroid" if self.barrier else "pairwise"
+
+    @property
+    def dynamics(self) -> str:
+        """Motion model passed to the simulation: ``"si"`` or ``"unicycle"``."""
+        return "unicycle" if self.barrier else "si"
+
+    def max_steps(self, dt: float = TIME_STEP) -> int:
+        """Longest run in control steps of ``dt`` s (the team's control period)."""
+        dt = check_real("dt", dt, low=0.0, low_open=True)
+        return int(math.ceil(self.max_duration_s / dt - 1e-9))
+
+    @property
+    def total_runs(self) -> int:
+        """Number of runs of the whole grid."""
+        return len(self.sizes) * len(self.fractions) * len(self.attacks) * len(self.defences) * self.runs
+
+
+@dataclasses.dataclass(frozen=True)
+class Cell:
+    """One setting of the grid: team size, compromised fraction, attack kind, defence."""
+
+    n: int
+    fraction: float
+    attack: str
+    defence: str
+
+
+def cells(config: SweepConfig) -> list[Cell]:
+    """Return the cells of ``config`` in canonical order (sizes, fractions, attacks, defences)."""
+    return [
+        Cell(n, f, a, d)
+        for n in config.sizes
+        for f in config.fractions
+        for a in config.attacks
+        for d in config.defences
+    ]
+
+
+# --------------------------------------------------------------------------- keys and seeds
+
+
+def scenario_key(n: int, fraction: float, attack: str, run: int) -> str:
+    """Key of a run's scenario, shared by the defences: ``"n8_f0.25_dos_r17"``."""
+    return f"n{int(n)}_f{float(fraction)!r}_{attack}_r{int(run)}"
+
+
+def run_key(cell: Cell, run: int) -> str:
+    """Key of one run, unique in a sweep: ``"n8_f0.25_dos_switching_r17"``."""
+    return f"n{cell.n}_f{float(cell.fraction)!r}_{cell.attack}_{cell.defence}_r{int(run)}"
+
+
+_KEY_RE = re.compile(r"^n(\d+)_f([^_]+)_([a-z]+)_([a-z]+)_r(\d+)$")
+
+
+def parse_key(key: str) -> tuple[Cell, int]:
+    """Return ``(cell, run)`` of a run key made by :func:`run_key`.
+
+    Raises
+    ------
+    ValueError
+        If ``key`` is not a run key.
+    """
+    m = _KEY_RE.match(key) if isinstance(key, str) else None
+    if m is None:
+        raise ValueError(f"key: expected a run key like 'n8_f0.25_dos_switching_r17', got {key!r}")
+    try:
+        fraction = float(m.group(2))
+    except ValueError:
+        raise ValueError(f"key: the fraction {m.group(2)!r} of {key!r} is not a number") from None
+    return Cell(int(m.group(1)), fraction, m.group(3), m.group(4)), int(m.group(5))
+
+
+def run_seed(root_seed: int, n: int, fraction: float, attack: str, run: int) -> int:
+    """Return the 128-bit seed of one run: ``np.random.default_rng(seed)`` replays it.
+
+    The seed is drawn by :class:`numpy.random.SeedSequence` from the root seed
+    and a SHA-256 digest of the scenario key, so it depends on nothing but
+    (root seed, N, fraction, attack, run index); the defence is left out on
+    purpose (common random numbers across defences).
+    """
+    root_seed = check_int("root_seed", root_seed, low=0)
+    digest = hashlib.sha256(scenario_key(n, fraction, attack, run).encode("utf-8")).digest()
+    words = [int.from_bytes(digest[i : i + 4], "little") for i in range(0, 16, 4)]
+    state = np.random.SeedSequence(entropy=[root_seed, *words]).generate_state(4, np.uint32)
+    return sum(int(w) << (32 * i) for i, w in enumerate(state))
+
+
+def run_generators(seed: int) -> dict[str, np.random.Generator]:
+    """Return the generators of one run, all derived from its seed.
+
+    Returns
+    -------
+    dict
+        ``"init"``: initial positions; ``"schedule"``: attack targets, start
+        times and types; ``"simulation"``: the generator handed to the
+        simulation (its :class:`~resilient.streams.Streams` draw noise, DoS,
+        bearings, ... from it). Named children never overlap, so adding a new
+        one leaves the others' numbers unchanged.
+    """
+    ss = np.random.SeedSequence(int(seed))
+    return {
+        "init": child_generator(ss, "sweep.init"),
+        "schedule": child_generator(ss, "sweep.schedule"),
+        "simulation": np.random.default_rng(ss),
+    }
+
+
+# --------------------------------------------------------------------------- tasks
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+    """One batch of runs of one cell: the unit of work sent to a worker.
+
+    Attributes
+    ----------
+    sweep : SweepConfig
+    team : dataclass
+        The base team configuration; the runner sets its ``defence`` to the cell's.
+    cell : Cell
+    runs : tuple of int
+        Run indices of this batch.
+    seeds : tuple of int
+        Their seeds (:func:`run_seed`).
+    """
+
+    sweep: SweepConfig
+    team: Any
+    cell: Cell
+    runs: tuple[int, ...]
+    seeds: tuple[int, ...]
+
+
+def default_batch_size(n: int, runs: int) -> int:
+    """Runs per task for team size ``n``: large enough to amortise Python, small enough for memory.
+
+    The batched step holds a few dozen ``(B, N, N)`` float arrays; about
+    ``1.2e5 / N**2`` runs per batch keeps them in cache-sized blocks (beyond
+    ~200 runs a batch amortises no more Python and costs cache: measured ~5 %
+    faster at N >= 20 than 4e5 / N**2), capped at 1000 runs.
+    """
+    n = check_int("n", n, low=2)
+    runs = check_int("runs", runs, low=1)
+    return max(1, min(runs, 1000, 120_000 // (n * n)))
+
+
+def plan_tasks(
+    config: SweepConfig,
+    team: Any,
+    *,
+    done: set[str] | frozenset[str] = frozenset(),
+    batch_size: int | None = None,
+) -> list[Task]:
+    """Cut the unfinished runs of every cell into tasks, largest teams first.
+
+    Parameters
+    ----------
+    config : SweepConfig
+    team : dataclass
+        Base team configuration.
+    done : set of str
+        Keys of runs already in ``runs.csv`` (skipped).
+    batch_size : int, optional
+        Runs per task; default :func:`default_batch_size` per N.
+
+    Returns
+    -------
+    list of Task
+        Ordered by decreasing N so the longest tasks start first (better load
+        balance at the end of a sweep).
+    """
+    if batch_size is not None:
+        batch_size = check_int("batch_size", batch_size, low=1)
+    tasks = []
+    for cell in sorted(cells(config), key=lambda c: -c.n):
+        todo = [r for r in range(config.runs) if run_key(cell, r) not in done]
+        size = batch_size or default_batch_size(cell.n, config.runs)
+        for i in range(0, len(todo), size):
+            chunk = tuple(todo[i : i + size])
+            seeds = tuple(run_seed(config.seed, cell.n, cell.fraction, cell.attack, r) for r in chunk)
+            tasks.append(Task(config, team, cell, chunk, seeds))
+    return tasks

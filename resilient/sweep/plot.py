@@ -1,0 +1,152 @@
+"""Figures of a sweep: consensus rate against team size, with 95 % Wilson intervals.
+
+Part of :mod:`resilient.sweep`. Uses matplotlib's object API
+(``Figure``, no pyplot), so drawing never touches global state or opens a window.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = ["plot_consensus_rates", "plot_replay_traces", "DEFENCE_STYLE"]
+
+#: Label, colour and marker of each defence in every sweep figure.
+DEFENCE_STYLE = {
+    "none": ("no defence (P0)", "#7f7f7f", "s"),
+    "wmsr": ("W-MSR", "#1f77b4", "^"),
+    "switching": ("ours (switching)", "#d62728", "o"),
+}
+
+
+def _panel(ax: Any, summary: Sequence[Mapping[str, Any]], config: Any, fraction: float, attack: str) -> None:
+    sizes = list(config.sizes)
+    k = len(config.defences)
+    width = 0.8 * (min(b - a for a, b in zip(sizes, sizes[1:], strict=False)) if len(sizes) > 1 else 1.0)
+    for j, defence in enumerate(config.defences):
+        label, colour, marker = DEFENCE_STYLE[defence]
+        xs, ys, lo, hi = [], [], [], []
+        for _n_i, n in enumerate(sizes):
+            row = next(
+                (
+                    r
+                    for r in summary
+                    if r["n"] == n and r["fraction"] == fraction and r["attack"] == attack and r["defence"] == defence
+                ),
+                None,
+            )
+            if row is None:
+                continue
+            # Side by side: the defences of one N are spread over 0.8 of the gap to the next N.
+            xs.append(n + (j - (k - 1) / 2) * width / max(k, 1) * 0.9)
+            ys.append(row["consensus_rate"])
+            # max(0, .): the CSV round trip may leave a rate a hair outside its own interval.
+            lo.append(max(0.0, row["consensus_rate"] - row["ci_low"]))
+            hi.append(max(0.0, row["ci_high"] - row["consensus_rate"]))
+        if xs:
+            ax.errorbar(
+                xs, ys, yerr=[lo, hi], fmt=marker, color=colour, label=label,
+                capsize=3, markersize=5, linewidth=1.2, linestyle="none",
+            )
+    ax.set_xticks(sizes)
+    ax.set_ylim(-0.03, 1.03)
+    ax.grid(True, axis="y", alpha=0.3)
+
+
+def _save(fig: Any, stem: Path) -> list[Path]:
+    paths = []
+    for ext in ("png", "pdf"):
+        path = stem.parent / f"{stem.name}.{ext}"  # not with_suffix: "f0.25" has a dot
+        fig.savefig(path, dpi=150, bbox_inches="tight")
+        paths.append(path)
+    return paths
+
+
+def plot_consensus_rates(summary: Sequence[Mapping[str, Any]], config: Any, directory: Path) -> list[Path]:
+    """Draw the consensus-rate figures of a sweep.
+
+    One figure per compromised fraction (``consensus_rate_f<fraction>``), with
+    one panel per attack kind, team size N on the x axis and the defences side
+    by side with their 95 % Wilson intervals as error bars, plus all fractions
+    in one grid (``consensus_rate``: rows = fractions). Each in PNG and PDF.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from matplotlib.figure import Figure
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    attacks, fractions = list(config.attacks), list(config.fractions)
+    crit = "every pair within 0.4 m" if config.criterion == "pairwise" else "every robot within 0.4 m of the centroid"
+    paths: list[Path] = []
+
+    def draw(rows_fractions: list[float], stem: str) -> None:
+        nr, nc = len(rows_fractions), len(attacks)
+        fig = Figure(figsize=(3.4 * nc + 0.6, 2.6 * nr + 0.9), layout="constrained")
+        axes = fig.subplots(nr, nc, squeeze=False, sharex=True, sharey=True)
+        for i, fraction in enumerate(rows_fractions):
+            for j, attack in enumerate(attacks):
+                ax = axes[i][j]
+                _panel(ax, summary, config, fraction, attack)
+                ax.set_title(f"{attack}, {fraction * 100:g} % compromised", fontsize=10)
+                if j == 0:
+                    ax.set_ylabel("consensus rate")
+                if i == nr - 1:
+                    ax.set_xlabel("team size N")
+        handles, labels = axes[0][0].get_legend_handles_labels()
+        if handles:
+            fig.legend(handles, labels, loc="outside lower center", ncol=len(handles), frameon=False)
+        runs = max((int(r["runs"]) for r in summary), default=0)
+        fig.suptitle(
+            f"Consensus rate, {runs} runs per point, 95 % Wilson intervals ({crit})",
+            fontsize=10,
+        )
+        paths.extend(_save(fig, directory / stem))
+
+    for fraction in fractions:
+        draw([fraction], f"consensus_rate_f{fraction:g}")
+    if len(fractions) > 1:
+        draw(fractions, "consensus_rate")
+    return paths
+
+
+
+def plot_replay_traces(traces: Mapping[str, Any], steps: int, dt: float, key: str, directory: Path) -> list[Path]:
+    """Trajectories and consensus error of one batched run's traces (``--barrier`` replays).
+
+    The per-script log (with every detector statistic) is for
+    single-integrator sweeps; with the barrier certificate this draws what
+    the batched traces hold: true paths, flags, and the consensus criterion.
+    """
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    x = np.asarray(traces["x"])[0, :steps]
+    flag = np.asarray(traces["flag"])[0, :steps]
+    value = np.asarray(traces["criterion_value"])[0, :steps]
+    t = np.arange(steps) * dt
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    ax1, ax2 = fig.subplots(1, 2)
+    for i in range(x.shape[1]):
+        (line,) = ax1.plot(x[:, i, 0], x[:, i, 1], linewidth=1)
+        ax1.plot(x[0, i, 0], x[0, i, 1], "o", color=line.get_color(), markersize=4)
+        ax1.annotate(str(i), x[-1, i], fontsize=7)
+        flagged = flag[:, i] > 0
+        if flagged.any():
+            ax1.plot(x[flagged, i, 0], x[flagged, i, 1], ".", color=line.get_color(), markersize=2)
+    ax1.set_aspect("equal")
+    ax1.set_xlabel("x (m)")
+    ax1.set_ylabel("y (m)")
+    ax1.set_title(f"{key}: true paths (dots: flagged)", fontsize=9)
+    ax2.plot(t, value)
+    ax2.axhline(0.4, color="k", linestyle="--", linewidth=0.8)
+    ax2.set_xlabel("t (s)")
+    ax2.set_ylabel("consensus error (m)")
+    ax2.grid(True, alpha=0.3)
+    return _save(fig, directory / f"{key}_traces")

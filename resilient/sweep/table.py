@@ -1,0 +1,95 @@
+"""Reading ``runs.csv`` and summarising it per cell (``summary.csv``, Wilson intervals).
+
+Part of :mod:`resilient.sweep`.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from .grid import RUN_COLUMNS, SUMMARY_COLUMNS, SweepConfig, cells, parse_key
+from .io import (
+    read_table,
+    rewrite_table,
+)
+
+__all__ = ["read_runs", "summarise", "write_summary"]
+
+# --------------------------------------------------------------------------- reading and summarising
+
+
+def read_runs(out: str | Path) -> list[dict[str, str]]:
+    """Return the rows of ``DIR/runs.csv`` (strings), ignoring an unfinished last line."""
+    return read_table(Path(out) / "runs.csv", RUN_COLUMNS)
+
+
+def _float(text: str) -> float:
+    return float(text) if text not in ("", "nan") else math.nan
+
+
+def _median(values: list[float]) -> float:
+    finite = [v for v in values if math.isfinite(v)]
+    return statistics.median(finite) if finite else math.nan
+
+
+def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[dict[str, Any]]:
+    """One summary row per cell of ``config`` that has runs in ``rows``.
+
+    Columns (:data:`SUMMARY_COLUMNS`): ``consensus_rate`` with its 95 %
+    Wilson interval (``resilient.metrics.wilson_interval``); the median time
+    to consensus over the runs that reached it; the median detection delay
+    over every detected compromised robot of the cell; false alarms per
+    robot-minute pooled over the cell (total alarms / total robot-minutes);
+    the fraction of runs whose disk graph was connected at t = 0, and the
+    consensus rate among those runs (a disconnected start cannot reach
+    consensus with a 0.8 m range under any defence).
+    """
+    from ..metrics import wilson_interval
+
+    by_cell: dict[tuple, list[Mapping[str, Any]]] = {}
+    for row in rows:
+        cell, _ = parse_key(str(row["key"]))
+        by_cell.setdefault((cell.n, float(cell.fraction), cell.attack, cell.defence), []).append(row)
+    out = []
+    for cell in cells(config):
+        group = by_cell.get((cell.n, float(cell.fraction), cell.attack, cell.defence))
+        if not group:
+            continue
+        k = sum(int(r["consensus"]) for r in group)
+        n = len(group)
+        low, high = wilson_interval(k, n, confidence=0.95)
+        ttc = [_float(str(r["time_to_consensus_s"])) for r in group if int(r["consensus"])]
+        delays = [_float(d) for r in group for d in str(r["detection_delays_s"]).split()]
+        alarms = sum(_float(str(r["false_alarms"])) for r in group)
+        exposure = sum(_float(str(r["observed_robot_min"])) for r in group)
+        connected = [r for r in group if int(r["connected_at_start"])]
+        out.append(
+            {
+                "n": cell.n,
+                "fraction": float(cell.fraction),
+                "attack": cell.attack,
+                "defence": cell.defence,
+                "criterion": config.criterion,
+                "runs": n,
+                "consensus_rate": k / n,
+                "ci_low": float(low),
+                "ci_high": float(high),
+                "time_to_consensus_median_s": _median(ttc),
+                "detection_delay_median_s": _median(delays),
+                "false_alarms_per_robot_min": alarms / exposure if exposure > 0 else math.nan,
+                "connected_at_start_rate": len(connected) / n,
+                "consensus_rate_connected": (
+                    sum(int(r["consensus"]) for r in connected) / len(connected) if connected else math.nan
+                ),
+            }
+        )
+    return out
+
+
+def write_summary(summary: Sequence[Mapping[str, Any]], path: str | Path) -> None:
+    """Write summary rows as CSV (:data:`SUMMARY_COLUMNS`), atomically."""
+    rewrite_table(path, SUMMARY_COLUMNS, summary)
