@@ -629,6 +629,8 @@ def _first_line(path: Path, pattern: str) -> int | None:
     return None
 
 
+# Long on purpose: one finding per kind of dry-run result (validation counts, duration, hang, exception,
+# step times), each a few lines; split, the list of what a dry run is judged on would scatter.
 def dynamic_findings(
     summary: Mapping[str, Any], script: str | os.PathLike[str], *, limit_s: float = TESTBED_MAX_DURATION_S
 ) -> list[Finding]:

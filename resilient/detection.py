@@ -895,6 +895,8 @@ def _channel_of(channel: ChannelConfig | None) -> ChannelConfig:
     return channel
 
 
+# Long on purpose: the detector pipeline of one step (checks, CUSUM, Bernoulli CUSUM, GLR, DoA, flag rule) in
+# the order of docs/detection.md; each stage is a public function, this only chains them and their state.
 def detect(
     config: DetectionConfig,
     state: DetectorState,
