@@ -24,21 +24,20 @@ Two parts.
    starts (``scenarios.random_initial_positions``), 2 of 8 robots attacked
    with onsets U(2, 6) s (``scenarios.random_schedule``), each run observed
    for 10 s after the last onset. Detection = the attacked robot's own flag
-   raised after its onset; delay = first flag minus onset; wrong type = that
-   flag's type is not the attack's. False alarms: alarms (threshold crossings
-   of any detector) with no attack at all, counted over ``--null-steps``
+   naming the attack, up in its window (``resilient.metrics.DetectionTally``);
+   delay = that flag's step minus onset; wrong type = the first flag in the
+   window names another type. False alarms: flag raisings
+   (``SimResult.false_alarms``; until 2026-12-17 detector threshold
+   crossings) with no attack at all, counted over ``--null-steps``
    steps per run and scaled to alarms per robot per 27,000 steps (the
    testbed's 15-minute maximum). Also: flag up during the attack window
    (the DoA evidence keeps it), honest robots flagged; the hard case (4 of 8
-   robots deceived, 0.3 m); the rows again with the step's received power
-   passed to ``detect`` (measured through :func:`team_passes_power` before
-   team.py passed it; since 2026-12-12 it does, so the "rows" parts include it
-   and "power" repeats them); no attack with nominal link loss mu0 (the
+   robots deceived, 0.3 m); no attack with nominal link loss mu0 (the
    Bernoulli CUSUM's null); no attack with unicycles behind the barrier
-   certificate (the experiment scripts' plant), with the filter fed the
-   applied velocity (``team.simulate`` does since 2026-12-12; the commanded
-   velocity row of docs/detection.md is from before, measured with
-   :func:`filter_fed_applied_velocity` as the change).
+   certificate (the experiment scripts' plant), the filter fed the applied
+   velocity. (The received power passed to ``detect`` and the applied
+   velocity were first measured here as changes to team.py; team.py has done
+   both since 2026-12-12, and the harnesses that measured them are gone.)
 
 Every number is seeded (run ``b`` of a row uses ``default_rng([row_seed, b])``).
 """
@@ -46,9 +45,7 @@ Every number is seeded (run ``b`` of a row uses ``default_rng([row_seed, b])``).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
-import inspect
 import json
 import math
 import sys
@@ -58,11 +55,12 @@ import numpy as np
 
 from resilient import attacks, scenarios, team
 from resilient import detection as dn
+from resilient.constants import TIME_STEP
 from resilient.metrics import wilson_interval
 from resilient.model import LTIModel
 
 STEPS_27K = 27000
-DT = 0.033
+DT = TIME_STEP
 N_ROBOTS = 8
 
 
@@ -101,7 +99,7 @@ def glr_table(thresholds, runs, seed=300, biases=(0.2, 0.3, 0.45, 0.6), horizon_
         for r in _null_residuals(model, rng, runs, STEPS_27K, pn):
             sums, _, a = dn.glr_update(sig, sums, np.broadcast_to(r, (h.shape[0],) + r.shape), h)
             alarms += a.sum(axis=1)
-        for t, n_a in zip(thresholds, alarms):
+        for t, n_a in zip(thresholds, alarms, strict=False):
             out[float(t)][label] = n_a / runs
     horizon = int(round(horizon_s / DT))
     for a_m in biases:
@@ -139,7 +137,7 @@ def cusum_table(pairs, runs, seed=200, biases=(0.2, 0.3, 0.45, 0.6), horizon_s=2
         for r in _null_residuals(model, rng, runs, STEPS_27K, pn):
             s, a = dn.cusum_update(s, dn.normalised_residual(r, st.S_inv)[None] - b, tau)
             alarms += a.sum(axis=1)
-        for row, n in zip(rows, alarms):
+        for row, n in zip(rows, alarms, strict=False):
             row[label] = n / runs
     horizon = int(round(horizon_s / DT))
     for a_m in biases:
@@ -152,7 +150,7 @@ def cusum_table(pairs, runs, seed=200, biases=(0.2, 0.3, 0.45, 0.6), horizon_s=2
             r = r + alpha @ sig.G[j].T
             s, a = dn.cusum_update(s, dn.normalised_residual(r, st.S_inv)[None] - b, tau)
             hit |= a
-        for row, hh in zip(rows, hit):
+        for row, hh in zip(rows, hit, strict=False):
             row[f"detect_{a_m}"] = float(hh.mean())
     return rows
 
@@ -213,89 +211,28 @@ def _simulate_chunks(config, x0, plans, rngs, steps, chunk, traces=False):
     return results
 
 
-@contextlib.contextmanager
-def team_passes_power():
-    """Measure the team.py change requested in docs/detection.md: detect() also gets the step's received power.
-
-    ``team._step_core`` draws ``physical_measurements`` once per step and passes
-    only the bearings to ``detect``; this harness hands the same draw's power
-    to ``detect`` as well (no extra random draw). A no-op once team.py passes it.
-    """
-    if "power=" in inspect.getsource(team._step_core):
-        yield
-        return
-    stash = {}
-    orig_pm, orig_detect = team.physical_measurements, team.detect
-
-    def pm(*a, **k):
-        out = orig_pm(*a, **k)
-        stash["power"], stash["channel"] = out.power, (a[2] if len(a) > 2 else k.get("channel"))
-        return out
-
-    def detect(*a, **k):
-        return orig_detect(*a, power=stash["power"], channel=stash["channel"], **k)
-
-    team.physical_measurements, team.detect = pm, detect
-    try:
-        yield
-    finally:
-        team.physical_measurements, team.detect = orig_pm, orig_detect
-
-
-@contextlib.contextmanager
-def filter_fed_applied_velocity():
-    """Measure the team.py change requested in docs/detection.md: behind the barrier certificate,
-    the filter predicts with the SI velocity the robot applied, not the commanded one.
-
-    The applied velocity is the SI point's displacement over the step divided
-    by dt (what a script approximates by mapping the certified unicycle
-    command back to the SI point). Only ``dynamics="unicycle"`` is affected.
-    A no-op once ``team.simulate`` does it itself (it does since 2026-12-12:
-    the "commanded" row of docs/detection.md is then the history of before).
-    """
-    if "u_prev=u_si" in inspect.getsource(team.simulate):
-        yield
-        return
-    stash = {}
-    uni = team._Unicycle
-    orig_advance, orig_take, orig_core = uni.advance, uni.take, team._step_core
-
-    def advance(self, u):
-        before = self.si_points()
-        orig_advance(self, u)
-        stash["u"] = (self.si_points() - before) / self.dt
-
-    def take(self, idx):
-        orig_take(self, idx)
-        if "u" in stash:
-            stash["u"] = stash["u"][idx]
-
-    def core(config, state, *a):
-        if "u" in stash and stash["u"].shape == state.u_prev.shape:
-            state = state._replace(u_prev=stash["u"])
-        return orig_core(config, state, *a)
-
-    uni.advance, uni.take, team._step_core = advance, take, core
-    try:
-        yield
-    finally:
-        uni.advance, uni.take, team._step_core = orig_advance, orig_take, orig_core
-
-
 def null_row(runs, steps, chunk, detection=None, seed=41, dynamics="si", link_loss=0.0):
     x0, plans, rngs = _batch(seed, runs, lambda rng: attacks.AttackSchedule(()), link_loss)
     alarms = 0
+    robot_steps = 0
     cfg = _config(detection)
     for lo in range(0, runs, chunk):
         hi = min(lo + chunk, runs)
         res = team.simulate(cfg, x0[lo:hi], plans.take(np.arange(lo, hi)), rngs[lo:hi], steps, dynamics=dynamics)
         alarms += int(res.false_alarms.sum())
-        robot_steps_sim = int(res.end_step.sum()) * N_ROBOTS
-        robot_steps = robot_steps + robot_steps_sim if lo else robot_steps_sim
+        robot_steps += int(res.end_step.sum()) * N_ROBOTS
     rate = alarms / robot_steps * STEPS_27K
     lo, hi = (c * STEPS_27K / robot_steps for c in _poisson_interval(alarms))
-    return {"dynamics": dynamics, "link_loss": link_loss, "runs": runs, "steps": steps, "robot_steps": robot_steps, "alarms": alarms,
-            "per_robot_27k": rate, "ci95": [lo, hi]}
+    return {
+        "dynamics": dynamics,
+        "link_loss": link_loss,
+        "runs": runs,
+        "steps": steps,
+        "robot_steps": robot_steps,
+        "alarms": alarms,
+        "per_robot_27k": rate,
+        "ci95": [lo, hi],
+    }
 
 
 def _poisson_interval(n, z=1.96):
@@ -306,10 +243,10 @@ def _poisson_interval(n, z=1.96):
 
 
 def attack_row(kind, magnitude, runs, chunk, seed, fraction=0.25, detection=None, observe_s=10.0):
-    if kind == "deception":
-        fn = lambda rng: scenarios.random_schedule(N_ROBOTS, fraction, "deception", rng, magnitude=(magnitude, magnitude))
-    else:
-        fn = lambda rng: scenarios.random_schedule(N_ROBOTS, fraction, "dos", rng, mu=magnitude)
+    def fn(rng):
+        if kind == "deception":
+            return scenarios.random_schedule(N_ROBOTS, fraction, "deception", rng, magnitude=(magnitude, magnitude))
+        return scenarios.random_schedule(N_ROBOTS, fraction, "dos", rng, mu=magnitude)
     x0, plans, rngs = _batch(seed, runs, fn)
     steps = int(round((6.0 + observe_s) / DT))
     det, wrong, delay, honest_acc, honest_runs_acc = [], [], [], 0, 0
@@ -372,7 +309,7 @@ def _fmt(v):
     return str(v)
 
 
-PARTS = ("tables", "null", "rows", "hard", "power", "loss", "unicycle", "unicycle_applied")
+PARTS = ("tables", "null", "rows", "hard", "loss", "unicycle")
 
 
 def main(argv=None):
@@ -382,11 +319,13 @@ def main(argv=None):
     ap.add_argument("--table-runs", type=int, default=200, help="robots x 27,000 steps per threshold-table entry")
     ap.add_argument("--chunk", type=int, default=250, help="runs simulated together")
     ap.add_argument("--unicycle-runs", type=int, default=100, help="no-attack runs behind the barrier certificate")
-    ap.add_argument("--parts", default=",".join(PARTS),
-                    help="comma list of: tables (threshold tables), null (no attack), rows (the issue's rows), "
-                         "hard (4 of 8 deceived), power (rows with received power passed to detect), "
-                         "loss (no attack with nominal link loss mu0), unicycle (no attack behind the certificate), "
-                         "unicycle_applied (the same, filter fed the applied velocity)")
+    ap.add_argument(
+        "--parts",
+        default=",".join(PARTS),
+        help="comma list of: tables (threshold tables), null (no attack), rows (the issue's rows), "
+        "hard (4 of 8 deceived), loss (no attack with nominal link loss mu0), "
+        "unicycle (no attack behind the certificate)",
+    )
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     parts = set(args.parts.split(","))
@@ -397,9 +336,13 @@ def main(argv=None):
     t0 = time.time()
     if "tables" in parts:
         out["glr_table"] = glr_table([20.0, 22.0, 24.0, 26.0, 28.0], args.table_runs)
-        _print_rows("Bias GLR (W = 40): false alarms per 27k steps; onset-transient detection within 2 s", out["glr_table"])
+        _print_rows(
+            "Bias GLR (W = 40): false alarms per 27k steps; onset-transient detection within 2 s", out["glr_table"]
+        )
         out["cusum_table"] = cusum_table([(4.0, 20.0), (6.0, 25.0), (8.0, 30.0)], args.table_runs)
-        _print_rows("Residual CUSUM on z: false alarms per 27k steps; onset-transient detection within 2 s", out["cusum_table"])
+        _print_rows(
+            "Residual CUSUM on z: false alarms per 27k steps; onset-transient detection within 2 s", out["cusum_table"]
+        )
         out["bernoulli_table"] = bernoulli_table([8.0, 10.0, 12.0], args.table_runs)
         _print_rows("Bernoulli CUSUM (mu0 = 0.05, mu1 = 0.3)", out["bernoulli_table"])
     if "null" in parts:
@@ -420,13 +363,6 @@ def main(argv=None):
         hard = attack_row("deception", 0.3, args.runs, args.chunk, seed=70, fraction=0.5)
         out["hard_case_4_of_8"] = hard
         _print_rows("Hard case: 4 of 8 deceived (0.3 m)", [hard])
-    if "power" in parts:
-        with team_passes_power():
-            extra = [attack_row("deception", 0.3, args.runs, args.chunk, seed=70, fraction=0.5),
-                     attack_row("deception", 0.2, args.runs, args.chunk, seed=50)]
-            nullp = null_row(args.runs, args.null_steps, args.chunk)
-        out["with_power"] = {"hard_case_4_of_8": extra[0], "deception_0.2": extra[1], "null": nullp}
-        _print_rows("With received power passed to detect (team.py passes it since 2026-12-12)", extra + [nullp])
     if "loss" in parts:
         mu0 = dn.DetectionConfig().mu0
         nl = null_row(args.runs, args.null_steps, args.chunk, seed=42, link_loss=mu0)
@@ -435,12 +371,9 @@ def main(argv=None):
     if "unicycle" in parts:
         uni = null_row(args.unicycle_runs, args.null_steps, args.chunk, dynamics="unicycle", seed=43)
         out["null_unicycle"] = uni
-        _print_rows("No attack, unicycles behind the barrier certificate (filter fed what team.simulate feeds it)", [uni])
-    if "unicycle_applied" in parts:
-        with filter_fed_applied_velocity():
-            uni = null_row(args.unicycle_runs, args.null_steps, args.chunk, dynamics="unicycle", seed=43)
-        out["null_unicycle_applied_velocity"] = uni
-        _print_rows("No attack, unicycles, filter fed the applied SI velocity (team.simulate's own since 2026-12-12)", [uni])
+        _print_rows(
+            "No attack, unicycles behind the barrier certificate (filter fed what team.simulate feeds it)", [uni]
+        )
     out["seconds"] = time.time() - t0
     print(f"total {out['seconds']:.0f} s")
     if args.json:

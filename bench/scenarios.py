@@ -25,12 +25,12 @@ import time
 import numpy as np
 
 from resilient import attacks, scenarios, team
+from resilient.constants import DEFENCES, TIME_STEP
 from resilient.metrics import wilson_interval
 
 SCENARIOS = ("deception", "dos", "hybrid")
-DEFENCES = ("none", "wmsr", "switching")
 N_ROBOTS = 8
-DT = 0.033
+DT = TIME_STEP
 
 
 def run(runs: int, max_steps: int, batch: int, mus=(None,), scenario_names=SCENARIOS, defences=DEFENCES) -> list[dict]:
@@ -97,7 +97,10 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout.write("\n")
         return 0
     print(f"{N_ROBOTS} robots, single integrator, criterion: every pair within 0.4 m held 1 s, {a.runs} runs each")
-    print(f"{'scenario':10s} {'mu':>4s} {'defence':10s} {'rate':>6s} {'95% CI':>15s} {'t_cons med s':>13s} {'delay med s':>12s} {'stalled':>8s} {'run-steps/s':>12s}")
+    print(
+        f"{'scenario':10s} {'mu':>4s} {'defence':10s} {'rate':>6s} {'95% CI':>15s} {'t_cons med s':>13s} "
+        f"{'delay med s':>12s} {'stalled':>8s} {'run-steps/s':>12s}"
+    )
     for r in rows:
         fmt = lambda v: "-" if v is None else f"{v:.2f}"  # noqa: E731
         print(

@@ -40,13 +40,13 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _timing import Column, benchmark_parser, environment, print_table, write_json  # noqa: E402
 
-from resilient import attacks, scenarios, team  # noqa: E402
-from resilient.sensing import measure as _measure  # noqa: E402
-from resilient.streams import Streams  # noqa: E402
+from resilient import attacks, scenarios, team, team_step  # noqa: E402
+from resilient.constants import TIME_STEP  # noqa: E402
+from resilient.script_loop import run_model_loop  # noqa: E402
 
 KINDS = ("deception", "dos", "hybrid")
 FRACTIONS = (0.25, 0.5, 0.75)
-DT = 0.033
+DT = TIME_STEP
 
 
 def make_runs(n: int, seeds: range, attack: str, fraction: float):
@@ -73,7 +73,7 @@ class _Part1Timer:
 
     def __enter__(self) -> _Part1Timer:
         for name in self.names:
-            fn = getattr(team, name)
+            fn = getattr(team_step, name)
             self._orig[name] = fn
 
             def timed(*a, _fn=fn, **kw):
@@ -83,26 +83,17 @@ class _Part1Timer:
                 finally:
                     self.seconds += self.clock() - t0
 
-            setattr(team, name, timed)
+            setattr(team_step, name, timed)
         return self
 
     def __exit__(self, *exc) -> None:
         for name, fn in self._orig.items():
-            setattr(team, name, fn)
+            setattr(team_step, name, fn)
 
 
 def script_loop(config, x0: np.ndarray, plan, rng: np.random.Generator, steps: int) -> None:
-    """One run stepped as an experiment script steps it (per-script Team, one step at a time)."""
-    streams = Streams(rng)
-    tm = team.Team(config, x0.shape[0], x0, streams)
-    atk = attacks.init_attack_state(plan)
-    x = x0.copy()
-    for k in range(steps):
-        y = _measure(x, config.model, streams)
-        y_a, stale, atk = attacks.attack_measurements(plan, k, y, atk, streams)
-        u = tm.step(y_a, stale, x)
-        u_a, atk = attacks.attack_commands(plan, k, u, atk, stale)
-        x = x @ config.model.A.T + u_a @ config.model.B.T
+    """One run stepped as an experiment script steps it (:func:`resilient.script_loop.run_model_loop`)."""
+    run_model_loop(config, x0, plan, rng, steps)
 
 
 def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, fraction: float, single: int) -> dict:
@@ -190,9 +181,12 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 print(_line(rows[-1]), flush=True)
     print()
-    print_table(rows, _COLUMNS, title=f"team.simulate, defence {a.defence}, attack {a.attack}, one process, rates per CPU second")
+    title = f"team.simulate, defence {a.defence}, attack {a.attack}, one process, rates per CPU second"
+    print_table(rows, _COLUMNS, title=title)
     if a.json:
-        write_json(a.json, rows, meta={**environment(), "defence": a.defence, "attack": a.attack, "max_steps": a.max_steps})
+        write_json(
+            a.json, rows, meta={**environment(), "defence": a.defence, "attack": a.attack, "max_steps": a.max_steps}
+        )
     return 0
 
 

@@ -43,6 +43,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ._validate import as_float_array, check_choice, check_int, check_probability, check_real
+from .constants import KIND_DECEPTION, KIND_DOS, KIND_NONE, TIME_STEP
 from .streams import Streams
 
 __all__ = [
@@ -56,6 +57,7 @@ __all__ = [
     "KIND_NONE",
     "KIND_DECEPTION",
     "KIND_DOS",
+    "window_step",
     "init_attack_state",
     "attack_measurements",
     "attack_commands",
@@ -65,8 +67,6 @@ __all__ = [
 NEVER = np.iinfo(np.int64).max // 4
 #: Deception profiles and their integer codes in an :class:`AttackPlan` (0 = no deception).
 PROFILES = ("bias", "ramp", "random")
-#: Bits of :attr:`AttackPlan.kind` / :meth:`AttackPlan.kind_at`.
-KIND_NONE, KIND_DECEPTION, KIND_DOS = 0, 1, 2
 
 
 def _targets(value: Any) -> tuple[int, ...]:
@@ -90,8 +90,12 @@ def _window(start_s: Any, end_s: Any) -> tuple[float, float | None]:
     return start, end
 
 
-def _to_step(t: float | None, dt: float) -> int:
-    # First step k with k * dt >= t (the tiny slack absorbs float error in t / dt).
+def window_step(t: float | None, dt: float) -> int:
+    """First step ``k`` with ``k * dt >= t`` (s -> step of a window edge); :data:`NEVER` for ``None``.
+
+    The tiny slack absorbs float error in ``t / dt``. :meth:`AttackSchedule.compile` and
+    :func:`resilient.metrics.open_kinds_from_windows` use it, so plans and logs agree.
+    """
     if t is None:
         return int(NEVER)
     return int(np.ceil(t / dt - 1e-9))
@@ -212,7 +216,22 @@ class AttackSchedule:
         """Sorted 0-based indices of every attacked robot."""
         return tuple(sorted({t for a in self.attacks for t in a.targets}))
 
-    def compile(self, n_robots: int, dt: float = 0.033, *, link_loss: float | Sequence[float] | np.ndarray = 0.0) -> AttackPlan:
+    def windows(self) -> list[tuple[int, int, float, float]]:
+        """The attack windows, sorted: ``(robot, kind, start_s, end_s)`` (kind 1 deception, 2 DoS; ``inf`` = open).
+
+        The one place windows are built from a schedule: logs (``attack_windows``) and
+        the sweep's replay take them from here.
+        """
+        rows: list[tuple[int, int, float, float]] = []
+        for a in self.attacks:
+            kind = KIND_DECEPTION if isinstance(a, Deception) else KIND_DOS
+            end = float("inf") if a.end_s is None else float(a.end_s)
+            rows.extend((int(t), kind, float(a.start_s), end) for t in a.targets)
+        return sorted(rows)
+
+    def compile(
+        self, n_robots: int, dt: float = TIME_STEP, *, link_loss: float | Sequence[float] | np.ndarray = 0.0
+    ) -> AttackPlan:
         """Turn the schedule into per-robot arrays over control steps.
 
         Parameters
@@ -255,14 +274,14 @@ class AttackSchedule:
                     raise ValueError(f"attacks[{i}].targets: robot {t} does not exist in a team of {n} (0-based)")
             idx = list(a.targets)
             if isinstance(a, Deception):
-                f["dec_start"][idx] = _to_step(a.start_s, dt)
-                f["dec_end"][idx] = _to_step(a.end_s, dt)
+                f["dec_start"][idx] = window_step(a.start_s, dt)
+                f["dec_end"][idx] = window_step(a.end_s, dt)
                 f["dec_profile"][idx] = PROFILES.index(a.profile) + 1
                 f["dec_low"][idx], f["dec_high"][idx] = a.magnitude
                 f["dec_ramp_steps"][idx] = max(1.0, a.ramp_s / dt)
             else:
-                f["dos_start"][idx] = _to_step(a.start_s, dt)
-                f["dos_end"][idx] = _to_step(a.end_s, dt)
+                f["dos_start"][idx] = window_step(a.start_s, dt)
+                f["dos_end"][idx] = window_step(a.end_s, dt)
                 f["dos_mu"][idx] = a.mu
         return AttackPlan(dt=dt, **f)
 
@@ -409,7 +428,10 @@ class AttackPlan:
         return np.minimum(np.where(self.has_deception, self.dec_start, NEVER), self.dos_start)
 
     def active(self, k: int | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return ``(deception_on, dos_on)``, ``(..., N)`` bool, at step ``k`` (an int or an array broadcasting to ``(..., N)``)."""
+        """Return ``(deception_on, dos_on)``, ``(..., N)`` bool, at step ``k``.
+
+        ``k`` is an int or an array broadcasting to ``(..., N)``.
+        """
         k = np.asarray(k, dtype=np.int64)
         dec = self.has_deception & (self.dec_start <= k) & (k < self.dec_end)
         dos = (self.dos_start <= k) & (k < self.dos_end)

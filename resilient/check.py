@@ -39,9 +39,22 @@ import os
 import re
 import sys
 from collections.abc import Iterable, Mapping, Sequence
-from functools import cache
 from pathlib import Path
 from typing import Any
+
+from .constants import TIME_STEP
+from .testbed import (
+    BUNDLE_MODULES_NAME,
+    RPS_V2_MODULES,
+    TESTBED_MAX_DURATION_S,
+    TESTBED_MAX_ROBOTS,
+    TESTBED_STOP_LIMIT_S,
+    guarded_lines,
+    module_level_nodes,
+    testbed_import_names,
+    testbed_packages,
+    type_checking_lines,
+)
 
 __all__ = [
     "Finding",
@@ -57,13 +70,6 @@ __all__ = [
     "dynamic_findings",
     "check_script",
 ]
-
-TESTBED_MAX_ROBOTS = 20
-#: Longest experiment the testbed runs (s); about 27,000 steps of 0.033 s.
-TESTBED_MAX_DURATION_S = 900.0
-#: Robots stop when no command arrives within this time (s).
-TESTBED_STOP_LIMIT_S = 0.5
-_TIME_STEP_S = 0.033
 
 #: V1 name -> V2 replacement (``robotarium-api.md``, table "V1 names").
 V1_NAMES: dict[str, str] = {
@@ -83,46 +89,11 @@ V1_NAMES: dict[str, str] = {
     "determine_marker_size": "(no replacement; use determine_font_size for text)",
 }
 
-#: Modules of the testbed's own ``rps`` (the official V2 layout). Our ``rps``
-#: has more (``rps.errors``, ``rps.compat``): they are not on the testbed.
-RPS_V2_MODULES = frozenset(
-    {
-        "rps",
-        "rps.robotarium",
-        "rps.robotarium_abc",
-        "rps.utilities",
-        *(
-            f"rps.utilities.{m}"
-            for m in ("barrier_certificates", "controllers", "transformations", "graph", "misc", "sensors")
-        ),
-    }
-)
-
-# Distribution name -> import name where they differ (for testbed_libraries.txt).
-_IMPORT_NAMES = {
-    "opencv-python": "cv2",
-    "scikit-learn": "sklearn",
-    "pyyaml": "yaml",
-    "pillow": "PIL",
-    "python-dateutil": "dateutil",
-    "gtsam-develop": "gtsam",
-    "fonttools": "fontTools",
-    "pyocclient": "owncloud",
-    "cuda-bindings": "cuda",
-    "cuda-pathfinder": "cuda",
-    "importlib-metadata": "importlib_metadata",
-    "typing-extensions": "typing_extensions",
-    "gym-notices": "gym_notices",
-}
-
 _NOT_ON_TESTBED_HINTS = {
     "cvxpy": "cvxpy is not on the testbed: use the barrier certificates of rps.utilities, or cvxopt/scipy",
     "filterpy": "filterpy is not on the testbed: `resilient bundle` embeds the parts of it that resilient uses",
     "resilient": "resilient is not on the testbed: upload the single file written by `resilient bundle SCRIPT -o DIR`",
 }
-
-#: Name of the dict literal by which :mod:`resilient.bundle` embeds module sources.
-BUNDLE_MODULES_NAME = "_RESILIENT_BUNDLE_MODULES"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -214,110 +185,8 @@ class CheckReport:
         return "\n".join(lines)
 
 
-# ----------------------------------------------------------------------------- packages
-
-
-def _data_file() -> Path:
-    return Path(__file__).with_name("data") / "testbed_libraries.txt"
-
-
-@cache
-def testbed_packages(path: str | None = None) -> dict[str, str]:
-    """Return the testbed's packages as ``{distribution name: version}``.
-
-    Parameters
-    ----------
-    path : str, optional
-        A ``libraries.txt`` of ``name==version`` lines; default the copy
-        shipped in ``resilient/data/testbed_libraries.txt``.
-    """
-    text = Path(path or _data_file()).read_text(encoding="utf-8")
-    out: dict[str, str] = {}
-    for raw in text.splitlines():
-        line = raw.split("#", 1)[0].strip()
-        if not line:
-            continue
-        name, _, version = line.partition("==")
-        out[name.strip()] = version.strip()
-    return out
-
-
-# Extra top-level import names some distributions install besides their own.
-_EXTRA_IMPORT_NAMES = {"matplotlib": ("mpl_toolkits", "pylab"), "pyyaml": ("_yaml",), "setuptools": ("pkg_resources",)}
-
-
-@cache
-def testbed_import_names(path: str | None = None) -> frozenset[str]:
-    """Top-level import names the testbed's packages provide (``scikit-learn`` -> ``sklearn`` ...)."""
-    names = set()
-    for dist in testbed_packages(path):
-        key = dist.lower().replace("_", "-")
-        if key in _IMPORT_NAMES:
-            names.add(_IMPORT_NAMES[key])
-        elif key.startswith("nvidia-"):
-            names.add("nvidia")
-        else:
-            names.add(key.replace("-", "_"))
-        names.update(_EXTRA_IMPORT_NAMES.get(key, ()))
-    return frozenset(names)
-
 
 # ----------------------------------------------------------------------------- AST helpers
-
-
-def _guarded_lines(tree: ast.AST) -> set[int]:
-    """Line numbers of statements inside ``try`` blocks that catch ImportError (or broader)."""
-    out: set[int] = set()
-    catching = {"ImportError", "ModuleNotFoundError", "Exception", "BaseException"}
-    for node in ast.walk(tree):
-        if not isinstance(node, ast.Try):
-            continue
-        caught = False
-        for h in node.handlers:
-            if h.type is None:
-                caught = True
-            else:
-                types = h.type.elts if isinstance(h.type, ast.Tuple) else [h.type]
-                caught |= any(isinstance(t, ast.Name) and t.id in catching for t in types)
-        if caught:
-            out |= _body_lines(node.body)
-    return out
-
-
-def _type_checking_lines(tree: ast.AST) -> set[int]:
-    """Line numbers inside ``if TYPE_CHECKING:`` blocks (never executed)."""
-    out: set[int] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.If):
-            t = node.test
-            if (isinstance(t, ast.Name) and t.id == "TYPE_CHECKING") or (
-                isinstance(t, ast.Attribute) and t.attr == "TYPE_CHECKING"
-            ):
-                out |= _body_lines(node.body)
-    return out
-
-
-def _body_lines(stmts: Iterable[ast.stmt]) -> set[int]:
-    """Line numbers of every node inside the statements ``stmts``."""
-    return {sub.lineno for stmt in stmts for sub in ast.walk(stmt) if hasattr(sub, "lineno")}
-
-
-def _module_level_nodes(tree: ast.Module) -> set[int]:
-    """``id()`` of the import nodes executed at import time (module body, if/try/with blocks; not in defs)."""
-    out: set[int] = set()
-
-    def visit(stmts: Iterable[ast.stmt]) -> None:
-        for s in stmts:
-            if isinstance(s, (ast.Import, ast.ImportFrom)):
-                out.add(id(s))
-            elif isinstance(s, (ast.If, ast.Try, ast.With, ast.For, ast.While)):
-                for field in ("body", "orelse", "finalbody"):
-                    visit(getattr(s, field, None) or [])
-                for h in getattr(s, "handlers", None) or []:
-                    visit(h.body)
-
-    visit(tree.body)
-    return out
 
 
 def _imports(tree: ast.AST) -> Iterable[tuple[str, int, int, list[str]]]:
@@ -450,7 +319,8 @@ def _is_robotarium_call(node: ast.AST) -> bool:
     if not isinstance(node, ast.Call):
         return False
     f = node.func
-    return (isinstance(f, ast.Name) and f.id == "Robotarium") or (isinstance(f, ast.Attribute) and f.attr == "Robotarium")
+    by_name = isinstance(f, ast.Name) and f.id == "Robotarium"
+    return by_name or (isinstance(f, ast.Attribute) and f.attr == "Robotarium")
 
 
 # ----------------------------------------------------------------------------- static check
@@ -464,7 +334,8 @@ def _sibling_module(folder: Path, name: str) -> Path | None:
     return None
 
 
-def _classify_imports(
+# One branch per kind of import the testbed can or cannot satisfy, in the order a reader checks them.
+def _classify_imports(  # noqa: C901
     tree: ast.Module,
     file: str,
     folder: Path,
@@ -475,10 +346,11 @@ def _classify_imports(
     lenient_nested: bool = False,
 ) -> list[Finding]:
     findings: list[Finding] = []
-    guarded = _guarded_lines(tree)
-    skip = _type_checking_lines(tree)
-    top_ids = _module_level_nodes(tree)
-    module_level = {n.lineno for n in ast.walk(tree) if id(n) in top_ids}
+    guarded = guarded_lines(tree)
+    skip = type_checking_lines(tree)
+    top_ids = module_level_nodes(tree)
+    imports = (ast.Import, ast.ImportFrom)
+    module_level = {n.lineno for n in ast.walk(tree) if id(n) in top_ids and isinstance(n, imports)}
     stdlib = set(sys.stdlib_module_names)
     for module, level, line, names in _imports(tree):
         if line in skip:
@@ -490,7 +362,13 @@ def _classify_imports(
         if level:
             if is_main:
                 findings.append(
-                    Finding("relative-import", "error", "relative import in a main file (it is not inside a package)", file, line)
+                    Finding(
+                        "relative-import",
+                        "error",
+                        "relative import in a main file (it is not inside a package)",
+                        file,
+                        line,
+                    )
                 )
             continue
         top = module.split(".")[0]
@@ -502,7 +380,8 @@ def _classify_imports(
                     Finding(
                         "rps-module-not-on-testbed",
                         severity,
-                        f"{module} is not a module of the testbed's rps (V2 layout: {', '.join(sorted(RPS_V2_MODULES))})",
+                        f"{module} is not a module of the testbed's rps "
+                        f"(V2 layout: {', '.join(sorted(RPS_V2_MODULES))})",
                         file,
                         line,
                     )
@@ -511,7 +390,13 @@ def _classify_imports(
                 bad = [n for n in names if f"rps.{n}" not in RPS_V2_MODULES and n != "*"]
                 for n in bad:
                     findings.append(
-                        Finding("rps-module-not-on-testbed", severity, f"rps.{n} is not a module of the testbed's rps", file, line)
+                        Finding(
+                            "rps-module-not-on-testbed",
+                            severity,
+                            f"rps.{n} is not a module of the testbed's rps",
+                            file,
+                            line,
+                        )
                     )
             continue
         if module in travelling or top in travelling:
@@ -535,7 +420,9 @@ def _classify_imports(
                 seen.add(sub)
                 findings.extend(_static_file(sibling, travelling, libraries, seen, is_main=False))
             continue
-        hint = _NOT_ON_TESTBED_HINTS.get(top, f"{top} is not in the testbed's package list and does not travel with the script")
+        hint = _NOT_ON_TESTBED_HINTS.get(
+            top, f"{top} is not in the testbed's package list and does not travel with the script"
+        )
         code = "needs-bundle" if top == "resilient" else "import-not-on-testbed"
         if nested:
             hint += " (imported inside a function of an embedded module: fails only if that function runs)"
@@ -554,7 +441,13 @@ def _v1_findings(tree: ast.Module, file: str) -> list[Finding]:
         if (line, name) not in reported:
             reported.add((line, name))
             findings.append(
-                Finding("v1-name", "error", f"V1 name {name}: it does not run on the testbed; use {V1_NAMES[name]}", file, line)
+                Finding(
+                    "v1-name",
+                    "error",
+                    f"V1 name {name}: it does not run on the testbed; use {V1_NAMES[name]}",
+                    file,
+                    line,
+                )
             )
 
     for node in ast.walk(tree):
@@ -564,9 +457,14 @@ def _v1_findings(tree: ast.Module, file: str) -> list[Finding]:
                     add(a.name, node.lineno)
         elif isinstance(node, ast.Attribute) and node.attr in V1_NAMES:
             add(node.attr, node.lineno)
-        elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Load) and node.id in V1_NAMES and node.id not in defined:
+        elif (
+            isinstance(node, ast.Name)
+            and isinstance(node.ctx, ast.Load)
+            and node.id in V1_NAMES
+            and node.id not in defined
+        ):
             add(node.id, node.lineno)
-        if _is_robotarium_call(node) and node.args:  # type: ignore[union-attr]
+        if isinstance(node, ast.Call) and _is_robotarium_call(node) and node.args:
             findings.append(
                 Finding(
                     "v1-positional",
@@ -613,7 +511,7 @@ def _debug_findings(tree: ast.Module, file: str) -> list[Finding]:
     # r.debug() takes no arguments; logging's debug(msg) is not it.
     if any(c.func.attr == "debug" and not c.args and not c.keywords for c in calls):  # type: ignore[attr-defined]
         return []
-    ctor = next((n.lineno for n in ast.walk(tree) if _is_robotarium_call(n)), None)
+    ctor = next((n.lineno for n in ast.walk(tree) if isinstance(n, ast.Call) and _is_robotarium_call(n)), None)
     return [
         Finding(
             "missing-debug",
@@ -629,7 +527,9 @@ def _misc_findings(tree: ast.Module, file: str) -> list[Finding]:
     findings = []
     for node in ast.walk(tree):
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "input":
-            findings.append(Finding("reads-stdin", "error", "input(): the testbed has no standard input", file, node.lineno))
+            findings.append(
+                Finding("reads-stdin", "error", "input(): the testbed has no standard input", file, node.lineno)
+            )
     if not any(_is_robotarium_call(n) for n in ast.walk(tree)):
         findings.append(Finding("no-robotarium", "warning", "no Robotarium(...) is created in this file", file, None))
     return findings
@@ -668,7 +568,9 @@ def _static_tree(
             try:
                 sub = ast.parse(source, filename=f"{file}::{name}")
             except SyntaxError as exc:
-                findings.append(Finding("syntax-error", "error", f"embedded module {name} does not parse: {exc.msg}", file, None))
+                findings.append(
+                    Finding("syntax-error", "error", f"embedded module {name} does not parse: {exc.msg}", file, None)
+                )
                 continue
             findings += _classify_imports(
                 sub, f"{file}::{name}", folder, travel, libraries, seen, is_main=False, lenient_nested=True
@@ -727,6 +629,8 @@ def _first_line(path: Path, pattern: str) -> int | None:
     return None
 
 
+# Long on purpose: one finding per kind of dry-run result (validation counts, duration, hang, exception,
+# step times), each a few lines; split, the list of what a dry run is judged on would scatter.
 def dynamic_findings(
     summary: Mapping[str, Any], script: str | os.PathLike[str], *, limit_s: float = TESTBED_MAX_DURATION_S
 ) -> list[Finding]:
@@ -769,20 +673,40 @@ def dynamic_findings(
         )
     n = int(errors.get("robots_too_close", 0) or 0)
     if n:
-        out.append(Finding("collision", "error", f"{n} collision count(s): robots closer than the collision diameter{at}", file, step_line))
+        out.append(
+            Finding(
+                "collision",
+                "error",
+                f"{n} collision count(s): robots closer than the collision diameter{at}",
+                file,
+                step_line,
+            )
+        )
     n = int(errors.get("robots_outside_boundaries", 0) or 0)
     if n:
-        out.append(Finding("boundary", "error", f"{n} step(s) with a robot outside the arena boundaries{at}", file, step_line))
+        out.append(
+            Finding("boundary", "error", f"{n} step(s) with a robot outside the arena boundaries{at}", file, step_line)
+        )
     n = int(errors.get("exceeded_actuator_limits", 0) or 0)
     if n:
         frac = summary.get("actuator_limit_fraction")
         pct = f" ({100 * frac:.1f} % of steps)" if isinstance(frac, (int, float)) else ""
         out.append(
-            Finding("actuator-limit", "warning", f"{n} step(s) with wheel speeds over the actuator limits{pct}", file, step_line)
+            Finding(
+                "actuator-limit",
+                "warning",
+                f"{n} step(s) with wheel speeds over the actuator limits{pct}",
+                file,
+                step_line,
+            )
         )
     sim = summary.get("sim_time_s")
     if isinstance(sim, (int, float)) and sim > limit_s and not summary.get("step_limit_hit"):
-        out.append(Finding("duration", "error", f"runs {sim:.1f} s; the testbed allows at most {limit_s:.0f} s", file, debug_line))
+        out.append(
+            Finding(
+                "duration", "error", f"runs {sim:.1f} s; the testbed allows at most {limit_s:.0f} s", file, debug_line
+            )
+        )
     rc = summary.get("returncode")
     if rc not in (0, None) and not summary.get("step_limit_hit") and not summary.get("timed_out"):
         exc = summary.get("exception") or f"exit status {rc}"
@@ -795,7 +719,8 @@ def dynamic_findings(
                 Finding(
                     "step-compute",
                     "error",
-                    f"slowest step computes {mx:.3f} s: robots stop when no command comes within {TESTBED_STOP_LIMIT_S} s",
+                    f"slowest step computes {mx:.3f} s: "
+                    f"robots stop when no command comes within {TESTBED_STOP_LIMIT_S} s",
                     file,
                     step_line,
                 )
@@ -810,18 +735,23 @@ def dynamic_findings(
                     step_line,
                 )
             )
-    if isinstance(med, (int, float)) and med > _TIME_STEP_S:
+    if isinstance(med, (int, float)) and med > TIME_STEP:
         out.append(
             Finding(
                 "step-compute",
                 "warning",
-                f"median step computes {med:.3f} s, slower than TIME_STEP ({_TIME_STEP_S} s): the testbed runs slower than real time",
+                f"median step computes {med:.3f} s, slower than TIME_STEP ({TIME_STEP} s): "
+                "the testbed runs slower than real time",
                 file,
                 step_line,
             )
         )
     if summary.get("verdict") is None and rc == 0:
-        out.append(Finding("no-validation", "warning", "the dry run gave no validation report (no Robotarium stepped?)", file, None))
+        out.append(
+            Finding(
+                "no-validation", "warning", "the dry run gave no validation report (no Robotarium stepped?)", file, None
+            )
+        )
     return out
 
 
@@ -864,7 +794,9 @@ def check_script(
 
         from . import runner
 
-        opts = runner.RunOptions(seed=seed, timeout_s=timeout_s, max_sim_time_s=max_duration_s, echo=False, figures=False)
+        opts = runner.RunOptions(
+            seed=seed, timeout_s=timeout_s, max_sim_time_s=max_duration_s, echo=False, figures=False
+        )
         if out_dir is None:
             with tempfile.TemporaryDirectory(prefix="resilient-check-") as tmp:
                 result = runner.run_script(path, tmp, opts)
@@ -874,4 +806,3 @@ def check_script(
             dry = runner.summarize(result)
         findings += dynamic_findings(dry, path, limit_s=max_duration_s)
     return CheckReport(script=str(path), findings=tuple(_sorted(findings)), dry_run=dry)
-

@@ -104,6 +104,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ._validate import as_float_array, check_bool, check_int, check_real
+from .constants import FLAG_DECEPTION, FLAG_DOS, FLAG_NONE, TIME_STEP
 from .model import LTIModel
 from .sensing import ChannelConfig, range_from_power
 
@@ -125,7 +126,6 @@ __all__ = [
     "doa_evidence",
 ]
 
-FLAG_NONE, FLAG_DECEPTION, FLAG_DOS = 0, 1, 2
 _FAR = np.iinfo(np.int64).max // 4
 
 
@@ -428,7 +428,7 @@ def init_detector_state(
     batch_shape: Sequence[int] | int | None,
     n_robots: int,
     *,
-    dt: float = 0.033,
+    dt: float = TIME_STEP,
     model: LTIModel | None = None,
 ) -> DetectorState:
     """Return the detectors' state before the first step.
@@ -552,8 +552,8 @@ def glr_update(
         w_, m_ = sums.shape[-2:]
         flat_sums = sums.reshape(-1, w_, m_)
         flat_r = r.reshape(-1, m_)
-        new = np.empty(flat_sums.shape)
-        stat = np.empty(flat_r.shape[0])
+        new: np.ndarray = np.empty(flat_sums.shape)
+        stat: np.ndarray = np.empty(flat_r.shape[0])
         block = max(1, _DOA_BLOCK_ELEMENTS // (w_ * m_))
         for lo in range(0, flat_r.shape[0], block):
             sl = slice(lo, lo + block)
@@ -820,7 +820,7 @@ class _DoaRows:
         return self._normal
 
     def cost(self, ax, ay, c2, total=True):
-        """Capped cost ``J(a)`` per row (``None`` unless ``total``), the uncapped terms ``q`` and the radial weights at ``a``."""
+        """Capped cost ``J(a)`` per row (``None`` unless ``total``), uncapped terms ``q``, radial weights at ``a``."""
         ax, ay = ax[:, None], ay[:, None]
         e = self.ty * ax
         np.subtract(self.eps, e, out=e)
@@ -888,6 +888,15 @@ def _check_state(state: Any) -> DetectorState:
     return state
 
 
+def _channel_of(channel: ChannelConfig | None) -> ChannelConfig:
+    # ranges are only computed from a power with its channel (checked in detect).
+    if channel is None:
+        raise ValueError("channel: the received power needs its ChannelConfig")
+    return channel
+
+
+# Long on purpose: the detector pipeline of one step (checks, CUSUM, Bernoulli CUSUM, GLR, DoA, flag rule) in
+# the order of docs/detection.md; each stage is a public function, this only chains them and their state.
 def detect(
     config: DetectionConfig,
     state: DetectorState,
@@ -956,12 +965,17 @@ def detect(
         raise ValueError(f"claimed: expected shape {lead + (2,)}, got {claimed.shape}")
     adjacency = np.asarray(adjacency)
     if adjacency.dtype != bool or adjacency.shape != lead + (n,):
-        raise ValueError(f"adjacency: expected a bool array of shape {lead + (n,)}, got {adjacency.dtype} {adjacency.shape}")
+        raise ValueError(
+            f"adjacency: expected a bool array of shape {lead + (n,)}, got {adjacency.dtype} {adjacency.shape}"
+        )
     adjacency = adjacency & ~np.eye(n, dtype=bool)
     if directions is not None:
         if not (isinstance(directions, tuple) and len(directions) == 2):
             raise TypeError(f"directions: expected a (cos, sin) pair of arrays, got {type(directions).__name__}")
-        directions = tuple(as_float_array(f"directions[{i}]", v, shape=bearings.shape) for i, v in enumerate(directions))
+        directions = (
+            as_float_array("directions[0]", directions[0], shape=bearings.shape),
+            as_float_array("directions[1]", directions[1], shape=bearings.shape),
+        )
     ranges = None
     if power is not None and config.use_range:
         if channel is None:
@@ -992,8 +1006,15 @@ def detect(
         g, shift = doa_evidence(config, bearings, claimed, references, state.shift, directions=directions)
     else:
         g, shift = doa_evidence(
-            config, bearings, claimed, references, state.shift, ranges=ranges,
-            range_log_sigma=channel.log_range_sigma, range_floor_m=channel.range_floor_m, directions=directions,
+            config,
+            bearings,
+            claimed,
+            references,
+            state.shift,
+            ranges=ranges,
+            range_log_sigma=_channel_of(channel).log_range_sigma,
+            range_floor_m=_channel_of(channel).range_floor_m,
+            directions=directions,
         )
     doa, alarm_doa = cusum_update(state.doa, g - config.doa_bias, config.doa_threshold)
 

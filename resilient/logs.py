@@ -67,6 +67,7 @@ import numpy as np
 
 from ._validate import check_int, check_real
 from .config import atomic_write
+from .constants import KIND_DECEPTION, KIND_DOS, KIND_NONE
 
 __all__ = [
     "SCHEMA_NAME",
@@ -85,13 +86,12 @@ __all__ = [
     "find_logs",
     "attack_windows_array",
     "LOG_DESCRIPTION",
+    "run_log_arrays",
 ]
 
 SCHEMA_NAME = "resilient-log"
 SCHEMA_VERSION = 1
 
-#: Attack/flag type codes shared by ``flag`` (detection) and ``attack_windows`` (ground truth).
-KIND_NONE, KIND_DECEPTION, KIND_DOS = 0, 1, 2
 
 # key -> (dtype kinds accepted, trailing shape after (K,) with "N" for the robot count)
 _PER_STEP: dict[str, tuple[str, tuple[Any, ...]]] = {
@@ -148,6 +148,44 @@ def attack_windows_array(windows: Any) -> np.ndarray:
     return np.asarray(rows, dtype=np.float64).reshape(-1, 4)
 
 
+def run_log_arrays(
+    team_log: Mapping[str, np.ndarray],
+    poses: np.ndarray,
+    schedule: Any,
+    team_config: Any,
+    meta: Mapping[str, Any],
+) -> dict[str, Any]:
+    """Assemble the arrays of a run's log (the one place a log is put together).
+
+    Parameters
+    ----------
+    team_log : mapping
+        ``Team.log()`` (per-step keys of the schema and the thresholds).
+    poses : array_like, shape (K, N, 3)
+        True poses per step (m, rad).
+    schedule : resilient.attacks.AttackSchedule
+        Gives ``attack_windows`` (:meth:`AttackSchedule.windows`) and the ``schedule`` JSON.
+    team_config : resilient.team.TeamConfig
+        Stored as ``config``.
+    meta : mapping
+        Entries of ``meta`` (``scenario``, ``seed``, ``defence``, ``dt`` ...).
+
+    Returns
+    -------
+    dict
+        Ready for :func:`save_log`.
+    """
+    from .config import to_dict
+
+    arrays: dict[str, Any] = dict(team_log)
+    arrays["poses"] = np.asarray(poses, dtype=np.float64)
+    arrays["attack_windows"] = attack_windows_array(schedule.windows())
+    arrays["meta"] = dict(meta)
+    arrays["config"] = to_dict(team_config)
+    arrays["schedule"] = to_dict(schedule)
+    return arrays
+
+
 def _meta_of(arrays: Mapping[str, Any]) -> dict[str, Any]:
     raw = arrays["meta"]
     try:
@@ -159,7 +197,8 @@ def _meta_of(arrays: Mapping[str, Any]) -> dict[str, Any]:
     return meta
 
 
-def validate_arrays(arrays: Mapping[str, Any]) -> dict[str, Any]:
+# One check per rule of the schema table, in its order: split, the rules would scatter.
+def validate_arrays(arrays: Mapping[str, Any]) -> dict[str, Any]:  # noqa: C901
     """Check a mapping of log arrays against the schema; return its parsed ``meta``.
 
     Raises
@@ -170,7 +209,9 @@ def validate_arrays(arrays: Mapping[str, Any]) -> dict[str, Any]:
     """
     missing = [k for k in _REQUIRED if k not in arrays]
     if missing:
-        raise LogFormatError(f"{missing[0]}: required key missing from the log (schema {SCHEMA_NAME} v{SCHEMA_VERSION})")
+        raise LogFormatError(
+            f"{missing[0]}: required key missing from the log (schema {SCHEMA_NAME} v{SCHEMA_VERSION})"
+        )
     optional = (*_OPTIONAL_PER_STEP, *_OPTIONAL_THRESHOLDS.values())
     unknown = sorted(k for k in arrays if k not in _REQUIRED and k not in optional and not k.startswith("extra_"))
     if unknown:
@@ -455,7 +496,8 @@ class LogRecorder:
     --------
     >>> rec = LogRecorder(8, 0.033)                       # doctest: +SKIP
     >>> rec.record(poses=p, x=x, y=y, ...)                # once per step   # doctest: +SKIP
-    >>> rec.save("deception_log.npz", meta=..., config=..., schedule=..., thresholds=..., attack_windows=...)  # doctest: +SKIP
+    >>> rec.save("deception_log.npz", meta=..., config=..., schedule=...,
+    ...          thresholds=..., attack_windows=...)  # doctest: +SKIP
     """
 
     def __init__(self, n_robots: int, dt: float):
@@ -527,7 +569,10 @@ class LogRecorder:
         for name, key in _OPTIONAL_THRESHOLDS.items():
             if name in thresholds:
                 data[key] = np.asarray(thresholds[name], dtype=np.float64)
-        w = np.asarray(attack_windows, dtype=np.float64) if isinstance(attack_windows, np.ndarray) else attack_windows_array(attack_windows)
+        w = (
+            np.asarray(attack_windows, dtype=np.float64)
+            if isinstance(attack_windows, np.ndarray)
+            else attack_windows_array(attack_windows)
+        )
         data["attack_windows"] = w.reshape(-1, 4)
         return save_log(path, data)
-

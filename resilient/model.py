@@ -23,10 +23,10 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ._validate import as_float_array, check_real
+from .constants import TIME_STEP
 
 __all__ = ["LTIModel", "SteadyState", "is_detectable"]
 
-_TIME_STEP = 0.033  # s, ARobotarium.TIME_STEP (not imported: rps is not part of the runtime closure)
 
 
 class SteadyState(NamedTuple):
@@ -140,7 +140,9 @@ class LTIModel:
         for name, M in (("Q", Q), ("R", R), ("P0", P0)):
             _check_spd(name, M)
         if not is_detectable(A, C):
-            raise ValueError("A, C: expected a detectable pair (every mode with |eigenvalue| >= 1 observed), got an undetectable one")
+            raise ValueError(
+                "A, C: expected a detectable pair (every mode with |eigenvalue| >= 1 observed), got an undetectable one"
+            )
         for name, M in (("A", A), ("B", B), ("C", C), ("Q", Q), ("R", R), ("P0", P0)):
             M = np.array(M, dtype=np.float64, copy=True)
             M.setflags(write=False)
@@ -150,7 +152,7 @@ class LTIModel:
     @classmethod
     def robotarium(
         cls,
-        dt: float = _TIME_STEP,
+        dt: float = TIME_STEP,
         *,
         q: float = 1e-4,
         r: float = 1e-2,
@@ -211,7 +213,10 @@ class LTIModel:
         return hash(tuple(getattr(self, f).tobytes() for f in ("A", "B", "C", "Q", "R", "P0")))
 
     def __repr__(self) -> str:
-        return f"LTIModel(n={self.n}, p={self.p}, m={self.m}, A={self.A.tolist()}, B={self.B.tolist()}, C={self.C.tolist()}, Q={self.Q.tolist()}, R={self.R.tolist()}, P0={self.P0.tolist()})"
+        return (
+            f"LTIModel(n={self.n}, p={self.p}, m={self.m}, A={self.A.tolist()}, B={self.B.tolist()}, "
+            f"C={self.C.tolist()}, Q={self.Q.tolist()}, R={self.R.tolist()}, P0={self.P0.tolist()})"
+        )
 
 
 @functools.lru_cache(maxsize=64)

@@ -45,6 +45,7 @@ from typing import Any
 
 from ._validate import check_bool, check_int, check_real
 from .config import atomic_write_text
+from .constants import TIME_STEP
 
 __all__ = [
     "RunOptions",
@@ -63,7 +64,6 @@ LAUNCH_FILE = "_launch.json"
 RPS_REPORT_FILE = "rps_report.json"
 STDOUT_FILE = "stdout.txt"
 SUMMARY_FILE = "summary.json"
-_TIME_STEP_S = 0.033
 
 
 @dataclasses.dataclass(frozen=True)
@@ -222,7 +222,9 @@ def run_script(
     t0 = time.perf_counter()
     timed_out = False
     with open(out / STDOUT_FILE, "wb") as log:
-        proc = subprocess.Popen(cmd, cwd=out, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            cmd, cwd=out, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT
+        )
         assert proc.stdout is not None
         deadline = None if options.timeout_s is None else t0 + options.timeout_s
         try:
@@ -242,8 +244,15 @@ def run_script(
         launch = json.loads((out / LAUNCH_FILE).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         pass
-    return RunResult(script=script, out_dir=out, returncode=proc.returncode, wall_time_s=wall, timed_out=timed_out,
-                     launch=launch, video=_video_written(options.video, started))
+    return RunResult(
+        script=script,
+        out_dir=out,
+        returncode=proc.returncode,
+        wall_time_s=wall,
+        timed_out=timed_out,
+        launch=launch,
+        video=_video_written(options.video, started),
+    )
 
 
 def _video_written(requested: str | None, since: float) -> Path | None:
@@ -264,6 +273,8 @@ def _pump(proc: subprocess.Popen, log: Any, echo: bool, deadline: float | None) 
     """Copy the child's output to the log file (and our stdout) until it exits or the deadline passes."""
     import selectors
 
+    if proc.stdout is None:
+        raise ValueError("proc: expected a process started with stdout=PIPE")
     sel = selectors.DefaultSelector()
     sel.register(proc.stdout, selectors.EVENT_READ)
     fd = proc.stdout.fileno()
@@ -319,7 +330,7 @@ def _validation_part(result: RunResult) -> dict[str, Any]:
         part["step_compute_s"] = report.get("step_compute_s")
         part["rps_wall_time_s"] = report.get("wall_time_s")
         if part["sim_time_s"] is None and isinstance(part["steps"], int):
-            part["sim_time_s"] = part["steps"] * _TIME_STEP_S
+            part["sim_time_s"] = part["steps"] * TIME_STEP
     if len(reports) > 1:
         part["other_robotariums"] = reports[1:]
     return part
@@ -355,7 +366,9 @@ def summarize(result: RunResult, *, figures: bool = False) -> dict[str, Any]:
     summary.update(_validation_part(result))
     summary["wall_time_s"] = round(result.wall_time_s, 4)
     sim = summary.get("sim_time_s")
-    summary["realtime_factor"] = round(sim / result.wall_time_s, 3) if isinstance(sim, (int, float)) and result.wall_time_s > 0 else None
+    summary["realtime_factor"] = (
+        round(sim / result.wall_time_s, 3) if isinstance(sim, (int, float)) and result.wall_time_s > 0 else None
+    )
     summary["video"] = None if result.video is None else str(result.video)
     summary["log"] = None
     from . import logs
@@ -402,7 +415,10 @@ def write_summary(summary: Mapping[str, Any], out_dir: str | os.PathLike[str]) -
 
 
 class _StepLimitExceeded(BaseException):
-    """Raised inside ``Robotarium.step`` once the simulated-time limit is passed (BaseException: scripts' ``except Exception`` do not swallow it)."""
+    """Raised inside ``Robotarium.step`` once the simulated-time limit is passed.
+
+    A BaseException: scripts' ``except Exception`` do not swallow it.
+    """
 
 
 def _install_hooks(state: dict[str, Any], max_steps: int | None) -> None:
@@ -453,7 +469,7 @@ def _launch(argv: list[str]) -> int:
     max_steps = None
     if limit:
         # Steps of TIME_STEP seconds; one step of slack so a script of exactly the limit passes.
-        max_steps = int(math.ceil(float(limit) / _TIME_STEP_S)) + 1
+        max_steps = int(math.ceil(float(limit) / TIME_STEP)) + 1
     state: dict[str, Any] = {"instances": [], "steps": 0, "step_limit_hit": False, "debug_called": False}
     try:
         source = Path(script).read_text(encoding="utf-8", errors="replace")

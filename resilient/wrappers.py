@@ -10,9 +10,10 @@ path (:func:`resilient.sensing.measure`, :func:`resilient.attacks.attack_measure
 :func:`resilient.attacks.attack_commands`), transposing at the ``3 x N``
 boundary.
 
-* :class:`RobotariumWrapper` forwards explicitly (no ``__getattr__`` magic):
+* :class:`RobotariumWrapper` forwards the Robotarium API explicitly:
   ``get_poses``, ``set_velocities``, ``step``, ``debug``, the sensor getters,
-  ``number_of_robots`` and the ARobotarium constants; ``.unwrapped`` is the
+  ``number_of_robots``; its ``__getattr__`` forwards only the ARobotarium
+  constants and the figure handles scripts draw on; ``.unwrapped`` is the
   innermost object and ``.physical_poses`` the true ``3 x N`` poses of the
   last ``get_poses``, for the barrier certificate and the physical channel.
 * :class:`SensorLayer` adds ``v ~ N(0, R)`` to the position rows of
@@ -52,6 +53,7 @@ import numpy as np
 
 from ._validate import as_float_array, check_generator
 from .attacks import AttackPlan, AttackSchedule, attack_commands, attack_measurements, init_attack_state
+from .constants import TIME_STEP
 from .model import LTIModel
 from .sensing import measure
 from .streams import Streams
@@ -259,13 +261,16 @@ class AttackLayer(RobotariumWrapper):
             raise ValueError(f"commands: expected one of {', '.join(map(repr, _COMMAND_KINDS))}, got {commands!r}")
         n = self.number_of_robots
         if isinstance(schedule, AttackSchedule):
-            plan = schedule.compile(n, float(getattr(env, "TIME_STEP", 0.033)), link_loss=link_loss)
+            plan = schedule.compile(n, float(getattr(env, "TIME_STEP", TIME_STEP)), link_loss=link_loss)
         elif isinstance(schedule, AttackPlan):
             plan = schedule
         else:
             raise TypeError(f"schedule: expected an AttackSchedule or AttackPlan, got {type(schedule).__name__}")
         if plan.batch_shape != () or plan.n_robots != n:
-            raise ValueError(f"schedule: expected a single-run plan for {n} robots, got batch {plan.batch_shape}, N = {plan.n_robots}")
+            raise ValueError(
+                f"schedule: expected a single-run plan for {n} robots, "
+                f"got batch {plan.batch_shape}, N = {plan.n_robots}"
+            )
         if safety is not None and not callable(safety):
             raise TypeError(f"safety: expected a callable safety(dxu, poses) or None, got {type(safety).__name__}")
         if safety is None and commands == "nominal":
@@ -335,7 +340,10 @@ class AttackLayer(RobotariumWrapper):
         if self.commands == "nominal":
             # The layer owns the certificate: once, last, on what the robots execute.
             self._dxu = cmd  # robots not named keep their last nominal command
-            self._executed = np.asarray(self.safety(dxu.copy(), self.physical_poses), dtype=float)
+            safety = self.safety
+            if safety is None:  # __init__ refuses commands="nominal" without one; this keeps the types honest
+                raise RuntimeError("safety: commands='nominal' needs a safety certificate")
+            self._executed = np.asarray(safety(dxu.copy(), self.physical_poses), dtype=float)
             return self.env.set_velocities(np.arange(n), self._executed.copy())
         changed = not np.array_equal(dxu, cmd)
         if (changed or self._tampered) and self.safety is not None:

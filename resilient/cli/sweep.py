@@ -12,6 +12,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from ..constants import DEFENCES
 from ._errors import (
     FAILURE,
     INTERRUPTED,
@@ -28,7 +29,6 @@ from ._errors import (
 __all__ = ["register", "run_sweep_command", "run_replay_command"]
 
 _ATTACKS = ("deception", "dos", "hybrid")
-_DEFENCES = ("none", "wmsr", "switching")
 
 
 def _split(text: str) -> list[str]:
@@ -131,7 +131,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="compromised fractions in [0, 1] (default 0.25,0.5,0.75)")
     p.add_argument("--attacks", type=_choices(_ATTACKS, "attack"), default=_ATTACKS, metavar="A,A,...",
                    help="attack kinds among deception,dos,hybrid (default all)")
-    p.add_argument("--defences", type=_choices(_DEFENCES, "defence"), default=_DEFENCES, metavar="D,D,...",
+    p.add_argument("--defences", type=_choices(DEFENCES, "defence"), default=DEFENCES, metavar="D,D,...",
                    help="defences among none,wmsr,switching (default all)")
     p.add_argument("--runs", type=_int(1, "runs per cell"), default=1000, help="runs per cell (default 1000)")
     p.add_argument("--seed", type=_int(0, "the root seed"), default=0, help="root seed (default 0)")

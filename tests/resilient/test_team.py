@@ -6,7 +6,7 @@ import pytest
 
 from resilient import attacks, network, scenarios, team
 from resilient import supervisor as sv
-from resilient.attacks import attack_commands, attack_measurements, init_attack_state
+from resilient.script_loop import run_model_loop
 from resilient.sensing import measure
 from resilient.streams import Streams
 
@@ -74,22 +74,9 @@ def test_dos_on_half_followers_inside_leader_hull_and_consensus():
 
 
 def _one_at_a_time(config, x0, plan, seed, steps):
-    """The per-script loop: Team (filterpy) + the same sensor, attack and plant functions."""
-    streams = Streams(np.random.default_rng(seed))
-    tm = team.Team(config, x0.shape[0], x0, streams)
-    atk = init_attack_state(plan)
-    x = x0.copy()
-    xs = []
-    u_a = np.zeros_like(x0)
-    for k in range(steps):
-        xs.append(x.copy())
-        y = measure(x, config.model, streams)
-        y_a, stale, atk = attack_measurements(plan, k, y, atk, streams)
-        # the filter predicts with what the plant applied (a DoS'd actuator repeats old commands)
-        u = tm.step(y_a, stale, x, u_applied=u_a)
-        u_a, atk = attack_commands(plan, k, u, atk, stale)
-        x = x @ config.model.A.T + u_a @ config.model.B.T
-    return np.array(xs), tm.log()
+    """The per-script loop (resilient.script_loop): Team (filterpy) + the same sensor, attack and plant functions."""
+    log = run_model_loop(config, x0, plan, np.random.default_rng(seed), steps)
+    return log["x"], log
 
 
 @pytest.mark.parametrize("defence", ["switching", "wmsr"])
@@ -130,14 +117,14 @@ def test_team_log_matches_the_log_schema():
     for key in logs.STEP_KEYS:
         if key != "poses":
             assert key in log, key
-    assert np.allclose(log["phi"].mean(axis=-1), log["phi_mean"])
+    assert np.allclose(log["phi"].mean(axis=-1), log["extra_phi_mean"])
 
 
 def test_unicycle_with_barrier_keeps_robots_apart():
-    pytest.importorskip("rps.utilities.barrier_certificates")
     x0 = scenarios.experiment_initial_positions()[None]
     plan = attacks.AttackPlan.stack([attacks.AttackSchedule(()).compile(8, DT)])
-    res = team.simulate(team.TeamConfig(), x0, plan, [np.random.default_rng(0)], 60, dynamics="unicycle", record_traces=True)
+    rngs = [np.random.default_rng(0)]
+    res = team.simulate(team.TeamConfig(), x0, plan, rngs, 60, dynamics="unicycle", record_traces=True)
     assert res.criterion == "centroid"
     x = res.traces["x"][0, : res.end_step[0]]
     d = network.pairwise_distances(x)
@@ -256,7 +243,6 @@ def test_team_log_carries_the_glr_and_round_trips_through_the_schema(tmp_path):
     # the bias GLR is what sees the onset transient: it crosses its threshold on the liars
     assert (log["glr"][91:, attacked] > cfg.detection.glr_threshold).any(axis=0).sum() >= 3
     arrays = dict(log)
-    arrays["extra_phi_mean"] = arrays.pop("phi_mean")
     arrays["poses"] = np.concatenate([log["x"], np.zeros((150, 8, 1))], axis=-1)
     arrays["attack_windows"] = logs.attack_windows_array([(i, 1, 3.0, None) for i in attacked])
     arrays["meta"] = {"scenario": "deception", "n_robots": 8, "dt": DT}
@@ -285,7 +271,7 @@ def test_team_step_predicts_with_the_applied_velocity():
         tm = team.Team(cfg, n, x0, streams)
         x = x0.copy()
         u_a = np.zeros_like(x0)
-        for k in range(40):
+        for _k in range(40):
             y = measure(x, cfg.model, streams)
             u = tm.step(y, np.zeros(n, bool), x, u_applied=u_a if applied else None)
             u_a = 0.5 * u  # the actuator delivers half of every command
