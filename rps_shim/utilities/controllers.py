@@ -2,7 +2,9 @@
 
 Layout: poses ``3 x N`` ``[x; y; theta]`` (m, rad), positions ``2 x N`` (m),
 SI velocities ``2 x N`` (m/s), unicycle velocities ``2 x N`` ``[v; omega]``
-(m/s, rad/s). Each ``create_*`` returns a function; none loops over robots.
+(m/s, rad/s). Each ``create_*`` returns a function that gives, for the same
+arguments, what the official V2 function gives (to rounding, branch by
+branch); none loops over robots.
 
 V1 names kept for old scripts (warn once): ``create_clf_unicycle_position_controller``,
 ``create_clf_unicycle_pose_controller``, ``create_hybrid_unicycle_pose_controller``.
@@ -10,10 +12,19 @@ V1 names kept for old scripts (warn once): ``create_clf_unicycle_position_contro
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
-from rps._checks import check_array, check_real, describe
+from rps._checks import describe
 from rps.errors import ArgumentError
-from rps.utilities.transformations import create_si_to_uni_dynamics, create_si_to_uni_mapping
+from rps.utilities.transformations import (
+    _matrix,
+    _positive_number,
+    _real,
+    _wrap,
+    create_si_to_uni_dynamics,
+    create_si_to_uni_mapping,
+)
 
 __all__ = [
     "create_si_position_controller",
@@ -30,13 +41,18 @@ __all__ = [
 
 
 def _states_and_goals(states, state_rows: tuple, goals, goal_rows: tuple, goal_name: str = "poses"):
-    """Check ``states`` (rows in ``state_rows``) and ``goals`` (rows in ``goal_rows``) with equal N."""
+    """Check ``states`` (rows in ``state_rows``) and ``goals`` (rows in ``goal_rows``) with equal N.
+
+    Both become float64 2-D arrays (bool, int and float dtypes are taken, as
+    the official's arithmetic takes them).
+    """
+    checked = []
     for name, value, rows in (("states", states, state_rows), (goal_name, goals, goal_rows)):
         if not isinstance(value, np.ndarray) or value.ndim != 2 or value.shape[0] not in rows:
             text = " or ".join(str(r) for r in rows)
             raise ArgumentError(f"{name}: expected an ndarray of shape ({text}, N), got {describe(value)}")
-    states = check_array("states", states, (states.shape[0], None))
-    goals = check_array(goal_name, goals, (goals.shape[0], None))
+        checked.append(_matrix(name, value, value.shape[0]))
+    states, goals = checked
     if goals.shape[1] != states.shape[1]:
         raise ArgumentError(
             f"{goal_name}: expected {states.shape[1]} columns (one per robot of states), got shape {goals.shape}"
@@ -44,43 +60,41 @@ def _states_and_goals(states, state_rows: tuple, goals, goal_rows: tuple, goal_n
     return states, goals
 
 
-def _clamp_norm(v: np.ndarray, limit: float) -> np.ndarray:
-    """Scale the columns of ``v`` whose norm exceeds ``limit`` down to ``limit``."""
-    norms = np.hypot(v[0], v[1])
-    scale = np.where(norms > limit, limit / np.where(norms > 0, norms, 1.0), 1.0)
-    return v * scale
-
-
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return np.arctan2(np.sin(angle), np.cos(angle))
+def _clamp_columns(v: np.ndarray, limit: float) -> np.ndarray:
+    """Scale (in place) the columns of ``v`` whose norm exceeds ``limit`` to norm ``limit``."""
+    norms = np.linalg.norm(v, axis=0)
+    over = norms > limit
+    if over.any():
+        v[:, over] = limit * v[:, over] / norms[over]
+    return v
 
 
 def create_si_position_controller(x_velocity_gain=0.8, y_velocity_gain=0.8, velocity_magnitude_limit=0.15):
     """Proportional position controller for single integrators, norm-clamped.
 
-    ``dxi = diag(kx, ky) (poses - states)``, scaled so that ``||dxi_i|| <= velocity_magnitude_limit``.
+    ``dxi = diag(kx, ky) (poses - states)``; a column whose norm exceeds
+    ``velocity_magnitude_limit`` is scaled to that norm.
 
     Parameters
     ----------
-    x_velocity_gain, y_velocity_gain : float
-        Proportional gains (1/s), >= 0.
-    velocity_magnitude_limit : float
-        Largest speed (m/s), > 0.
+    x_velocity_gain, y_velocity_gain : int or float
+        Proportional gains (1/s), > 0.
+    velocity_magnitude_limit : int or float
+        Largest speed (m/s), >= 0.
 
     Returns
     -------
     callable
-        ``f(states 2xN, poses 2xN) -> dxi 2xN`` (m/s). ``states`` may also be
-        ``3 x N`` poses (their first two rows are used).
+        ``f(states 2xN, poses 2xN) -> dxi 2xN`` (m/s).
     """
-    kx = check_real("x_velocity_gain", x_velocity_gain, 0.0)
-    ky = check_real("y_velocity_gain", y_velocity_gain, 0.0)
-    limit = check_real("velocity_magnitude_limit", velocity_magnitude_limit, 0.0, strict_low=True)
-    gains = np.array([[kx], [ky]])
+    kx = _positive_number("x_velocity_gain", x_velocity_gain, strict=True)
+    ky = _positive_number("y_velocity_gain", y_velocity_gain, strict=True)
+    limit = _positive_number("velocity_magnitude_limit", velocity_magnitude_limit, strict=False)
+    gains = np.diag([kx, ky])
 
     def si_position_controller(states: np.ndarray, poses: np.ndarray) -> np.ndarray:
-        states, poses = _states_and_goals(states, (2, 3), poses, (2, 3))
-        return _clamp_norm(gains * (poses[:2] - states[:2]), limit)
+        states, poses = _states_and_goals(states, (2,), poses, (2,))
+        return _clamp_columns(gains @ (poses - states), limit)
 
     return si_position_controller
 
@@ -92,11 +106,11 @@ def create_uni_position_controller(
 
     Parameters
     ----------
-    x_velocity_gain, y_velocity_gain : float
-        Proportional gains (1/s), >= 0.
-    velocity_magnitude_limit : float
-        Largest speed of the projected point (m/s), > 0.
-    projection_distance : float
+    x_velocity_gain, y_velocity_gain : int or float
+        Proportional gains (1/s), > 0.
+    velocity_magnitude_limit : int or float
+        Largest speed of the projected point (m/s), >= 0.
+    projection_distance : int or float
         Distance of the controlled point ahead of the pose (m), > 0.
 
     Returns
@@ -108,60 +122,75 @@ def create_uni_position_controller(
     si_to_uni_dyn, uni_to_si_states = create_si_to_uni_mapping(projection_distance=projection_distance)
 
     def uni_position_controller(states: np.ndarray, poses: np.ndarray) -> np.ndarray:
-        states, poses = _states_and_goals(states, (3,), poses, (2, 3))
-        return si_to_uni_dyn(si_ctrl(uni_to_si_states(states), poses[:2]), states)
+        states, poses = _states_and_goals(states, (3,), poses, (2,))
+        return si_to_uni_dyn(si_ctrl(uni_to_si_states(states), poses), states)
 
     return uni_position_controller
+
+
+#: Below this |alpha| (rad) the CLF takes sin(alpha)/alpha as 1 (the official's threshold).
+_SINC_ALPHA_MIN = 1e-6
 
 
 def _make_clf_pose(
     approach_angle_gain,
     desired_angle_gain,
     rotation_error_gain,
-    wheel_velocity_limit: float | None,
+    wheel_velocity_limit: Any,
     wheel_radius,
     base_length,
     parking: bool = False,
     position_error: float = 0.0,
     rotation_error: float = 0.0,
 ):
-    """Build the CLF pose controller (shared by the V2 and V1 names and the parking variant)."""
-    k1 = check_real("approach_angle_gain", approach_angle_gain, 0.0)
-    k2 = check_real("desired_angle_gain", desired_angle_gain, 0.0)
-    k3 = check_real("rotation_error_gain", rotation_error_gain, 0.0)
-    limit = None if wheel_velocity_limit is None else check_real(
-        "wheel_velocity_limit", wheel_velocity_limit, 0.0, strict_low=True
-    )
-    r = check_real("wheel_radius", wheel_radius, 0.0, strict_low=True)
-    L = check_real("base_length", base_length, 0.0, strict_low=True)
+    """Build the CLF pose controller (shared by the V2 and V1 names and the parking variant).
+
+    ``wheel_velocity_limit`` None (V1) applies no wheel limit.
+    """
+    gamma = _real("approach_angle_gain", approach_angle_gain)
+    k = _real("desired_angle_gain", desired_angle_gain)
+    h = _real("rotation_error_gain", rotation_error_gain)
+    limit = None if wheel_velocity_limit is None else _real("wheel_velocity_limit", wheel_velocity_limit)
+    r = _real("wheel_radius", wheel_radius)
+    L = _real("base_length", base_length)
+    if r == 0 or L == 0 or not np.isfinite(r) or not np.isfinite(L):
+        name, value = ("wheel_radius", r) if r == 0 or not np.isfinite(r) else ("base_length", L)
+        raise ArgumentError(f"{name}: expected a finite non-zero length (m), got {value}")
+    # Wheel speeds of [v; omega] (the inverse of the differential-drive map).
+    wheels_of = np.linalg.inv(np.array([[r / 2, r / 2], [-r / L, r / L]]))
 
     def pose_clf_controller(states: np.ndarray, poses: np.ndarray) -> np.ndarray:
         states, poses = _states_and_goals(states, (3,), poses, (3,))
-        dx = poses[0] - states[0]
-        dy = poses[1] - states[1]
-        # Goal-frame polar coordinates: e distance, theta bearing of the robot-to-goal line.
-        c, s = np.cos(poses[2]), np.sin(poses[2])
-        tx, ty = c * dx + s * dy, -s * dx + c * dy
-        e = np.hypot(tx, ty)
-        theta = np.arctan2(ty, tx)
+        dx, dy = poses[0] - states[0], poses[1] - states[1]
+        # Position error in the goal's frame: R(-goal heading) (goal - robot).
+        c, s = np.cos(-poses[2]), np.sin(-poses[2])
+        ex, ey = c * dx - s * dy, s * dx + c * dy
+        e = np.hypot(ex, ey)
+        theta = np.arctan2(ey, ex)
         alpha = _wrap(theta - (states[2] - poses[2]))
-        ca = np.cos(alpha)
-        # sin(a) cos(a) / a without the 0/0 at a = 0 (np.sinc(x) = sin(pi x) / (pi x)).
-        sa_over_a = np.sinc(alpha / np.pi)
-        v = k1 * e * ca
-        w = k2 * alpha + k3 * sa_over_a * ca * (alpha + k1 * theta)
-        dxu = np.vstack((v, w))
+        ca, sa = np.cos(alpha), np.sin(alpha)
+        small = np.abs(alpha) < _SINC_ALPHA_MIN
+        sinc = np.divide(sa, alpha, out=np.ones_like(alpha), where=~small)
+        dxu = np.empty((2, states.shape[1]))
+        dxu[0] = gamma * e * ca
+        dxu[1] = k * alpha + gamma * (ca * sinc) * (alpha + h * theta)
         if limit is not None:
-            # Scale v and omega together (keeps the path's curvature) so no wheel exceeds the limit.
-            wheels = np.abs(np.vstack((2 * v - L * w, 2 * v + L * w)) / (2 * r)).max(axis=0)
-            dxu = dxu * np.where(wheels > limit, limit / np.where(wheels > 0, wheels, 1.0), 1.0)
+            # Each robot's v and omega shrink together until its faster wheel is at the limit.
+            fastest = np.abs(wheels_of @ dxu).max(axis=0, initial=0.0)
+            over = fastest > limit
+            dxu[:, over] = dxu[:, over] * (limit / fastest[over])
         if parking:
-            heading = np.abs(_wrap(poses[2] - states[2]))
-            done = (np.hypot(dx, dy) <= position_error) & (heading <= rotation_error)
-            dxu[:, done] = 0.0
+            _park(dxu, states, poses, position_error, rotation_error)
         return dxu
 
     return pose_clf_controller
+
+
+def _park(dxu: np.ndarray, states: np.ndarray, poses: np.ndarray, position_error: float, rotation_error: float) -> None:
+    """Zero (in place) the commands of robots strictly within both tolerances of their poses."""
+    near = np.linalg.norm(states[:2] - poses[:2], axis=0) < position_error
+    aligned = np.abs(_wrap(states[2] - poses[2])) < rotation_error
+    dxu[:, near & aligned] = 0.0
 
 
 def create_pose_controller_clf(
@@ -175,30 +204,32 @@ def create_pose_controller_clf(
     """Control-Lyapunov-function pose controller (smooth approach to position and heading).
 
     With the goal-frame distance ``e``, line-of-sight angle ``theta`` and
-    ``alpha = theta - (heading - goal heading)``::
+    ``alpha = wrap(theta - (heading - goal heading))``::
 
-        v     = k1 e cos(alpha)
-        omega = k2 alpha + k3 (sin(alpha) cos(alpha) / alpha) (alpha + k1 theta)
+        v     = gamma e cos(alpha)
+        omega = k alpha + gamma cos(alpha) (sin(alpha) / alpha) (alpha + h theta)
 
-    then ``v`` and ``omega`` are scaled together so that no wheel turns faster
+    (``sin(alpha)/alpha`` taken as 1 when ``|alpha| < 1e-6``); then each robot's
+    ``v`` and ``omega`` are scaled together so that neither wheel turns faster
     than ``wheel_velocity_limit``.
 
     Parameters
     ----------
     approach_angle_gain, desired_angle_gain, rotation_error_gain : float
-        ``k1``, ``k2``, ``k3`` (>= 0).
+        ``gamma``, ``k``, ``h``.
     wheel_velocity_limit : float
-        Largest wheel speed (rad/s), > 0.
+        Largest wheel speed (rad/s).
     wheel_radius : float
-        Wheel radius (m), > 0.
+        Wheel radius (m), non-zero.
     base_length : float
-        Distance between the wheels (m), > 0.
+        Distance between the wheels (m), non-zero.
 
     Returns
     -------
     callable
         ``f(states 3xN, poses 3xN) -> dxu 2xN``.
     """
+    _real("wheel_velocity_limit", wheel_velocity_limit)
     return _make_clf_pose(
         approach_angle_gain, desired_angle_gain, rotation_error_gain, wheel_velocity_limit, wheel_radius, base_length
     )
@@ -216,11 +247,12 @@ def create_pose_parking_controller_clf(
 ):
     """:func:`create_pose_controller_clf` that commands zero to robots already at their pose.
 
-    A robot is at its pose when within ``position_error`` (m) and
+    A robot is at its pose when strictly within ``position_error`` (m) and
     ``rotation_error`` (rad) of it. Returns ``f(states 3xN, poses 3xN) -> dxu 2xN``.
     """
-    pe = check_real("position_error", position_error, 0.0)
-    re = check_real("rotation_error", rotation_error, 0.0)
+    _real("wheel_velocity_limit", wheel_velocity_limit)
+    pe = _real("position_error", position_error)
+    re = _real("rotation_error", rotation_error)
     return _make_clf_pose(
         approach_angle_gain,
         desired_angle_gain,
@@ -231,6 +263,22 @@ def create_pose_parking_controller_clf(
         parking=True,
         position_error=pe,
         rotation_error=re,
+    )
+
+
+#: Turn rate per rad of heading error in the hybrid controller's rotate phase (1/s; the official's 2).
+_ROTATION_GAIN = 2.0
+
+
+def _approach_array(value: Any, n: int) -> Any:
+    """Check a caller's approach state: an ndarray or list of at least ``n`` flags (it is updated in place)."""
+    if isinstance(value, np.ndarray) and value.ndim == 1 and value.shape[0] >= n and value.dtype.kind in "biuf":
+        return value
+    if isinstance(value, list) and len(value) >= n:
+        return value
+    raise ArgumentError(
+        f"in_approach_state: expected a 1-D ndarray or list of at least {n} flags (one per robot), "
+        f"got {describe(value)}"
     )
 
 
@@ -247,58 +295,66 @@ def _make_hybrid(
 ):
     """Build the hybrid (approach, then rotate) pose controller.
 
-    ``rotation_gain`` is the in-place turn gain (1/s); None means
-    ``angular_velocity_limit / (pi/2)``, the gain of the SI -> unicycle map.
+    ``rotation_gain`` is the in-place turn gain (1/s); None means the
+    official V2's 2 (the V1 name passes its ``angular_velocity_gain``).
     """
-    gain = check_real("linear_velocity_gain", linear_velocity_gain, 0.0, strict_low=True)
-    w_lim = check_real("angular_velocity_limit", angular_velocity_limit, 0.0, strict_low=True)
-    v_lim = check_real("velocity_magnitude_limit", velocity_magnitude_limit, 0.0, strict_low=True)
-    pe = check_real("position_error", position_error, 0.0, strict_low=True)
-    eps = check_real("position_epsilon", position_epsilon, 0.0)
-    if eps >= pe:
-        raise ArgumentError(f"position_epsilon: expected a value below position_error={pe}, got {eps}")
-    re = check_real("rotation_error", rotation_error, 0.0)
-    k_rot = w_lim / (np.pi / 2) if rotation_gain is None else check_real("angular_velocity_gain", rotation_gain, 0.0)
-    si_to_uni = create_si_to_uni_dynamics(linear_velocity_gain=gain, angular_velocity_limit=w_lim)
-    memory: dict[str, np.ndarray] = {}
+    si_to_uni = create_si_to_uni_dynamics(
+        linear_velocity_gain=linear_velocity_gain, angular_velocity_limit=angular_velocity_limit
+    )
+    v_lim = _real("velocity_magnitude_limit", velocity_magnitude_limit)
+    pe = _real("position_error", position_error)
+    eps = _real("position_epsilon", position_epsilon)
+    re = _real("rotation_error", rotation_error)
+    k_rot = _ROTATION_GAIN if rotation_gain is None else _real("angular_velocity_gain", rotation_gain)
+    # The approach flags kept between calls (float 1/0 as the official); fresh ones when N changes.
+    memory = {"approach": np.ones(0)}
 
     def pose_hybrid_controller(
-        states: np.ndarray, poses: np.ndarray, in_approach_state: np.ndarray | None = None
-    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
-        states, poses = _states_and_goals(states, (3,), poses, (3,))
+        states: np.ndarray, poses: np.ndarray, in_approach_state: Any = None
+    ) -> np.ndarray | tuple[np.ndarray, Any]:
+        states = _matrix("states", states, 3)
         n = states.shape[1]
+        # The official reads the first N columns and three rows of poses and ignores the rest.
+        poses = _matrix("poses", poses, min_rows=3)
+        if poses.shape[1] < n:
+            raise ArgumentError(
+                f"poses: expected at least {n} columns (one per robot of states), got shape {poses.shape}"
+            )
+        poses = poses[:3, :n]
         given = in_approach_state is not None
         if given:
-            approach = np.asarray(in_approach_state)
-            if approach.dtype.kind not in "biu" or approach.size != n:
-                raise ArgumentError(
-                    f"in_approach_state: expected {n} booleans (one per robot), got {describe(in_approach_state)}"
-                )
-            approach = approach.reshape(n).astype(bool)
+            approach = _approach_array(in_approach_state, n)
         else:
-            stored = memory.get("approach")
-            approach = stored if stored is not None and stored.size == n else np.ones(n, dtype=bool)
+            if memory["approach"].shape[0] != n:
+                memory["approach"] = np.ones(n)
+            approach = memory["approach"]
+        flags = np.array([bool(a) for a in approach[:n]], dtype=bool) if isinstance(approach, list) else (
+            approach[:n].astype(bool)
+        )
         err = poses[:2] - states[:2]
-        dist = np.hypot(err[0], err[1])
+        dist = np.linalg.norm(err, axis=0)
         heading = _wrap(poses[2] - states[2])
-        # Hysteresis: approach until within position_error - epsilon, approach again beyond position_error.
-        driving = approach & (dist > pe - eps)
+        driving = flags & (dist > pe - eps)
+        turning = ~driving & (np.abs(heading) > re)
         dxu = np.zeros((2, n))
         if driving.any():
-            dxi = _clamp_norm(err[:, driving], v_lim)
-            dxu[:, driving] = si_to_uni(dxi, states[:, driving])
-        rest = ~driving
-        new_approach = driving | (rest & (dist > pe))
-        turning = rest & (np.abs(heading) > re)
-        dxu[1, turning] = np.clip(k_rot * heading[turning], -w_lim, w_lim)
+            step = err[:, driving]
+            far = dist[driving] > v_lim
+            step[:, far] = v_lim * step[:, far] / dist[driving][far]
+            dxu[:, driving] = si_to_uni(step, states[:, driving])
+        if turning.any():
+            dxu[1, turning] = k_rot * heading[turning]
+            # A robot that starts turning approaches again (next call) only if it is beyond position_error.
+            again = dist > pe
+            if isinstance(approach, list):
+                for i in np.flatnonzero(turning):
+                    approach[i] = 1 if again[i] else 0
+            else:
+                approach[np.flatnonzero(turning)] = again[turning]
         if parking:
-            # At the pose (even if still inside the hysteresis band): hold still.
-            parked = (dist <= pe) & (np.abs(heading) <= re)
-            dxu[:, parked] = 0.0
-            new_approach &= ~parked
-        memory["approach"] = new_approach
+            _park(dxu, states, poses, pe, re)
         if given:
-            return dxu, new_approach.copy()
+            return dxu, approach
         return dxu
 
     return pose_hybrid_controller
@@ -314,35 +370,40 @@ def create_pose_controller_hybrid(
 ):
     """Hybrid pose controller: drive to the position, then turn in place to the heading.
 
-    A robot drives (norm-clamped proportional SI law through
-    :func:`~rps.utilities.transformations.create_si_to_uni_dynamics`) until it
-    is within ``position_error - position_epsilon`` of its goal, then turns in
-    place at ``omega = clip(angular_velocity_limit * e / (pi/2))`` until its
-    heading error ``e`` is within ``rotation_error``; it drives again if it
-    drifts beyond ``position_error`` (hysteresis). The approach state is kept
-    between calls.
+    Per robot, with distance ``d`` to the goal and wrapped heading error ``e``:
+
+    - approach (its flag set and ``d > position_error - position_epsilon``):
+      the goal offset, clamped to norm ``velocity_magnitude_limit``, through
+      :func:`~rps.utilities.transformations.create_si_to_uni_dynamics`;
+    - else rotate (``|e| > rotation_error``): ``[0; 2 e]`` (not clipped), and
+      the flag becomes ``d > position_error``;
+    - else zero.
+
+    The flags start all set and persist between calls; they start afresh
+    whenever N differs from the previous call's. A caller's
+    ``in_approach_state`` is used (and updated in place) instead.
 
     Parameters
     ----------
-    linear_velocity_gain : float
+    linear_velocity_gain : int or float
         Gain of the SI -> unicycle map, > 0.
-    angular_velocity_limit : float
-        Largest turn rate (rad/s), > 0.
+    angular_velocity_limit : int or float
+        Angular gain of the SI -> unicycle map (rad/s), >= 0.
     velocity_magnitude_limit : float
-        Largest SI speed while approaching (m/s), > 0.
+        Largest SI speed while approaching (m/s).
     position_error : float
-        Distance at which a robot counts as arrived (m), > 0.
+        Distance at which a robot counts as arrived (m).
     position_epsilon : float
-        Hysteresis band (m), ``0 <= position_epsilon < position_error``.
+        Hysteresis band (m).
     rotation_error : float
-        Heading tolerance (rad), >= 0.
+        Heading tolerance (rad).
 
     Returns
     -------
     callable
         ``f(states 3xN, poses 3xN, in_approach_state=None)``: returns ``dxu``
-        ``2 x N``, or ``(dxu, approach_state)`` (bool ``(N,)``) when
-        ``in_approach_state`` is given (it then replaces the stored state).
+        ``2 x N``, or ``(dxu, in_approach_state)`` (the same object, updated)
+        when ``in_approach_state`` is given.
     """
     return _make_hybrid(
         linear_velocity_gain,
@@ -365,17 +426,29 @@ def create_pose_parking_controller_hybrid(
 ):
     """:func:`create_pose_controller_hybrid` that commands zero to robots already at their pose.
 
-    Same parameters and return as :func:`create_pose_controller_hybrid`.
+    Same parameters (other defaults); a robot strictly within ``position_error``
+    and ``rotation_error`` of its pose gets ``[0; 0]``. Returns
+    ``f(states 3xN, poses 3xN) -> dxu 2xN``.
     """
-    return _make_hybrid(
+    ctrl = _make_hybrid(
         linear_velocity_gain,
         angular_velocity_limit,
         velocity_magnitude_limit,
         position_error,
         position_epsilon,
         rotation_error,
-        parking=True,
+        parking=False,
     )
+    pe = _real("position_error", position_error)
+    re = _real("rotation_error", rotation_error)
+
+    def pose_hybrid_parking_controller(states: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        dxu = ctrl(states, poses)
+        states, poses = _states_and_goals(states, (3,), poses, (3,))
+        _park(dxu, states, poses, pe, re)
+        return dxu
+
+    return pose_hybrid_parking_controller
 
 
 from rps.compat import (  # noqa: E402  (V1 names, importable from here as in V1)

@@ -3,18 +3,20 @@
 Arrays use the Robotarium layout: poses ``3 x N`` ``[x; y; theta]`` (m, rad),
 SI positions/velocities ``2 x N`` (m, m/s), unicycle velocities ``2 x N``
 ``[v; omega]`` (m/s, rad/s). Every factory returns a vectorised function
-(no loop over robots); returned arrays are new (inputs are never modified,
-unlike the official ``si_to_uni_states``, which wrote into its argument).
+(no loop over robots) giving what the official V2 functions give (to
+rounding); returned arrays are new and inputs are never modified.
 
 V1 name kept for old scripts (warns once): ``create_uni_to_si_dynamics``.
 """
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
-from rps._checks import check_array, check_real, describe
+from rps._checks import describe
 from rps.errors import ArgumentError
 
 __all__ = [
@@ -29,18 +31,46 @@ __all__ = [
 ArrayFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
-def _pair(dx_name: str, dx: np.ndarray, st_name: str, states: np.ndarray, st_rows: tuple) -> tuple:
-    dx = check_array(dx_name, dx, (2, None))
-    if not isinstance(states, np.ndarray) or states.ndim != 2 or states.shape[0] not in st_rows:
-        rows = " or ".join(str(r) for r in st_rows)
-        raise ArgumentError(f"{st_name}: expected an ndarray of shape ({rows}, N), got {describe(states)}")
-    states = check_array(st_name, states, (states.shape[0], None))
+def _positive_number(name: str, value: Any, *, strict: bool) -> float:
+    """The official factories' test: an ``int`` or ``float`` (bools and ``np.float64`` included) ``> 0`` or ``>= 0``."""
+    ok = isinstance(value, (int, float)) and (value > 0 if strict else value >= 0)
+    if not ok:
+        op = ">" if strict else ">="
+        raise ArgumentError(f"{name}: expected an int or float {op} 0, got {describe(value)}")
+    return float(value)
+
+
+def _real(name: str, value: Any) -> float:
+    """A real number (inf included: the official uses such parameters in comparisons and products only)."""
+    if not isinstance(value, numbers.Real):
+        raise ArgumentError(f"{name}: expected a real number, got {describe(value)}")
+    return float(value)
+
+
+def _matrix(name: str, value: Any, rows: int | None = None, *, min_rows: int | None = None) -> np.ndarray:
+    """``value`` as a float64 2-D array with ``rows`` rows (or at least ``min_rows``); any number of columns.
+
+    Like the official (which reads ``.shape`` and indexes), only ndarrays are
+    taken; real and bool dtypes are converted, non-finite values pass through.
+    """
+    if not isinstance(value, np.ndarray) or value.ndim != 2 or value.dtype.kind not in "biuf":
+        want = f"({rows}, N)" if rows is not None else f"(>= {min_rows}, N)"
+        raise ArgumentError(f"{name}: expected a real ndarray of shape {want}, got {describe(value)}")
+    if (rows is not None and value.shape[0] != rows) or (min_rows is not None and value.shape[0] < min_rows):
+        want = f"({rows}, N)" if rows is not None else f"(>= {min_rows}, N)"
+        raise ArgumentError(f"{name}: expected an ndarray of shape {want}, got {describe(value)}")
+    return value if value.dtype == np.float64 else value.astype(np.float64)
+
+
+def _pair(dx_name: str, dx: Any, st_name: str, states: Any, st_rows: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Check a ``2 x N`` velocity and ``st_rows x N`` states with equal N (the official's three asserts)."""
+    dx = _matrix(dx_name, dx, 2)
+    states = _matrix(st_name, states, st_rows)
     if states.shape[1] != dx.shape[1]:
         raise ArgumentError(
             f"{st_name}: expected {dx.shape[1]} columns (one per column of {dx_name}), got shape {states.shape}"
         )
     return dx, states
-
 
 class _Projected:
     """Unchecked kernels of the projection maps at one set of headings (computed once).
@@ -124,38 +154,47 @@ def as_robot_major(v: np.ndarray) -> np.ndarray:
     return v.view(np.float64).reshape(v.shape[0], 2)
 
 
-def _heading_frame(dxi: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Check ``dxi`` (2 x N) and ``states`` (3 x N); return ``dxi``'s components along and across each heading."""
-    dxi, states = _pair("dxi", dxi, "states", states, (3,))
-    along, across = _Projected(states, 1.0).to_uni(dxi)  # dxi e^{-i theta}
-    return along, across
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    return np.arctan2(np.sin(angle), np.cos(angle))
+
+
+def _along_across(dxi: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Components of ``dxi`` (2 x N) along ``[cos h, sin h]`` and along ``[-sin h, cos h]``."""
+    c, s = np.cos(heading), np.sin(heading)
+    return c * dxi[0] + s * dxi[1], -s * dxi[0] + c * dxi[1]
 
 
 def create_si_to_uni_dynamics(linear_velocity_gain=1, angular_velocity_limit=np.pi) -> ArrayFn:
     """Map SI velocities to unicycle velocities by steering towards the desired direction.
 
-    ``v = gain * (h . dxi)`` and ``omega = limit * atan2(h_perp . dxi, h . dxi) / (pi/2)``
-    with ``h = [cos theta, sin theta]`` and ``h_perp = [-sin theta, cos theta]``.
+    With ``h = [cos theta, sin theta]`` and ``h_perp = [-sin theta, cos theta]``::
+
+        v     = linear_velocity_gain * (h . dxi)
+        omega = angular_velocity_limit * atan2(h_perp . dxi, h . dxi) / (pi/2)
+
+    ``omega`` is not clipped: a desired direction behind the robot gives up to
+    twice ``angular_velocity_limit`` (as the official).
 
     Parameters
     ----------
-    linear_velocity_gain : float
+    linear_velocity_gain : int or float
         Gain on the heading component of ``dxi`` (dimensionless), > 0.
-    angular_velocity_limit : float
-        Turn rate for a desired direction 90 degrees off the heading (rad/s), > 0.
+    angular_velocity_limit : int or float
+        Turn rate for a desired direction 90 degrees off the heading (rad/s), >= 0.
 
     Returns
     -------
     callable
         ``f(dxi, states) -> dxu``: ``dxi`` ``2 x N`` (m/s), ``states`` ``3 x N``
-        poses, ``dxu`` ``2 x N`` ``[v; omega]``.
+        poses, ``dxu`` a new ``2 x N`` float64 ``[v; omega]``.
     """
-    gain = check_real("linear_velocity_gain", linear_velocity_gain, 0.0, strict_low=True)
-    limit = check_real("angular_velocity_limit", angular_velocity_limit, 0.0, strict_low=True)
+    gain = _positive_number("linear_velocity_gain", linear_velocity_gain, strict=True)
+    limit = _positive_number("angular_velocity_limit", angular_velocity_limit, strict=False)
 
     def si_to_uni_dyn(dxi: np.ndarray, states: np.ndarray) -> np.ndarray:
-        along, across = _heading_frame(dxi, states)
-        return np.vstack((gain * along, limit * np.arctan2(across, along) / (np.pi / 2)))
+        dxi, states = _pair("dxi", dxi, "states", states)
+        along, across = _along_across(dxi, states[2])
+        return _rows(gain * along, limit * np.arctan2(across, along) / (np.pi / 2))
 
     return si_to_uni_dyn
 
@@ -163,38 +202,47 @@ def create_si_to_uni_dynamics(linear_velocity_gain=1, angular_velocity_limit=np.
 def create_si_to_uni_dynamics_with_backwards_motion(linear_velocity_gain=1, angular_velocity_limit=np.pi) -> ArrayFn:
     """Like :func:`create_si_to_uni_dynamics`, but drive backwards when ``dxi`` points behind the robot.
 
-    When the desired direction is more than 90 degrees off the heading, ``v``
-    is negative and the robot turns its back (heading ``theta + pi``) towards
-    ``dxi``, so it never turns more than 90 degrees.
+    A robot drives forwards when the direction of ``dxi`` is strictly within 90
+    degrees of its heading; otherwise (90 degrees exactly included) it uses the
+    reversed heading ``h' = theta + pi`` (wrapped)::
+
+        v'    = linear_velocity_gain * ([cos h', sin h'] . dxi)
+        omega = angular_velocity_limit * atan2([-sin h', cos h'] . dxi, v') / (pi/2)
+        v     = +v' forwards, -v' backwards
+
+    (``v'``, gain included, is the second argument of ``atan2``, as the official.)
 
     Parameters
     ----------
-    linear_velocity_gain : float
+    linear_velocity_gain : int or float
         Gain on the heading component of ``dxi``, > 0.
-    angular_velocity_limit : float
-        Turn rate for a 90 degree heading error (rad/s), > 0.
+    angular_velocity_limit : int or float
+        Turn rate for a 90 degree heading error (rad/s), >= 0.
 
     Returns
     -------
     callable
         ``f(dxi 2xN, states 3xN) -> dxu 2xN``.
     """
-    gain = check_real("linear_velocity_gain", linear_velocity_gain, 0.0, strict_low=True)
-    limit = check_real("angular_velocity_limit", angular_velocity_limit, 0.0, strict_low=True)
+    gain = _positive_number("linear_velocity_gain", linear_velocity_gain, strict=True)
+    limit = _positive_number("angular_velocity_limit", angular_velocity_limit, strict=False)
 
     def si_to_uni_dyn(dxi: np.ndarray, states: np.ndarray) -> np.ndarray:
-        along, across = _heading_frame(dxi, states)
-        back = along < 0
-        # Backwards: the reversed heading -h has perpendicular -h_perp.
-        sign = np.where(back, -1.0, 1.0)
-        omega = limit * np.arctan2(sign * across, sign * along) / (np.pi / 2)
-        return np.vstack((gain * along, omega))
+        dxi, states = _pair("dxi", dxi, "states", states)
+        theta = states[2]
+        off = _wrap(np.arctan2(dxi[1], dxi[0]) - theta)
+        forwards = (off > -np.pi / 2) & (off < np.pi / 2)
+        heading = np.where(forwards, theta, _wrap(theta + np.pi))
+        along, across = _along_across(dxi, heading)
+        v = gain * along
+        omega = limit * np.arctan2(across, v) / (np.pi / 2)
+        return _rows(np.where(forwards, v, -v), omega)
 
     return si_to_uni_dyn
 
 
-def _projection(projection_distance) -> float:
-    return check_real("projection_distance", projection_distance, 0.0, strict_low=True)
+def _projection(projection_distance: Any) -> float:
+    return _positive_number("projection_distance", projection_distance, strict=True)
 
 
 def create_si_to_uni_mapping(projection_distance=0.05) -> tuple[ArrayFn, Callable[[np.ndarray], np.ndarray]]:
@@ -204,7 +252,7 @@ def create_si_to_uni_mapping(projection_distance=0.05) -> tuple[ArrayFn, Callabl
 
     Parameters
     ----------
-    projection_distance : float
+    projection_distance : int or float
         Distance ``d`` of the SI point ahead of the pose (m), > 0.
 
     Returns
@@ -217,11 +265,11 @@ def create_si_to_uni_mapping(projection_distance=0.05) -> tuple[ArrayFn, Callabl
     d = _projection(projection_distance)
 
     def si_to_uni_dyn(dxi: np.ndarray, states: np.ndarray) -> np.ndarray:
-        dxi, states = _pair("dxi", dxi, "states", states, (3,))
+        dxi, states = _pair("dxi", dxi, "states", states)
         return _Projected(states, d).to_uni(dxi)
 
     def uni_to_si_states(states: np.ndarray) -> np.ndarray:
-        return _Projected(check_array("states", states, (3, None)), d).si_points()
+        return _Projected(_matrix("states", states, 3), d).si_points()
 
     return si_to_uni_dyn, uni_to_si_states
 
@@ -231,7 +279,7 @@ def create_uni_to_si_mapping(projection_distance=0.05) -> tuple[ArrayFn, ArrayFn
 
     Parameters
     ----------
-    projection_distance : float
+    projection_distance : int or float
         Distance ``d`` of the SI point ahead of the pose (m), > 0.
 
     Returns
@@ -239,22 +287,27 @@ def create_uni_to_si_mapping(projection_distance=0.05) -> tuple[ArrayFn, ArrayFn
     uni_to_si_dyn : callable
         ``f(dxu 2xN, states 3xN) -> dxi 2xN``: ``dxi = R(theta) [[1, 0], [0, d]] dxu``.
     si_to_uni_states : callable
-        ``g(uni_states 3xN, si_states 2xN) -> 3xN``: poses whose SI points are
-        ``si_states`` with the headings of ``uni_states`` (a new array).
+        ``g(uni_states 3xN, si_states 2xN) -> 2xN``: the positions
+        ``si_states - d [cos theta; sin theta]`` of the robots whose SI points
+        are ``si_states`` at the headings of ``uni_states`` (a new array; the
+        arguments are not modified).
     """
     d = _projection(projection_distance)
 
     def uni_to_si_dyn(dxu: np.ndarray, states: np.ndarray) -> np.ndarray:
-        dxu, states = _pair("dxu", dxu, "states", states, (3,))
+        dxu, states = _pair("dxu", dxu, "states", states)
         return _Projected(states, d).to_si(dxu)
 
     def si_to_uni_states(uni_states: np.ndarray, si_states: np.ndarray) -> np.ndarray:
-        si_states, uni_states = _pair("si_states", si_states, "uni_states", uni_states, (3,))
-        out = uni_states.copy()
-        out[:2] = si_states - _Projected(uni_states, d).offset()
-        return out
+        uni_states = _matrix("uni_states", uni_states, 3)
+        si_states = _matrix("si_states", si_states, 2)
+        if si_states.shape[1] != uni_states.shape[1]:
+            raise ArgumentError(
+                f"si_states: expected {uni_states.shape[1]} columns (one per column of uni_states), "
+                f"got shape {si_states.shape}"
+            )
+        return si_states - _Projected(uni_states, d).offset()
 
     return uni_to_si_dyn, si_to_uni_states
-
 
 from rps.compat import create_uni_to_si_dynamics  # noqa: E402  (V1 name, importable from here as in V1)
