@@ -1,24 +1,40 @@
-"""Barrier certificates of the Robotarium V2 API, solved exactly.
+"""Barrier certificates of the Robotarium V2 API.
 
 Each ``create_*`` factory returns a function that replaces a nominal velocity
 by the closest velocity (in the Euclidean norm of the single-integrator
 velocities) that keeps the robots apart, inside their speed polygon and, for
 the ``_with_boundary`` versions, inside the arena:
 
-    min_u ||u - u_hat||^2  s.t.  pair rows, obstacle rows, polygon, walls
+    min_u ||u - u_hat||^2  s.t.  pair rows, speed polygon, walls
 
-with the constraint rows of the testbed's own module (see
-``docs/barrier.md`` and :mod:`rps.utilities._qp`). The answer is the exact
-optimum (its KKT conditions are checked to 1e-10), not a loose interior-point iterate.
+with the rows of the official V2 module, in its order (``docs/barrier.md``).
+Obstacles given to the unicycle certificate with boundary join the QP as
+agents with nominal velocity zero, whose velocities are solved and dropped.
 
-A failed or infeasible QP warns with
-:class:`rps.errors.BarrierCertificateWarning` and commands zero velocity; bad
-arguments raise :class:`rps.errors.ArgumentError` naming the argument (and
-the robot, for non-finite values).
+Two solvers, chosen per factory by the keyword-only argument ``solver``
+(only our rps has it) or the environment variable ``RPS_CERTIFICATE``:
+
+* ``'exact'`` (default): our dual active-set solver; the answer is the exact
+  optimum, its KKT conditions checked to 1e-10 (:mod:`rps.utilities._qp`).
+* ``'testbed'``: the official problem (same matrices, same values) solved by
+  ``cvxopt.solvers.qp`` with the official options, so the answers are the
+  testbed's, loose tolerances (``reltol = feastol = 1e-2``) included.
+
+A failed QP warns with :class:`rps.errors.BarrierCertificateWarning` (the
+official's message) and commands zero velocity; bad arguments raise
+:class:`rps.errors.ArgumentError` naming the argument (and the robot, for
+non-finite values). With fewer than two robots a certificate returns its
+``dx`` argument itself, as the official.
+
+Importing this module sets four of ``cvxopt.solvers.options``
+(``show_progress``, ``reltol``, ``feastol``, ``maxiters``), as importing the
+official module does, so a script's own cvxopt calls behave as on the testbed.
 """
 
 from __future__ import annotations
 
+import logging
+import os
 import warnings
 from collections import OrderedDict
 from collections.abc import Callable
@@ -28,9 +44,11 @@ import numpy as np
 from rps._checks import check_real, describe
 from rps.errors import ArgumentError, BarrierCertificateWarning
 from rps.utilities._qp import BarrierQP, BarrierSpec, load_lapack
-from rps.utilities.transformations import _Projected, as_robot_major
+from rps.utilities._qp import testbed as _testbed
+from rps.utilities._qp.projection import Frame, robot_major
 
 __all__ = [
+    "SOLVERS",
     "create_si_barrier_certificate",
     "create_si_barrier_certificate_with_boundary",
     "create_uni_barrier_certificate",
@@ -46,6 +64,8 @@ __all__ = [
 _SI_DEFAULT_BOUNDARY = (-1.7, 1.7, -1.1, 1.1)
 #: Default arena of the unicycle certificate with boundary (ARobotarium.BOUNDARIES).
 _UNI_DEFAULT_BOUNDARY = (-1.6, 1.6, -1.0, 1.0)
+#: Values of the ``solver`` argument and of ``RPS_CERTIFICATE``.
+SOLVERS = ("exact", "testbed")
 # Cached QPs per certificate (one per robot / obstacle count); bounded so a
 # script whose obstacle count changes every step cannot grow memory.
 _CACHE_SIZE = 8
@@ -108,75 +128,140 @@ def _obstacle_array(value: Any) -> np.ndarray | None:
     return arr
 
 
-# ------------------------------------------------------------------ solver
-class _Certificate:
-    """A certificate's QPs, one per (robot count, obstacle count), built on first use."""
+# ------------------------------------------------------------- solver choice
+def _solver(value: Any) -> str:
+    """The solver name: ``value``, or ``RPS_CERTIFICATE`` when None (default ``'exact'``)."""
+    if value is None:
+        raw = os.environ.get("RPS_CERTIFICATE", "").strip()
+        if not raw:
+            return "exact"
+        if raw not in SOLVERS:
+            raise ArgumentError(f"RPS_CERTIFICATE: expected 'exact' or 'testbed' (or unset), got {raw!r}")
+        return raw
+    if not isinstance(value, str) or value not in SOLVERS:
+        raise ArgumentError(
+            f"solver: expected 'exact', 'testbed' or None (None reads RPS_CERTIFICATE), got {describe(value)}"
+        )
+    return value
+
+
+# Warnings of a failed QP: the official module's texts.
+_FAILED = {
+    "si": "create_si_barrier_certificate: QP failed. Commanding zero velocities.",
+    "si_boundary": "create_si_barrier_certificate_with_boundary: QP failed. Commanding zero velocities.",
+    "uni": "create_uni_barrier_certificate: Safety QP failed. Commanding zero velocities.",
+    "uni_boundary": "create_uni_barrier_certificate_with_boundary: Safety QP failed. Commanding zero velocities.",
+}
+_log = logging.getLogger(__name__)
+
+
+def _failed(kind: str, n: int) -> np.ndarray:
+    warnings.warn(_FAILED[kind], BarrierCertificateWarning, stacklevel=3)
+    return np.zeros((2, n))
+
+
+# ------------------------------------------------------------------ exact
+class _Exact:
+    """The exact solver of one certificate: its QPs, one per agent count, built on first use."""
 
     def __init__(self, spec: BarrierSpec) -> None:
         self.spec = spec
         self._qps: OrderedDict = OrderedDict()
         load_lapack()
 
-    def qp(self, n: int, m_obs: int) -> BarrierQP:
-        key = (n, m_obs)
-        qp = self._qps.get(key)
+    def qp(self, n: int) -> BarrierQP:
+        qp = self._qps.get(n)
         if qp is None:
-            qp = BarrierQP(self.spec, n, m_obs)
-            self._qps[key] = qp
+            qp = BarrierQP(self.spec, n)
+            self._qps[n] = qp
             while len(self._qps) > _CACHE_SIZE:
                 self._qps.popitem(last=False)
         else:
-            self._qps.move_to_end(key)
+            self._qps.move_to_end(n)
         return qp
 
-    def __call__(self, u_hat: np.ndarray, p: np.ndarray, obstacles: np.ndarray | None) -> np.ndarray:
-        """Certified SI velocities (n, 2) for nominal ``u_hat`` (n, 2) at points ``p`` (n, 2)."""
-        m_obs = 0 if obstacles is None else obstacles.shape[0]
+    def __call__(self, u_hat: np.ndarray, p: np.ndarray) -> np.ndarray | None:
+        """Certified SI velocities (n, 2) for nominal ``u_hat`` (n, 2) at points ``p`` (n, 2); None if failed."""
         # Robot-major (n, 2) C order: the QP gathers rows (the SI factories pass transposed views).
         u_hat, p = np.ascontiguousarray(u_hat), np.ascontiguousarray(p)
-        if obstacles is not None:
-            obstacles = np.ascontiguousarray(obstacles)
-        sol = self.qp(u_hat.shape[0], m_obs).solve(u_hat, p, obstacles)
+        sol = self.qp(u_hat.shape[0]).solve(u_hat, p)
         if sol.u is None:
-            warnings.warn(
-                f"barrier certificate QP failed ({sol.message}); commanding zero velocity",
-                BarrierCertificateWarning,
-                stacklevel=3,
-            )
-            return np.zeros_like(u_hat)
+            _log.info("barrier certificate QP failed: %s", sol.message)
         return sol.u
 
 
-# ------------------------------------------------------- unicycle mapping
-def _through_projection(cert: _Certificate, d: float, dxu: np.ndarray, x: np.ndarray,
-                        obstacles: np.ndarray | None) -> np.ndarray:
-    """Certify checked unicycle commands through the SI points ``d`` ahead.
+class _Testbed:
+    """The official problem of one SI certificate, solved by cvxopt with the official options."""
 
-    The maps are rps.utilities.transformations' kernels on complex headings,
-    computed once per call; their robot-major views go to the QP uncopied.
-    """
-    frame = _Projected(x, d)
-    u = cert(as_robot_major(frame.to_si_c(dxu)), as_robot_major(frame.si_points_c()),
-             None if obstacles is None else obstacles.T)
-    return frame.to_uni_c(u.view(np.complex128).ravel())
+    def __init__(self, spec: BarrierSpec) -> None:
+        self.spec = spec
+
+    def __call__(self, dxi: np.ndarray, x: np.ndarray) -> np.ndarray | None:
+        """Answer (2, N) for nominal ``dxi`` (2, N) at points ``x`` (2 or 3, N); None if cvxopt failed."""
+        s = self.spec
+        A, b = _testbed.si_problem(x, s.safety_radius, s.barrier_gain, s.magnitude_limit, s.boundary)
+        return _testbed.solve_qp(dxi.shape[1], np.copy(dxi), A, b)
 
 
-# --------------------------------------------------------------- factories
-def _si_certificate(cert: Any, *, min_robots: int) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    """The SI certificate function around a cached QP: checks, then ``dxi`` unchanged below ``min_robots``."""
+def _with_obstacles(u_hat: np.ndarray, p: np.ndarray, obstacles: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """Obstacles (M, 2) appended to the agents (robot-major): nominal velocity zero."""
+    if obstacles is None:
+        return u_hat, p
+    return (np.concatenate((u_hat, np.zeros_like(obstacles))), np.concatenate((p, obstacles)))
 
-    def f(dxi: np.ndarray, x: np.ndarray) -> np.ndarray:
+
+# ------------------------------------------------------------------ SI
+def _si_certificate(spec: BarrierSpec, solver: str, kind: str) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """The SI certificate function: checks, ``dxi`` itself below two robots, then the chosen solver."""
+    if solver == "testbed":
+        tb = _Testbed(spec)
+
+        def f(dxi: np.ndarray, x: np.ndarray) -> np.ndarray:
+            given = dxi
+            dxi = _state_array("dxi", dxi, (2,))
+            x = _state_array("x", x, (2, 3), dxi.shape[1])
+            if dxi.shape[1] < 2:
+                return given
+            v = tb(dxi, x)
+            return _failed(kind, dxi.shape[1]) if v is None else v
+
+        return f
+
+    cert = _Exact(spec)
+
+    def g(dxi: np.ndarray, x: np.ndarray) -> np.ndarray:
+        given = dxi
         dxi = _state_array("dxi", dxi, (2,))
         x = _state_array("x", x, (2, 3), dxi.shape[1])
-        if dxi.shape[1] < min_robots:
-            return dxi.copy()
-        return cert(dxi.T, x[:2].T, None).T.copy()
+        if dxi.shape[1] < 2:
+            return given
+        u = cert(dxi.T, x[:2].T)
+        return _failed(kind, dxi.shape[1]) if u is None else u.T.copy()
 
-    return f
+    return g
+
+
+def _si_spec(safety_radius: Any, barrier_gain: Any, magnitude_limit: Any, first_row_full: bool,
+             boundary: tuple | None) -> BarrierSpec:
+    return BarrierSpec(
+        _positive("safety_radius", safety_radius),
+        _positive("barrier_gain", barrier_gain),
+        _positive("magnitude_limit", magnitude_limit),
+        first_row_full=first_row_full,
+        boundary=boundary,
+    )
+
+
+_SOLVER_DOC = """solver : {'exact', 'testbed'} or None, keyword-only
+        Only our rps has it. ``'exact'``: our exact active-set solver (KKT
+        checked). ``'testbed'``: the official cvxopt problem and options,
+        answer for answer. None reads the environment variable
+        ``RPS_CERTIFICATE`` (unset: ``'exact'``)."""
 
 
 def create_si_barrier_certificate(
-    safety_radius: float = 0.15, barrier_gain: float = 100.0, magnitude_limit: float = 0.2
+    safety_radius: float = 0.15, barrier_gain: float = 100.0, magnitude_limit: float = 0.2, *,
+    solver: str | None = None,
 ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """Barrier certificate for single-integrator robots (no walls).
 
@@ -189,28 +274,22 @@ def create_si_barrier_certificate(
     magnitude_limit : float
         Speed limit, m/s, as an 8-sided polygon (first row ``magnitude_limit``,
         the other seven ``magnitude_limit cos(pi/8)``, as on the testbed).
+    {solver}
 
     Returns
     -------
     callable
         ``f(dxi, x) -> dxi_safe``: ``dxi`` (2, N) nominal velocities in m/s,
         ``x`` (2, N) positions or (3, N) poses in m; returns a new (2, N)
-        float64 array. With N < 2 the input is returned unchanged (as a copy).
+        float64 array. With N < 2 it returns ``dxi`` itself (as the official).
 
     Raises
     ------
     rps.errors.ArgumentError
         Bad factory or call arguments (named), non-finite values (robot named).
     """
-    spec = BarrierSpec(
-        _positive("safety_radius", safety_radius),
-        _positive("barrier_gain", barrier_gain),
-        _positive("magnitude_limit", magnitude_limit),
-        first_row_full=True,
-    )
-    cert = _Certificate(spec)
-
-    return _si_certificate(cert, min_robots=2)
+    spec = _si_spec(safety_radius, barrier_gain, magnitude_limit, True, None)
+    return _si_certificate(spec, _solver(solver), "si")
 
 
 def create_si_barrier_certificate_with_boundary(
@@ -218,6 +297,8 @@ def create_si_barrier_certificate_with_boundary(
     barrier_gain: float = 100.0,
     magnitude_limit: float = 0.2,
     boundary_points: np.ndarray | None = None,
+    *,
+    solver: str | None = None,
 ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """Barrier certificate for single-integrator robots inside a rectangular arena.
 
@@ -233,25 +314,65 @@ def create_si_barrier_certificate_with_boundary(
         ``magnitude_limit cos(pi/8)`` (all eight rows, as on the testbed).
     boundary_points : array_like of 4 float, optional
         ``[x_min, x_max, y_min, y_max]`` in m; None means ``[-1.7, 1.7, -1.1, 1.1]``.
+    {solver}
 
     Returns
     -------
     callable
         ``f(dxi, x) -> dxi_safe`` with ``dxi`` (2, N) and ``x`` (2, N) or
-        (3, N); returns a new (2, N) float64 array. Wall rows apply for
-        every N >= 1.
+        (3, N); returns a new (2, N) float64 array. With N < 2 it returns
+        ``dxi`` itself, walls unchecked (as the official).
     """
-    spec = BarrierSpec(
-        _positive("safety_radius", safety_radius),
-        _positive("barrier_gain", barrier_gain),
-        _positive("magnitude_limit", magnitude_limit),
-        first_row_full=False,
-        boundary=_boundary("boundary_points", boundary_points, _SI_DEFAULT_BOUNDARY),
-    )
-    cert = _Certificate(spec)
+    boundary = _boundary("boundary_points", boundary_points, _SI_DEFAULT_BOUNDARY)
+    spec = _si_spec(safety_radius, barrier_gain, magnitude_limit, False, boundary)
+    return _si_certificate(spec, _solver(solver), "si_boundary")
 
-    # With walls a single robot is still constrained: only N = 0 passes through.
-    return _si_certificate(cert, min_robots=1)
+
+# ------------------------------------------------------------------ unicycle
+def _uni_certificate(spec: BarrierSpec, d: float, solver: str, kind: str) -> Callable[..., np.ndarray]:
+    """The unicycle certificate: SI points ``d`` ahead, the SI QP (obstacles as extra agents), mapped back."""
+    if solver == "testbed":
+        tb = _Testbed(spec)
+
+        def f(dxu: np.ndarray, x: np.ndarray, obstacles: np.ndarray | None = None) -> np.ndarray:
+            given = dxu
+            dxu = _state_array("dxu", dxu, (2,))
+            x = _state_array("x", x, (3,), dxu.shape[1])
+            obs = _obstacle_array(obstacles)
+            n = dxu.shape[1]
+            if n < 2:
+                return given
+            xi = _testbed.si_points(x, d)
+            dxi = _testbed.uni_to_si_velocities(dxu, x, d)
+            if obs is not None:
+                xi = np.hstack((xi, obs))
+                dxi = np.hstack((dxi, np.zeros((2, obs.shape[1]))))
+            v = tb(dxi, xi)
+            if v is None:
+                return _failed(kind, n)
+            return _testbed.si_to_uni_velocities(v[:, :n], x, d)
+
+        return f
+
+    cert = _Exact(spec)
+
+    def g(dxu: np.ndarray, x: np.ndarray, obstacles: np.ndarray | None = None) -> np.ndarray:
+        given = dxu
+        dxu = _state_array("dxu", dxu, (2,))
+        x = _state_array("x", x, (3,), dxu.shape[1])
+        obs = _obstacle_array(obstacles)
+        n = dxu.shape[1]
+        if n < 2:
+            return given
+        frame = Frame(x, d)
+        u_hat, p = _with_obstacles(robot_major(frame.to_si(dxu)), robot_major(frame.si_points()),
+                                   None if obs is None else obs.T)
+        u = cert(u_hat, p)
+        if u is None:
+            return _failed(kind, n)
+        return frame.to_uni(np.ascontiguousarray(u[:n]).view(np.complex128).ravel())
+
+    return g
 
 
 def create_uni_barrier_certificate(
@@ -259,6 +380,8 @@ def create_uni_barrier_certificate(
     safety_radius: float = 0.15,
     projection_distance: float = 0.05,
     velocity_magnitude_limit: float = 0.2,
+    *,
+    solver: str | None = None,
 ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """Barrier certificate for unicycle robots (no walls).
 
@@ -276,28 +399,26 @@ def create_uni_barrier_certificate(
         Distance of the SI point ahead of the pose, m.
     velocity_magnitude_limit : float
         Speed limit of the SI points, m/s (8-sided polygon).
+    {solver}
 
     Returns
     -------
     callable
         ``f(dxu, x) -> dxu_safe``: ``dxu`` (2, N) ``[v; omega]`` in m/s and
         rad/s, ``x`` (3, N) poses; returns a new (2, N) float64 array. With
-        N < 2 the input is returned unchanged (as a copy).
+        N < 2 it returns ``dxu`` itself (as the official).
     """
     barrier_gain = _positive("barrier_gain", barrier_gain)
     safety_radius = _positive("safety_radius", safety_radius)
     d = _positive("projection_distance", projection_distance)
     limit = _positive("velocity_magnitude_limit", velocity_magnitude_limit)
-    cert = _Certificate(BarrierSpec(safety_radius + 2 * d, barrier_gain, limit, first_row_full=True))
+    spec = BarrierSpec(safety_radius + 2 * d, barrier_gain, limit, first_row_full=True)
+    f = _uni_certificate(spec, d, _solver(solver), "uni")
 
-    def f(dxu: np.ndarray, x: np.ndarray) -> np.ndarray:
-        dxu = _state_array("dxu", dxu, (2,))
-        x = _state_array("x", x, (3,), dxu.shape[1])
-        if dxu.shape[1] < 2:
-            return dxu.copy()
-        return _through_projection(cert, d, dxu, x, None)
+    def h(dxu: np.ndarray, x: np.ndarray) -> np.ndarray:
+        return f(dxu, x)
 
-    return f
+    return h
 
 
 def create_uni_barrier_certificate_with_boundary(
@@ -306,13 +427,19 @@ def create_uni_barrier_certificate_with_boundary(
     projection_distance: float = 0.03,
     velocity_magnitude_limit: float = 0.2,
     boundary_points: np.ndarray | None = None,
+    *,
+    solver: str | None = None,
 ) -> Callable[..., np.ndarray]:
     """Barrier certificate for unicycle robots inside the arena, with static obstacles.
 
     Maps each robot to the single-integrator point ``projection_distance``
     ahead of it, applies the SI certificate with boundary with safety radius
     ``safety_radius + 2 projection_distance`` (walls included: the SI points
-    stay half that radius inside the boundary) and maps back.
+    stay half that radius inside the boundary) and maps back. Obstacles join
+    the QP as extra agents with nominal velocity zero: their pair, wall and
+    speed rows are the robots', their velocities are solved too and dropped
+    (as the official), so a robot may pass closer to an obstacle than the
+    radius when the QP moves the obstacle's virtual point away.
 
     Parameters
     ----------
@@ -328,31 +455,55 @@ def create_uni_barrier_certificate_with_boundary(
     boundary_points : array_like of 4 float, optional
         ``[x_min, x_max, y_min, y_max]`` in m; None means the arena
         ``[-1.6, 1.6, -1.0, 1.0]``.
+    {solver}
 
     Returns
     -------
     callable
         ``f(dxu, x, obstacles=None) -> dxu_safe``: ``dxu`` (2, N), ``x``
-        (3, N), ``obstacles`` (2, M) static points treated as robots with zero
-        velocity (None or an empty array for none); returns a new (2, N)
-        float64 array.
+        (3, N), ``obstacles`` (2, M) points (None or an empty array for
+        none); returns a new (2, N) float64 array. With N < 2 it returns
+        ``dxu`` itself (as the official, obstacles and walls unchecked).
     """
     safety_radius = _positive("safety_radius", safety_radius)
     barrier_gain = _positive("barrier_gain", barrier_gain)
     d = _positive("projection_distance", projection_distance)
     limit = _positive("velocity_magnitude_limit", velocity_magnitude_limit)
     boundary = _boundary("boundary_points", boundary_points, _UNI_DEFAULT_BOUNDARY)
-    cert = _Certificate(BarrierSpec(safety_radius + 2 * d, barrier_gain, limit, first_row_full=False, boundary=boundary))
+    spec = BarrierSpec(safety_radius + 2 * d, barrier_gain, limit, first_row_full=False, boundary=boundary)
+    return _uni_certificate(spec, d, _solver(solver), "uni_boundary")
 
-    def f(dxu: np.ndarray, x: np.ndarray, obstacles: np.ndarray | None = None) -> np.ndarray:
-        dxu = _state_array("dxu", dxu, (2,))
-        x = _state_array("x", x, (3,), dxu.shape[1])
-        obs = _obstacle_array(obstacles)
-        if dxu.shape[1] == 0:
-            return dxu.copy()
-        return _through_projection(cert, d, dxu, x, obs)
 
-    return f
+def _solve_qp(N: int, vhat: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """``min ||v - vhat||^2  s.t.  A v <= b`` by cvxopt, as the official module's ``_solve_qp``.
+
+    Parameters
+    ----------
+    N : int
+        Number of agents (``2 N`` unknowns).
+    vhat : ndarray, 2 N entries
+        Nominal velocities, m/s, flattened column-major (a ``(2, N)`` array,
+        or ``(2,)`` for one agent).
+    A : ndarray, shape (m, 2 N), float64
+    b : ndarray, shape (m,)
+
+    Returns
+    -------
+    ndarray, shape (2, N), or None
+        cvxopt's answer when its status is ``'optimal'`` (options as set at
+        import, see the module docstring), None otherwise or when cvxopt
+        raises while solving.
+    """
+    return _testbed.solve_qp(N, vhat, A, b)
+
+
+for _f in (create_si_barrier_certificate, create_si_barrier_certificate_with_boundary,
+           create_uni_barrier_certificate, create_uni_barrier_certificate_with_boundary):
+    _f.__doc__ = (_f.__doc__ or "").replace("{solver}", _SOLVER_DOC)
+del _f
+
+# As the official module does when imported (see the module docstring and docs/barrier.md).
+_testbed.set_official_options()
 
 
 # V1 (legacy) names, importable from here as in V1 (they warn once, naming the V2 name).

@@ -1,0 +1,168 @@
+"""The testbed's certificate problem, built as the official module builds it and solved by cvxopt.
+
+The ``'testbed'`` mode of :mod:`rps.utilities.barrier_certificates` uses
+this module: it states the same dense ``G u <= h`` (same rows, same order,
+same floating-point values) and calls ``cvxopt.solvers.qp`` with the same
+``P``, ``q`` and options as the official V2 module, so a dry run reproduces
+the testbed's loose interior-point answers, not only the exact optimum.
+
+Bit-for-bit agreement needs the same operations in the same order:
+
+* ``h_ij^3`` is ``np.power`` (the official's scalar ``h**3``; ``h*h*h``
+  rounds differently);
+* the projection maps rotate with batched ``np.matmul`` of the per-robot
+  ``2 x 2`` products (the official multiplies ``T @ R`` first and then the
+  vector through BLAS, which fuses a multiply-add; elementwise formulas
+  differ in the last bit).
+
+cvxopt's options are the module-level ``cvxopt.solvers.options``: the
+official module sets four of them when it is imported, and
+:func:`set_official_options` does the same here (see ``docs/barrier.md``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "OFFICIAL_OPTIONS",
+    "set_official_options",
+    "solve_qp",
+    "si_problem",
+    "si_points",
+    "uni_to_si_velocities",
+    "si_to_uni_velocities",
+]
+
+#: The cvxopt options the official module sets at import.
+OFFICIAL_OPTIONS = {"show_progress": False, "reltol": 1e-2, "feastol": 1e-2, "maxiters": 50}
+
+# Normals of the official's 8 speed rows, in its order (k * 45 degrees, k = 0..7).
+_S = 1 / np.sqrt(2)
+_POLYGON = np.array([[1.0, 0.0], [_S, _S], [0.0, 1.0], [-_S, _S], [-1.0, 0.0], [-_S, -_S], [0.0, -1.0], [_S, -_S]])
+# Wall rows per robot in the official's order: +y, -y, +x, -x.
+_WALLS = np.array([[0.0, 1.0], [0.0, -1.0], [1.0, 0.0], [-1.0, 0.0]])
+
+
+def set_official_options() -> None:
+    """Set ``cvxopt.solvers.options`` as importing the official module does (four keys, others untouched)."""
+    from cvxopt import solvers
+
+    solvers.options.update(OFFICIAL_OPTIONS)
+
+
+def solve_qp(N: int, vhat: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """``min ||v - vhat||^2  s.t.  A v <= b`` by ``cvxopt.solvers.qp``, as the official ``_solve_qp``.
+
+    Parameters
+    ----------
+    N : int
+        Number of agents; ``v`` has ``2 N`` entries, returned as ``(2, N)``.
+    vhat : ndarray, 2 N entries
+        Nominal velocities, m/s, flattened in column-major order (a ``2 x N``
+        array gives ``[u_0x, u_0y, u_1x, ...]``).
+    A : ndarray, shape (m, 2 N)
+        Constraint rows (float64).
+    b : ndarray, shape (m,)
+        Right-hand sides.
+
+    Returns
+    -------
+    ndarray, shape (2, N), or None
+        cvxopt's answer when its status is ``'optimal'``; None for any other
+        status or any exception raised while stating or solving the problem
+        (cvxopt's options as they stand in ``cvxopt.solvers.options``).
+    """
+    from cvxopt import matrix, spmatrix
+    from cvxopt.solvers import qp
+
+    # Stated outside the try, as the official: a bad N or vhat raises, a solver failure returns None.
+    P = spmatrix(2.0, range(2 * N), range(2 * N), (2 * N, 2 * N))
+    q = matrix(-2.0 * vhat.reshape(-1, order="F"))
+    try:
+        sol = qp(P, q, matrix(A), matrix(b))
+        if sol["status"] == "optimal":
+            return np.reshape(sol["x"], (2, N), order="F")
+    except Exception:  # noqa: BLE001 - the official treats any solver error as a failed QP
+        pass
+    return None
+
+
+def si_problem(x: np.ndarray, safety_radius: float, barrier_gain: float, magnitude_limit: float,
+               boundary: tuple | np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The official SI certificate's ``A`` and ``b`` for points ``x`` (2 or 3, N), vectorised.
+
+    Rows in the official order: pairs ``i < j`` (row-major), then with a
+    boundary four wall rows per agent, then eight speed rows per agent. The
+    first speed row's bound is ``magnitude_limit`` without a boundary and
+    ``magnitude_limit cos(pi/8)`` with one (as the official).
+    """
+    n = x.shape[1]
+    I, J = np.triu_indices(n, k=1)
+    P = I.shape[0]
+    k_walls = 0 if boundary is None else 4
+    rows = P + (k_walls + 8) * n
+    A = np.zeros((rows, 2 * n))
+    b = np.zeros(rows)
+    diff = x[:2, I] - x[:2, J]
+    h = diff[0] * diff[0] + diff[1] * diff[1] - safety_radius**2
+    pr = np.arange(P)
+    A[pr, 2 * I] = -2 * diff[0]
+    A[pr, 2 * I + 1] = -2 * diff[1]
+    A[pr, 2 * J] = 2 * diff[0]
+    A[pr, 2 * J + 1] = 2 * diff[1]
+    b[:P] = barrier_gain * np.power(h, 3)
+    robot = np.arange(n)
+    first = P
+    if boundary is not None:
+        bp = boundary
+        half = safety_radius / 2
+        px, py = x[0], x[1]
+        margins = np.stack([bp[3] - half - py, py - bp[2] - half, bp[1] - half - px, px - bp[0] - half], axis=1)
+        wall_rows = first + 4 * robot[:, None] + np.arange(4)
+        A[wall_rows, 2 * robot[:, None] + np.array([1, 1, 0, 0])] = _WALLS.sum(axis=1)
+        b[first:first + 4 * n] = (0.4 * barrier_gain * np.power(margins, 3)).ravel()
+        first += 4 * n
+    for k in range(8):
+        A[first + 8 * robot + k, 2 * robot] = _POLYGON[k, 0]
+        A[first + 8 * robot + k, 2 * robot + 1] = _POLYGON[k, 1]
+    lim = magnitude_limit * np.cos(np.pi / 8)
+    bounds = np.full(8, lim)
+    if boundary is None:
+        bounds[0] = magnitude_limit
+    b[first:] = np.tile(bounds, n)
+    return A, b
+
+
+def si_points(x: np.ndarray, d: float) -> np.ndarray:
+    """The SI points ``d`` ahead of poses ``x`` (3, N), as the official ``uni_to_si_states``."""
+    return x[0:2, :] + d * np.array([np.cos(x[2, :]), np.sin(x[2, :])])
+
+
+def _batched(M: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Per-robot ``M[i] @ v[:, i]`` for ``M`` (N, 2, 2) and ``v`` (2, N), as a new (2, N) array."""
+    return np.matmul(M, v.T[:, :, None])[:, :, 0].T.copy()
+
+
+def uni_to_si_velocities(dxu: np.ndarray, x: np.ndarray, d: float) -> np.ndarray:
+    """``[v; omega]`` (2, N) to the SI points' velocities: ``(R(theta) T) dxu``, ``T = diag(1, d)``."""
+    c, s = np.cos(x[2]), np.sin(x[2])
+    M = np.empty((x.shape[1], 2, 2))
+    M[:, 0, 0] = c
+    M[:, 0, 1] = -s * d
+    M[:, 1, 0] = s
+    M[:, 1, 1] = c * d
+    return _batched(M, dxu)
+
+
+def si_to_uni_velocities(dxi: np.ndarray, x: np.ndarray, d: float) -> np.ndarray:
+    """SI points' velocities (2, N) to ``[v; omega]``: ``(T R(-theta)) dxi``, ``T = diag(1, 1/d)``."""
+    c, s = np.cos(x[2]), np.sin(x[2])
+    inv = 1 / d
+    M = np.empty((x.shape[1], 2, 2))
+    M[:, 0, 0] = c
+    M[:, 0, 1] = s
+    M[:, 1, 0] = inv * -s
+    M[:, 1, 1] = inv * c
+    return _batched(M, dxi)
+
