@@ -1,23 +1,32 @@
-"""Distance (time-of-flight) sensors and the IMU, magnetometer and encoder models of :mod:`rps`.
+"""Distance (time-of-flight) sensors of :mod:`rps`, as the official V2 simulates them.
 
 Each robot carries K (7 on the GRITSbot) range sensors at body-frame
 positions and headings ``distance_sensors_orientation`` (``3 x K``: x, y in m,
-heading in rad). A ray starts at the sensor and hits the first of
+heading in rad). A ray of length ``distance_sensor_range`` starts at the
+sensor and stops at the nearest of
 
 - the line-segment obstacles (``M x 2 x 2``: start ``[k, 0, :]``, end ``[k, 1, :]``), and
-- the other robots, circles of radius ``robot_diameter / 2`` whose centre sits
-  ``robot_center_offset`` ahead of each pose along its heading
-  (the ``_without_robots`` variant leaves robots out).
+- (:func:`simulate_distance_sensors` only) the other robots, circles of
+  diameter ``robot_diameter``.
 
-The reading is the distance from the sensor (m) with a fractional Gaussian
-error (``d (1 + error * n)``, ``n ~ N(0, 1)``, clipped to ``[0, range]``);
-with probability ``outlier_prob`` a ray returns a spurious distance uniform
-in ``[0, range]`` instead; with probability ``dropout_prob`` it returns no
-reading. No reading, like nothing within range, is ``-1``. The random numbers
-come from numpy's global state (``np.random``, as the official code), four
-arrays of ``K x N`` per call whatever the geometry, so a seeded script draws
-the same numbers every time. All of it is vectorised over rays, obstacles
-and robots.
+In :func:`simulate_distance_sensors` every pose is first moved
+``robot_center_offset`` ahead along its heading, and both the sensors and the
+circles are placed from the moved poses (as the official does).
+
+Geometry, as the official: a segment counts where the ray and segment
+parameters are both in ``[0, 1]`` and they are not parallel (``|cross| >=
+1e-10``); a circle counts when its centre projects onto the ray within its
+length, the ray passes within the radius, and the entry point is at or
+ahead of the sensor (a sensor inside another robot does not see it).
+
+Noise, drawn from numpy's global ``np.random`` exactly in the official's
+order: robot by robot, sensor by sensor, for the rays that hit something
+only, one ``rand()`` for dropout (``-1``), if kept one ``rand()`` for an
+outlier (then ``uniform(0, range)``), else one ``randn()`` for the reading
+``clip(d + error * d * randn(), 0, range)``. Rays that hit nothing read
+``-1`` and draw nothing. The draws are scalar calls in sequence, so the
+legacy Gaussian's cached second value is used where the official uses it.
+The geometry is vectorised; only the draws loop.
 """
 
 from __future__ import annotations
@@ -25,8 +34,9 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from rps._checks import check_array, check_obstacles, check_real, describe
+from rps._checks import describe
 from rps.errors import ArgumentError
+from rps.utilities.transformations import _matrix, _real
 
 __all__ = [
     "simulate_distance_sensors",
@@ -34,100 +44,131 @@ __all__ = [
 ]
 
 NO_READING = -1.0
+#: Below this |ray x segment| the official takes the two as parallel (no hit).
+_PARALLEL = 1e-10
 
 
 def _rays(poses: np.ndarray, orientation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Ray origins and unit directions, each ``2 x K x N`` (sensor k of robot i at ``[:, k, i]``)."""
+    """Sensor positions and unit ray directions, each ``2 x K x N`` (sensor k of robot i at ``[:, k, i]``)."""
     c, s = np.cos(poses[2]), np.sin(poses[2])
     sx, sy = orientation[0][:, None], orientation[1][:, None]
-    origin = np.stack((poses[0] + c * sx - s * sy, poses[1] + s * sx + c * sy))
+    origin = np.stack((c * sx - s * sy + poses[0], s * sx + c * sy + poses[1]))
     heading = poses[2][None, :] + orientation[2][:, None]
     return origin, np.stack((np.cos(heading), np.sin(heading)))
 
 
-def _segment_hits(origin: np.ndarray, direction: np.ndarray, segments: np.ndarray) -> np.ndarray:
-    """Distance along each ray to the nearest segment (inf when none), ``K x N``."""
+def _segment_hits(start: np.ndarray, ray: np.ndarray, segments: np.ndarray, limit: np.ndarray) -> np.ndarray:
+    """Nearest of ``limit`` and the distances to the segments hit by each ray (``ray`` is end minus start)."""
     if segments.shape[0] == 0:
-        return np.full(origin.shape[1:], np.inf)
-    o = origin[..., None]  # 2 x K x N x 1
-    u = direction[..., None]
+        return limit
+    p = start[..., None]  # 2 x K x N x 1
+    r = ray[..., None]
     a = segments[:, 0, :].T[:, None, None, :]  # 2 x 1 x 1 x M
     e = (segments[:, 1, :] - segments[:, 0, :]).T[:, None, None, :]
-    w = a - o
-    den = u[0] * e[1] - u[1] * e[0]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = (w[0] * e[1] - w[1] * e[0]) / den
-        t = (w[0] * u[1] - w[1] * u[0]) / den
-    hit = (den != 0) & (s >= 0) & (t >= 0) & (t <= 1)
-    return np.where(hit, s, np.inf).min(axis=-1)
+    cross = r[0] * e[1] - r[1] * e[0]
+    w = a - p
+    parallel = np.abs(cross) < _PARALLEL
+    safe = np.where(parallel, 1.0, cross)
+    t = (w[0] * e[1] - w[1] * e[0]) / safe
+    u = (w[0] * r[1] - w[1] * r[0]) / safe
+    hit = ~parallel & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
+    # The distance from the start to start + t ray, as the official measures it.
+    hx, hy = (p[0] + t * r[0]) - p[0], (p[1] + t * r[1]) - p[1]
+    dist = np.where(hit, np.sqrt(hx * hx + hy * hy), np.inf)
+    return np.minimum(limit, dist.min(axis=-1))
 
 
-def _circle_hits(origin: np.ndarray, direction: np.ndarray, centres: np.ndarray, radius: float) -> np.ndarray:
-    """Distance along each ray to the nearest other robot's circle (inf when none), ``K x N``."""
+def _circle_hits(
+    start: np.ndarray, ray: np.ndarray, centres: np.ndarray, radius: float, limit: np.ndarray
+) -> np.ndarray:
+    """Nearest of ``limit`` and the distances to the other robots' circles hit by each ray."""
     n = centres.shape[1]
     if n < 2:
-        return np.full(origin.shape[1:], np.inf)
-    rel = origin[..., None] - centres[:, None, None, :]  # 2 x K x N(ray's robot) x N(target)
-    b = direction[0][..., None] * rel[0] + direction[1][..., None] * rel[1]
-    c = rel[0] ** 2 + rel[1] ** 2 - radius**2
-    disc = b * b - c
-    root = np.sqrt(np.where(disc >= 0, disc, 0.0))
-    near, far = -b - root, -b + root
-    # A sensor inside another robot's circle reads 0.
-    dist = np.where(near >= 0, near, np.where(far >= 0, 0.0, np.inf))
-    dist = np.where(disc >= 0, dist, np.inf)
-    own = np.eye(n, dtype=bool)[None, :, :]
-    return np.where(own, np.inf, dist).min(axis=-1)
+        return limit
+    length = np.sqrt(ray[0] ** 2 + ray[1] ** 2)  # K x N
+    ux, uy = ray[0] / length, ray[1] / length
+    # Axes: K x N (the ray's robot) x N (the other robot).
+    tx = centres[0][None, None, :] - start[0][..., None]
+    ty = centres[1][None, None, :] - start[1][..., None]
+    proj = tx * ux[..., None] + ty * uy[..., None]
+    along = (proj >= 0) & (proj <= length[..., None])
+    cx = start[0][..., None] + proj * ux[..., None] - centres[0][None, None, :]
+    cy = start[1][..., None] + proj * uy[..., None] - centres[1][None, None, :]
+    perp = np.sqrt(cx * cx + cy * cy)
+    inside = along & (perp <= radius)
+    dist = proj - np.sqrt(np.where(inside, radius**2 - perp**2, 0.0))
+    ok = inside & (dist >= 0)
+    ok &= ~np.eye(n, dtype=bool)[None, :, :]
+    return np.minimum(limit, np.where(ok, dist, np.inf).min(axis=-1))
 
 
-def _true_distances(poses, obstacles, orientation, robot_diameter, robot_center_offset, with_robots):
-    origin, direction = _rays(poses, orientation)
-    d = _segment_hits(origin, direction, obstacles)
-    if with_robots:
-        centres = poses[:2] + robot_center_offset * np.vstack((np.cos(poses[2]), np.sin(poses[2])))
-        d = np.minimum(d, _circle_hits(origin, direction, centres, robot_diameter / 2))
-    return d, origin, direction
+def _true_distances(
+    poses: np.ndarray,
+    obstacles: np.ndarray,
+    orientation: np.ndarray,
+    rng_range: float,
+    robots: tuple[float, float] | None,
+) -> np.ndarray:
+    """Noise-free distance of each ray, ``K x N`` (``rng_range`` where it hits nothing nearer)."""
+    if robots is not None:
+        diameter, offset = robots
+        poses = poses.copy()
+        poses[:2] += offset * np.array([np.cos(poses[2]), np.sin(poses[2])])
+    start, direction = _rays(poses, orientation)
+    ray = (start + rng_range * direction) - start
+    d = np.full(start.shape[1:], rng_range)
+    d = _segment_hits(start, ray, obstacles, d)
+    if robots is not None:
+        d = _circle_hits(start, ray, poses[:2], diameter / 2, d)
+    return d
 
 
 def _noisy(d: np.ndarray, rng_range: float, error: float, dropout: float, outlier: float) -> np.ndarray:
-    """Apply the error, outlier and dropout model; ``d`` holds true distances (inf: no hit)."""
-    shape = d.shape
-    noise = np.random.standard_normal(shape)
-    u_out, u_val, u_drop = np.random.random_sample(shape), np.random.random_sample(shape), np.random.random_sample(shape)
-    hit = d <= rng_range
-    out = np.where(hit, np.clip(np.where(hit, d, 0.0) * (1.0 + error * noise), 0.0, rng_range), NO_READING)
-    out = np.where(u_out < outlier, u_val * rng_range, out)
-    return np.where(u_drop < dropout, NO_READING, out)
+    """Readings from the true distances ``d`` (``K x N``), drawing as the official, robot-major."""
+    out = np.full(d.shape, NO_READING)
+    rand, randn, uniform = np.random.rand, np.random.randn, np.random.uniform
+    for i, j in np.argwhere(d.T < rng_range):  # (robot, sensor) in robot-major order
+        if rand() < dropout:
+            continue
+        true = float(d[j, i])
+        if rand() < outlier:
+            out[j, i] = uniform(0, rng_range)
+        else:
+            out[j, i] = np.clip(true + error * true * randn(), 0, rng_range)
+    return out
 
 
-def _check_all(
-    poses,
-    obstacles,
-    distance_sensors_orientation,
-    robot_diameter,
-    robot_center_offset,
-    distance_sensor_range,
-    distance_sensor_error,
-    distance_sensor_dropout_prob,
-    distance_sensor_outlier_prob,
-) -> tuple:
-    poses = check_array("poses", poses, (3, None))
-    obstacles = check_obstacles("obstacles", obstacles)
-    if not isinstance(distance_sensors_orientation, np.ndarray) or distance_sensors_orientation.ndim != 2:
-        raise ArgumentError(
-            f"distance_sensors_orientation: expected an ndarray of shape (3, K), got {describe(distance_sensors_orientation)}"
-        )
-    orientation = check_array("distance_sensors_orientation", distance_sensors_orientation, (3, None), dim_names=("K",))
+def _endpoints(poses: np.ndarray, orientation: np.ndarray, readings: np.ndarray) -> np.ndarray:
+    """World end points of the readings from the (unmoved) poses, ``2 x K x N``; NaN where no reading."""
+    origin, direction = _rays(poses, orientation)
+    valid = readings >= 0
+    return np.where(valid[None], origin + readings[None] * direction, np.nan)
+
+
+def _obstacles(value: Any) -> np.ndarray:
+    """Obstacles as ``(M, 2, 2)`` float64; None or any empty array (the official skips them) as none."""
+    if value is None:
+        return np.zeros((0, 2, 2))
+    if not isinstance(value, np.ndarray) or value.dtype.kind not in "biuf":
+        raise ArgumentError(f"obstacles: expected None or an ndarray of shape (M, 2, 2), got {describe(value)}")
+    if value.size == 0:
+        return np.zeros((0, 2, 2))
+    if value.ndim != 3 or value.shape[1:] != (2, 2):
+        raise ArgumentError(f"obstacles: expected an ndarray of shape (M, 2, 2), got {describe(value)}")
+    return value.astype(np.float64)
+
+
+def _check_all(poses, obstacles, orientation, rng_range, error, dropout, outlier) -> tuple:
+    poses = _matrix("poses", poses, min_rows=3)[:3]
+    orientation = _matrix("distance_sensors_orientation", orientation, min_rows=3)
     return (
         poses,
-        obstacles,
+        _obstacles(obstacles),
         orientation,
-        check_real("robot_diameter", robot_diameter, 0.0),
-        check_real("robot_center_offset", robot_center_offset),
-        check_real("distance_sensor_range", distance_sensor_range, 0.0, strict_low=True),
-        check_real("distance_sensor_error", distance_sensor_error, 0.0),
-        check_real("distance_sensor_dropout_prob", distance_sensor_dropout_prob, 0.0, 1.0),
-        check_real("distance_sensor_outlier_prob", distance_sensor_outlier_prob, 0.0, 1.0),
+        _real("distance_sensor_range", rng_range),
+        _real("distance_sensor_error", error),
+        _real("distance_sensor_dropout_prob", dropout),
+        _real("distance_sensor_outlier_prob", outlier),
     )
 
 
@@ -148,15 +189,16 @@ def _measure(
     Returns
     -------
     distances : numpy.ndarray
-        ``K x N`` (m, ``-1`` for no reading).
+        ``K x N`` (m, ``-1`` for no reading), as :func:`simulate_distance_sensors`.
     endpoints : numpy.ndarray
-        ``2 x K x N`` world coordinates of each reading's end point (m; NaN for no reading).
+        ``2 x K x N`` world coordinates of each reading's end point (m; NaN for
+        no reading), from the sensors of the unmoved poses, as the official's
+        Robotarium computes them for drawing.
     """
-    d, origin, direction = _true_distances(poses, obstacles, orientation, robot_diameter, robot_center_offset, with_robots)
+    robots = (robot_diameter, robot_center_offset) if with_robots else None
+    d = _true_distances(poses, _obstacles(obstacles), orientation, rng_range, robots)
     readings = _noisy(d, rng_range, error, dropout, outlier)
-    valid = readings >= 0
-    endpoints = np.where(valid[None], origin + direction * np.where(valid, readings, 0.0)[None], np.nan)
-    return readings, endpoints
+    return readings, _endpoints(poses, orientation, readings)
 
 
 def simulate_distance_sensors(
@@ -183,13 +225,13 @@ def simulate_distance_sensors(
     robot_diameter : float
         Diameter of the robots' circles (m).
     robot_center_offset : float
-        Distance of each circle's centre ahead of the pose (m).
+        How far ahead of each pose its circle and sensors are placed (m).
     distance_sensor_range : float
-        Largest distance read (m), > 0.
+        Ray length (m); a reading is below it.
     distance_sensor_error : float
-        Fractional standard deviation of a reading, >= 0.
+        Fractional standard deviation of a reading.
     distance_sensor_dropout_prob, distance_sensor_outlier_prob : float
-        Probabilities in ``[0, 1]`` of no reading and of a spurious reading.
+        Probabilities of no reading and of a spurious reading (uniform in ``[0, range]``).
 
     Returns
     -------
@@ -197,45 +239,42 @@ def simulate_distance_sensors(
         ``K x N`` float64 readings (m), ``-1`` where nothing is within range
         or the reading dropped out.
     """
-    args = _check_all(
+    poses, obstacles, orientation, rng_range, error, dropout, outlier = _check_all(
         poses,
         obstacles,
         distance_sensors_orientation,
-        robot_diameter,
-        robot_center_offset,
         distance_sensor_range,
         distance_sensor_error,
         distance_sensor_dropout_prob,
         distance_sensor_outlier_prob,
     )
-    return _measure(*args, with_robots=True)[0]
+    robots = (_real("robot_diameter", robot_diameter), _real("robot_center_offset", robot_center_offset))
+    d = _true_distances(poses, obstacles, orientation, rng_range, robots)
+    return _noisy(d, rng_range, error, dropout, outlier)
 
 
 def simulate_distance_sensors_without_robots(
     poses,
     obstacles,
     distance_sensors_orientation,
-    robot_diameter,
-    robot_center_offset,
     distance_sensor_range,
     distance_sensor_error,
     distance_sensor_dropout_prob,
     distance_sensor_outlier_prob,
 ) -> np.ndarray:
-    """:func:`simulate_distance_sensors` against the obstacles only (robots are transparent).
+    """:func:`simulate_distance_sensors` against the obstacles only, sensors placed from the poses as given.
 
-    Same parameters and return; ``robot_diameter`` and ``robot_center_offset``
-    are checked but unused.
+    The official's signature: no ``robot_diameter`` or ``robot_center_offset``.
+    Same return and draws (for the rays that hit an obstacle).
     """
-    args = _check_all(
+    poses, obstacles, orientation, rng_range, error, dropout, outlier = _check_all(
         poses,
         obstacles,
         distance_sensors_orientation,
-        robot_diameter,
-        robot_center_offset,
         distance_sensor_range,
         distance_sensor_error,
         distance_sensor_dropout_prob,
         distance_sensor_outlier_prob,
     )
-    return _measure(*args, with_robots=False)[0]
+    d = _true_distances(poses, obstacles, orientation, rng_range, None)
+    return _noisy(d, rng_range, error, dropout, outlier)
