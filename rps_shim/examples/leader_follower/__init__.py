@@ -1,0 +1,3 @@
+"""Leader-follower: one robot tours waypoints, the others follow in a chain."""
+
+__all__ = ["leader_follower"]

@@ -1,0 +1,3 @@
+"""Sensors: distance rays, IMU (accelerometer, gyro, magnetometer, orientation) and wheel encoders."""
+
+__all__ = ["sensor_readings", "distance_sensor_avoidance"]

@@ -1,0 +1,389 @@
+"""Every official example, side by side: each runs headless on the official simulator and on our ``rps``.
+
+For each example script of the official simulator V2 (``PATH/rps/examples``,
+19 files besides the companion module ``uni_ekf.py``) this runs
+
+* the **official**: ``OFFICIAL_PYTHON SCRIPT`` with ``PYTHONPATH=PATH``;
+* **ours**: ``python SCRIPT`` (this interpreter, whose ``rps`` is ``rps_shim/``)
+  on the very same file, with ``RPS_HEADLESS=1 RPS_REALTIME=0``;
+* ``resilient run SCRIPT`` (ours, through the dry-run launcher);
+
+each in its own temporary working directory (scripts that save ``.npy`` /
+``.npz`` / ``.png`` files write them there; nothing is copied or edited), with
+``MPLBACKEND=Agg``, the same seed of the global ``np.random`` and ``random``,
+and a wall-clock limit per run. Scripts that read files next to themselves
+(``GTLogo.png``) find them, since the official file runs in place.
+
+How the official is made headless without touching its files: a generated
+``sitecustomize.py`` (put first on the child's ``PYTHONPATH``) runs before the
+script and, in that process only, wraps ``rps.robotarium.Robotarium.__init__``
+so that ``sim_in_real_time=False`` (the official busy-waits each step
+otherwise), turns ``FigureCanvasBase.draw_idle`` and ``plt.show`` into no-ops
+(the figure and its artists still exist, ``savefig`` still renders; the Agg
+canvas is simply not re-rendered every step, like our headless figure), and
+records ``r._errors`` and the step count when ``debug()`` runs, for the full
+tally (the official's debug text omits the actuator count when there are hard
+errors). For every child it seeds ``np.random`` and ``random`` (``--seed``)
+so the official and ours see the same random poses.
+
+Recorded per run: steps (from ``Your simulation took approximately X real
+seconds``: X / 0.033), the tally printed by ``debug()`` (collisions,
+boundary, actuator) and the full tally, the verdict line, wall time, exit
+status; per example the first line where the two stdouts differ.
+
+Usage::
+
+    python scripts/official_examples.py --official /work/official \\
+        --python /work/venv-official/bin/python --out official_examples.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "TIME_STEP_S",
+    "VERDICTS",
+    "RunRecord",
+    "find_examples",
+    "parse_debug",
+    "first_difference",
+    "run_one",
+    "markdown_table",
+    "main",
+]
+
+TIME_STEP_S = 0.033
+#: The three verdict lines of ``debug()`` and their short names.
+VERDICTS = {
+    "No errors or warnings in your simulation!  Your script will run on the Robotarium!": "ok",
+    "No hard errors detected, your script will run on the Robotarium!": "warnings",
+    "Errors detected, your script will NOT run on the Robotarium!": "errors",
+}
+_TOOK = re.compile(r"Your simulation took approximately ([0-9.]+) real seconds to execute\.")
+_WARN = re.compile(r"WARNING: (\d+) out of (\d+) \(~\d+%\) timesteps had velocity command")
+_CLOSE = re.compile(r"Simulation had (\d+) time steps where robots were too close")
+_OUT = re.compile(r"Simulation had (\d+) time steps where robots were outside boundaries")
+_ERROR_KEYS = ("robots_too_close", "robots_outside_boundaries", "exceeded_actuator_limits")
+
+# Runs in each child before its script (our own code, generated into a temporary folder).
+_SITECUSTOMIZE = '''\
+import json
+import os
+import random
+
+import numpy
+
+
+def _headless_official():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    FigureCanvasBase.draw_idle = lambda self, *args, **kwargs: None
+    plt.show = lambda *args, **kwargs: None
+    import rps.robotarium as rr
+
+    init, debug = rr.Robotarium.__init__, rr.Robotarium.debug
+
+    def __init__(self, *args, **kwargs):
+        kwargs["sim_in_real_time"] = False
+        init(self, *args, **kwargs)
+
+    def _debug(self):
+        debug(self)
+        path = os.environ.get("OFFICIAL_EXAMPLES_TALLY")
+        if path:
+            errors = {k: int(v) for k, v in getattr(self, "_errors", {}).items()}
+            with open(path, "w", encoding="utf-8") as fh:
+                json.dump({"iterations": int(self._iteration), "errors": errors}, fh)
+
+    rr.Robotarium.__init__ = __init__
+    rr.Robotarium.debug = _debug
+
+
+if os.environ.get("OFFICIAL_EXAMPLES_PATCH") == "1":
+    _headless_official()
+_seed = os.environ.get("OFFICIAL_EXAMPLES_SEED", "")
+if _seed:
+    numpy.random.seed(int(_seed))
+    random.seed(int(_seed))
+'''
+
+
+@dataclass
+class RunRecord:
+    """One run of one example on one simulator.
+
+    Attributes
+    ----------
+    steps : int or None
+        Steps from the ``Your simulation took approximately X`` line (X / 0.033), start-up included.
+    tally : dict
+        Counts printed by ``debug()``: ``robots_too_close``, ``robots_outside_boundaries``,
+        ``exceeded_actuator_limits`` (None where the text does not say).
+    full_tally : dict or None
+        All three counts, from the simulator itself (report file / patched ``debug``).
+    verdict : str or None
+        ``ok``, ``warnings`` or ``errors``; None when ``debug()`` printed no verdict.
+    verdict_line : str or None
+        The verdict line as printed.
+    wall_s : float
+        Wall time of the run (s).
+    exit_code : int or None
+        Exit status (None when killed at the time limit).
+    timed_out : bool
+    error : str or None
+        Last line of stderr when the run failed.
+    stdout : list of str
+        The run's stdout lines (left out of the JSON file).
+    """
+
+    steps: int | None = None
+    tally: dict[str, int | None] = field(default_factory=dict)
+    full_tally: dict[str, int] | None = None
+    verdict: str | None = None
+    verdict_line: str | None = None
+    wall_s: float = 0.0
+    exit_code: int | None = None
+    timed_out: bool = False
+    error: str | None = None
+    stdout: list[str] = field(default_factory=list)
+
+
+def find_examples(root: Path) -> list[Path]:
+    """The official example scripts under ``root/rps/examples`` (sorted; package files and ``uni_ekf.py`` left out)."""
+    folder = root / "rps" / "examples"
+    if not folder.is_dir():
+        raise FileNotFoundError(f"--official: no rps/examples folder under {root}")
+    return sorted(p for p in folder.rglob("*.py") if p.name not in ("__init__.py", "uni_ekf.py"))
+
+
+def parse_debug(lines: list[str]) -> dict[str, Any]:
+    """Steps, verdict and printed tally from the lines of a ``debug()`` output (the last one printed wins).
+
+    Returns
+    -------
+    dict
+        ``steps`` (int or None), ``verdict``, ``verdict_line`` and ``tally`` (see :class:`RunRecord`).
+    """
+    out: dict[str, Any] = {"steps": None, "verdict": None, "verdict_line": None,
+                           "tally": dict.fromkeys(_ERROR_KEYS)}
+    for line in lines:
+        text = line.strip()
+        m = _TOOK.search(text)
+        if m:
+            out["steps"] = int(round(float(m.group(1)) / TIME_STEP_S))
+            out["tally"] = dict.fromkeys(_ERROR_KEYS)
+        if text in VERDICTS:
+            out["verdict"], out["verdict_line"] = VERDICTS[text], text
+            if out["verdict"] != "errors":
+                # Hard errors are printed only when there are some; the actuator count only without them.
+                out["tally"]["robots_too_close"] = out["tally"]["robots_outside_boundaries"] = 0
+            if out["verdict"] == "ok":
+                out["tally"]["exceeded_actuator_limits"] = 0
+        for key, pattern in (("exceeded_actuator_limits", _WARN), ("robots_too_close", _CLOSE),
+                             ("robots_outside_boundaries", _OUT)):
+            m = pattern.search(text)
+            if m:
+                out["tally"][key] = int(m.group(1))
+        if out["verdict"] == "errors" and text.startswith("Please fix the noted errors"):
+            for key in ("robots_too_close", "robots_outside_boundaries"):
+                if out["tally"][key] is None:
+                    out["tally"][key] = 0
+    return out
+
+
+def first_difference(a: list[str], b: list[str]) -> tuple[int, str | None, str | None] | None:
+    """The first line (1-based number, line of ``a``, line of ``b``) where two outputs differ; None if identical."""
+    for i in range(max(len(a), len(b))):
+        x = a[i] if i < len(a) else None
+        y = b[i] if i < len(b) else None
+        if x != y:
+            return i + 1, x, y
+    return None
+
+
+def _run(cmd: list[str], env: dict[str, str], cwd: Path, timeout_s: float) -> tuple[int | None, str, str, float, bool]:
+    t0 = time.perf_counter()
+    try:
+        proc = subprocess.run(cmd, cwd=cwd, env=env, stdin=subprocess.DEVNULL, capture_output=True,
+                              timeout=timeout_s, check=False)
+        code: int | None = proc.returncode
+        out, err, timed_out = proc.stdout, proc.stderr, False
+    except subprocess.TimeoutExpired as exc:
+        code, timed_out = None, True
+        out = exc.stdout or b""
+        err = exc.stderr or b""
+    wall = time.perf_counter() - t0
+    return code, out.decode("utf-8", "replace"), err.decode("utf-8", "replace"), wall, timed_out
+
+
+def _base_env(site_dir: Path, seed: int) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("RPS_", "OFFICIAL_EXAMPLES_"))}
+    env.pop("PYTHONPATH", None)
+    env.update(MPLBACKEND="Agg", PYTHONUNBUFFERED="1", OFFICIAL_EXAMPLES_SEED=str(seed))
+    env["PYTHONPATH"] = str(site_dir)
+    return env
+
+
+def run_one(script: Path, side: str, *, python: str, official_root: Path, site_dir: Path, seed: int,
+            timeout_s: float) -> RunRecord:
+    """Run ``script`` on one side (``official``, ``ours`` or ``resilient``) in a fresh temporary folder."""
+    env = _base_env(site_dir, seed)
+    with tempfile.TemporaryDirectory(prefix=f"ex-{side}-") as tmp:
+        cwd = Path(tmp)
+        full: dict[str, int] | None = None
+        if side == "official":
+            env["PYTHONPATH"] = os.pathsep.join((str(site_dir), str(official_root)))
+            env["OFFICIAL_EXAMPLES_PATCH"] = "1"
+            env["OFFICIAL_EXAMPLES_TALLY"] = str(cwd / "_tally.json")
+            cmd = [python, str(script)]
+        elif side == "ours":
+            env.update(RPS_HEADLESS="1", RPS_REALTIME="0", RPS_REPORT=str(cwd / "_report.json"))
+            cmd = [python, str(script)]
+        elif side == "resilient":
+            run_dir = cwd / "run"
+            cmd = [python, "-c", "import sys; from resilient.cli.main import main; sys.exit(main())", "run",
+                   str(script), "--out", str(run_dir), "--quiet", "--no-figures", "--timeout", str(timeout_s)]
+        else:
+            raise ValueError(f"side: expected official, ours or resilient, got {side!r}")
+        code, out, err, wall, timed_out = _run(cmd, env, cwd, timeout_s + 30.0)
+        rec = RunRecord(wall_s=round(wall, 2), exit_code=code, timed_out=timed_out, stdout=out.splitlines())
+        if side == "resilient":
+            try:
+                summary = json.loads((cwd / "run" / "summary.json").read_text(encoding="utf-8"))
+            except (OSError, ValueError):
+                summary = {}
+            rec.steps = summary.get("steps")
+            rec.verdict = summary.get("verdict")
+            errors = summary.get("errors") or {}
+            if any(errors.get(k) is not None for k in _ERROR_KEYS):
+                full = {k: errors.get(k) for k in _ERROR_KEYS}
+            rec.tally = dict(full) if full else dict.fromkeys(_ERROR_KEYS)
+            rec.full_tally = full
+            if summary.get("exception"):
+                rec.error = str(summary["exception"])
+            return rec
+        parsed = parse_debug(rec.stdout)
+        rec.steps, rec.verdict, rec.verdict_line, rec.tally = (
+            parsed["steps"], parsed["verdict"], parsed["verdict_line"], parsed["tally"])
+        report = cwd / ("_tally.json" if side == "official" else "_report.json")
+        try:
+            data = json.loads(report.read_text(encoding="utf-8"))
+            full = {k: int((data.get("errors") or {}).get(k, 0)) for k in _ERROR_KEYS}
+        except (OSError, ValueError):
+            full = None
+        rec.full_tally = full
+        if code != 0:
+            lines = [ln for ln in err.splitlines() if ln.strip()]
+            rec.error = lines[-1][:200] if lines else ("timed out" if timed_out else f"exit {code}")
+        return rec
+
+
+def _tally_text(rec: RunRecord) -> str:
+    t = rec.full_tally or rec.tally
+    return "/".join("?" if t.get(k) is None else str(t.get(k)) for k in _ERROR_KEYS)
+
+
+def _status(rec: RunRecord) -> str:
+    if rec.timed_out:
+        return "timed out"
+    if rec.exit_code != 0:
+        return f"exit {rec.exit_code}"
+    return rec.verdict or "no debug()"
+
+
+def markdown_table(rows: list[dict[str, Any]]) -> str:
+    """The side-by-side table: one row per example (``rows`` as built by :func:`main`)."""
+    head = ("| example | steps official / ours | tally c/b/a official / ours | verdict official / ours "
+            "| `resilient run` | wall s official / ours | stdout |\n| --- | --- | --- | --- | --- | --- | --- |")
+    body = []
+    for row in rows:
+        o, u, r = row["official"], row["ours"], row["resilient"]
+        diff = row["first_difference"]
+        stdout = "identical" if diff is None else f"differs from line {diff[0]}"
+        res = _status(r) if r is not None else "-"
+        if r is not None and r.steps is not None:
+            res += f" ({r.steps} steps)"
+        body.append(f"| `{row['example']}` | {o.steps} / {u.steps} | {_tally_text(o)} / {_tally_text(u)} "
+                    f"| {_status(o)} / {_status(u)} | {res} | {o.wall_s} / {u.wall_s} | {stdout} |")
+    return "\n".join([head, *body])
+
+
+def _root(path: Path) -> Path:
+    if (path / "rps" / "robotarium.py").is_file():
+        return path
+    if path.name == "rps" and (path / "robotarium.py").is_file():
+        return path.parent
+    raise FileNotFoundError(f"--official: {path} is neither the official rps package nor the folder holding it")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: see the module docstring."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--official", type=Path, required=True, help="folder holding the official rps package (or rps itself)")
+    p.add_argument("--python", default=sys.executable, help="interpreter of the official's environment")
+    p.add_argument("--ours-python", default=sys.executable, help="interpreter whose rps is ours (default: this one)")
+    p.add_argument("--out", type=Path, default=None, help="write the records as JSON to FILE")
+    p.add_argument("--seed", type=int, default=1, help="seed of np.random and random in every run (default 1)")
+    p.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit of each run (s, default 600)")
+    p.add_argument("--only", nargs="*", default=None, help="run only examples whose path contains one of these")
+    p.add_argument("--no-resilient", action="store_true", help="skip the `resilient run` of each example")
+    args = p.parse_args(argv)
+    root = _root(args.official.resolve())
+    scripts = find_examples(root)
+    if args.only:
+        scripts = [s for s in scripts if any(k in str(s) for k in args.only)]
+    rows: list[dict[str, Any]] = []
+    with tempfile.TemporaryDirectory(prefix="official-examples-site-") as site:
+        site_dir = Path(site)
+        (site_dir / "sitecustomize.py").write_text(_SITECUSTOMIZE, encoding="utf-8")
+        for script in scripts:
+            name = str(script.relative_to(root / "rps" / "examples"))
+            kw: dict[str, Any] = dict(official_root=root, site_dir=site_dir, seed=args.seed, timeout_s=args.timeout)
+            official = run_one(script, "official", python=args.python, **kw)
+            ours = run_one(script, "ours", python=args.ours_python, **kw)
+            res = None if args.no_resilient else run_one(script, "resilient", python=args.ours_python, **kw)
+            diff = first_difference(official.stdout, ours.stdout)
+            rows.append({"example": name, "official": official, "ours": ours, "resilient": res,
+                         "first_difference": diff})
+            print(f"{name}: official {_status(official)} {official.steps} steps {official.wall_s} s; "
+                  f"ours {_status(ours)} {ours.steps} steps {ours.wall_s} s"
+                  + ("" if res is None else f"; resilient run {_status(res)} {res.steps} steps"),
+                  file=sys.stderr, flush=True)
+    print(markdown_table(rows))
+    for row in rows:
+        if row["first_difference"] is not None:
+            n, a, b = row["first_difference"]
+            print(f"\n{row['example']}, stdout line {n}:\n  official: {a!r}\n  ours:     {b!r}")
+    if args.out is not None:
+        def record(rec: RunRecord | None) -> dict[str, Any] | None:
+            if rec is None:
+                return None
+            d = asdict(rec)
+            d.pop("stdout")
+            return d
+
+        data = {"official_root": str(root), "seed": args.seed, "timeout_s": args.timeout,
+                "examples": [{"example": r["example"], "official": record(r["official"]), "ours": record(r["ours"]),
+                              "resilient": record(r["resilient"]), "first_difference": r["first_difference"]}
+                             for r in rows]}
+        args.out.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
