@@ -127,14 +127,16 @@ def _noisy(d: np.ndarray, rng_range: float, error: float, dropout: float, outlie
     """Readings from the true distances ``d`` (``K x N``), drawing as the official, robot-major."""
     out = np.full(d.shape, NO_READING)
     rand, randn, uniform = np.random.rand, np.random.randn, np.random.uniform
-    for i, j in np.argwhere(d.T < rng_range):  # (robot, sensor) in robot-major order
+    by_robot = d.T.tolist()
+    for i, j in np.argwhere(d.T < rng_range).tolist():  # (robot, sensor) in robot-major order
         if rand() < dropout:
             continue
-        true = float(d[j, i])
         if rand() < outlier:
             out[j, i] = uniform(0, rng_range)
         else:
-            out[j, i] = np.clip(true + error * true * randn(), 0, rng_range)
+            true = by_robot[i][j]
+            # clip to [0, range] (max/min: the same value as np.clip on a finite scalar, 10x faster)
+            out[j, i] = min(max(true + error * true * randn(), 0.0), rng_range)
     return out
 
 
