@@ -1,0 +1,174 @@
+"""The four certificates and ``_solve_qp`` against the official V2 module's recorded answers.
+
+``tests/golden/certificates/`` holds the official module's outputs on 228
+probes (random, near the walls, with obstacles, with other parameters,
+closed-loop states, infeasible and fewer than two robots), recorded by
+``make_certificates.py`` in the official's environment (numpy 2.2.6, cvxopt
+1.3.2). Two modes are checked:
+
+* ``solver='testbed'``: the same QP (rows bit for bit) and the same answers to
+  1e-9, the same warnings, the input object itself for N < 2;
+* ``solver='exact'``: our answer lies within the official solver's own error
+  of the official answer. cvxopt's iterate ``x`` is primal feasible
+  (``primal infeasibility`` ~1e-13 here) and the objective ``|u - u_hat|^2``
+  is 2-strongly convex, so ``|x - x*|^2 <= F(x) - F(x*) <= gap + |r|^2/4``
+  with cvxopt's reported duality gap and dual residual ``r``: the official
+  answer is within ``sqrt(gap + |r|^2/4)`` of the exact optimum ``x*``
+  (0.5-8e-2 m/s on these probes, reltol = 1e-2), and ours must be within
+  that of the official's. Measured: at most 0.51 of the bound.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rps.utilities.barrier_certificates as bc
+from rps.errors import BarrierCertificateWarning
+from rps.utilities._qp import testbed as tb
+
+GOLDEN = Path(__file__).resolve().parents[1] / "golden" / "certificates"
+MANIFEST = json.loads((GOLDEN / "manifest.json").read_text())
+DATA = np.load(GOLDEN / "certificates.npz")
+FACTORY = {
+    "si": bc.create_si_barrier_certificate,
+    "si_boundary": bc.create_si_barrier_certificate_with_boundary,
+    "uni": bc.create_uni_barrier_certificate,
+    "uni_boundary": bc.create_uni_barrier_certificate_with_boundary,
+}
+DEFAULTS = {  # (SI radius, gain, limit, boundary, projection distance) with the factories' defaults
+    "si": (0.15, 100.0, 0.2, None, None),
+    "si_boundary": (0.15, 100.0, 0.2, np.array([-1.7, 1.7, -1.1, 1.1]), None),
+    "uni": (0.15 + 2 * 0.05, 100.0, 0.2, None, 0.05),
+    "uni_boundary": (0.12 + 2 * 0.03, 150.0, 0.2, np.array([-1.6, 1.6, -1.0, 1.0]), 0.03),
+}
+CASES = [(k, c) for k, c in enumerate(MANIFEST["cases"]) if c["kind"] != "_solve_qp"]
+
+
+def _params(case: dict) -> dict:
+    return {k: (np.array(v) if k == "boundary_points" else v) for k, v in case["params"].items()}
+
+
+def _call(k: int, case: dict, solver: str):
+    """The certificate's output on case ``k``, the warnings it raised and its ``dx`` argument."""
+    f = FACTORY[case["kind"]](**_params(case), solver=solver)
+    dx, x = DATA[f"{k}/dx"], DATA[f"{k}/x"]
+    obs = DATA[f"{k}/obstacles"] if f"{k}/obstacles" in DATA else None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = f(dx, x, obs) if obs is not None else f(dx, x)
+    return out, [w for w in caught if issubclass(w.category, BarrierCertificateWarning)], dx
+
+
+def _qp_points(k: int, case: dict) -> tuple[np.ndarray, tuple]:
+    """The SI points the official QP was stated at (obstacles appended) and its row parameters."""
+    r, gain, limit, boundary, d = DEFAULTS[case["kind"]]
+    p = case["params"]
+    if case["kind"].startswith("uni"):
+        d = p.get("projection_distance", d)
+        r = p.get("safety_radius", r - 2 * DEFAULTS[case["kind"]][4]) + 2 * d
+        limit = p.get("velocity_magnitude_limit", limit)
+    else:
+        r, limit = p.get("safety_radius", r), p.get("magnitude_limit", limit)
+    gain = p.get("barrier_gain", gain)
+    if "boundary_points" in p:
+        boundary = np.array(p["boundary_points"])
+    x = DATA[f"{k}/x"]
+    pts = tb.si_points(x, d) if d is not None else x
+    if f"{k}/obstacles" in DATA:
+        pts = np.hstack((pts, DATA[f"{k}/obstacles"]))
+    return pts, (r, gain, limit, boundary, d)
+
+
+def test_manifest_names_the_official_and_its_versions():
+    assert MANIFEST["official_commit"].startswith("b23069e")
+    assert (MANIFEST["numpy"], MANIFEST["cvxopt"]) == ("2.2.6", "1.3.2")
+    assert MANIFEST["cvxopt_options"] == tb.OFFICIAL_OPTIONS
+    assert len(CASES) > 200
+
+
+def test_import_sets_the_official_cvxopt_options():
+    from cvxopt import solvers
+
+    for key, value in tb.OFFICIAL_OPTIONS.items():
+        assert solvers.options[key] == value
+
+
+@pytest.mark.parametrize("k,case", [c for c in CASES if c[1]["solved"]], ids=lambda v: str(v) if isinstance(v, int) else v["name"])
+def test_testbed_states_the_official_qp_bit_for_bit(k, case):
+    pts, (r, gain, limit, boundary, _) = _qp_points(k, case)
+    A, b = tb.si_problem(pts, r, gain, limit, boundary)
+    assert np.array_equal(A, DATA[f"{k}/qp_G"])
+    assert np.array_equal(b, DATA[f"{k}/qp_h"])
+
+
+def test_testbed_answers_match_the_official():
+    worst = 0.0
+    for k, case in CASES:
+        out, caught, dx = _call(k, case, "testbed")
+        assert [str(w.message) for w in caught] == case["warnings"], case["name"]
+        assert (out is dx) == case["identity"], case["name"]
+        assert out.shape == DATA[f"{k}/out"].shape, case["name"]
+        worst = max(worst, float(np.max(np.abs(out - DATA[f"{k}/out"]), initial=0.0)))
+    # Measured: 0 in the official's environment, ~1e-12 here (cvxopt 1.3.3, numpy 2.4).
+    assert worst <= 1e-9
+
+
+def test_exact_lies_within_the_official_solvers_error():
+    checked = 0
+    for k, case in CASES:
+        if not case["solved"] or case["status"] != "optimal" or not np.isfinite(case["gap"]):
+            continue
+        if case["name"].startswith("coincident_si"):
+            continue  # infeasible: test_exact_reports_infeasible_problems
+        out, caught, _ = _call(k, case, "exact")
+        assert not caught, case["name"]
+        n = out.shape[1]
+        _, (*_, d) = _qp_points(k, case)
+        ours = tb.uni_to_si_velocities(out, DATA[f"{k}/x"], d) if d is not None else out
+        official = DATA[f"{k}/qp_x"].reshape(-1, 2).T[:, :n]
+        assert case["primal_infeasibility"] < 1e-9, case["name"]
+        # Dual residual r = P x + q + G'z (cvxopt reports it relative to max(1, |q|)): min_x L(x, z) =
+        # L(x, z) - |r|^2 / 4 for the Hessian 2 I, so F(x) - F(x*) <= gap + |r|^2 / 4.
+        r = case["dual_infeasibility"] * max(1.0, float(np.linalg.norm(DATA[f"{k}/qp_q"])))
+        bound = np.sqrt(case["gap"] + r * r / 4)
+        assert np.linalg.norm(ours - official) <= bound * (1 + 1e-6) + 1e-9, case["name"]
+        checked += 1
+    assert checked >= 200
+
+
+def test_exact_reports_infeasible_problems():
+    """Coincident SI points make a zero pair row with a negative bound: no velocity satisfies it.
+
+    cvxopt reports 'optimal' with a duality gap of ~1e109 (its relative gap is
+    tiny) and the official returns that iterate; the exact mode warns and
+    commands zero velocity, the testbed mode returns the official's iterate.
+    """
+    for k, case in CASES:
+        if not case["name"].startswith("coincident_si"):
+            continue
+        assert case["gap"] > 1e30
+        out, caught, _ = _call(k, case, "exact")
+        assert len(caught) == 1 and np.array_equal(out, np.zeros_like(out)), case["name"]
+
+
+def test_fewer_than_two_robots_return_the_input_object():
+    for k, case in CASES:
+        if case["name"].startswith(("n0_", "n1_")):
+            for solver in ("exact", "testbed"):
+                out, caught, dx = _call(k, case, solver)
+                assert out is dx and not caught and case["identity"]
+
+
+def test_solve_qp_matches_the_official():
+    for k, case in enumerate(MANIFEST["cases"]):
+        if case["kind"] != "_solve_qp":
+            continue
+        out = bc._solve_qp(1, DATA[f"{k}/vhat"], DATA[f"{k}/A"], DATA[f"{k}/b"])
+        assert (out is None) == case["none"], case["name"]
+        if out is not None:
+            assert out.shape == (2, 1)
+            assert np.max(np.abs(out - DATA[f"{k}/out"])) <= 1e-9
