@@ -34,9 +34,10 @@ import numpy as np
 
 __all__ = ["RobotFigure", "robot_colormap", "FIGURE_SIZE"]
 
-#: Figure size (in) of the official simulator's default ``plt.subplots()``.
-FIGURE_SIZE = (6.4, 4.8)
 _PAD = 0.05  # m of margin around BOUNDARIES
+_SCALE = 2.5  # in per m of arena, as the official's figure
+#: Figure size (in) of the official simulator: the padded arena at 2.5 in/m, (8.25, 5.25).
+FIGURE_SIZE = ((3.2 + 2 * _PAD) * _SCALE, (2.0 + 2 * _PAD) * _SCALE)
 _MP4_DPI = 100
 _GIF_DPI = 60
 _GIF_STRIDE = 3
@@ -257,7 +258,7 @@ class RobotFigure:
             import matplotlib.pyplot as plt
 
             self.fig, self.ax = plt.subplots(figsize=FIGURE_SIZE)
-        self.fig.subplots_adjust(left=-0.03, right=1.03, bottom=-0.03, top=1.03, wspace=0, hspace=0)
+        self.fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=0.99)
         b = np.asarray(boundaries, dtype=float)
         ax = self.ax
         ax.set_axis_off()
@@ -266,10 +267,10 @@ class RobotFigure:
         ax.set_ylim(b[2] - _PAD, b[3] + _PAD)
         if show_arena_boundaries:
             ax.add_patch(
-                patches.Rectangle((b[0], b[2]), b[1] - b[0], b[3] - b[2], fill=False, edgecolor="k", linewidth=1.5)
+                patches.Rectangle((b[0], b[2]), b[1] - b[0], b[3] - b[2], linewidth=2, edgecolor="k", facecolor="none")
             )
         if show_obstacles and obstacles.shape[0]:
-            ax.add_collection(LineCollection(list(obstacles), colors="k", linewidths=3, zorder=1))
+            ax.add_collection(LineCollection(list(obstacles), colors="0.5", linewidths=4))
         self._outlines = _Outlines(robot_diameter / 2, poses)
         n = poses.shape[1]
         cmap = robot_colormap()
@@ -325,13 +326,22 @@ class RobotFigure:
                 )[ok]
                 self.rays.set_segments(list(segs))
 
-    def refresh(self) -> None:
-        """Show the new state: redraw an on-screen figure, take a video frame if recording."""
+    def refresh(self, record: bool = True) -> None:
+        """Show the new state: redraw an on-screen figure, take a video frame if recording (and ``record``)."""
         if not self.headless:
             self.fig.canvas.draw_idle()
             self.fig.canvas.flush_events()
-        if self.recorder is not None:
+        if record and self.recorder is not None:
             self.recorder.grab()
+
+    def startup_label(self) -> Any:
+        """The blue "...INITIALIZING..." text the official shows during the start-up (0.1 m high); remove() it after."""
+        self.fig.canvas.draw()
+        size = self.fig.get_size_inches()[1] * self.fig.dpi * (0.1 / 2.0)
+        return self.ax.text(
+            0, -0.5, "...INITIALIZING...", fontsize=size, color="b", fontweight="bold",
+            horizontalalignment="center", verticalalignment="center", zorder=999,
+        )
 
     def close_video(self) -> Path | None:
         """Finish the video file (idempotent); return its path, or None when not recording."""

@@ -1,4 +1,4 @@
-"""The simulated Robotarium (V2 API): start-up drive, get_poses/step, validation, debug and its report.
+"""The simulated Robotarium (V2 API): start-up drive, get_poses/step, sensor models, validation, debug and its report.
 
 A script written for the testbed runs here unchanged::
 
@@ -10,13 +10,18 @@ A script written for the testbed runs here unchanged::
         r.step()
     r.debug()
 
-Each ``step()`` is validated as on the testbed (boundaries, collisions per
-pair, wheel-speed limits; the start-up drive is not), ``debug()`` prints the
-testbed's verdict lines, and :meth:`Robotarium.validation_report` gives the
-same tallies as a dict (``RPS_REPORT=path.json`` also writes it to a file).
-Randomness (random poses, stuck-robot waypoints, sensor noise) uses numpy's
-global ``np.random``, as the official code does: ``np.random.seed(s)`` at the
-top of a script makes the whole run reproducible.
+The official simulator V2 is the reference, output for output: the same calls
+after the same ``np.random`` and ``random`` states give the same poses, step
+counts, sensor readings, prints and random draws. The construction draws the
+charger poses (stdlib ``random``), the random goals when none are given and
+the start-up's waypoints (``np.random``), then drives every robot from its
+charger to its goal with real :meth:`Robotarium.step` calls (counted, sensors
+drawn, not validated). Each later ``step()`` is validated as on the testbed,
+``debug()`` prints the official text, and :meth:`Robotarium.validation_report`
+gives the same tallies as a dict (``RPS_REPORT=path.json`` also writes it).
+What goes beyond the official (teams over 22, start-ups that never converge,
+the report, the ``RPS_*`` switches) only applies where the official fails or
+as new surface; ``docs/rps.md`` lists each case.
 """
 
 from __future__ import annotations
@@ -30,26 +35,26 @@ import warnings
 from typing import Any
 
 import numpy as np
-from rps._environment import write_report_file
+from rps import _environment
+from rps._checks import check_bool, check_int, describe
 from rps.errors import ArgumentError, CallOrderError
 from rps.robotarium_abc import ARobotarium
 
-__all__ = ["Robotarium", "STARTUP_MAX_STEPS", "STARTUP_STUCK_STEPS", "min_cost_assignment"]
+__all__ = ["Robotarium", "STARTUP_MAX_STEPS", "OFFICIAL_MAX_ROBOTS", "OFFICIAL_MAX_RANDOM_ROBOTS"]
 
-#: Steps a robot may go without getting closer to its goal before it gets a random waypoint.
-STARTUP_STUCK_STEPS = 150
-#: Start-up steps after which the robots not yet in place are put there directly (with a warning).
-STARTUP_MAX_STEPS = 3000
-_STUCK_PROGRESS = 0.005  # m: getting this much closer to the goal resets the stuck counter
-_STUCK_TURN_WEIGHT = 0.05  # m/rad: turning 0.1 rad towards the goal heading counts as 5 mm of progress
-_WAYPOINT_MARGIN = 0.25  # m: random waypoints keep this far from the walls
-_RELEASE_INTERVAL = 5  # steps between the departures of two robots from the chargers
-_WAYPOINT_RADII = (0.2, 0.5)  # m: distance of a random waypoint from the stuck robot
-#: Random start poses as on the testbed: 0.5 m apart inside 2.75 m x 1.75 m (shrunk for large N).
-_RANDOM_SPACING, _RANDOM_WIDTH, _RANDOM_HEIGHT, _MIN_RANDOM_SPACING = 0.5, 2.75, 1.75, 0.25
-#: Charger area (m): the misc default width; rows 0.255 m from the walls, where the
-#: start-up certificate (SI points 0.09 m inside the walls) leaves room to turn.
-_CHARGER_WIDTH, _CHARGER_HEIGHT = 3.0, 1.6
+#: Start-up loop iterations after which the robots not yet in place are put there directly (RuntimeWarning).
+#: The official loops for ever; where it finishes, it takes a few thousand steps at most.
+STARTUP_MAX_STEPS = 30000
+#: Largest team the official can seat on its 22 chargers (random.sample of 22 poses).
+OFFICIAL_MAX_ROBOTS = 22
+#: Largest team the official can give random goals (0.5 m apart in 2.75 m x 1.75 m).
+OFFICIAL_MAX_RANDOM_ROBOTS = 19
+
+_GOAL_SPACING, _WAYPOINT_SPACING, _AREA_WIDTH, _AREA_HEIGHT = 0.5, 0.4, 2.75, 1.75
+_SPACING_DECREMENT = 0.025  # m: the extension's spacing shrinks by this until the sampler succeeds
+_DEADLOCK_STEPS = 5 * 30
+_DEADLOCK_EPSILON = 0.1  # m
+_WAYPOINT_REACH = 0.25  # m: half-width of the box a deadlock waypoint is drawn in
 
 _PARAMETERS = (
     ("number_of_robots", -1),
@@ -67,6 +72,9 @@ _PARAMETERS = (
 )
 _NAMES = [name for name, _ in _PARAMETERS]
 _ERROR_KEYS = ("robots_too_close", "robots_outside_boundaries", "exceeded_actuator_limits")
+_DRAW_OPTIONS = (
+    "show_arena_boundaries", "show_robot_patches", "show_distance_endpoints", "show_distance_rays", "show_obstacles"
+)
 
 
 def _version() -> str:
@@ -78,92 +86,54 @@ def _version() -> str:
         return "unknown"
 
 
-def min_cost_assignment(cost: np.ndarray) -> np.ndarray:
-    """Exact minimum-cost assignment of rows to distinct columns (shortest augmenting paths).
-
-    The Jonker-Volgenant style method Crouse describes ("On implementing 2D
-    rectangular assignment algorithms", IEEE TAES 2016): rows are added one
-    at a time along a shortest augmenting path (Dijkstra on reduced costs
-    with row and column potentials), ``O(n^2 m)``, the scan over columns
-    vectorised with numpy. It takes the place of
-    ``scipy.optimize.linear_sum_assignment`` in the start-up drive because
-    importing ``scipy.optimize`` costs 0.2-0.4 s of wall time, more than an
-    8-robot start-up drive itself; for the <= 50 robots of a Robotarium it
-    takes a few milliseconds. Columns are scanned in the same order and ties
-    broken the same way as scipy's implementation of that method (an equal
-    shortest path that ends at a free column wins), so the start-up paths
-    stay the ones scipy gave; tests compare the two on random and on
-    tie-heavy integer costs.
-
-    Parameters
-    ----------
-    cost : numpy.ndarray
-        ``n x m`` finite costs with ``n <= m`` (any unit; here m^2).
-
-    Returns
-    -------
-    numpy.ndarray
-        ``(n,)`` int array: the column assigned to each row.
-    """
-    cost = np.asarray(cost, dtype=np.float64)
-    if cost.ndim != 2 or cost.shape[0] > cost.shape[1]:
-        raise ArgumentError(f"cost: expected a 2-D array with at most as many rows as columns, got shape {cost.shape}")
-    if not np.isfinite(cost).all():
-        raise ArgumentError("cost: expected finite values")
-    n, m = cost.shape
-    u = np.zeros(n)
-    v = np.zeros(m)
-    col4row = np.full(n, -1, dtype=np.intp)
-    row4col = np.full(m, -1, dtype=np.intp)
-    path = np.full(m, -1, dtype=np.intp)
-    for cur in range(n):
-        shortest = np.full(m, np.inf)
-        in_sr = np.zeros(n, dtype=bool)
-        in_sc = np.zeros(m, dtype=bool)
-        remaining = np.arange(m - 1, -1, -1, dtype=np.intp)  # scan order: last column first
-        count = m
-        min_val = 0.0
-        i = cur
-        sink = -1
-        while sink == -1:
-            in_sr[i] = True
-            rem = remaining[:count]
-            reduced = min_val + cost[i, rem] - u[i] - v[rem]
-            better = reduced < shortest[rem]
-            path[rem[better]] = i
-            shortest[rem[better]] = reduced[better]
-            costs = shortest[rem]
-            lowest = costs.min()
-            ties = np.flatnonzero(costs == lowest)
-            free = ties[row4col[rem[ties]] == -1]
-            # A scan keeps the first minimum unless a later equal one ends at a free column.
-            index = int(free[-1]) if free.size else int(ties[0])
-            min_val = float(lowest)
-            j = int(remaining[index])
-            if row4col[j] == -1:
-                sink = j
-            else:
-                i = int(row4col[j])
-            in_sc[j] = True
-            count -= 1
-            remaining[index] = remaining[count]
-        u[cur] += min_val
-        others = np.flatnonzero(in_sr)
-        others = others[others != cur]
-        u[others] += min_val - shortest[col4row[others]]
-        v[in_sc] -= min_val - shortest[in_sc]
-        j = sink
-        while True:  # augment along the path back to the new row
-            i = int(path[j])
-            row4col[j] = i
-            col4row[i], j = j, int(col4row[i])
-            if i == cur:
-                break
-    return col4row
-
-
 def _is_bool(value: Any) -> bool:
     return isinstance(value, (bool, np.bool_))
+
+
+def _capacity(spacing: float) -> int:
+    """The official sampler's feasibility bound for ``spacing`` in the 2.75 m x 1.75 m area."""
+    return int(np.floor((_AREA_WIDTH * _AREA_HEIGHT) / (spacing**2)))
+
+
+def _spaced_poses(n: int, spacing: float) -> np.ndarray:
+    """``generate_random_poses(n, spacing, 2.75, 1.75)`` as the official calls it; where it fails, smaller spacings.
+
+    The official call comes first with the official spacing, so its draws are
+    the official's. Only where it raises (too many robots for the spacing, or
+    no placement found in its 10000 attempts) does the spacing shrink by
+    2.5 cm per try, from the largest one the sampler's bound admits.
+    """
+    from rps.utilities.misc import generate_random_poses
+
+    try:
+        return generate_random_poses(n, spacing=spacing, width=_AREA_WIDTH, height=_AREA_HEIGHT)
+    except AssertionError:
+        pass
+    s = min(spacing, math.floor(math.sqrt(_AREA_WIDTH * _AREA_HEIGHT / n) / _SPACING_DECREMENT) * _SPACING_DECREMENT)
+    while s > 0:
+        if s < spacing and _capacity(s) >= n:
+            try:
+                return generate_random_poses(n, spacing=s, width=_AREA_WIDTH, height=_AREA_HEIGHT)
+            except AssertionError:
+                pass
+        s = round(s - _SPACING_DECREMENT, 10)
+    raise RuntimeError(f"no spacing places {n} random poses in {_AREA_WIDTH} m x {_AREA_HEIGHT} m")
+
+
+def _charger_poses(n: int) -> np.ndarray:
+    """Charger poses of ``n`` robots, ``generate_initial_poses`` as the official calls it (stdlib ``random``).
+
+    The rows span the arena less a robot diameter. Beyond 22 robots, where
+    the official's ``random.sample`` raises, the utility adds rows of
+    chargers further in (see :func:`rps.utilities.misc.generate_initial_poses`).
+    """
+    from rps.utilities.misc import generate_initial_poses
+
+    b = ARobotarium.BOUNDARIES
+    poses = generate_initial_poses(
+        n, width=b[1] - b[0] - ARobotarium.ROBOT_DIAMETER, height=b[3] - b[2] - ARobotarium.ROBOT_DIAMETER
+    )
+    return np.asarray(poses, dtype=np.float64).reshape(3, n)
 
 
 class Robotarium(ARobotarium):
@@ -172,13 +142,13 @@ class Robotarium(ARobotarium):
     Parameters
     ----------
     number_of_robots : int
-        Robots, 0..50 (the testbed takes 1..20). The default -1 takes N from
-        ``initial_conditions`` (an error without them).
+        Robots, 0..50. The default -1 takes N from ``initial_conditions``
+        (an error without them).
     show_figure : bool
         Draw the arena (overridden by ``RPS_SHOW_FIGURE`` / ``RPS_VIDEO``;
         ``RPS_HEADLESS=1`` draws without a window).
     initial_conditions : numpy.ndarray
-        Empty (random poses), or ``3 x N`` poses (m, rad; integers accepted).
+        Empty (random goals), or ``3 x N`` poses (m, rad) the start-up drives to.
     use_distance_sensors : bool
         Simulate the 7 range sensors each step.
     obstacles : numpy.ndarray, optional
@@ -201,42 +171,69 @@ class Robotarium(ARobotarium):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:  # signature: see __signature__ below
         values = self._bind(args, kwargs)
-        super().__init__(**values)
-        self._called_get_poses = False
-        self._startup_steps = 0
-        self._startup_wall_s = 0.0
-        self._startup_placed: list[int] = []
-        self._errors = dict.fromkeys(_ERROR_KEYS, 0)
+        settings = _environment.read_settings()
+        flags = {name: check_bool(name, values[name]) for name, default in _PARAMETERS if isinstance(default, bool)}
+        ic = self._check_initial_conditions(values["initial_conditions"])
+        number_of_robots = values["number_of_robots"]
+        if isinstance(number_of_robots, (int, np.integer)) and not _is_bool(number_of_robots):
+            if int(number_of_robots) == -1 and ic.size:
+                number_of_robots = ic.shape[1]  # ours: -1 (the default) takes N from initial_conditions
+        n = check_int("number_of_robots", number_of_robots, 0, 50)
+        if ic.size and ic.shape[1] != n:
+            raise ArgumentError(
+                f"initial_conditions: expected shape (3, {n}) for number_of_robots={n}, got {describe(ic)}"
+            )
+        from rps._checks import check_obstacles
+
+        check_obstacles("obstacles", values["obstacles"])  # before any draw
+
+        # The official's order of draws: chargers (stdlib random), then random goals (np.random).
+        chargers = _charger_poses(n)
+        if ic.size:
+            goals = ic
+        elif n == 0:
+            goals = np.zeros((3, 0))  # ours: the official's sampler refuses N = 0
+        else:
+            goals = _spaced_poses(n, _GOAL_SPACING)
+        super().__init__(
+            number_of_robots=n,
+            poses=chargers,
+            show_figure=settings.resolve_show_figure(flags["show_figure"]),
+            use_distance_sensors=flags["use_distance_sensors"],
+            obstacles=values["obstacles"],
+            draw_options={k: flags[k] for k in _DRAW_OPTIONS},
+            settings=settings,
+        )
+        self._requested = {"show_figure": flags["show_figure"], "sim_in_real_time": flags["sim_in_real_time"]}
+        self._sim_in_real_time: bool = settings.resolve_realtime(flags["sim_in_real_time"])
+        self._previous_render_time = time.perf_counter()
+        self._called_step_already = True
+        self._checked_poses_already = False
+        self._errors: dict[str, int] = {}
+        self._iteration = 0
+        self.skip_initialization: bool = flags["skip_initialization"]
+        self.initial_conditions: np.ndarray = goals
+        # Ours: bookkeeping for the report.
         self._first_error: dict[str, int | None] = dict.fromkeys(_ERROR_KEYS, None)
         self._compute_s: list[float] = []
         self._first_step_t: float | None = None
         self._last_step_end: float | None = None
-        self._tick: float | None = None
-        self._pairs: tuple[np.ndarray, np.ndarray] | None = None
+        self._startup_steps = 0
+        self._startup_wall_s = 0.0
+        self._startup_placed: list[int] = []
 
-        n = self.number_of_robots
-        goals = self.initial_conditions if self.initial_conditions.size else self._random_poses(n)
-        self.initial_conditions = goals
         if self.skip_initialization:
             self._poses = goals.copy()
         else:
-            from rps.utilities.misc import generate_initial_poses
-
-            self._poses = self._assign_chargers(generate_initial_poses(n, width=_CHARGER_WIDTH, height=_CHARGER_HEIGHT), goals)
-        # A headless figure nobody looks at costs a matplotlib import and a figure (about 0.3 s):
-        # build it when the script reaches for r._fig / r._axes_handle. A video needs it from the start.
-        if self.show_figure and not (self._settings.draw_headless and self._settings.video is None):
-            self._figure = self._make_figure(headless=self._settings.draw_headless)
-        if not self.skip_initialization:
-            self._drive_to(goals)
-        self._velocities[:] = 0.0
-        self._applied[:] = 0.0
-        self._applied_prev[:] = 0.0
-        self._wheel_angles[:] = 0.0  # encoders count from the start of the experiment
+            t0 = time.perf_counter()
+            self.initialize(goals)
+            self._startup_wall_s = time.perf_counter() - t0
+        self._startup_steps = self._iteration
+        self.initializing = False
         if self._figure is not None:
             self._figure.update(self._poses)
             if not self._figure.headless:
-                self._figure.refresh()
+                self._figure.refresh(record=False)
 
     # ---------------------------------------------------------------- arguments
     @classmethod
@@ -253,7 +250,7 @@ class Robotarium(ARobotarium):
             raise ArgumentError(f"Robotarium: expected at most {len(_NAMES)} positional arguments, got {len(args)}")
         values = dict(_PARAMETERS)
         values["initial_conditions"] = np.array([])
-        for name, value in zip(_NAMES, args):
+        for name, value in zip(_NAMES, args, strict=False):
             if name in kwargs:
                 raise ArgumentError(f"{name}: given both by position and by keyword")
             values[name] = value
@@ -272,133 +269,149 @@ class Robotarium(ARobotarium):
                 raise ArgumentError(f"Robotarium: the V1 positional form takes at most 4 arguments, got {len(args)}")
         return values
 
+    def _check_initial_conditions(self, initial_conditions: Any) -> np.ndarray:
+        from rps._checks import check_array
+
+        if not isinstance(initial_conditions, np.ndarray):
+            raise ArgumentError(
+                "initial_conditions: expected an ndarray (empty, or of shape (3, N)), got "
+                f"{describe(initial_conditions)}"
+            )
+        if initial_conditions.size == 0:
+            return np.zeros((3, 0))
+        ic = check_array("initial_conditions", initial_conditions, (3, None)).astype(np.float64, copy=True)
+        b = self.BOUNDARIES
+        outside = (ic[0] < b[0]) | (ic[0] > b[1]) | (ic[1] < b[2]) | (ic[1] > b[3])
+        if outside.any():
+            i = int(np.flatnonzero(outside)[0])
+            raise ArgumentError(
+                f"initial_conditions: expected positions inside BOUNDARIES {b.tolist()}, got robot {i} at "
+                f"({ic[0, i]:.3f}, {ic[1, i]:.3f})"
+            )
+        return ic
+
+    @property
+    def sim_in_real_time(self) -> bool:
+        """Whether ``step()`` is paced to TIME_STEP of wall time (after ``RPS_REALTIME``)."""
+        return self._sim_in_real_time
+
     # ---------------------------------------------------------------- start-up
-    def _random_poses(self, n: int) -> np.ndarray:
-        """Random start poses 0.5 m apart in 2.75 m x 1.75 m; the spacing shrinks (0.05 m at a time) when N does not fit."""
-        from rps.utilities.misc import generate_random_poses, random_pose_capacity
+    def initialize(self, initial_conditions: np.ndarray) -> None:
+        """Drive the robots to ``initial_conditions`` as the testbed does (prints two lines).
 
-        spacing = _RANDOM_SPACING
-        while random_pose_capacity(spacing, _RANDOM_WIDTH, _RANDOM_HEIGHT) < n and spacing > _MIN_RANDOM_SPACING:
-            spacing = round(spacing - 0.05, 10)
-        return generate_random_poses(n, spacing=spacing, width=_RANDOM_WIDTH, height=_RANDOM_HEIGHT)
+        The hybrid pose controller (angular limit pi/3, position error 0.05 m,
+        epsilon 0.03 m, rotation error 0.1 rad) behind the default unicycle
+        barrier certificate, solved exactly as the testbed solves it, until
+        every robot is within 0.05 m and 0.2 rad of its goal. A robot that has
+        not moved 0.1 m in 150 steps drives to a random waypoint 0.25 m around
+        it until it has. Each iteration is a real :meth:`step`. Waypoints are
+        drawn up front (``generate_random_poses``, spacing 0.4 m) and for each
+        deadlock (``np.random.uniform``), as the official draws them.
 
-    @staticmethod
-    def _assign_chargers(chargers: np.ndarray, goals: np.ndarray) -> np.ndarray:
-        """Start each robot at the charger that makes the start-up paths shortest (least total squared distance).
+        Parameters
+        ----------
+        initial_conditions : numpy.ndarray
+            ``3 x N`` goal poses (m, rad).
 
-        Which robot sits on which charger is invisible to the script (the
-        start-up is not validated), and short, non-crossing paths let 50
-        robots reach a dense set of goals without jamming.
+        Warns
+        -----
+        RuntimeWarning
+            After STARTUP_MAX_STEPS iterations (where the official would loop
+            for ever) the robots still away are placed at their goals.
         """
-        if goals.shape[1] < 2:
-            return chargers
-        cost = ((goals[:2, :, None] - chargers[:2, None, :]) ** 2).sum(axis=0)
-        return chargers[:, min_cost_assignment(cost)].copy()
-
-    def _drive_to(self, goals: np.ndarray) -> None:
-        """Drive from the chargers to ``goals`` (hybrid pose controller behind the unicycle barrier certificate).
-
-        Not validated. A robot that has not got 5 mm closer to its goal (or
-        turned 0.1 rad closer to its heading) for STARTUP_STUCK_STEPS steps
-        drives to a random waypoint 0.2-0.5 m away first; after
-        STARTUP_MAX_STEPS the robots still away are placed directly (warning).
-        """
-        from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
+        from rps.utilities.barrier_certificates import create_uni_barrier_certificate
         from rps.utilities.controllers import create_pose_controller_hybrid
         from rps.utilities.misc import create_at_pose
 
         n = self.number_of_robots
-        t0 = time.perf_counter()
-        if n == 0:
-            return
+        goals = initial_conditions
+        print(f"Initializing {n} robots to initial conditions...")
+        label = None
+        if self._figure is not None and not self._figure.headless:
+            label = self._figure.startup_label()
+
+        barrier = create_uni_barrier_certificate(solver="testbed")
         controller = create_pose_controller_hybrid(
-            angular_velocity_limit=np.pi / 3, position_epsilon=0.03, position_error=0.05, rotation_error=0.1
+            angular_velocity_limit=np.pi / 3.0, position_epsilon=0.03, position_error=0.05, rotation_error=0.1
         )
-        barrier = create_uni_barrier_certificate_with_boundary()
-        at_goal = create_at_pose(position_error=0.05, rotation_error=0.2)
-        targets = goals.copy()
-        detour = np.zeros(n, dtype=bool)
-        best = np.full(n, np.inf)
-        stuck = np.zeros(n, dtype=int)
+        at_pose = create_at_pose(position_error=0.05, rotation_error=0.2)
+
+        x = self.get_poses()
+        step = 0
+        timers = np.zeros(n, dtype=int)
+        last_deadlock_poses = x.copy()
+        waypointing = np.zeros(n, dtype=bool)
+        waypoints = _spaced_poses(n, _WAYPOINT_SPACING) if n else np.zeros((3, 0))
         b = self.BOUNDARIES
-        # Farthest-travelling robots leave first, one every _RELEASE_INTERVAL steps, so that
-        # robots bound for nearby goals do not block the lanes of those going deeper.
-        travel = np.hypot(*(goals[:2] - self._poses[:2]))
-        release = np.empty(n, dtype=int)
-        release[np.argsort(-travel, kind="stable")] = np.arange(n) * _RELEASE_INTERVAL
-        steps = 0
-        redraw = self._figure is not None and not self._figure.headless
-        while True:
-            done, mask = at_goal(self._poses, goals)
-            if done or steps >= STARTUP_MAX_STEPS:
+        robots = np.arange(n)
+
+        def deadlock_waypoint(i: int) -> np.ndarray:
+            # Three scalar draws, x then y then heading; low > high is what the official asks numpy for.
+            wx = np.random.uniform(low=min(x[0, i] + _WAYPOINT_REACH, b[1]), high=max(x[0, i] - _WAYPOINT_REACH, b[0]))
+            wy = np.random.uniform(low=min(x[1, i] + _WAYPOINT_REACH, b[3]), high=max(x[1, i] - _WAYPOINT_REACH, b[2]))
+            return np.array([wx, wy, np.random.uniform(low=-np.pi, high=np.pi)])
+
+        self.step()
+        # The loop condition looks at the poses read before the previous step, as the official's does.
+        while not at_pose(x, goals)[0]:
+            if step >= STARTUP_MAX_STEPS:
+                self._place_stragglers(goals, at_pose)
                 break
-            dist = np.hypot(*(targets[:2] - self._poses[:2]))
-            # Back to the real goal once a waypoint is reached.
-            reached = detour & (dist <= 0.05)
-            if reached.any():
-                targets[:, reached] = goals[:, reached]
-                detour &= ~reached
-                best[reached] = np.inf
-                dist = np.hypot(*(targets[:2] - self._poses[:2]))
-            # Progress counts turning too: a robot turning in place at its goal is not stuck.
-            heading = np.abs(np.arctan2(np.sin(targets[2] - self._poses[2]), np.cos(targets[2] - self._poses[2])))
-            progress = dist + _STUCK_TURN_WEIGHT * heading
-            improved = progress < best - _STUCK_PROGRESS
-            best = np.where(improved, progress, best)
-            stuck = np.where(improved | mask | (release > steps), 0, stuck + 1)
-            trapped = stuck >= STARTUP_STUCK_STEPS
-            if trapped.any():
-                # A waypoint robot that is stuck again goes back to its goal.
-                back = trapped & detour
-                fresh = trapped & ~detour
-                targets[:, back] = goals[:, back]
-                k = int(fresh.sum())
-                if k:
-                    # Near the robot (0.2-0.5 m away), so a detour does not cross the arena.
-                    radius = np.random.uniform(_WAYPOINT_RADII[0], _WAYPOINT_RADII[1], k)
-                    angle = np.random.uniform(-np.pi, np.pi, k)
-                    wx = self._poses[0, fresh] + radius * np.cos(angle)
-                    wy = self._poses[1, fresh] + radius * np.sin(angle)
-                    targets[0, fresh] = np.clip(wx, b[0] + _WAYPOINT_MARGIN, b[1] - _WAYPOINT_MARGIN)
-                    targets[1, fresh] = np.clip(wy, b[2] + _WAYPOINT_MARGIN, b[3] - _WAYPOINT_MARGIN)
-                detour = (detour & ~back) | fresh
-                stuck[trapped] = 0
-                best[trapped] = np.inf
-            dxu = controller(self._poses, targets)
-            dxu[:, (mask & ~detour) | (release > steps)] = 0.0
-            dxu = barrier(dxu, self._poses)
-            self._integrate(dxu)
-            steps += 1
-            if redraw:
-                self._figure.update(self._poses)
-                self._figure.refresh()
-            if self.sim_in_real_time:
-                self._pace()
-        done, mask = at_goal(self._poses, goals)
-        if not done:
-            left = np.flatnonzero(~mask)
-            self._startup_placed = [int(i) for i in left]
-            warnings.warn(
-                f"Robotarium start-up: robots {self._startup_placed} did not reach their initial conditions in "
-                f"{STARTUP_MAX_STEPS} steps (too close to a wall or to each other?); they were placed there directly",
-                RuntimeWarning,
-                stacklevel=3,
-            )
-            self._poses[:, left] = goals[:, left]
-        self._startup_steps = steps
-        self._startup_wall_s = time.perf_counter() - t0
-        self._tick = None
+            x = self.get_poses()
+            dxu = controller(x, goals)
+            mask = at_pose(x, goals)[1]
+            # The official tests membership of the robot ids in the boolean mask, i.e. in {0, 1}
+            # as numbers: robots 0 and 1 are skipped when their values occur, all others always run.
+            # Kept as is, since it decides every later pose and draw.
+            active = robots[~np.isin(robots, mask)]
+            for i in active:
+                # The controller keeps its approach phase per team size: one-robot calls in this
+                # loop reset it, exactly as the official's do, so the calls stay one by one.
+                moved = np.linalg.norm(last_deadlock_poses[:2, i] - x[:2, i])
+                if waypointing[i]:
+                    dxu[:, i] = controller(x[:, i].reshape(-1, 1), waypoints[:, i].reshape(-1, 1)).squeeze(1)
+                    if moved > _DEADLOCK_EPSILON:
+                        waypointing[i] = False
+                    elif step - timers[i] > _DEADLOCK_STEPS:
+                        waypoints[:, i] = deadlock_waypoint(i)
+                        timers[i] = step
+                elif step - timers[i] > _DEADLOCK_STEPS and moved < _DEADLOCK_EPSILON:
+                    waypointing[i] = True
+                    waypoints[:, i] = deadlock_waypoint(i)
+                    timers[i] = step
+                elif (
+                    moved > _DEADLOCK_EPSILON
+                    or np.linalg.norm(controller(x[:, i].reshape(-1, 1), goals[:, i].reshape(-1, 1)).squeeze(1)) <= 0.1
+                ):
+                    timers[i] = step
+                    last_deadlock_poses[:, i] = x[:, i].copy()
+            step += 1
+            self.set_velocities(robots, barrier(dxu, x))
+            self.step()
+
+        print("At initial conditions... Starting Experiment")
+        if label is not None:
+            label.remove()
+
+    def _place_stragglers(self, goals: np.ndarray, at_pose: Any) -> None:
+        """Ours: put the robots that are not at their goals there (after STARTUP_MAX_STEPS), with a warning."""
+        away = np.flatnonzero(~at_pose(self._poses, goals)[1])
+        self._startup_placed = [int(i) for i in away]
+        warnings.warn(
+            f"Robotarium start-up: robots {self._startup_placed} did not reach their initial conditions in "
+            f"{STARTUP_MAX_STEPS} steps (the official would keep trying for ever); they were placed there directly",
+            RuntimeWarning,
+            stacklevel=4,
+        )
+        self._poses[:, away] = goals[:, away]
 
     # ---------------------------------------------------------------- the loop
     def _pace(self) -> None:
         """Sleep (never busy-wait) until TIME_STEP of wall time has passed since the previous step."""
-        now = time.perf_counter()
-        if self._tick is not None:
-            wait = self._tick + self.TIME_STEP - now
-            if wait > 0:
-                time.sleep(wait)
-                now = time.perf_counter()
-        self._tick = now
+        wait = self._previous_render_time + self.TIME_STEP - time.perf_counter()
+        if wait > 0:
+            time.sleep(wait)
+        self._previous_render_time = time.perf_counter()
 
     def get_poses(self) -> np.ndarray:
         """The poses of the robots, ``3 x N`` ``[x; y; theta]`` (m, rad), a copy.
@@ -406,19 +419,27 @@ class Robotarium(ARobotarium):
         Raises
         ------
         rps.errors.CallOrderError
-            Called twice without a ``step()`` in between.
+            Called twice without a ``step()`` in between (an AssertionError, as the official's).
         """
-        if self._called_get_poses:
-            raise CallOrderError("get_poses: called twice without step() in between; call step() after each get_poses()")
-        self._called_get_poses = True
+        if self._checked_poses_already:
+            raise CallOrderError(
+                "get_poses: called twice without step() in between; call step() after each get_poses()"
+            )
+        self._called_step_already = False
+        self._checked_poses_already = True
         return self._poses.copy()
 
-    def step(self) -> None:
-        """Validate the commanded velocities and poses, then advance the robots one TIME_STEP.
+    def _command_step(self) -> int:
+        return self._iteration - self._startup_steps if not self.initializing else 0
 
-        In order: validation tallies (boundaries, collisions per pair, wheel
-        limits), iteration count, wheel-speed thresholding, forward-Euler
-        integration with heading wrap, sensors, drawing, real-time pacing.
+    def step(self) -> None:
+        """Validate the commands and poses, then advance the robots one TIME_STEP.
+
+        In order: validation tallies (not during the start-up), iteration
+        count, wheel-speed thresholding (the thresholded command stays for the
+        next steps), forward-Euler integration with heading wrap, range
+        sensors (when enabled), encoders, accelerometer, gyroscope,
+        magnetometer, orientation, drawing, real-time pacing.
 
         Raises
         ------
@@ -426,51 +447,124 @@ class Robotarium(ARobotarium):
             Called without a ``get_poses()`` since the previous step.
         """
         now = time.perf_counter()
-        if not self._called_get_poses:
+        if self._called_step_already:
             raise CallOrderError("step: called without get_poses() since the previous step; call get_poses() first")
-        self._called_get_poses = False
-        if self._first_step_t is None:
-            self._first_step_t = now
-        elif self._last_step_end is not None:
-            self._compute_s.append(now - self._last_step_end)
-        self._validate()
-        self._iterations += 1
-        self._integrate(self._velocities)
-        self._update_sensors()
-        if self._figure is not None:
-            endpoints = self._endpoints if self.use_distance_sensors else None
-            origins = None
-            if endpoints is not None and self._figure.rays is not None:
-                from rps.utilities.sensors import _rays
+        self._called_step_already = True
+        self._checked_poses_already = False
+        if not self.initializing:
+            if self._first_step_t is None:
+                self._first_step_t = now
+            elif self._last_step_end is not None:
+                self._compute_s.append(now - self._last_step_end)
+            before = {k: self._errors.get(k, 0) for k in _ERROR_KEYS}
+            self._errors = self._validate(self._errors)
+            for key in _ERROR_KEYS:
+                if self._first_error[key] is None and self._errors.get(key, 0) != before[key]:
+                    self._first_error[key] = self._iteration - self._startup_steps
+        self._iteration += 1
 
-                origins = _rays(self._poses, self.DISTANCE_SENSORS_ORIENTATION)[0]
-            self._figure.update(self._poses, endpoints, origins)
-            self._figure.refresh()
-        if self.sim_in_real_time:
+        v: np.ndarray = self._threshold(self._velocities)  # type: ignore[has-type]
+        self._velocities = v
+        self._velocities_old = v.copy()
+        p, dt = self._poses, self.TIME_STEP
+        forward = dt * v[0, :]
+        p[0, :] += forward * np.cos(p[2, :])
+        p[1, :] += forward * np.sin(p[2, :])
+        p[2, :] += dt * v[1, :]
+        p[2, :] = np.arctan2(np.sin(p[2, :]), np.cos(p[2, :]))
+
+        if self._distance_sensors_enabled:
+            from rps.utilities.sensors import simulate_distance_sensors
+
+            self._distances = simulate_distance_sensors(
+                poses=self._poses,
+                obstacles=self.obstacles,
+                distance_sensors_orientation=np.array(self.DISTANCE_SENSORS_ORIENTATION),
+                robot_diameter=self.ROBOT_DIAMETER,
+                robot_center_offset=self.CENTER_OFFSET,
+                distance_sensor_range=self.DISTANCE_SENSOR_RANGE,
+                distance_sensor_error=self.DISTANCE_SENSOR_ERROR,
+                distance_sensor_dropout_prob=self.DISTANCE_SENSOR_DROPOUT_PROB,
+                distance_sensor_outlier_prob=self.DISTANCE_SENSOR_OUTLIER_PROB,
+            )
+            self._distance_endpoints = self._calculate_endpoints(self._distances)
+        self.simulate_encoder_readings()
+        self.simulate_accelerations()
+        self.simulate_gyros()
+        self.simulate_magnetometers()
+        self.simulate_orientations()
+
+        fig = self._figure
+        if fig is not None and (not self.initializing or not fig.headless):
+            endpoints = origins = None
+            if self._distance_sensors_enabled and not self.initializing:
+                endpoints = self._distance_endpoints
+                if fig.rays is not None:
+                    origins = self._ray_origins()
+            fig.update(self._poses, endpoints, origins)
+            fig.refresh(record=not self.initializing)
+        if self._sim_in_real_time:
             self._pace()
-        self._last_step_end = time.perf_counter()
+        if not self.initializing:
+            self._last_step_end = time.perf_counter()
 
-    def _count(self, key: str, amount: int) -> None:
-        if amount:
-            self._errors[key] += amount
-            if self._first_error[key] is None:
-                self._first_error[key] = self._iterations
+    # ---------------------------------------------------------------- sensor models
+    def simulate_encoder_readings(self) -> None:
+        """Add this step's wheel counts to the encoders (noise 0.25 sqrt(counts), at least 1 count; ``randn(2, N)``)."""
+        dxdd = self._uni_to_diff(self._velocities)
+        delta = dxdd * self.TIME_STEP * self.ENCODER_COUNTS_PER_REVOLUTION * self.MOTOR_GEAR_RATIO / (2 * np.pi)
+        std = self.ENCODER_NOISE_STD * np.sqrt(np.maximum(np.abs(delta), 1.0))
+        delta += std * np.random.randn(*delta.shape)
+        self._encoders += np.round(delta)
 
-    def _validate(self) -> None:
-        p = self._poses
-        b = self.BOUNDARIES
-        outside = (p[0] < b[0]) | (p[0] > b[1]) | (p[1] < b[2]) | (p[1] > b[3])
-        self._count("robots_outside_boundaries", int(outside.any()))
-        n = p.shape[1]
-        if n > 1:
-            cx = p[0] + self.COLLISION_OFFSET * np.cos(p[2])
-            cy = p[1] + self.COLLISION_OFFSET * np.sin(p[2])
-            if self._pairs is None:  # N is fixed: the pair indices are built once
-                self._pairs = np.triu_indices(n, k=1)
-            i, j = self._pairs
-            close = np.hypot(cx[i] - cx[j], cy[i] - cy[j]) < self.COLLISION_DIAMETER
-            self._count("robots_too_close", int(close.sum()))
-        self._count("exceeded_actuator_limits", int(self._exceeds_wheel_limit(self._velocities)))
+    def simulate_accelerations(self) -> None:
+        """Accelerometer ``3 x N`` (m/s^2): translational, tangential, centripetal, gravity -9.81 on z, noise.
+
+        The terms are taken at the IMU (IMU_ORIENTATION); the noise is one ``randn(3, N)``.
+
+        The translational and tangential terms use the change of command over
+        the step, which the official takes after storing the command as the
+        previous one: they are zero, as there.
+        """
+        n = self.number_of_robots
+        imu = self.IMU_ORIENTATION
+        linear_acc = (self._velocities[0, :] - self._velocities_old[0, :]) / self.TIME_STEP
+        angular_acc = (self._velocities[1, :] - self._velocities_old[1, :]) / self.TIME_STEP
+        omega2 = np.square(self._velocities[1, :])
+        zero = np.zeros(n)
+        acc = (
+            np.vstack([linear_acc, zero, zero])
+            + np.vstack([-angular_acc * imu[1], angular_acc * imu[0], zero])
+            + np.vstack([-omega2 * imu[0], -omega2 * imu[1], zero])
+            + np.vstack([zero, zero, self.GRAVITY_Z * np.ones(n)])
+        )
+        self._accelerations = acc + self.ACCELEROMETER_NOISE_STDS.reshape(3, 1) * np.random.randn(3, n)
+
+    def simulate_gyros(self) -> None:
+        """Gyroscope ``3 x N`` (rad/s): ``[0, 0, omega]`` plus noise (one ``randn(3, N)``)."""
+        n = self.number_of_robots
+        noise = self.GYRO_NOISE_STDS.reshape(3, 1) * np.random.randn(3, n)
+        self._gyros = np.vstack([np.zeros(n), np.zeros(n), self._velocities[1, :]]) + noise
+
+    def simulate_magnetometers(self) -> None:
+        """Magnetometer ``3 x N`` (uT): ``[XY cos(theta), -XY sin(theta), Z]`` plus noise (one ``randn(3, N)``)."""
+        n = self.number_of_robots
+        theta = self._poses[2, :]
+        noise = self.MAGNETOMETER_NOISE_STDS.reshape(3, 1) * np.random.randn(3, n)
+        field = np.vstack(
+            [
+                self.MAGNETOMETER_XY_AVG * np.cos(theta),
+                -self.MAGNETOMETER_XY_AVG * np.sin(theta),
+                self.MAGNETOMETER_Z_AVG * np.ones(n),
+            ]
+        )
+        self._magnetic_fields = field + noise
+
+    def simulate_orientations(self) -> None:
+        """Orientation ``(N,)`` degrees: heading plus noise, modulo 360 (one ``randn(N)``)."""
+        n = self.number_of_robots
+        degrees = self._poses[2, :] * (180.0 / np.pi)
+        self._orientations = np.mod(degrees + self.ORIENTATION_NOISE_STD * np.random.randn(n), 360.0)
 
     # ---------------------------------------------------------------- verdict
     def validation_report(self) -> dict:
@@ -479,25 +573,32 @@ class Robotarium(ARobotarium):
         Returns
         -------
         dict
-            ``n_robots``, ``iterations``, ``duration_s`` (iterations * TIME_STEP),
-            ``verdict`` (``"ok"``, ``"warnings"`` or ``"errors"``), ``errors``
-            (counts ``robots_too_close`` per pair and step,
+            ``n_robots``; ``iterations`` (validated steps, the start-up
+            excluded) and ``duration_s`` (iterations * TIME_STEP);
+            ``total_iterations`` (``r._iteration``: start-up included, what
+            ``debug()`` counts) and ``debug_duration_s``; ``verdict``
+            (``"ok"``, ``"warnings"`` or ``"errors"``, as ``debug()``);
+            ``errors`` (``robots_too_close`` per pair and step,
             ``robots_outside_boundaries`` and ``exceeded_actuator_limits`` per
-            step), ``actuator_limit_fraction``, ``first_error_step`` (step of
-            the first count, or None), ``wall_time_s`` (first validated step to
-            the end of the last), ``step_compute_s`` (``median``, ``p99``,
-            ``max`` of the script's time between steps, pacing excluded; None
-            before two steps), ``startup`` (steps, wall time, robots placed
-            directly), ``rps`` (``"local-shim"``) and ``rps_version``.
+            step; 0 when absent); ``actuator_limit_fraction`` (per validated
+            step); ``first_error_step`` (validated step of the first count, or
+            None); ``wall_time_s`` (first validated step to the end of the
+            last); ``step_compute_s`` (``median``, ``p99``, ``max`` of the
+            script's time between steps, pacing excluded; None before two
+            steps); ``startup`` (``steps``, ``wall_time_s``,
+            ``robots_placed_directly``); ``sim_in_real_time``,
+            ``show_figure``, ``rps`` (``"local-shim"``) and ``rps_version``.
         """
-        it = self._iterations
-        errors = dict(self._errors)
+        total = self._iteration
+        it = total - self._startup_steps
+        errors = {k: int(self._errors.get(k, 0)) for k in _ERROR_KEYS}
         if errors["robots_too_close"] or errors["robots_outside_boundaries"]:
             verdict = "errors"
         elif errors["exceeded_actuator_limits"]:
             verdict = "warnings"
         else:
             verdict = "ok"
+        compute: dict[str, float | None]
         if self._compute_s:
             c = np.asarray(self._compute_s)
             compute = {"median": float(np.median(c)), "p99": float(np.percentile(c, 99)), "max": float(c.max())}
@@ -510,6 +611,8 @@ class Robotarium(ARobotarium):
             "n_robots": self.number_of_robots,
             "iterations": it,
             "duration_s": it * self.TIME_STEP,
+            "total_iterations": total,
+            "debug_duration_s": total * self.TIME_STEP,
             "verdict": verdict,
             "errors": errors,
             "actuator_limit_fraction": errors["exceeded_actuator_limits"] / it if it else 0.0,
@@ -521,7 +624,7 @@ class Robotarium(ARobotarium):
                 "wall_time_s": self._startup_wall_s,
                 "robots_placed_directly": list(self._startup_placed),
             },
-            "sim_in_real_time": self.sim_in_real_time,
+            "sim_in_real_time": self._sim_in_real_time,
             "show_figure": self.show_figure,
             "rps": "local-shim",
             "rps_version": _version(),
@@ -532,42 +635,40 @@ class Robotarium(ARobotarium):
         return json.dumps(self.validation_report(), indent=2) + "\n"
 
     def debug(self) -> None:
-        """Print the testbed's verdict on the run (duration, then the verdict lines); tallies are unchanged.
+        """Print the official verdict on the run (duration over every step, start-up included; then the verdict).
 
         Also finishes a video being recorded (``RPS_VIDEO``) and writes the
-        report to ``RPS_REPORT`` when set.
+        report to ``RPS_REPORT`` when set. The tallies are unchanged.
         """
-        report = self.validation_report()
-        e = report["errors"]
-        print("##### DEBUG OUTPUT #####")
-        print(
-            "Your simulation will take approximately {0} real seconds when deployed on the Robotarium. \n".format(
-                math.ceil(report["duration_s"])
+        elapsed = self._iteration * self.TIME_STEP
+        print(f"Your simulation took approximately {elapsed:.2f} real seconds to execute.\n")
+        too_close = self._errors.get("robots_too_close", 0)
+        outside = self._errors.get("robots_outside_boundaries", 0)
+        actuator = self._errors.get("exceeded_actuator_limits", 0)
+        if too_close + outside == 0 and actuator == 0:
+            print("No errors or warnings in your simulation!  Your script will run on the Robotarium!\n")
+        elif too_close + outside == 0:
+            print("No hard errors detected, your script will run on the Robotarium!\n")
+            print(
+                f"WARNING: {actuator} out of {self._iteration} "
+                f"(~{100 * actuator / max(self._iteration, 1):.0f}%) timesteps had velocity "
+                f"command(s) exceed actuator limits.\n"
+                f"         A large percentage of exceeded actuator commands will cause noticeable\n"
+                f"         differences between this simulation and the physical Robotarium."
             )
-        )
-        actuator_line = "{0} steps ({1:.2f}% of {2}) had velocity commands over the actuator limits.".format(
-            e["exceeded_actuator_limits"], 100.0 * report["actuator_limit_fraction"], report["iterations"]
-        )
-        if report["verdict"] == "ok":
-            print("No errors or warnings in your simulation!  Your script will run on the Robotarium!")
-        elif report["verdict"] == "warnings":
-            print("No hard errors detected, your script will run on the Robotarium!")
-            print("\tWarning: " + actuator_line + " They were clipped at the wheels.")
         else:
-            print("Errors detected, your script will NOT run on the Robotarium!")
-            if e["robots_too_close"]:
-                print("\tSimulation had {0} times robots were too close (collisions).".format(e["robots_too_close"]))
-            if e["robots_outside_boundaries"]:
-                print(
-                    "\tSimulation had {0} steps with robots outside the boundaries.".format(e["robots_outside_boundaries"])
-                )
-            if e["exceeded_actuator_limits"]:
-                print("\tWarning: " + actuator_line)
+            print("Errors detected, your script will NOT run on the Robotarium!\n")
+            print("Errors:")
+            if too_close:
+                print(f"\t Simulation had {too_close} time steps where robots were too close (potential collision).")
+            if outside:
+                print(f"\t Simulation had {outside} time steps where robots were outside boundaries.")
+            print("\nPlease fix the noted errors in your simulation; otherwise, your experiment will be rejected.")
         if self._figure is not None:
             self._figure.close_video()
         path = self._settings.report
         if path is not None:
-            write_report_file(path, json.dumps(report, indent=2) + "\n")
+            _environment.write_report_file(path, self.validation_report_json())
 
     def call_at_scripts_end(self) -> None:
         """V1 name of :meth:`debug` (warns once)."""
@@ -577,7 +678,7 @@ class Robotarium(ARobotarium):
         self.debug()
 
 
-Robotarium.__init__.__signature__ = inspect.Signature(
+Robotarium.__init__.__signature__ = inspect.Signature(  # type: ignore[attr-defined]
     [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD)]
     + [inspect.Parameter(name, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=d) for name, d in _PARAMETERS]
 )

@@ -1,8 +1,11 @@
-"""Abstract base of the Robotarium: the testbed's constants, argument checks, state, sensors, drawing.
+"""Abstract base of the Robotarium: the testbed's constants, state, commands, sensors' storage, drawing.
 
 :class:`ARobotarium` holds what the simulator and the testbed share; the
-simulation itself (start-up drive, ``get_poses``/``step``, validation,
-``debug``) is :class:`rps.robotarium.Robotarium`.
+simulation itself (start-up drive, ``get_poses``/``step``, the sensor models,
+``debug``) is :class:`rps.robotarium.Robotarium`. The arithmetic of the wheel
+conversions, the thresholding and the validation follows the official
+simulator V2 operation for operation, so that long loops agree with it to
+rounding.
 
 Units: m, s, rad (orientations in degrees where the API says so). Arrays use
 the Robotarium layout, poses ``3 x N``, velocities ``2 x N`` ``[v; omega]``.
@@ -18,7 +21,7 @@ from typing import Any
 
 import numpy as np
 from rps import _environment
-from rps._checks import check_array, check_bool, check_ids, check_int, check_obstacles, describe
+from rps._checks import check_obstacles, describe
 from rps._drawing import RobotFigure, robot_colormap
 from rps.errors import ArgumentError, NonFiniteVelocityError
 
@@ -29,16 +32,6 @@ def _frozen(values) -> np.ndarray:
     arr = np.array(values, dtype=np.float64)
     arr.setflags(write=False)  # class-level constants: a script cannot change them for everyone
     return arr
-
-
-def _rotation_xyz(angles: np.ndarray) -> np.ndarray:
-    """``Rz(yaw) Ry(pitch) Rx(roll)`` for ``angles = [roll, pitch, yaw]`` (rad)."""
-    r, p, y = angles
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
-    return Rz @ Ry @ Rx
 
 
 class ARobotarium(ABC):
@@ -57,120 +50,90 @@ class ARobotarium(ABC):
     COLLISION_OFFSET = 0.025
     BOUNDARIES = _frozen([-1.6, 1.6, -1.0, 1.0])
     CENTER_OFFSET = 0.01
-    MAX_WHEEL_VELOCITY = MAX_LINEAR_VELOCITY / WHEEL_RADIUS
-    MAX_ANGULAR_VELOCITY = 2 * (WHEEL_RADIUS / ROBOT_DIAMETER) * (MAX_LINEAR_VELOCITY / WHEEL_RADIUS)
 
-    DISTANCE_SENSOR_RANGE = 1.2
     DISTANCE_SENSOR_ERROR = 0.03
     DISTANCE_SENSOR_DROPOUT_PROB = 0.035
     DISTANCE_SENSOR_OUTLIER_PROB = 0.014
+    DISTANCE_SENSOR_RANGE = 1.2
     DISTANCE_SENSORS_ORIENTATION = _frozen(
         [
             [-0.04, 0.0, 0.04, 0.05, 0.04, 0.0, -0.04],
             [0.04, 0.06, 0.05, 0.0, -0.05, -0.06, -0.04],
-            [np.pi, np.pi / 2, np.pi / 4, 0.0, -np.pi / 4, -np.pi / 2, -np.pi],
+            [math.pi, math.pi / 2, math.pi / 4, 0.0, -math.pi / 4, -math.pi / 2, -math.pi],
         ]
     )
 
     ENCODER_COUNTS_PER_REVOLUTION = 28
     MOTOR_GEAR_RATIO = 100.37
-    ENCODER_NOISE_STD = 0.25
+    IMU_ORIENTATION = _frozen([0.0594 - 0.00319, 0.0344628 - 0.0475, 0.0])
 
+    ENCODER_NOISE_STD = 0.25
     ACCELEROMETER_NOISE_STDS = _frozen([0.012929, 0.012127, 0.052979])
     GYRO_NOISE_STDS = _frozen([0.001663, 0.001216, 0.002372])
     MAGNETOMETER_NOISE_STDS = _frozen([3.275843, 2.365798, 5.232685])
     MAGNETOMETER_Z_AVG = -39.8594
     MAGNETOMETER_XY_AVG = 6.0712
     ORIENTATION_NOISE_STD = 0.310830
-    IMU_ORIENTATION = _frozen([0.0594 - 0.00319, 0.0344628 - 0.0475, 0.0])
 
-    #: Standard gravity (m/s^2) felt by the accelerometer's z axis at rest.
-    GRAVITY = 9.80665
-    #: Tolerance (rad/s) on the wheel-speed limit: a command exactly at the
-    #: limit that rounds a hair above it is not an actuator warning.
-    WHEEL_VELOCITY_TOLERANCE = 1e-9
+    MAX_WHEEL_VELOCITY = MAX_LINEAR_VELOCITY / WHEEL_RADIUS
+    MAX_ANGULAR_VELOCITY = 2.0 * (WHEEL_RADIUS / ROBOT_DIAMETER) * (MAX_LINEAR_VELOCITY / WHEEL_RADIUS)
+
+    _poses: np.ndarray
+    _velocities: np.ndarray
+    _velocities_old: np.ndarray
+
+    #: The accelerometer's gravity reading on its z axis at rest (m/s^2), as the official model has it.
+    GRAVITY_Z = -9.81
 
     def __init__(
         self,
-        number_of_robots=-1,
-        show_figure=False,
-        initial_conditions=np.array([]),
-        use_distance_sensors=False,
-        obstacles=None,
-        sim_in_real_time=True,
-        skip_initialization=False,
-        show_arena_boundaries=True,
-        show_robot_patches=True,
-        show_distance_endpoints=True,
-        show_distance_rays=False,
-        show_obstacles=True,
-    ):
-        self._settings = _environment.read_settings()
-        flags = {
-            name: check_bool(name, value)
-            for name, value in (
-                ("show_figure", show_figure),
-                ("use_distance_sensors", use_distance_sensors),
-                ("sim_in_real_time", sim_in_real_time),
-                ("skip_initialization", skip_initialization),
-                ("show_arena_boundaries", show_arena_boundaries),
-                ("show_robot_patches", show_robot_patches),
-                ("show_distance_endpoints", show_distance_endpoints),
-                ("show_distance_rays", show_distance_rays),
-                ("show_obstacles", show_obstacles),
-            )
-        }
-        ic = self._check_initial_conditions(initial_conditions)
-        if isinstance(number_of_robots, (int, np.integer)) and not isinstance(number_of_robots, (bool, np.bool_)):
-            if int(number_of_robots) == -1 and ic.size:
-                number_of_robots = ic.shape[1]  # -1 (the default): take N from initial_conditions
-        n = check_int("number_of_robots", number_of_robots, 0, 50)
-        if ic.size and ic.shape[1] != n:
-            raise ArgumentError(
-                f"initial_conditions: expected shape (3, {n}) for number_of_robots={n}, got {describe(ic)}"
-            )
+        *,
+        number_of_robots: int,
+        poses: np.ndarray,
+        show_figure: bool,
+        use_distance_sensors: bool,
+        obstacles: Any,
+        draw_options: dict[str, bool],
+        settings: _environment.DryRunSettings,
+    ) -> None:
+        n = number_of_robots
+        self._settings = settings
         self.number_of_robots: int = n
-        self.initial_conditions: np.ndarray = ic
-        self.use_distance_sensors: bool = flags["use_distance_sensors"]
-        self.obstacles: np.ndarray = check_obstacles("obstacles", obstacles)
-        self.skip_initialization: bool = flags["skip_initialization"]
-        self._requested = {"show_figure": flags["show_figure"], "sim_in_real_time": flags["sim_in_real_time"]}
-        self.show_figure: bool = self._settings.resolve_show_figure(flags["show_figure"])
-        self.sim_in_real_time: bool = self._settings.resolve_realtime(flags["sim_in_real_time"])
-        self._draw_options = {k: flags[k] for k in flags if k.startswith("show_") and k != "show_figure"}
+        self.show_figure: bool = show_figure
+        for name, value in draw_options.items():
+            setattr(self, name, value)
+        self._draw_options = dict(draw_options)
 
-        self._poses = np.zeros((3, n))
         self._velocities = np.zeros((2, n))
-        self._applied = np.zeros((2, n))  # thresholded velocities of the last step
-        self._applied_prev = np.zeros((2, n))
-        self._wheel_angles = np.zeros((2, n))  # rad turned by [left; right] wheels since start
-        self._distances = np.full((self.DISTANCE_SENSORS_ORIENTATION.shape[1], n), np.nan)
-        self._endpoints = np.full((2, self.DISTANCE_SENSORS_ORIENTATION.shape[1], n), np.nan)
-        self._imu_cache: dict[str, np.ndarray] = {}
-        self._iterations = 0
-        self._figure: RobotFigure | None = None
+        self._velocities_old = np.zeros((2, n))
+        self._poses = np.array(poses, dtype=np.float64, copy=True).reshape(3, n)
+        self._distances = np.full((7, n), np.nan)  # NaN until the first sensor simulation
+        self._accelerations = np.zeros((3, n))
+        self._orientations = np.zeros(n)
+        self._magnetic_fields = np.zeros((3, n))
+        self._gyros = np.zeros((3, n))
+        self._initial_encoders = np.zeros((2, n))
+        self._encoders = np.zeros((2, n))
+        self._leds = np.zeros((3, n))
+        self._distance_sensors_enabled: bool = use_distance_sensors
+        self._distance_endpoints = np.full((2, 7, n), np.nan)
         self._warned_sensors = False
-        self._mount = _rotation_xyz(self.IMU_ORIENTATION)
 
-    # ---------------------------------------------------------------- checks
-    def _check_initial_conditions(self, initial_conditions: Any) -> np.ndarray:
-        if not isinstance(initial_conditions, np.ndarray):
-            raise ArgumentError(
-                f"initial_conditions: expected an ndarray (empty, or of shape (3, N)), got {describe(initial_conditions)}"
-            )
-        if initial_conditions.size == 0:
-            return np.zeros((3, 0))
-        ic = check_array("initial_conditions", initial_conditions, (3, None)).astype(np.float64, copy=True)
-        b = self.BOUNDARIES
-        outside = (ic[0] < b[0]) | (ic[0] > b[1]) | (ic[1] < b[2]) | (ic[1] > b[3])
-        if outside.any():
-            i = int(np.flatnonzero(outside)[0])
-            raise ArgumentError(
-                f"initial_conditions: expected positions inside BOUNDARIES {b.tolist()}, got robot {i} at "
-                f"({ic[0, i]:.3f}, {ic[1, i]:.3f})"
-            )
-        ic[2] = np.arctan2(np.sin(ic[2]), np.cos(ic[2]))
-        return ic
+        # The official keeps what it was given (None stays None); the drawing wants an array.
+        self._obstacle_array = check_obstacles("obstacles", obstacles)
+        self.obstacles = None if obstacles is None else self._obstacle_array
+
+        self._figure: RobotFigure | None = None
+        # A headless figure nobody looks at costs a matplotlib import and a figure (about 0.3 s):
+        # build it when the script reaches for r._fig / r._axes_handle. A video needs it from the start.
+        if self.show_figure and not (settings.draw_headless and settings.video is None):
+            self._figure = self._make_figure(headless=settings.draw_headless)
+        self.initializing = True
+
+    @property
+    def use_distance_sensors(self) -> bool:
+        """Whether the 7 range sensors are simulated each step."""
+        return self._distance_sensors_enabled
 
     # ---------------------------------------------------------------- figure
     def _make_figure(self, headless: bool) -> RobotFigure:
@@ -180,8 +143,8 @@ class ARobotarium(ABC):
             self.BOUNDARIES,
             self.ROBOT_DIAMETER,
             headless=headless,
-            obstacles=self.obstacles,
-            use_distance_sensors=self.use_distance_sensors,
+            obstacles=self._obstacle_array,
+            use_distance_sensors=self._distance_sensors_enabled,
             video=video,
             time_step=self.TIME_STEP,
             **self._draw_options,
@@ -231,86 +194,146 @@ class ARobotarium(ABC):
     def set_velocities(self, ids, velocities) -> None:
         """Command unicycle velocities to some robots (applied at the next ``step()``).
 
+        Every call the official accepts does here what it does there: the
+        commands are written as ``velocities_array[:, ids] = velocities``
+        (numpy indexing: negative ids, repeated ids, masks and broadcasting
+        included).
+
         Parameters
         ----------
         ids : int or sequence of int or numpy.ndarray
-            Robot indices (0-based, distinct), e.g. ``np.arange(N)``.
+            Robot indices, e.g. ``np.arange(N)``.
         velocities : numpy.ndarray
-            ``2 x len(ids)`` ``[v; omega]`` (m/s, rad/s); ``(2,)`` for one id.
+            ``2 x K`` ``[v; omega]`` (m/s, rad/s) with ``K <= N``, ``K`` matching
+            ``ids`` or 1; also ``(2,)`` for one id (ours only).
 
         Raises
         ------
         rps.errors.ArgumentError
-            Bad shapes or indices.
+            Velocities that are not an array or have more columns than robots,
+            ids or shapes numpy cannot assign.
         rps.errors.NonFiniteVelocityError
             A NaN or infinite command (the robot and step are named).
         """
-        idx = check_ids("ids", ids, self.number_of_robots)
-        if isinstance(velocities, np.ndarray) and velocities.shape == (2,) and idx.size == 1:
-            velocities = velocities.reshape(2, 1)
-        v = check_array("velocities", velocities, (2, idx.size), finite=False)
-        bad = ~np.isfinite(v)
+        if not isinstance(velocities, np.ndarray):
+            raise ArgumentError(f"velocities: expected an ndarray of shape (2, K), got {describe(velocities)}")
+        if velocities.ndim == 1 and velocities.shape == (2,):
+            velocities = velocities.reshape(2, 1)  # ours: one robot's command as a flat pair
+        if velocities.ndim < 2:
+            raise ArgumentError(f"velocities: expected an ndarray of shape (2, K), got {describe(velocities)}")
+        if velocities.dtype.kind not in "biuf":
+            raise ArgumentError(f"velocities: expected real numbers, got {describe(velocities)}")
+        if velocities.shape[1] > self.number_of_robots:
+            raise ArgumentError(
+                f"velocities: column count ({velocities.shape[1]}) must be <= "
+                f"number_of_robots ({self.number_of_robots})"
+            )
+        new = self._velocities.copy()
+        try:
+            try:
+                new[:, ids] = velocities
+            except ValueError:
+                if np.ndim(ids) != 0 or velocities.shape != (2, 1):
+                    raise
+                new[:, ids] = velocities[:, 0]  # ours: one id with a 2 x 1 command (numpy refuses the broadcast)
+        except IndexError as exc:
+            n = self.number_of_robots
+            raise ArgumentError(f"ids: cannot index the {n} robots with {describe(ids)}: {exc}") from None
+        except (ValueError, TypeError) as exc:
+            what = f"{describe(velocities)} to ids {describe(ids)}"
+            raise ArgumentError(f"velocities: cannot assign {what}: {exc}") from None
+        bad = ~np.isfinite(new)
         if bad.any():
             col = int(np.flatnonzero(bad.any(axis=0))[0])
             raise NonFiniteVelocityError(
-                f"velocities: non-finite command [v, omega] = [{v[0, col]}, {v[1, col]}] for robot {int(idx[col])} "
-                f"at step {self._iterations}"
+                f"velocities: non-finite command [v, omega] = [{new[0, col]}, {new[1, col]}] for robot {col} "
+                f"at step {self._command_step()}"
             )
-        self._velocities[:, idx] = v
+        self._velocities[...] = new
 
-    def _wheel_speeds(self, dxu: np.ndarray) -> np.ndarray:
+    def _command_step(self) -> int:
+        """The step a command given now will be applied at (0 = the first step of the experiment)."""
+        return 0
+
+    def _uni_to_diff(self, dxu: np.ndarray) -> np.ndarray:
         """``[left; right]`` wheel speeds (rad/s) of unicycle commands ``dxu`` (``2 x N``)."""
-        two_v = 2.0 * dxu[0]
-        l_omega = self.BASE_LENGTH * dxu[1]
-        out = np.empty((2, two_v.shape[0]))
-        np.subtract(two_v, l_omega, out=out[0])
-        np.add(two_v, l_omega, out=out[1])
-        out /= 2.0 * self.WHEEL_RADIUS
+        r, base = self.WHEEL_RADIUS, self.BASE_LENGTH
+        return np.vstack(
+            ((1 / (2 * r)) * (2 * dxu[0, :] - base * dxu[1, :]), (1 / (2 * r)) * (2 * dxu[0, :] + base * dxu[1, :]))
+        )
+
+    def _diff_to_uni(self, dxdd: np.ndarray) -> np.ndarray:
+        """Unicycle commands ``[v; omega]`` of ``[left; right]`` wheel speeds (``2 x N``)."""
+        r, base = self.WHEEL_RADIUS, self.BASE_LENGTH
+        return np.vstack(((r / 2) * (dxdd[0, :] + dxdd[1, :]), (r / base) * (dxdd[1, :] - dxdd[0, :])))
+
+    def _threshold(self, dxu: np.ndarray) -> np.ndarray:
+        """Clip each wheel to +-MAX_WHEEL_VELOCITY and convert back (the round trip rounds, as the official's)."""
+        dxdd = self._uni_to_diff(dxu)
+        over = np.abs(dxdd) > self.MAX_WHEEL_VELOCITY
+        dxdd[over] = self.MAX_WHEEL_VELOCITY * np.sign(dxdd[over])
+        return self._diff_to_uni(dxdd)
+
+    def _validate(self, errors: dict) -> dict:
+        """Add this step's counts to ``errors`` (nothing while initializing) and return it.
+
+        Boundaries: once per step if any robot is outside. Collisions: once
+        per pair whose collision centres (COLLISION_OFFSET ahead) are at most
+        COLLISION_DIAMETER apart. Actuators: once per step if any wheel speed
+        exceeds MAX_WHEEL_VELOCITY. A key appears on its first count.
+        """
+        if self.initializing:
+            return errors
+        p = self._poses
+        b = self.BOUNDARIES
+        x, y = p[0, :], p[1, :]
+        if np.any((x < b[0]) | (x > b[1]) | (y < b[2]) | (y > b[3])):
+            errors["robots_outside_boundaries"] = errors.get("robots_outside_boundaries", 0) + 1
+        n = self.number_of_robots
+        if n > 1:
+            cx = p[0, :] + self.COLLISION_OFFSET * np.cos(p[2, :])
+            cy = p[1, :] + self.COLLISION_OFFSET * np.sin(p[2, :])
+            i, j = self._pair_indices()
+            dx, dy = cx[i] - cx[j], cy[i] - cy[j]
+            close = int(np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= self.COLLISION_DIAMETER))
+            if close:
+                errors["robots_too_close"] = errors.get("robots_too_close", 0) + close
+        if np.any(np.abs(self._uni_to_diff(self._velocities)) > self.MAX_WHEEL_VELOCITY):
+            errors["exceeded_actuator_limits"] = errors.get("exceeded_actuator_limits", 0) + 1
+        return errors
+
+    def _pair_indices(self) -> tuple[np.ndarray, np.ndarray]:
+        pairs = self.__dict__.get("_pairs")
+        if pairs is None:  # N is fixed: the pair indices are built once
+            pairs = self.__dict__["_pairs"] = np.triu_indices(self.number_of_robots, k=1)
+        return pairs
+
+    def _calculate_endpoints(self, distances: np.ndarray) -> np.ndarray:
+        """World end points ``2 x 7 x N`` (m) of readings ``7 x N``; NaN where a reading is negative (none)."""
+        p = self._poses
+        o = self.DISTANCE_SENSORS_ORIENTATION
+        c, s = np.cos(p[2, :]), np.sin(p[2, :])
+        sx = c[None, :] * o[0, :, None] + (-s[None, :]) * o[1, :, None] + p[0, None, :]
+        sy = s[None, :] * o[0, :, None] + c[None, :] * o[1, :, None] + p[1, None, :]
+        ray = p[2, None, :] + o[2, :, None]
+        out = np.full((2, 7, self.number_of_robots), np.nan)
+        hit = distances >= 0
+        out[0][hit] = (sx + distances * np.cos(ray))[hit]
+        out[1][hit] = (sy + distances * np.sin(ray))[hit]
         return out
 
-    def _threshold(self, dxu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Clip each wheel to +-MAX_WHEEL_VELOCITY; return (thresholded dxu, wheel speeds after clipping)."""
-        wheels = np.clip(self._wheel_speeds(dxu), -self.MAX_WHEEL_VELOCITY, self.MAX_WHEEL_VELOCITY)
-        R, L = self.WHEEL_RADIUS, self.BASE_LENGTH
-        out = np.vstack((R * (wheels[0] + wheels[1]) / 2.0, R * (wheels[1] - wheels[0]) / L))
-        return out, wheels
-
-    def _exceeds_wheel_limit(self, dxu: np.ndarray) -> bool:
-        return bool(np.any(np.abs(self._wheel_speeds(dxu)) > self.MAX_WHEEL_VELOCITY + self.WHEEL_VELOCITY_TOLERANCE))
-
-    def _integrate(self, dxu: np.ndarray) -> np.ndarray:
-        """Threshold ``dxu`` at the wheels and advance the poses one TIME_STEP (forward Euler, heading wrapped)."""
-        applied, wheels = self._threshold(dxu)
-        dt = self.TIME_STEP
+    def _ray_origins(self) -> np.ndarray:
+        """World positions ``2 x 7 x N`` (m) of the range sensors (where the drawn rays start)."""
         p = self._poses
-        p[0] += dt * applied[0] * np.cos(p[2])
-        p[1] += dt * applied[0] * np.sin(p[2])
-        p[2] = np.arctan2(np.sin(p[2] + dt * applied[1]), np.cos(p[2] + dt * applied[1]))
-        self._wheel_angles += dt * wheels
-        self._applied_prev, self._applied = self._applied, applied
-        return applied
+        o = self.DISTANCE_SENSORS_ORIENTATION
+        c, s = np.cos(p[2, :]), np.sin(p[2, :])
+        sx = c[None, :] * o[0, :, None] - s[None, :] * o[1, :, None] + p[0, None, :]
+        sy = s[None, :] * o[0, :, None] + c[None, :] * o[1, :, None] + p[1, None, :]
+        return np.stack((sx, sy))
 
-    # ---------------------------------------------------------------- sensors
-    def _update_sensors(self) -> None:
-        """Refresh the sensors after a step (distance rays drawn now; IMU noise when first read)."""
-        self._imu_cache = {}
-        if self.use_distance_sensors:
-            from rps.utilities.sensors import _measure
-
-            self._distances, self._endpoints = _measure(
-                self._poses,
-                self.obstacles,
-                self.DISTANCE_SENSORS_ORIENTATION,
-                self.ROBOT_DIAMETER,
-                self.CENTER_OFFSET,
-                self.DISTANCE_SENSOR_RANGE,
-                self.DISTANCE_SENSOR_ERROR,
-                self.DISTANCE_SENSOR_DROPOUT_PROB,
-                self.DISTANCE_SENSOR_OUTLIER_PROB,
-            )
-
+    # ---------------------------------------------------------------- sensor getters
     def _warn_no_sensors(self) -> None:
-        if not self.use_distance_sensors and not self._warned_sensors:
+        if not self._distance_sensors_enabled and not self._warned_sensors:
             self._warned_sensors = True
             warnings.warn(
                 "get_distances: the Robotarium was built with use_distance_sensors=False; the readings are NaN",
@@ -319,52 +342,34 @@ class ARobotarium(ABC):
             )
 
     def get_distances(self) -> np.ndarray:
-        """Range-sensor readings, ``7 x N`` (m): NaN before the first step, ``-1`` where nothing is within range or the reading dropped out."""
+        """Range-sensor readings, ``7 x N`` (m): NaN before the first step, ``-1`` for nothing in range or a dropout."""
         self._warn_no_sensors()
         return self._distances.copy()
 
     def get_distance_endpoints(self) -> np.ndarray:
         """World coordinates of each reading's end point, ``2 x 7 x N`` (m; NaN where there is no reading)."""
         self._warn_no_sensors()
-        return self._endpoints.copy()
-
-    def _noisy(self, key: str, clean: np.ndarray, stds: np.ndarray) -> np.ndarray:
-        # One draw per sensor per step: reading twice within a step gives the same values.
-        if key not in self._imu_cache:
-            self._imu_cache[key] = clean + np.asarray(stds).reshape(-1, 1) * np.random.standard_normal(clean.shape)
-        return self._imu_cache[key].copy()
+        return self._distance_endpoints.copy()
 
     def get_accelerations(self) -> np.ndarray:
-        """Accelerometer, ``3 x N`` (m/s^2) in the IMU frame: ``[dv/dt, v omega, g]`` of the body, rotated by IMU_ORIENTATION, plus noise."""
-        v, w = self._applied
-        body = np.vstack(((v - self._applied_prev[0]) / self.TIME_STEP, v * w, np.full_like(v, self.GRAVITY)))
-        return self._noisy("acc", self._mount.T @ body, self.ACCELEROMETER_NOISE_STDS)
-
-    def get_gyros(self) -> np.ndarray:
-        """Gyroscope, ``3 x N`` (rad/s) in the IMU frame: body rate ``[0, 0, omega]`` rotated by IMU_ORIENTATION, plus noise."""
-        w = self._applied[1]
-        body = np.vstack((np.zeros_like(w), np.zeros_like(w), w))
-        return self._noisy("gyro", self._mount.T @ body, self.GYRO_NOISE_STDS)
-
-    def get_magnetic_fields(self) -> np.ndarray:
-        """Magnetometer, ``3 x N`` (uT) in the IMU frame; the horizontal field (MAGNETOMETER_XY_AVG) points along world +x."""
-        th = self._poses[2]
-        body = np.vstack(
-            (self.MAGNETOMETER_XY_AVG * np.cos(th), -self.MAGNETOMETER_XY_AVG * np.sin(th), np.full_like(th, self.MAGNETOMETER_Z_AVG))
-        )
-        return self._noisy("mag", self._mount.T @ body, self.MAGNETOMETER_NOISE_STDS)
+        """Accelerometer of the last step, ``3 x N`` (m/s^2)."""
+        return self._accelerations.copy()
 
     def get_orientations(self) -> np.ndarray:
-        """Heading of each robot, ``(N,)`` degrees in ``[0, 360)`` (noise ORIENTATION_NOISE_STD)."""
-        deg = np.degrees(self._poses[2])[None, :]
-        out = np.mod(self._noisy("orient", deg, np.array([self.ORIENTATION_NOISE_STD]))[0], 360.0)
-        return np.where(out >= 360.0, 0.0, out)  # mod can round up to exactly 360
+        """Heading of each robot at the last step, ``(N,)`` degrees in ``[0, 360]``."""
+        return self._orientations.copy()
+
+    def get_magnetic_fields(self) -> np.ndarray:
+        """Magnetometer of the last step, ``3 x N`` (uT)."""
+        return self._magnetic_fields.copy()
+
+    def get_gyros(self) -> np.ndarray:
+        """Gyroscope of the last step, ``3 x N`` (rad/s)."""
+        return self._gyros.copy()
 
     def get_encoders(self) -> np.ndarray:
-        """Wheel encoder counts ``[left; right]`` since start, ``2 x N`` int32 (noise ENCODER_NOISE_STD counts)."""
-        counts = self._wheel_angles / (2 * np.pi) * self.ENCODER_COUNTS_PER_REVOLUTION * self.MOTOR_GEAR_RATIO
-        noisy = self._noisy("enc", counts, np.array([self.ENCODER_NOISE_STD, self.ENCODER_NOISE_STD]))
-        return np.rint(noisy).astype(np.int32)
+        """Wheel encoder counts ``[left; right]`` since construction (start-up included), ``2 x N`` int32."""
+        return np.int32(self._encoders) - np.int32(self._initial_encoders)
 
     # ---------------------------------------------------------------- abstract
     @abstractmethod
@@ -372,5 +377,13 @@ class ARobotarium(ABC):
         """Return the poses, ``3 x N``."""
 
     @abstractmethod
+    def initialize(self, initial_conditions: np.ndarray) -> None:
+        """Drive the robots to ``initial_conditions``."""
+
+    @abstractmethod
     def step(self) -> None:
         """Advance one TIME_STEP."""
+
+    @abstractmethod
+    def debug(self) -> None:
+        """Print the verdict on the run."""
