@@ -271,7 +271,7 @@ def run_one(script: Path, side: str, *, python: str, official_root: Path, site_d
             rec.verdict = summary.get("verdict")
             errors = summary.get("errors") or {}
             if any(errors.get(k) is not None for k in _ERROR_KEYS):
-                full = {k: errors.get(k) for k in _ERROR_KEYS}
+                full = {k: int(errors.get(k) or 0) for k in _ERROR_KEYS}
             rec.tally = dict(full) if full else dict.fromkeys(_ERROR_KEYS)
             rec.full_tally = full
             if summary.get("exception"):
@@ -283,7 +283,8 @@ def run_one(script: Path, side: str, *, python: str, official_root: Path, site_d
         report = cwd / ("_tally.json" if side == "official" else "_report.json")
         try:
             data = json.loads(report.read_text(encoding="utf-8"))
-            full = {k: int((data.get("errors") or {}).get(k, 0)) for k in _ERROR_KEYS}
+            counts = data.get("errors") or {}
+            full = {k: int(counts.get(k) or 0) for k in _ERROR_KEYS}
         except (OSError, ValueError):
             full = None
         rec.full_tally = full
@@ -334,7 +335,8 @@ def _root(path: Path) -> Path:
 def main(argv: list[str] | None = None) -> int:
     """Command line: see the module docstring."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--official", type=Path, required=True, help="folder holding the official rps package (or rps itself)")
+    p.add_argument("--official", type=Path, required=True,
+                   help="folder holding the official rps package (or rps itself)")
     p.add_argument("--python", default=sys.executable, help="interpreter of the official's environment")
     p.add_argument("--ours-python", default=sys.executable, help="interpreter whose rps is ours (default: this one)")
     p.add_argument("--out", type=Path, default=None, help="write the records as JSON to FILE")

@@ -16,7 +16,6 @@ Run::
 from __future__ import annotations
 
 import numpy as np
-
 import rps.robotarium as robotarium
 from rps.examples._common import iterations, limit_wheel_speeds
 from rps.examples.barrier_certificates.si_barriers import circle_poses

@@ -15,7 +15,6 @@ Run::
 from __future__ import annotations
 
 import numpy as np
-
 import rps.robotarium as robotarium
 from rps.examples._common import iterations, limit_wheel_speeds
 from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary

@@ -23,7 +23,6 @@ Run::
 from __future__ import annotations
 
 import numpy as np
-
 import rps.robotarium as robotarium
 from rps.examples._common import iterations, limit_wheel_speeds
 from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
@@ -62,16 +61,17 @@ def main() -> None:
     labels = [ax.text(x[0, i], x[1, i] + LABEL_OFFSET_M, f"robot {i}", fontsize=font, ha="center", va="center",
                       zorder=3) for i in range(N)]
     trails = [ax.plot([], [], "-", linewidth=1.0, color=colours[i], zorder=0)[0] for i in range(N)]
-    history = [x[:2, :].copy()]
+    trail_x: list[list[float]] = [[x[0, i]] for i in range(N)]
+    trail_y: list[list[float]] = [[x[1, i]] for i in range(N)]
     r.step()
 
     for _ in range(iterations(DURATION_S)):
         x = r.get_poses()
-        history.append(x[:2, :].copy())
-        path = np.stack(history, axis=2)  # (2, N, steps)
         for i in range(N):
+            trail_x[i].append(x[0, i])
+            trail_y[i].append(x[1, i])
             labels[i].set_position((x[0, i], x[1, i] + LABEL_OFFSET_M))
-            trails[i].set_data(path[0, i], path[1, i])
+            trails[i].set_data(trail_x[i], trail_y[i])
         if at_pose(x, goals)[0]:
             r.step()
             print("Every robot is at its goal pose.")

@@ -18,7 +18,6 @@ Run::
 from __future__ import annotations
 
 import numpy as np
-
 import rps.robotarium as robotarium
 from rps.examples._common import iterations, limit_wheel_speeds
 from rps.utilities.controllers import create_si_position_controller
@@ -42,7 +41,8 @@ DURATION_S = 60.0
 _PUSH = 0.05  # m/s away from a hit at contact
 
 
-def avoidance_velocity(nominal: np.ndarray, position: np.ndarray, hits: np.ndarray, avoid: float = AVOID_M) -> np.ndarray:
+def avoidance_velocity(nominal: np.ndarray, position: np.ndarray, hits: np.ndarray,
+                       avoid: float = AVOID_M) -> np.ndarray:
     """The nominal velocity (m/s), shape (2,), changed to go round the range-sensor hits closer than ``avoid``.
 
     Parameters

@@ -26,7 +26,6 @@ Run::
 from __future__ import annotations
 
 import numpy as np
-
 import rps.robotarium as robotarium
 from rps.examples._common import iterations, limit_wheel_speeds
 from rps.utilities.controllers import create_si_position_controller
