@@ -34,6 +34,7 @@ official module does, so a script's own cvxopt calls behave as on the testbed.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import warnings
 from collections import OrderedDict
@@ -41,14 +42,16 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from cvxopt import matrix, sparse
+from cvxopt.solvers import options, qp
 from rps._checks import check_real, describe
 from rps.errors import ArgumentError, BarrierCertificateWarning
 from rps.utilities._qp import BarrierQP, BarrierSpec, load_lapack
 from rps.utilities._qp import testbed as _testbed
 from rps.utilities._qp.projection import Frame, robot_major
+from rps.utilities.transformations import create_si_to_uni_mapping, create_uni_to_si_mapping
 
 __all__ = [
-    "SOLVERS",
     "create_si_barrier_certificate",
     "create_si_barrier_certificate_with_boundary",
     "create_uni_barrier_certificate",
@@ -58,6 +61,16 @@ __all__ = [
     "create_single_integrator_barrier_certificate_with_boundary",
     "create_unicycle_barrier_certificate",
     "create_unicycle_barrier_certificate_with_boundary",
+    # What `import *` of the official module (which has no __all__) also binds: scripts may rely on them.
+    "warnings",
+    "math",
+    "np",
+    "matrix",
+    "sparse",
+    "qp",
+    "options",
+    "create_si_to_uni_mapping",
+    "create_uni_to_si_mapping",
 ]
 
 #: Default arena of the SI certificate with boundary, [x_min, x_max, y_min, y_max] in m.

@@ -1,4 +1,4 @@
-"""Tests of rps.utilities.barrier_certificates: exactness, rows, edge cases, errors, V1 names.
+"""Tests of rps.utilities.barrier_certificates (exact mode): exactness, rows, edge cases, errors, V1 names.
 
 The reference below states the testbed's QP independently, row by row with
 Python loops straight from the formulas of ``shared/robotarium-api.md`` (no
@@ -20,6 +20,7 @@ import rps.compat as compat
 from rps.errors import ArgumentError, BarrierCertificateWarning, LegacyNameWarning
 from rps.utilities import _qp
 from rps.utilities import barrier_certificates as bc
+from rps.utilities._qp import fallback, problem
 from rps.utilities.barrier_certificates import (
     create_si_barrier_certificate,
     create_si_barrier_certificate_with_boundary,
@@ -33,7 +34,7 @@ COS8 = math.cos(math.pi / 8)
 
 
 # ---------------------------------------------------------------- reference
-def reference_rows(p, safety_radius, gain, limit, first_row_full, boundary=None, obstacles=None):
+def reference_rows(p, safety_radius, gain, limit, first_row_full, boundary=None):
     """Dense ``A (m, 2N)``, ``b (m,)`` of the certificate at SI points ``p`` (2, N)."""
     n = p.shape[1]
     A, b = [], []
@@ -45,14 +46,6 @@ def reference_rows(p, safety_radius, gain, limit, first_row_full, boundary=None,
             row[2 * j : 2 * j + 2] = 2 * d
             A.append(row)
             b.append(gain * (d @ d - safety_radius**2) ** 3)
-    if obstacles is not None:
-        for i in range(n):
-            for k in range(obstacles.shape[1]):
-                d = p[:, i] - obstacles[:, k]
-                row = np.zeros(2 * n)
-                row[2 * i : 2 * i + 2] = -2 * d
-                A.append(row)
-                b.append(gain * (d @ d - safety_radius**2) ** 3)
     for i in range(n):
         for k in range(8):
             row = np.zeros(2 * n)
@@ -220,22 +213,27 @@ def test_matches_exact_solution(variant, n):
     assert changed >= 3, "configurations should make constraints active"
 
 
-def test_obstacles_match_exact_solution():
+def test_obstacles_are_agents_with_zero_nominal_velocity():
+    """As the official: obstacles join the QP as agents (pair, wall and speed rows) whose velocities are solved."""
     f = create_uni_barrier_certificate_with_boundary()
     d, radius = 0.03, 0.18
     rng = np.random.default_rng(7)
+    moved = 0
     for _ in range(5):
         p, theta, dxi = active_configuration(rng, 10, radius, ARENA)
         # Obstacles just outside the safety radius of a few robots, in their way.
         k = rng.choice(10, 3, replace=False)
         obstacles = p[:, k] + 1.02 * radius * dxi[:, k] / np.linalg.norm(dxi[:, k], axis=0)
-        A, b = reference_rows(p, radius, 150.0, 0.2, False, ARENA, obstacles)
-        exact = reference_solve(dxi, A, b)
+        p_all = np.hstack([p, obstacles])
+        A, b = reference_rows(p_all, radius, 150.0, 0.2, False, ARENA)
+        exact = reference_solve(np.hstack([dxi, np.zeros((2, 3))]), A, b)
         out = f(_si_to_uni(dxi, theta, d), _uni_poses(p, theta, d), obstacles)
+        assert out.shape == (2, 10)
         ours = _uni_to_si(out, theta, d)
-        assert np.max(np.abs(ours - exact)) <= 1e-6
-        assert max_violation(ours, A, b) <= 1e-8
+        assert np.max(np.abs(ours - exact[:, :10])) <= 1e-6
         assert np.max(np.abs(exact[:, k] - dxi[:, k])) > 1e-3
+        moved += int(np.max(np.abs(exact[:, 10:])) > 1e-3)  # the obstacles' own velocities are solved
+    assert moved >= 3
     # None and an empty array mean "no obstacles".
     x = _uni_poses(p, theta, d)
     dxu = _si_to_uni(dxi, theta, d)
@@ -252,7 +250,8 @@ def test_warm_start_does_not_change_answers():
     qp_cold.warm_start = False
     pts = p.T.copy()
     for _ in range(60):
-        u_hat = 0.2 * (pts.mean(axis=0) - pts) / np.maximum(np.linalg.norm(pts.mean(axis=0) - pts, axis=1, keepdims=True), 1e-9)
+        toward = pts.mean(axis=0) - pts
+        u_hat = 0.2 * toward / np.maximum(np.linalg.norm(toward, axis=1, keepdims=True), 1e-9)
         a = qp_warm.solve(u_hat, pts)
         c = qp_cold.solve(u_hat, pts)
         assert a.method == c.method == "active-set"
@@ -261,31 +260,32 @@ def test_warm_start_does_not_change_answers():
 
 
 def test_fallback_solver_is_exact(monkeypatch):
-    """When the active-set method gives up, the cvxpy problem (Clarabel) polished on its active set answers."""
+    """When the active-set method gives up, the cvxpy problem (Clarabel), KKT-checked, answers."""
     rng = np.random.default_rng(11)
     p, theta, dxi = active_configuration(rng, 9, 0.15, SI_ARENA)
-    monkeypatch.setattr(_qp, "dual_active_set", lambda *a, **k: None)
+    monkeypatch.setattr(problem, "dual_active_set", lambda *a, **k: None)
+    monkeypatch.setattr(fallback, "dual_active_set", lambda *a, **k: None)
     qp = _qp.BarrierQP(_qp.BarrierSpec(0.15, 100.0, 0.2, False, SI_ARENA), 9)
     sol = qp.solve(dxi.T, p.T)
-    assert sol.method == "clarabel"  # refinement also uses the (disabled) active-set method
+    # Refinement also uses the (disabled) active-set method: Clarabel's answer passed kkt_check.
+    assert sol.method == "clarabel"
     A, b = reference_rows(p, 0.15, 100.0, 0.2, False, SI_ARENA)
     exact = reference_solve(dxi, A, b)
     assert np.max(np.abs(sol.u.T - exact)) <= 1e-6
     monkeypatch.undo()
     # With the refinement available the fallback answer is exact to rounding.
-    sol = qp._refine(qp.solve_cvxpy(dxi.T, qp.rows(p.T, None)), dxi.T, qp.rows(p.T, None))
+    sol = qp.solve_cvxpy(dxi.T, qp.rows(p.T))
     assert sol.method == "clarabel+kkt"
     assert np.max(np.abs(sol.u.T - exact)) <= 1e-10
 
 
 def test_cvxpy_problem_is_dpp_with_sparse_parameters():
-    qp = _qp.BarrierQP(_qp.BarrierSpec(0.18, 150.0, 0.2, False, ARENA), 6, 2)
-    qp._build_problem()
-    prob, _, params, _ = qp._problem
+    qp = _qp.BarrierQP(_qp.BarrierSpec(0.18, 150.0, 0.2, False, ARENA), 6)
+    prob, _, params, _ = qp.cvxpy.build()
     assert prob.is_dpp()
     # The pair data enter as (P, 2) differences, never as a dense matrix parameter.
     assert params["d_pair"].shape == (15, 2)
-    assert params["d_obs"].shape == (12, 2)
+    assert params["b_wall"].shape == (6, 4)
     assert all(par.ndim <= 2 and par.size <= 2 * 15 for par in prob.parameters())
 
 
@@ -309,14 +309,14 @@ def test_dropped_rows_are_implied_by_the_polygon():
         assert r_max == pytest.approx(np.max(np.linalg.norm(verts, axis=1)), abs=1e-15)
         qp = _qp.BarrierQP(_qp.BarrierSpec(0.18, 150.0, 0.2, first_full, None), 30)
         pts = rng.uniform(-1.5, 1.5, (30, 2)) * rng.uniform(0.2, 1.0)
-        rows = qp.rows(pts, None)
-        ids = qp.candidate_rows(rows).ids
+        rows = qp.rows(pts)
+        ids = qp.space.candidates(rows).ids
         dropped = np.setdiff1d(np.arange(qp.n_pairs), ids)
         assert len(dropped) > 0
-        dd = rows["d_pair"][dropped]
+        dd = rows.d_pair[dropped]
         # max over the polygon of -2 d'(u_i - u_j) is attained at vertices.
         lhs = np.max(-2 * dd @ verts.T, axis=1) + np.max(2 * dd @ verts.T, axis=1)
-        assert np.all(lhs <= rows["b_pair"][dropped] + 1e-12)
+        assert np.all(lhs <= rows.b_pair[dropped] + 1e-12)
 
 
 def test_first_polygon_row_quirk():
@@ -344,25 +344,23 @@ def test_wall_rows_stop_a_robot_at_the_wall():
 
 
 # -------------------------------------------------------- shapes and edges
+@pytest.mark.parametrize("solver", ["exact", "testbed"])
 @pytest.mark.parametrize(
-    "factory", [create_si_barrier_certificate, create_uni_barrier_certificate], ids=["si", "uni"]
+    "factory",
+    [create_si_barrier_certificate, create_si_barrier_certificate_with_boundary, create_uni_barrier_certificate,
+     create_uni_barrier_certificate_with_boundary],
+    ids=["si", "si_boundary", "uni", "uni_boundary"],
 )
 @pytest.mark.parametrize("n", [0, 1])
-def test_fewer_than_two_robots_return_the_input(factory, n):
-    f = factory()
+def test_fewer_than_two_robots_return_the_input_itself(factory, n, solver):
+    """As the official: the very ``dx`` object, walls and obstacles unchecked (a lone robot may leave)."""
+    f = factory(solver=solver)
     dx = np.full((2, n), 7.0)
     x = np.zeros((3, n))
-    out = f(dx, x)
-    np.testing.assert_array_equal(out, dx)
-    assert out is not dx and not np.shares_memory(out, dx)
-
-
-def test_one_robot_with_boundary_still_respects_the_walls():
-    f = create_uni_barrier_certificate_with_boundary()
-    x = np.array([[0.0], [1.0 - 0.09 - 0.03 - 0.001], [np.pi / 2]])  # SI point just inside the margin
-    out = f(np.array([[0.2], [0.0]]), x)
-    assert out[0, 0] < 0.2 * 0.01
-    assert f(np.zeros((2, 0)), np.zeros((3, 0))).shape == (2, 0)
+    x[1] = 5.0  # outside every wall margin
+    assert f(dx, x) is dx
+    if factory is create_uni_barrier_certificate_with_boundary:
+        assert f(dx, x, np.zeros((2, 2))) is dx
 
 
 def test_outputs_are_new_float64_arrays_and_inputs_untouched():
@@ -391,12 +389,13 @@ def test_outputs_are_new_float64_arrays_and_inputs_untouched():
 def test_infeasible_qp_warns_and_commands_zero():
     f = create_si_barrier_certificate()
     x = np.array([[0.3, 0.3, 1.0], [0.0, 0.0, 0.0]])  # robots 0 and 1 at the same point
-    with pytest.warns(BarrierCertificateWarning, match="zero velocity"):
+    text = "^create_si_barrier_certificate: QP failed. Commanding zero velocities.$"  # the official's
+    with pytest.warns(BarrierCertificateWarning, match=text):
         out = f(np.full((2, 3), 0.1), x)
     np.testing.assert_array_equal(out, np.zeros((2, 3)))
     g = create_uni_barrier_certificate_with_boundary()
     x = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
-    with pytest.warns(BarrierCertificateWarning):
+    with pytest.warns(BarrierCertificateWarning, match="^create_uni_barrier_certificate_with_boundary: Safety QP"):
         out = g(np.array([[0.1, 0.1], [1.0, 1.0]]), x)
     np.testing.assert_array_equal(out, np.zeros((2, 2)))
     assert np.all(np.isfinite(out))
@@ -410,7 +409,8 @@ def test_infeasible_qp_warns_and_commands_zero():
         (lambda: create_si_barrier_certificate(magnitude_limit=float("nan")), "magnitude_limit"),
         (lambda: create_uni_barrier_certificate(projection_distance=0), "projection_distance"),
         (lambda: create_uni_barrier_certificate(velocity_magnitude_limit=True), "velocity_magnitude_limit"),
-        (lambda: create_si_barrier_certificate_with_boundary(boundary_points=np.array([1.0, -1, -1, 1])), "boundary_points"),
+        (lambda: create_si_barrier_certificate_with_boundary(boundary_points=np.array([1.0, -1, -1, 1])),
+         "boundary_points"),
         (lambda: create_uni_barrier_certificate_with_boundary(boundary_points=[0, 1, 2]), "boundary_points"),
         (lambda: create_uni_barrier_certificate_with_boundary(boundary_points="arena"), "boundary_points"),
     ],
@@ -498,26 +498,31 @@ def test_import_star_gives_v2_and_v1_names():
         warnings.simplefilter("ignore")
         exec("from rps.utilities.barrier_certificates import *", ns)
     for name in bc.__all__:
+        assert name in ns
+    for name in [n for n in bc.__all__ if n.startswith("create_")]:
         assert callable(ns[name])
+    # The names `import *` of the official module (no __all__) binds too.
+    assert ns["np"] is np and ns["math"] is math and ns["warnings"] is warnings
+    assert {"matrix", "sparse", "qp", "options", "create_si_to_uni_mapping", "create_uni_to_si_mapping"} <= set(ns)
     sig = inspect.signature(create_uni_barrier_certificate_with_boundary)
     assert {k: v.default for k, v in sig.parameters.items()} == {
         "safety_radius": 0.12, "barrier_gain": 150.0, "projection_distance": 0.03,
-        "velocity_magnitude_limit": 0.2, "boundary_points": None,
+        "velocity_magnitude_limit": 0.2, "boundary_points": None, "solver": None,
     }
+    assert sig.parameters["solver"].kind is inspect.Parameter.KEYWORD_ONLY
 
 
-@pytest.mark.parametrize("boundary, obstacles", [(None, 0), (ARENA, 2)])
-def test_fast_path_equals_the_cvxpy_problem(boundary, obstacles):
+@pytest.mark.parametrize("boundary", [None, ARENA])
+def test_fast_path_equals_the_cvxpy_problem(boundary):
     """The active-set answer is the answer of the cached cvxpy problem (all rows, no dropping)."""
     rng = np.random.default_rng(21)
-    qp = _qp.BarrierQP(_qp.BarrierSpec(0.18, 150.0, 0.2, boundary is None, boundary), 7, obstacles)
+    qp = _qp.BarrierQP(_qp.BarrierSpec(0.18, 150.0, 0.2, boundary is None, boundary), 7)
     for _ in range(3):
         p, _, dxi = active_configuration(rng, 7, 0.18, ARENA)
-        obs = (p[:, :obstacles] + 0.2).T if obstacles else None
-        rows = qp.rows(p.T, obs)
+        rows = qp.rows(p.T)
         fast = qp.solve_active_set(dxi.T, rows)
-        raw = qp.solve_cvxpy(dxi.T, rows, "CLARABEL")
-        assert fast.method == "active-set" and raw.method == "clarabel"
-        assert np.max(np.abs(fast.u - raw.u)) <= 1e-5  # Clarabel's own accuracy
-        refined = qp._refine(raw, dxi.T, rows)
-        assert np.max(np.abs(fast.u - refined.u)) <= 1e-10
+        raw, status = qp.cvxpy.solve(dxi.T, rows, "CLARABEL")
+        assert fast.method == "active-set" and status == "CLARABEL: optimal"
+        assert np.max(np.abs(fast.u - raw)) <= 1e-5  # Clarabel's own accuracy
+        refined = fallback.refine(qp.space, rows, dxi.T, raw)
+        assert np.max(np.abs(fast.u - refined)) <= 1e-10

@@ -97,7 +97,11 @@ def test_import_sets_the_official_cvxopt_options():
         assert solvers.options[key] == value
 
 
-@pytest.mark.parametrize("k,case", [c for c in CASES if c[1]["solved"]], ids=lambda v: str(v) if isinstance(v, int) else v["name"])
+def _case_id(value) -> str:
+    return str(value) if isinstance(value, int) else value["name"]
+
+
+@pytest.mark.parametrize("k,case", [c for c in CASES if c[1]["solved"]], ids=_case_id)
 def test_testbed_states_the_official_qp_bit_for_bit(k, case):
     pts, (r, gain, limit, boundary, _) = _qp_points(k, case)
     A, b = tb.si_problem(pts, r, gain, limit, boundary)

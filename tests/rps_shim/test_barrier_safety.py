@@ -123,7 +123,8 @@ def _closed_loop(n, scenario, seed, threshold):
         x[1] += DT * dxu[0] * np.sin(x[2])
         x[2] = np.angle(np.exp(1j * (x[2] + DT * dxu[1])))
         heading = np.vstack([np.cos(x[2]), np.sin(x[2])])
-        for key, points in (("si", x[:2] + D * heading), ("centre", x[:2]), ("circle", x[:2] + COLLISION_OFFSET * heading)):
+        points_of = (("si", x[:2] + D * heading), ("centre", x[:2]), ("circle", x[:2] + COLLISION_OFFSET * heading))
+        for key, points in points_of:
             worst[key] = min(worst[key], _smallest_gap(points, off))
         assert np.all(x[0] >= BOUNDARIES[0]) and np.all(x[0] <= BOUNDARIES[1])
         assert np.all(x[1] >= BOUNDARIES[2]) and np.all(x[1] <= BOUNDARIES[3])

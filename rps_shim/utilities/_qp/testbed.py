@@ -98,7 +98,7 @@ def si_problem(x: np.ndarray, safety_radius: float, barrier_gain: float, magnitu
     ``magnitude_limit cos(pi/8)`` with one (as the official).
     """
     n = x.shape[1]
-    I, J = np.triu_indices(n, k=1)
+    I, J = np.triu_indices(n, k=1)  # noqa: E741 - the pair index arrays
     P = I.shape[0]
     k_walls = 0 if boundary is None else 4
     rows = P + (k_walls + 8) * n
