@@ -164,7 +164,8 @@ def _make_clf_pose(
         dx, dy = poses[0] - states[0], poses[1] - states[1]
         # Position error in the goal's frame: R(-goal heading) (goal - robot).
         c, s = np.cos(-poses[2]), np.sin(-poses[2])
-        ex, ey = c * dx - s * dy, s * dx + c * dy
+        # Summed from +0.0 as the official's matrix product is (signed zeros decide atan2 at the goal).
+        ex, ey = (0.0 + c * dx) - s * dy, (0.0 + s * dx) + c * dy
         e = np.hypot(ex, ey)
         theta = np.arctan2(ey, ex)
         alpha = _wrap(theta - (states[2] - poses[2]))

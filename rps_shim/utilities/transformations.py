@@ -159,9 +159,13 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
 
 
 def _along_across(dxi: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Components of ``dxi`` (2 x N) along ``[cos h, sin h]`` and along ``[-sin h, cos h]``."""
+    """Components of ``dxi`` (2 x N) along ``[cos h, sin h]`` and along ``[-sin h, cos h]``.
+
+    Summed from ``+0.0`` as a dot product is, so a zero component is ``+0.0``
+    (never ``-0.0``) and ``atan2`` of it gives the official's angle.
+    """
     c, s = np.cos(heading), np.sin(heading)
-    return c * dxi[0] + s * dxi[1], -s * dxi[0] + c * dxi[1]
+    return (0.0 + c * dxi[0]) + s * dxi[1], (0.0 - s * dxi[0]) + c * dxi[1]
 
 
 def create_si_to_uni_dynamics(linear_velocity_gain=1, angular_velocity_limit=np.pi) -> ArrayFn:
