@@ -499,13 +499,17 @@ def p_robotarium_attributes() -> Out:
     return out
 
 
-def p_robotarium_args() -> Out:
+def p_robotarium_args(counts: bool = False) -> Out:
+    """Argument checks of the constructor: wrong types, or (``counts``) robot counts the official refuses."""
     robotarium = _rps("robotarium")
 
     def make(**kw: Any) -> Any:
         kw.setdefault("sim_in_real_time", False)
         return _capture(lambda: robotarium.Robotarium(**kw))[0]
 
+    if counts:
+        return {"n_zero": make(number_of_robots=0), "n_negative": make(number_of_robots=-1, skip_initialization=True),
+                "n_missing": make(skip_initialization=True)}
     ic = np.zeros((3, 1))
     return {
         "n_float": make(number_of_robots=2.0, skip_initialization=True),
@@ -690,11 +694,21 @@ def p_startup(n: int, given: bool, extra_steps: int) -> Out:
     return out
 
 
-def p_initialize_explicit(n: int) -> Out:
-    """initialize() called by the user on a Robotarium placed with skip_initialization."""
-    rs = np.random.RandomState(500 + n)
-    ic = _spaced_poses(rs, n, 0.45, 2.4, 1.4)
-    goal = _spaced_poses(rs, n, 0.45, 2.4, 1.4)
+def p_initialize_explicit(n: int, swap: bool = False) -> Out:
+    """initialize() called by the user on a Robotarium placed with skip_initialization.
+
+    With ``swap`` two robots face each other 0.6 m apart and must trade places: the
+    certificate stalls them head-on, so the start-up's deadlock waypoints (random draws)
+    come into play.
+    """
+    if swap:
+        ic = np.array([[-0.3, 0.3], [0.0, 0.0], [0.0, np.pi]])
+        goal = np.array([[0.3, -0.3], [0.0, 0.0], [0.0, np.pi]])
+        n = 2
+    else:
+        rs = np.random.RandomState(500 + n)
+        ic = _spaced_poses(rs, n, 0.45, 2.4, 1.4)
+        goal = _spaced_poses(rs, n, 0.45, 2.4, 1.4)
     r, printed = _robotarium(number_of_robots=n, initial_conditions=ic, skip_initialization=True)
     _, printed2 = _capture(lambda: r.initialize(goal))
     return {"printed": printed, "printed_initialize": printed2, "iteration": r._iteration, "poses": r.get_poses(),
@@ -715,14 +729,39 @@ def p_startup_skip(n: int, given: bool) -> Out:
 # ----------------------------------------------------------------------------- certificates
 
 
+#: Poses recorded (rounded to 0.1 mm) from the official's closed loops of ``loop-uni_boundary-n5``
+#: (step 30) and ``loop-uni-n4`` (step 50).
+_RECORDED = {
+    "recorded5": [[-0.934, 0.126, 1.2016, 0.8477, -1.1222], [0.4753, -0.1935, -0.0911, -0.1231, 0.2504],
+                  [-1.9529, -0.9781, 3.1057, 1.8375, -1.3909]],
+    "recorded4": [[-0.1413, 1.0047, -0.4999, 0.228], [0.4615, -0.2699, -0.0514, 0.4228],
+                  [-0.7011, -2.5085, 2.1423, -1.4352]],
+}
+
+
 def _cert_config(seed: int, n: int, layout: str) -> tuple[np.ndarray, np.ndarray]:
-    """Poses and unicycle nominal commands: random, head-on, crowded or near the walls."""
+    """Poses and unicycle nominal commands: random, head-on, crowded, near the walls, a ring
+    closing in, robots in the corners, pairs at and inside the safety distance, or recorded poses."""
     rs = np.random.RandomState(seed)
+    ahead = np.vstack((np.full(n, 0.15), np.zeros(n)))
     if layout == "headon":
-        x = np.vstack((np.linspace(-0.3, 0.3, n), np.zeros(n), np.where(np.arange(n) % 2 == 0, 0.0, np.pi)))
-        dxu = np.vstack((np.full(n, 0.15), np.zeros(n)))
-        return x, dxu
-    if layout == "crowded":
+        return np.vstack((np.linspace(-0.3, 0.3, n), np.zeros(n), np.where(np.arange(n) % 2 == 0, 0.0, np.pi))), ahead
+    if layout == "ring":
+        a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+        x = np.vstack((0.35 * np.cos(a), 0.35 * np.sin(a), a + np.pi))  # facing the centre
+        return x, np.vstack((np.full(n, 0.2), rs.uniform(-0.5, 0.5, n)))
+    if layout == "corners":
+        cx, cy = np.array([-1.5, 1.5, 1.5, -1.5]), np.array([-0.9, -0.9, 0.9, 0.9])
+        k = np.arange(n) % 4
+        x = np.vstack((cx[k] * (1 - 0.1 * (np.arange(n) // 4)), cy[k], np.arctan2(cy[k], cx[k])))
+        return x, ahead  # heading out of the arena
+    if layout == "touching":
+        # pair 0-1 exactly 0.25 m apart (the uni certificate's 0.15 + 2 x 0.05), pair 2-3 0.1 m, driving together
+        x = np.array([[-0.6, -0.35, 0.5, 0.6], [0.0, 0.0, 0.3, 0.3], [0.0, np.pi, 0.0, np.pi]])[:, :n]
+        return x, ahead
+    if layout in _RECORDED:
+        x = np.array(_RECORDED[layout])[:, :n]
+    elif layout == "crowded":
         x = _poses(rs, n, 0.9, 0.6)
     elif layout == "walls":
         x = _poses(rs, n, 3.0, 1.8)
@@ -730,8 +769,7 @@ def _cert_config(seed: int, n: int, layout: str) -> tuple[np.ndarray, np.ndarray
         x[1, 1 % n] = -0.93
     else:
         x = _spaced_poses(rs, n, 0.2, 2.8, 1.6)
-    dxu = np.vstack((rs.uniform(-0.2, 0.25, n), rs.uniform(-3, 3, n)))
-    return x, dxu
+    return x, np.vstack((rs.uniform(-0.2, 0.25, n), rs.uniform(-3, 3, n)))
 
 
 def p_cert_si(seed: int, n: int, layout: str, boundary: bool, **kw: Any) -> Out:
@@ -879,6 +917,7 @@ def _sensor_probes(add: _Add) -> None:
 def _robotarium_probes(add: _Add) -> None:
     add("robotarium-attributes-seed1", p_robotarium_attributes, 1)
     add("robotarium-arguments-seed2", p_robotarium_args, 2)
+    add("robotarium-arguments-counts-seed9", p_robotarium_args, 9, counts=True)
     add("robotarium-set_velocities-one-seed3", p_set_velocities, 3, n_cols=1)
     add("robotarium-set_velocities-two-seed4", p_set_velocities, 4, n_cols=2)
     for n, steps, scale, s in ((1, 20, 0.5, 5), (4, 40, 1.0, 6), (5, 60, 3.0, 7)):
@@ -906,7 +945,15 @@ def _certificate_probes(add: _Add) -> None:
         boundary=True, boundary_points=np.array([-1.0, 1.0, -0.8, 0.8]), barrier_gain=50.0)
     add("certificates-uni-params-seed11", p_cert_uni, 11, cert="qp", seed=11, n=4, layout="crowded", boundary=False,
         safety_radius=0.12, projection_distance=0.03, barrier_gain=50.0)
-    for n, m, s in ((3, 1, 12), (4, 3, 13), (1, 2, 14)):
+    for n, lay, bnd, s in ((8, "ring", False, 17), (8, "ring", True, 18), (6, "corners", True, 19),
+                           (6, "corners", False, 20), (4, "touching", False, 21), (4, "touching", True, 22),
+                           (5, "recorded5", True, 23), (4, "recorded4", False, 24), (3, "random", False, 25),
+                           (7, "random", False, 26), (12, "random", True, 27), (8, "crowded", True, 28)):
+        tag = "si_boundary" if bnd else "si"
+        add(f"certificates-{tag}-n{n}-{lay}-seed{s}", p_cert_si, s, cert="qp", seed=s, n=n, layout=lay, boundary=bnd)
+        tag = "uni_boundary" if bnd else "uni"
+        add(f"certificates-{tag}-n{n}-{lay}-seed{s}", p_cert_uni, s, cert="qp", seed=s, n=n, layout=lay, boundary=bnd)
+    for n, m, s in ((3, 1, 12), (4, 3, 13), (1, 2, 14), (6, 4, 29), (5, 2, 30)):
         add(f"certificates-uni_boundary-obstacles-n{n}-m{m}-seed{s}", p_cert_uni, s, cert="qp", seed=s, n=n,
             layout="random", boundary=True, obstacles=m)
     for n, s in ((2, 15), (4, 16)):
@@ -926,6 +973,7 @@ def _startup_probes(add: _Add) -> None:
         add(f"startup-n{n}-{'given' if given else 'random'}", p_startup, s, cert="startup", n=n, given=given,
             extra_steps=2)
     add("startup-initialize-n2", p_initialize_explicit, 47, cert="startup", n=2)
+    add("startup-initialize-deadlock-n2", p_initialize_explicit, 53, cert="startup", n=2, swap=True)
     # n > 19 without poses is left out: the official fails there, ours places up to 50 robots
     for n, given, s in ((1, False, 48), (5, True, 49), (5, False, 50), (19, False, 51), (22, True, 52)):
         add(f"startup-skip-n{n}-{'given' if given else 'random'}", p_startup_skip, s, n=n, given=given)

@@ -21,6 +21,9 @@ Tolerances (issue 11):
 - Under the testbed-identical certificate (keyword ``solver="testbed"`` or
   ``RPS_CERTIFICATE=testbed``): everything, closed loops and start-up included, to 1e-9.
 
+``test_golden_switches`` reruns the Robotarium and start-up probes with ``RPS_HEADLESS=1``,
+``RPS_REALTIME=0`` and ``RPS_REPORT`` set: those switches must not change an official output.
+
 Test ids start with the probe's area (``constants``, ``misc``, ``graph``,
 ``transformations``, ``controllers``, ``sensors``, ``robotarium``, ``certificates``,
 ``loop``, ``startup``), so ``pytest -k misc`` runs one area.
@@ -221,6 +224,19 @@ def test_golden_testbed(case: str, official_environment: pytest.MonkeyPatch) -> 
     else:
         official_environment.setenv("RPS_CERTIFICATE", "testbed")
     check(probe_id, exact_certificates=False)
+
+
+_SWITCHED = [pid for pid in _ids({"none"}) if pid.startswith(("robotarium", "startup", "misc-determine_font_size"))]
+
+
+@pytest.mark.parametrize("probe_id", _SWITCHED)
+def test_golden_switches(probe_id: str, official_environment: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """Extras stay extras: our RPS_* switches that promise no change (headless drawing, no pacing,
+    the machine-readable report) leave every official output as it is."""
+    official_environment.setenv("RPS_HEADLESS", "1")
+    official_environment.setenv("RPS_REALTIME", "0")
+    official_environment.setenv("RPS_REPORT", str(tmp_path / "report.json"))
+    check(probe_id, exact_certificates=True)
 
 
 def test_golden_files_current() -> None:
