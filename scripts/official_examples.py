@@ -7,6 +7,8 @@ For each example script of the official simulator V2 (``PATH/rps/examples``,
 * **ours**: ``python SCRIPT`` (this interpreter, whose ``rps`` is ``rps_shim/``)
   on the very same file, with ``RPS_HEADLESS=1 RPS_REALTIME=0``;
 * ``resilient run SCRIPT`` (ours, through the dry-run launcher);
+* optionally (``--sides ... testbed``) ours again with ``RPS_CERTIFICATE=testbed``,
+  the certificate that solves the official's own cvxopt problem;
 
 each in its own temporary working directory (scripts that save ``.npy`` /
 ``.npz`` / ``.png`` files write them there; nothing is copied or edited), with
@@ -31,10 +33,16 @@ seconds``: X / 0.033), the tally printed by ``debug()`` (collisions,
 boundary, actuator) and the full tally, the verdict line, wall time, exit
 status; per example the first line where the two stdouts differ.
 
+The official side does not depend on our code: ``--reuse FILE`` takes the
+official records (stdout included) from an earlier ``--out FILE`` and runs
+only the other sides.
+
 Usage::
 
     python scripts/official_examples.py --official /work/official \\
         --python /work/venv-official/bin/python --out official_examples.json
+    python scripts/official_examples.py --official /work/official --reuse official_examples.json \\
+        --sides ours resilient testbed --out official_examples.json
 """
 
 from __future__ import annotations
@@ -53,6 +61,7 @@ from typing import Any
 
 __all__ = [
     "TIME_STEP_S",
+    "SIDES",
     "VERDICTS",
     "RunRecord",
     "find_examples",
@@ -64,6 +73,8 @@ __all__ = [
 ]
 
 TIME_STEP_S = 0.033
+#: What can be run: the official, ours, ``resilient run`` (ours), ours with ``RPS_CERTIFICATE=testbed``.
+SIDES = ("official", "ours", "resilient", "testbed")
 #: The three verdict lines of ``debug()`` and their short names.
 VERDICTS = {
     "No errors or warnings in your simulation!  Your script will run on the Robotarium!": "ok",
@@ -74,6 +85,7 @@ _TOOK = re.compile(r"Your simulation took approximately ([0-9.]+) real seconds t
 _WARN = re.compile(r"WARNING: (\d+) out of (\d+) \(~\d+%\) timesteps had velocity command")
 _CLOSE = re.compile(r"Simulation had (\d+) time steps where robots were too close")
 _OUT = re.compile(r"Simulation had (\d+) time steps where robots were outside boundaries")
+_NOT_RUN = "not run"
 _ERROR_KEYS = ("robots_too_close", "robots_outside_boundaries", "exceeded_actuator_limits")
 
 # Runs in each child before its script (our own code, generated into a temporary folder).
@@ -148,7 +160,9 @@ class RunRecord:
     error : str or None
         Last line of stderr when the run failed.
     stdout : list of str
-        The run's stdout lines (left out of the JSON file).
+        The run's stdout lines.
+    stderr_tail : list of str
+        The last lines of its stderr (warnings, tracebacks).
     """
 
     steps: int | None = None
@@ -161,6 +175,7 @@ class RunRecord:
     timed_out: bool = False
     error: str | None = None
     stdout: list[str] = field(default_factory=list)
+    stderr_tail: list[str] = field(default_factory=list)
 
 
 def find_examples(root: Path) -> list[Path]:
@@ -241,7 +256,7 @@ def _base_env(site_dir: Path, seed: int) -> dict[str, str]:
 
 def run_one(script: Path, side: str, *, python: str, official_root: Path, site_dir: Path, seed: int,
             timeout_s: float) -> RunRecord:
-    """Run ``script`` on one side (``official``, ``ours`` or ``resilient``) in a fresh temporary folder."""
+    """Run ``script`` on one side (one of :data:`SIDES`) in a fresh temporary folder."""
     env = _base_env(site_dir, seed)
     with tempfile.TemporaryDirectory(prefix=f"ex-{side}-") as tmp:
         cwd = Path(tmp)
@@ -251,17 +266,20 @@ def run_one(script: Path, side: str, *, python: str, official_root: Path, site_d
             env["OFFICIAL_EXAMPLES_PATCH"] = "1"
             env["OFFICIAL_EXAMPLES_TALLY"] = str(cwd / "_tally.json")
             cmd = [python, str(script)]
-        elif side == "ours":
+        elif side in ("ours", "testbed"):
             env.update(RPS_HEADLESS="1", RPS_REALTIME="0", RPS_REPORT=str(cwd / "_report.json"))
+            if side == "testbed":
+                env["RPS_CERTIFICATE"] = "testbed"
             cmd = [python, str(script)]
         elif side == "resilient":
             run_dir = cwd / "run"
             cmd = [python, "-c", "import sys; from resilient.cli.main import main; sys.exit(main())", "run",
                    str(script), "--out", str(run_dir), "--quiet", "--no-figures", "--timeout", str(timeout_s)]
         else:
-            raise ValueError(f"side: expected official, ours or resilient, got {side!r}")
+            raise ValueError(f"side: expected one of {', '.join(SIDES)}, got {side!r}")
         code, out, err, wall, timed_out = _run(cmd, env, cwd, timeout_s + 30.0)
-        rec = RunRecord(wall_s=round(wall, 2), exit_code=code, timed_out=timed_out, stdout=out.splitlines())
+        rec = RunRecord(wall_s=round(wall, 2), exit_code=code, timed_out=timed_out, stdout=out.splitlines(),
+                        stderr_tail=[ln[:300] for ln in err.splitlines() if ln.strip()][-4:])
         if side == "resilient":
             try:
                 summary = json.loads((cwd / "run" / "summary.json").read_text(encoding="utf-8"))
@@ -300,6 +318,8 @@ def _tally_text(rec: RunRecord) -> str:
 
 
 def _status(rec: RunRecord) -> str:
+    if rec.error == _NOT_RUN:
+        return "not run"
     if rec.timed_out:
         return "timed out"
     if rec.exit_code != 0:
@@ -309,19 +329,28 @@ def _status(rec: RunRecord) -> str:
 
 def markdown_table(rows: list[dict[str, Any]]) -> str:
     """The side-by-side table: one row per example (``rows`` as built by :func:`main`)."""
+    testbed = any(row.get("testbed") is not None for row in rows)
     head = ("| example | steps official / ours | tally c/b/a official / ours | verdict official / ours "
-            "| `resilient run` | wall s official / ours | stdout |\n| --- | --- | --- | --- | --- | --- | --- |")
+            "| `resilient run` | wall s official / ours | stdout")
+    head += " | ours, testbed certificate: steps, tally, stdout |" if testbed else " |"
+    cols = 8 if testbed else 7
     body = []
     for row in rows:
-        o, u, r = row["official"], row["ours"], row["resilient"]
-        diff = row["first_difference"]
-        stdout = "identical" if diff is None else f"differs from line {diff[0]}"
+        o, u, r, t = row["official"], row["ours"], row["resilient"], row.get("testbed")
         res = _status(r) if r is not None else "-"
         if r is not None and r.steps is not None:
             res += f" ({r.steps} steps)"
-        body.append(f"| `{row['example']}` | {o.steps} / {u.steps} | {_tally_text(o)} / {_tally_text(u)} "
-                    f"| {_status(o)} / {_status(u)} | {res} | {o.wall_s} / {u.wall_s} | {stdout} |")
-    return "\n".join([head, *body])
+        line = (f"| `{row['example']}` | {o.steps} / {u.steps} | {_tally_text(o)} / {_tally_text(u)} "
+                f"| {_status(o)} / {_status(u)} | {res} | {o.wall_s} / {u.wall_s} | {_same(o, u)} |")
+        if testbed:
+            line += "" if t is None else f" {t.steps}, {_tally_text(t)}, {_same(o, t)} |"
+        body.append(line)
+    return "\n".join([head, "|" + " --- |" * cols, *body])
+
+
+def _same(a: RunRecord, b: RunRecord) -> str:
+    diff = first_difference(a.stdout, b.stdout)
+    return "identical" if diff is None else f"differs from line {diff[0]}"
 
 
 def _root(path: Path) -> Path:
@@ -343,12 +372,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=1, help="seed of np.random and random in every run (default 1)")
     p.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit of each run (s, default 600)")
     p.add_argument("--only", nargs="*", default=None, help="run only examples whose path contains one of these")
-    p.add_argument("--no-resilient", action="store_true", help="skip the `resilient run` of each example")
+    p.add_argument("--sides", nargs="+", choices=SIDES, default=["official", "ours", "resilient"],
+                   help="what to run (default: official ours resilient)")
+    p.add_argument("--reuse", type=Path, default=None,
+                   help="take the records of sides not run from this earlier --out FILE")
     args = p.parse_args(argv)
     root = _root(args.official.resolve())
     scripts = find_examples(root)
     if args.only:
         scripts = [s for s in scripts if any(k in str(s) for k in args.only)]
+    old: dict[str, dict[str, Any]] = {}
+    if args.reuse is not None:
+        data = json.loads(args.reuse.read_text(encoding="utf-8"))
+        old = {e["example"]: e for e in data["examples"]}
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix="official-examples-site-") as site:
         site_dir = Path(site)
@@ -356,32 +392,32 @@ def main(argv: list[str] | None = None) -> int:
         for script in scripts:
             name = str(script.relative_to(root / "rps" / "examples"))
             kw: dict[str, Any] = dict(official_root=root, site_dir=site_dir, seed=args.seed, timeout_s=args.timeout)
-            official = run_one(script, "official", python=args.python, **kw)
-            ours = run_one(script, "ours", python=args.ours_python, **kw)
-            res = None if args.no_resilient else run_one(script, "resilient", python=args.ours_python, **kw)
-            diff = first_difference(official.stdout, ours.stdout)
-            rows.append({"example": name, "official": official, "ours": ours, "resilient": res,
-                         "first_difference": diff})
-            print(f"{name}: official {_status(official)} {official.steps} steps {official.wall_s} s; "
-                  f"ours {_status(ours)} {ours.steps} steps {ours.wall_s} s"
-                  + ("" if res is None else f"; resilient run {_status(res)} {res.steps} steps"),
-                  file=sys.stderr, flush=True)
+            row: dict[str, Any] = {"example": name}
+            for side in SIDES:
+                if side in args.sides:
+                    python = args.python if side == "official" else args.ours_python
+                    row[side] = run_one(script, side, python=python, **kw)
+                elif old.get(name, {}).get(side) is not None:
+                    row[side] = RunRecord(**old[name][side])
+                else:
+                    row[side] = None
+            for side in ("official", "ours"):
+                if row[side] is None:
+                    row[side] = RunRecord(error=_NOT_RUN)
+            row["first_difference"] = first_difference(row["official"].stdout, row["ours"].stdout)
+            rows.append(row)
+            print(f"{name}: " + "; ".join(f"{side} {_status(row[side])} {row[side].steps} steps {row[side].wall_s} s"
+                                          for side in SIDES if row[side] is not None), file=sys.stderr, flush=True)
     print(markdown_table(rows))
     for row in rows:
-        if row["first_difference"] is not None:
-            n, a, b = row["first_difference"]
-            print(f"\n{row['example']}, stdout line {n}:\n  official: {a!r}\n  ours:     {b!r}")
+        for side in ("ours", "testbed"):
+            diff = None if row[side] is None else first_difference(row["official"].stdout, row[side].stdout)
+            if diff is not None:
+                n, a, b = diff
+                print(f"\n{row['example']}, {side}, stdout line {n}:\n  official: {a!r}\n  {side}: {b!r}")
     if args.out is not None:
-        def record(rec: RunRecord | None) -> dict[str, Any] | None:
-            if rec is None:
-                return None
-            d = asdict(rec)
-            d.pop("stdout")
-            return d
-
         data = {"official_root": str(root), "seed": args.seed, "timeout_s": args.timeout,
-                "examples": [{"example": r["example"], "official": record(r["official"]), "ours": record(r["ours"]),
-                              "resilient": record(r["resilient"]), "first_difference": r["first_difference"]}
+                "examples": [{**{k: (asdict(v) if isinstance(v, RunRecord) else v) for k, v in r.items()}}
                              for r in rows]}
         args.out.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
     return 0

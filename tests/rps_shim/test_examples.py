@@ -235,3 +235,43 @@ def test_duration_env(monkeypatch):
         monkeypatch.setenv(DURATION_ENV, bad)
         with pytest.raises(ValueError, match=DURATION_ENV):
             duration_s(1.0)
+
+
+# ---------------------------------------------------------------- scripts/official_examples.py's parsing
+def _side_by_side():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / "official_examples.py"
+    spec = importlib.util.spec_from_file_location("official_examples", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_parse_debug_reads_steps_verdict_and_tally():
+    parse = _side_by_side().parse_debug
+    warn = ["Your simulation took approximately 42.90 real seconds to execute.", "",
+            "No hard errors detected, your script will run on the Robotarium!", "",
+            "WARNING: 19 out of 1300 (~1%) timesteps had velocity command(s) exceed actuator limits."]
+    got = parse(warn)
+    assert got["steps"] == 1300 and got["verdict"] == "warnings"
+    assert got["tally"] == {"robots_too_close": 0, "robots_outside_boundaries": 0, "exceeded_actuator_limits": 19}
+    errors = ["Your simulation took approximately 64.98 real seconds to execute.", "",
+              "Errors detected, your script will NOT run on the Robotarium!", "", "Errors:",
+              "\t Simulation had 42594 time steps where robots were too close (potential collision).", "",
+              "Please fix the noted errors in your simulation; otherwise, your experiment will be rejected."]
+    got = parse(errors)
+    assert got["steps"] == 1969 and got["verdict"] == "errors"
+    assert got["tally"] == {"robots_too_close": 42594, "robots_outside_boundaries": 0,
+                            "exceeded_actuator_limits": None}  # not printed with hard errors
+    assert parse(["Your simulation took approximately 0.33 real seconds to execute.", OK])["tally"] == dict.fromkeys(
+        ("robots_too_close", "robots_outside_boundaries", "exceeded_actuator_limits"), 0)
+    assert parse(["no debug here"])["verdict"] is None
+
+
+def test_first_difference():
+    first = _side_by_side().first_difference
+    assert first(["a", "b"], ["a", "b"]) is None
+    assert first(["a", "b"], ["a", "c"]) == (2, "b", "c")
+    assert first(["a"], ["a", "x"]) == (2, None, "x")
