@@ -242,11 +242,13 @@ def _side_by_side():
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[2] / "scripts" / "official_examples.py"
-    spec = importlib.util.spec_from_file_location("official_examples", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    if "official_examples" not in sys.modules:
+        path = Path(__file__).resolve().parents[2] / "scripts" / "official_examples.py"
+        spec = importlib.util.spec_from_file_location("official_examples", path)
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules["official_examples"] = mod  # dataclasses look their module up there
+        spec.loader.exec_module(mod)
+    return sys.modules["official_examples"]
 
 
 def test_parse_debug_reads_steps_verdict_and_tally():
