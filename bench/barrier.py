@@ -1,4 +1,4 @@
-"""Benchmark of rps.utilities.barrier_certificates against the testbed's formulation.
+"""Benchmark of rps.utilities.barrier_certificates against the official module (or its formulation).
 
 For N in 4, 8, 16, 20, 24, 50 robots, a closed-loop consensus run (robots
 spread in the arena at 0.3 m or more, driven toward their centroid at up to
@@ -7,23 +7,33 @@ step's state and nominal command is then replayed, in order, through
 
 * ours: ``create_si_barrier_certificate()`` (SI points and SI nominal of the
   run) and ``create_uni_barrier_certificate_with_boundary()`` (poses and
-  unicycle nominal of the run), each a complete call with its argument checks;
-* the reference: the same QP built the way the testbed builds it (Python loops
-  filling dense A and b, ``cvxopt.solvers.qp`` with reltol = feastol = 1e-2,
-  maxiters = 50), written here from the formulas.
+  unicycle nominal of the run), each a complete call with its argument checks,
+  in the default exact mode ("ours") and with ``solver='testbed'`` ("testbed");
+* the reference, one of:
 
-Both see the same inputs in the same run. Reported per certificate and N:
-per-call median/min/max (ms), the ratio reference/ours of the medians, and
-each one's largest error (m/s, on the SI velocities) against the exact
-solution (quadprog, every row kept), plus the share of calls in which at
-least one pair row is active at the exact solution.
+  - ``--official PATH``: **the official V2 module itself**, imported from
+    ``PATH`` in a subprocess (``bench/_official_worker.py``) under
+    ``--official-python`` (default: ``$RPS_OFFICIAL_PYTHON``, else this
+    interpreter), timed on the same inputs, in the same order, right after ours;
+  - without it: **an in-repo re-implementation** of the official formulation
+    (``testbed_si``, ``testbed_uni_with_boundary`` below: Python loops filling
+    dense A and b, ``cvxopt.solvers.qp`` at reltol = feastol = 1e-2, maxiters =
+    50). It runs 11-33 % slower than the official module, so its ratios are
+    overstated; it is kept for machines without the official source.
+
+Reported per certificate and N: per-call median/min/max (ms), the ratio
+reference/ours of the medians (wall and process CPU), each one's largest
+error (m/s, on the SI velocities) against the exact solution (quadprog,
+every row kept), the largest difference between our testbed mode and the
+reference's outputs, and the share of calls in which at least one pair row
+is active at the exact solution.
 
 ``--dryrun`` instead dry-runs a 24-robot, 60 s testbed-style script with
 ``resilient run`` (headless, start-up drive included) and reports the share
 of its wall time spent in the unicycle certificate with boundary, for the
 whole dry run and for the control loop alone.
 
-Run: ``python bench/barrier.py [--quick] [--json PATH] [--dryrun]``.
+Run: ``python bench/barrier.py [--official PATH [--official-python PY]] [--quick] [--json PATH] [--dryrun]``.
 """
 
 from __future__ import annotations
@@ -213,23 +223,59 @@ def record_run(n, steps, rng):
 
 
 # ------------------------------------------------------------------- bench
-def _bench_certificate(name, ours, reference, inputs, rows_of, to_si):
-    out_ours, out_ref = [], []
+def run_official(official, python, series):
+    """Time the official module on ``series`` ({name: (factory, kwargs, inputs)}) in a subprocess.
+
+    Returns ``{name: (Timing, outputs)}`` and the official module's file.
+    """
+    import subprocess
+    import tempfile
+
+    from _timing import Timing
+
+    worker = os.path.join(os.path.dirname(os.path.abspath(__file__)), "_official_worker.py")
+    with tempfile.TemporaryDirectory() as tmp:
+        arrays = {"params": np.array(json.dumps({k: {"factory": f, "kwargs": kw} for k, (f, kw, _) in series.items()}))}
+        for name, (_, _, inputs) in series.items():
+            arrays[f"{name}/nominal"] = np.array([a for a, _ in inputs])
+            arrays[f"{name}/state"] = np.array([b for _, b in inputs])
+        path_in, path_out = os.path.join(tmp, "in.npz"), os.path.join(tmp, "out.npz")
+        np.savez(path_in, **arrays)
+        env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=os.path.abspath(official))
+        subprocess.run([python, worker, official, path_in, path_out], check=True, env=env)
+        res = np.load(path_out)
+        module = str(res["module"])
+        if not os.path.abspath(module).startswith(os.path.abspath(official)):
+            raise RuntimeError(f"--official: imported {module}, not the module under {official}")
+        return {name: (Timing.from_seconds(res[f"{name}/wall"], res[f"{name}/cpu"]), list(res[f"{name}/out"]))
+                for name in series}, module
+
+
+def _bench_certificate(name, ours, testbed, reference, inputs, rows_of, to_si, label):
+    """One row: ``reference`` is a callable (timed here) or ``(Timing, outputs)`` from the official."""
+    out_ours, out_tb = [], []
     t_ours = time_per_call(ours, inputs, collect=out_ours)
-    t_ref = time_per_call(reference, inputs, collect=out_ref)
-    err_ours = err_ref = 0.0
+    t_tb = time_per_call(testbed, inputs, collect=out_tb)
+    if callable(reference):
+        out_ref: list = []
+        t_ref = time_per_call(reference, inputs, collect=out_ref)
+    else:
+        t_ref, out_ref = reference
+    err_ours = err_ref = tb_diff = 0.0
     pair_active = 0
-    for (nominal, state), a, r in zip(inputs, out_ours, out_ref):
+    for (nominal, state), a, r, t in zip(inputs, out_ours, out_ref, out_tb, strict=True):
         u_hat = to_si(nominal, state)
         A, b = rows_of(state)
         exact = exact_solution(u_hat, A, b)
         err_ours = max(err_ours, float(np.max(np.abs(to_si(a, state) - exact))))
         err_ref = max(err_ref, float(np.max(np.abs(to_si(r, state) - exact))))
+        tb_diff = max(tb_diff, float(np.max(np.abs(t - r))))
         n = u_hat.shape[1]
         slack = A[: n * (n - 1) // 2] @ np.reshape(exact, 2 * n, order="F") - b[: n * (n - 1) // 2]
         pair_active += int(np.any(slack > -1e-9))
     return {
         "certificate": name,
+        "reference": label,
         "N": inputs[0][0].shape[1],
         "calls": len(inputs),
         "pair_active_share": pair_active / len(inputs),
@@ -243,43 +289,59 @@ def _bench_certificate(name, ours, reference, inputs, rows_of, to_si):
         "ours_cpu_ms": t_ours.cpu_median_ms,
         "reference_cpu_ms": t_ref.cpu_median_ms,
         "cpu_ratio": t_ref.cpu_median_ms / t_ours.cpu_median_ms,
+        "testbed_ms": t_tb.median_ms,
+        "testbed_cpu_ms": t_tb.cpu_median_ms,
         "ours_max_err": err_ours,
         "reference_max_err": err_ref,
+        "testbed_vs_reference": tb_diff,
     }
 
 
-def run_benchmark(ns=NS, steps=200, seed=0):
+def run_benchmark(ns=NS, steps=200, seed=0, official=None, official_python=None):
     """Rows of the benchmark table (see the module docstring)."""
     rng = np.random.default_rng(seed)
     d = UNI["projection_distance"]
     r_uni = UNI["safety_radius"] + 2 * d
     rows = []
+
+    def uni_to_si(v, x):
+        return _uni_maps(x, d)[1](v)
+
     for n in ns:
         print(f"N = {n} ...", file=sys.stderr, flush=True)
         uni_inputs, si_inputs = record_run(n, steps, rng)
         # Fresh certificates: the recording run must not warm-start the timed one.
-        ours_si = create_si_barrier_certificate(**SI)
-        ours_uni = create_uni_barrier_certificate_with_boundary(**UNI)
+        ours = {"si": create_si_barrier_certificate(**SI),
+                "uni_boundary": create_uni_barrier_certificate_with_boundary(**UNI)}
+        testbed = {"si": create_si_barrier_certificate(**SI, solver="testbed"),
+                   "uni_boundary": create_uni_barrier_certificate_with_boundary(**UNI, solver="testbed")}
+        if official is not None:
+            # Ours first, then the official on the same inputs (timed in its own interpreter).
+            for name, inputs in (("si", si_inputs), ("uni_boundary", uni_inputs)):
+                time_per_call(ours[name], inputs[:5])
+            refs, _ = run_official(official, official_python, {
+                "si": ("create_si_barrier_certificate", SI, si_inputs),
+                "uni_boundary": ("create_uni_barrier_certificate_with_boundary", UNI, uni_inputs)})
+            label = "official"
+        else:
+            refs = {"si": testbed_si, "uni_boundary": testbed_uni_with_boundary}
+            label = "in-repo"
         rows.append(_bench_certificate(
-            "si", ours_si, testbed_si, si_inputs,
-            rows_of=lambda x: testbed_si_rows(x, **SI),
-            to_si=lambda v, x: v,
+            "si", ours["si"], testbed["si"], refs["si"], si_inputs,
+            rows_of=lambda x: testbed_si_rows(x, **SI), to_si=lambda v, x: v, label=label,
         ))
-
-        def uni_to_si(v, x):
-            return _uni_maps(x, d)[1](v)
-
         rows.append(_bench_certificate(
-            "uni_boundary", ours_uni, testbed_uni_with_boundary, uni_inputs,
+            "uni_boundary", ours["uni_boundary"], testbed["uni_boundary"], refs["uni_boundary"], uni_inputs,
             rows_of=lambda x: testbed_uni_rows(_uni_maps(x, d)[0], r_uni, UNI["barrier_gain"],
                                                UNI["velocity_magnitude_limit"]),
-            to_si=uni_to_si,
+            to_si=uni_to_si, label=label,
         ))
     return rows
 
 
 COLUMNS = [
     Column("certificate", "certificate"),
+    Column("reference", "reference"),
     Column("N", "N", "d"),
     Column("pair_active_share", "pair rows active", ".0%"),
     Column("ours_ms", "ours ms", ".3f"),
@@ -292,8 +354,10 @@ COLUMNS = [
     Column("ours_cpu_ms", "ours cpu ms", ".3f"),
     Column("reference_cpu_ms", "ref cpu ms", ".2f"),
     Column("cpu_ratio", "cpu ratio", ".1f"),
+    Column("testbed_ms", "testbed ms", ".2f"),
     Column("ours_max_err", "ours err", ".1e"),
     Column("reference_max_err", "ref err", ".1e"),
+    Column("testbed_vs_reference", "testbed - ref", ".1e"),
 ]
 
 
@@ -410,6 +474,10 @@ def main(argv=None) -> int:
     parser.add_argument("--dryrun", action="store_true", help="time a 24-robot 60 s dry run instead")
     parser.add_argument("--steps", type=int, default=200, help="recorded steps per N (default 200)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--official", metavar="PATH",
+                        help="folder holding the official rps package: time it (in a subprocess) as the reference")
+    parser.add_argument("--official-python", metavar="PY", default=os.environ.get("RPS_OFFICIAL_PYTHON"),
+                        help="interpreter of the official's environment (default $RPS_OFFICIAL_PYTHON, else this one)")
     args = parser.parse_args(argv)
     warnings.simplefilter("error", category=RuntimeWarning)  # a failed certificate would spoil the numbers
     if args.dryrun:
@@ -429,12 +497,16 @@ def main(argv=None) -> int:
             write_json(args.json, rows)
         return 0
     steps = 40 if args.quick else args.steps
-    rows = run_benchmark(steps=steps, seed=args.seed)
+    python = args.official_python or sys.executable
+    rows = run_benchmark(steps=steps, seed=args.seed, official=args.official, official_python=python)
     env = environment()
+    ref = (f"reference: the official module under {args.official} ({python})" if args.official
+           else "reference: the in-repo re-implementation of the official formulation")
     print_table(rows, COLUMNS, title=(f"Barrier certificates, {steps} consecutive steps of a consensus run per N "
-                                      f"(numpy {env['numpy']}, cvxopt {env['cvxopt']}, {env['cpu_count']} cpus)"))
+                                      f"(numpy {env['numpy']}, cvxopt {env['cvxopt']}, {env['cpu_count']} cpus; "
+                                      f"{ref})"))
     if args.json:
-        write_json(args.json, rows)
+        write_json(args.json, rows, meta=dict(env, reference=ref, official=args.official, official_python=python))
     return 0
 
 

@@ -18,16 +18,16 @@ __all__ = ["lapack", "load_lapack", "tri", "cho_solve", "cholesky_lower"]
 class _Lapack:
     """LAPACK/BLAS kernels from ``scipy.linalg`` (~1 s to import cold), loaded on first use."""
 
-    _NAMES = ("dsyrk", "dpotrf", "dpotrs", "dtrtrs")
+    _NAMES = ("dsyrk", "dgemm", "dpotrf", "dpotrs", "dtrtrs")
 
     def __init__(self) -> None:
         self.loaded = False
 
     def load(self) -> None:
-        from scipy.linalg.blas import dsyrk
+        from scipy.linalg.blas import dgemm, dsyrk
         from scipy.linalg.lapack import dpotrf, dpotrs, dtrtrs
 
-        self.dsyrk, self.dpotrf, self.dpotrs, self.dtrtrs = dsyrk, dpotrf, dpotrs, dtrtrs
+        self.dsyrk, self.dgemm, self.dpotrf, self.dpotrs, self.dtrtrs = dsyrk, dgemm, dpotrf, dpotrs, dtrtrs
         self.loaded = True
 
     def __getattr__(self, name: str) -> Any:

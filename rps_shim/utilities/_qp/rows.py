@@ -120,14 +120,29 @@ class Active:
         """Lower triangle of ``A_S A_S'`` (Fortran order; the upper part is not referenced).
 
         ``A_S`` is scattered densely, its rows in C order, which is ``A_S'``
-        in Fortran order: one ``dsyrk`` (single-threaded at these sizes)
-        without a copy. Measured 5 us for 33 rows of 24 robots against 18 us
-        for ``einsum``.
+        in Fortran order: one ``dsyrk`` without a copy (5 us for 33 rows of 24
+        robots, against 18 us for ``einsum``). Beyond ``_BLOCK`` rows OpenBLAS
+        runs ``dsyrk`` on several threads, which on a loaded machine took
+        20-28 ms instead of 0.06-0.5 ms (measured here at 96-300 rows), so
+        larger sets go in blocks of ``_BLOCK`` rows: ``dsyrk`` on the diagonal
+        blocks, ``dgemm`` below them, each small enough to stay on one thread.
         """
         k = self.idx.shape[0]
         dense = np.zeros((k, self.width))
         dense[_row_numbers(k), self.idx] = self.coef  # the slots of a row are distinct
-        return lapack.dsyrk(1.0, dense.T, trans=1, lower=1)
+        if k <= _BLOCK:
+            return lapack.dsyrk(1.0, dense.T, trans=1, lower=1)
+        G = np.zeros((k, k), order="F")
+        for i in range(0, k, _BLOCK):
+            Di = dense[i:i + _BLOCK].T
+            G[i:i + _BLOCK, i:i + _BLOCK] = lapack.dsyrk(1.0, Di, trans=1, lower=1)
+            for j in range(i + _BLOCK, k, _BLOCK):
+                G[j:j + _BLOCK, i:i + _BLOCK] = lapack.dgemm(1.0, dense[j:j + _BLOCK].T, Di, trans_a=1)
+        return G
+
+
+# Rows per BLAS call in the Gram matrix: up to 64 rows (of up to 102 columns) OpenBLAS stays on one thread.
+_BLOCK = 64
 
 
 @dataclass
