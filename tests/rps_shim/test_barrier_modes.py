@@ -128,3 +128,18 @@ def test_solve_qp_failures_as_the_official():
     assert bc._solve_qp(1, np.zeros(2), A.astype(int), np.ones(2)) is None  # cvxopt rejects integer G
     with pytest.raises(AttributeError):
         bc._solve_qp(1, [0.0, 0.0], A, np.ones(2))  # vhat.reshape outside the solver's try, as the official
+
+
+@pytest.mark.parametrize("k", [1, 40, 64, 65, 150, 300])
+def test_gram_matrix_in_blocks_equals_the_dense_product(k):
+    """Above 64 rows the Gram matrix is built in blocks (one-thread BLAS calls); same lower triangle."""
+    from rps.utilities._qp.rows import Active
+
+    rng = np.random.default_rng(k)
+    width = 102
+    idx = np.stack([rng.choice(width, 4, replace=False) for _ in range(k)])
+    coef = rng.normal(size=(k, 4))
+    act = Active(idx, coef, np.zeros(k), width)
+    dense = np.zeros((k, width))
+    dense[np.arange(k)[:, None], idx] = coef
+    np.testing.assert_allclose(np.tril(act.gram_lower()), np.tril(dense @ dense.T), rtol=0, atol=1e-12)
