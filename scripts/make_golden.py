@@ -78,7 +78,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", default="", help="run only probes whose id contains this text (for trials)")
     args = parser.parse_args(argv)
 
+    if args.only and args.out == GOLDEN:
+        raise SystemExit("--only writes a partial probe set: give another --out than tests/golden")
     root = _official_root(args.official)
+    python = shutil.which(args.python) if os.sep not in args.python else str(Path(args.python).absolute())
+    if python is None or not Path(python).is_file():
+        raise SystemExit(f"--python: no interpreter at {args.python}")
     commit = _git_commit(root)
     if commit is not None and _git_dirty(root):
         raise SystemExit(f"--official: {root} has local changes under rps/; golden outputs need a clean commit")
@@ -93,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
         env = dict(os.environ, PYTHONPATH=str(root), MPLBACKEND="Agg", PYTHONHASHSEED="0")
         for name in [k for k in env if k.startswith("RPS_")]:
             del env[name]  # our switches must not reach the official run
-        cmd = [args.python, str(PROBES), "--out", tmp]
+        cmd = [python, str(PROBES), "--out", tmp]
         if args.only:
             cmd += ["--only", args.only]
         # run from the empty folder so that no other `rps` shadows the official one

@@ -521,6 +521,19 @@ def p_robotarium_args(counts: bool = False) -> Out:
     }
 
 
+def p_initial_conditions() -> Out:
+    """What the constructor keeps of the given poses: unwrapped headings, obstacles, given arrays."""
+    ic = np.array([[-0.5, 0.5], [0.0, 0.2], [4.0, -7.0]])  # headings outside [-pi, pi)
+    segs = _segments("inner")
+    r, printed = _robotarium(number_of_robots=2, initial_conditions=ic, skip_initialization=True, obstacles=segs)
+    out: Out = {"printed": printed, "poses": r.get_poses(), "obstacles": np.asarray(r.obstacles),
+                "ic_untouched": ic}
+    r.set_velocities(np.arange(2), np.array([[0.1, 0.1], [0.0, 0.0]]))
+    r.step()
+    out["poses_after"] = r.get_poses()
+    return out
+
+
 def p_set_velocities(n_cols: int) -> Out:
     """set_velocities with id subsets and too many columns, then one step."""
     ic = np.array([[-1.0, 0.0, 1.0], [0.0, 0.3, 0.0], [0.0, np.pi / 2, -3.0]])
@@ -529,6 +542,8 @@ def p_set_velocities(n_cols: int) -> Out:
     out: Out = {"too_many": _attempt(lambda: r.set_velocities(np.arange(4), np.ones((2, 4))))}
     if n_cols == 1:
         out["set"] = _attempt(lambda: r.set_velocities(np.array([1]), np.array([[0.1], [0.5]])))
+    elif n_cols == 3:  # ids as a Python list, as many official examples pass them
+        out["set"] = _attempt(lambda: r.set_velocities([0, 1, 2], np.array([[0.1, 0.0, -0.1], [0.0, 1.0, 9.0]])))
     else:
         out["set"] = _attempt(lambda: r.set_velocities(np.array([2, 0]), np.array([[0.1, -0.15], [2.0, -0.4]])))
     r.step()
@@ -594,12 +609,20 @@ def p_debug_verdict(verdict: str) -> Out:
     return out
 
 
-def p_sensors_robotarium(n: int, sensors: bool, obstacles: str, steps: int) -> Out:
-    """Every getter after seeded steps (and the simulate_* methods called directly)."""
+def p_sensors_robotarium(n: int, sensors: bool, obstacles: str, steps: int, figure: bool = False,
+                         spacing: float = 0.3) -> Out:
+    """Every getter after seeded steps (and the simulate_* methods called directly).
+
+    ``figure`` draws (Agg) with the distance rays on; a small ``spacing`` packs the robots
+    so that their rays hit each other.
+    """
     rs = np.random.RandomState(200 + n)
-    ic = _spaced_poses(rs, n, 0.3, 2.4, 1.4)
+    box = (2.4, 1.4) if spacing >= 0.3 else (0.8, 0.6)
+    ic = _spaced_poses(rs, n, spacing, *box)
     cmds = rs.uniform(-1, 1, (steps, 2, n)) * np.array([[0.15], [2.0]])
     kw: Out = {"use_distance_sensors": sensors}
+    if figure:
+        kw.update(show_figure=True, show_distance_rays=True)
     if obstacles != "none":
         kw["obstacles"] = _segments(obstacles)
     r, _ = _robotarium(number_of_robots=n, initial_conditions=ic, skip_initialization=True, **kw)
@@ -609,6 +632,10 @@ def p_sensors_robotarium(n: int, sensors: bool, obstacles: str, steps: int) -> O
                  "simulate_orientations"):
         getattr(r, name)()
     out.update(_getters(r, "direct_", endpoints=sensors))
+    if figure:
+        import matplotlib.pyplot as plt
+
+        plt.close("all")
     return out
 
 
@@ -781,10 +808,12 @@ def p_cert_si(seed: int, n: int, layout: str, boundary: bool, **kw: Any) -> Out:
         dxi = np.vstack((np.where(np.arange(n) % 2 == 0, 0.15, -0.15), np.zeros(n)))
     factory = bc.create_si_barrier_certificate_with_boundary if boundary else bc.create_si_barrier_certificate
     f = _cert(factory, **kw)
+    given = dxi.copy()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        out = np.asarray(f(dxi.copy(), x[:2].copy()))
-    res: Out = {"cert_dxi": out}
+        raw = f(given, x[:2].copy())
+    out = np.asarray(raw)
+    res: Out = {"cert_dxi": out, "returns_input": raw is given, "input_untouched": given}
     res.update(si_objective(out, dxi))
     return res
 
@@ -797,14 +826,17 @@ def p_cert_uni(seed: int, n: int, layout: str, boundary: bool, obstacles: int = 
     d = kw.get("projection_distance", 0.03 if boundary else 0.05)
     args: list[Any] = [dxu.copy(), x.copy()]
     obs = None
-    if obstacles:
+    if obstacles < 0:  # an empty 2 x 0 array of obstacle points
+        args.append(np.zeros((2, 0)))
+    elif obstacles:
         rs = np.random.RandomState(seed + 11)
         obs = np.vstack((rs.uniform(-1.2, 1.2, obstacles), rs.uniform(-0.8, 0.8, obstacles)))
         args.append(obs)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        out = np.asarray(f(*args))
-    res: Out = {"cert_dxu": out}
+        raw = f(*args)
+    out = np.asarray(raw)
+    res: Out = {"cert_dxu": out, "returns_input": raw is args[0], "input_untouched": args[0]}
     res.update(si_objective(_uni_si(out, x, d), _uni_si(dxu, x, d)))
     return res
 
@@ -920,6 +952,12 @@ def _robotarium_probes(add: _Add) -> None:
     add("robotarium-arguments-counts-seed9", p_robotarium_args, 9, counts=True)
     add("robotarium-set_velocities-one-seed3", p_set_velocities, 3, n_cols=1)
     add("robotarium-set_velocities-two-seed4", p_set_velocities, 4, n_cols=2)
+    add("robotarium-set_velocities-list-seed5", p_set_velocities, 5, n_cols=3)
+    add("robotarium-initial_conditions-seed6", p_initial_conditions, 6)
+    add("robotarium-getters-n4-figure-rays-seed25", p_sensors_robotarium, 25, n=4, sensors=True, obstacles="arena",
+        steps=5, figure=True)
+    add("robotarium-getters-n5-crowded-seed26", p_sensors_robotarium, 26, n=5, sensors=True, obstacles="inner",
+        steps=6, spacing=0.14)
     for n, steps, scale, s in ((1, 20, 0.5, 5), (4, 40, 1.0, 6), (5, 60, 3.0, 7)):
         add(f"robotarium-step-n{n}-x{scale}-seed{s}", p_step_dynamics, s, n=n, steps=steps, scale=scale)
     for i, verdict in enumerate(("clean", "actuator", "errors", "outside", "collide", "nosteps")):
@@ -953,8 +991,9 @@ def _certificate_probes(add: _Add) -> None:
         add(f"certificates-{tag}-n{n}-{lay}-seed{s}", p_cert_si, s, cert="qp", seed=s, n=n, layout=lay, boundary=bnd)
         tag = "uni_boundary" if bnd else "uni"
         add(f"certificates-{tag}-n{n}-{lay}-seed{s}", p_cert_uni, s, cert="qp", seed=s, n=n, layout=lay, boundary=bnd)
-    for n, m, s in ((3, 1, 12), (4, 3, 13), (1, 2, 14), (6, 4, 29), (5, 2, 30)):
-        add(f"certificates-uni_boundary-obstacles-n{n}-m{m}-seed{s}", p_cert_uni, s, cert="qp", seed=s, n=n,
+    for n, m, s in ((3, 1, 12), (4, 3, 13), (1, 2, 14), (6, 4, 29), (5, 2, 30), (4, -1, 31)):
+        add(f"certificates-uni_boundary-obstacles-n{n}-m{m if m >= 0 else 'empty'}-seed{s}", p_cert_uni, s, cert="qp",
+            seed=s, n=n,
             layout="random", boundary=True, obstacles=m)
     for n, s in ((2, 15), (4, 16)):
         add(f"certificates-solve_qp-n{n}-seed{s}", p_solve_qp, s, cert="qp", seed=s, n=n)
