@@ -55,6 +55,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -374,6 +375,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--only", nargs="*", default=None, help="run only examples whose path contains one of these")
     p.add_argument("--sides", nargs="+", choices=SIDES, default=["official", "ours", "resilient"],
                    help="what to run (default: official ours resilient)")
+    p.add_argument("--jobs", type=int, default=1, help="examples run at the same time (default 1)")
     p.add_argument("--reuse", type=Path, default=None,
                    help="take the records of sides not run from this earlier --out FILE")
     args = p.parse_args(argv)
@@ -385,13 +387,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.reuse is not None:
         data = json.loads(args.reuse.read_text(encoding="utf-8"))
         old = {e["example"]: e for e in data["examples"]}
-    rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix="official-examples-site-") as site:
         site_dir = Path(site)
         (site_dir / "sitecustomize.py").write_text(_SITECUSTOMIZE, encoding="utf-8")
-        for script in scripts:
+        kw: dict[str, Any] = dict(official_root=root, site_dir=site_dir, seed=args.seed, timeout_s=args.timeout)
+
+        def one(script: Path) -> dict[str, Any]:
             name = str(script.relative_to(root / "rps" / "examples"))
-            kw: dict[str, Any] = dict(official_root=root, site_dir=site_dir, seed=args.seed, timeout_s=args.timeout)
             row: dict[str, Any] = {"example": name}
             for side in SIDES:
                 if side in args.sides:
@@ -405,9 +407,13 @@ def main(argv: list[str] | None = None) -> int:
                 if row[side] is None:
                     row[side] = RunRecord(error=_NOT_RUN)
             row["first_difference"] = first_difference(row["official"].stdout, row["ours"].stdout)
-            rows.append(row)
             print(f"{name}: " + "; ".join(f"{side} {_status(row[side])} {row[side].steps} steps {row[side].wall_s} s"
                                           for side in SIDES if row[side] is not None), file=sys.stderr, flush=True)
+            return row
+
+        # Each example's runs are subprocesses: threads are enough to run several examples at once.
+        with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+            rows = list(pool.map(one, scripts))
     print(markdown_table(rows))
     for row in rows:
         for side in ("ours", "testbed"):
