@@ -406,9 +406,11 @@ def p_pose_controller_hybrid(seed: int, n: int, **kw: Any) -> Out:
     out["call2_far"] = f(x, goal)  # robots whose approach state dropped stay rotating
     out["call3_fewer"] = f(x[:, :1], goal[:, :1])
     state = np.ones(n)
-    dxu, new_state = f(near, goal, state.copy())
+    dxu, new_state = f(near, goal, state)
     out["explicit_dxu"] = dxu
     out["explicit_state"] = np.asarray(new_state)
+    out["explicit_state_is_input"] = new_state is state
+    out["explicit_input_after"] = state
     dxu0, st0 = f(x, goal, np.zeros(n))
     out["explicit0_dxu"] = dxu0
     out["explicit0_state"] = np.asarray(st0)
@@ -481,21 +483,24 @@ def _getters(r: Any, prefix: str = "", endpoints: bool = False) -> Out:
     return out
 
 
-def p_robotarium_attributes() -> Out:
+def p_robotarium_attributes(sensors: bool = False) -> Out:
+    """Attributes, colour map and getters before and after the first step; get_poses/step order checks."""
     ic = np.array([[0.0, 0.5, -0.5], [0.0, 0.2, -0.2], [0.0, 1.0, -1.0]])
-    r, printed = _robotarium(number_of_robots=3, initial_conditions=ic, skip_initialization=True)
+    r, printed = _robotarium(number_of_robots=3, initial_conditions=ic, skip_initialization=True,
+                             use_distance_sensors=sensors)
     cm = r.robot_colormap()
     out: Out = {"printed": printed, "number_of_robots": r.number_of_robots, "show_figure": r.show_figure,
                 "obstacles_is_none": r.obstacles is None, "initializing": r.initializing,
                 "iteration": r._iteration, "errors": json.dumps(r._errors, sort_keys=True),
                 "cmap_name": cm.name, "cmap_N": cm.N, "cmap_colors": np.array([cm(i) for i in range(25)])}
-    out.update(_getters(r, "before_"))
-    out["endpoints_without_sensors"] = _attempt(r.get_distance_endpoints)
+    out.update(_getters(r, "before_", endpoints=sensors))
+    if not sensors:
+        out["endpoints_without_sensors"] = _attempt(r.get_distance_endpoints)
     out["poses"] = r.get_poses()
     out["poses_twice"] = _attempt(r.get_poses)
     r.step()
     out["step_twice"] = _attempt(r.step)
-    out.update(_getters(r, "after_"))
+    out.update(_getters(r, "after_", endpoints=sensors))
     return out
 
 
@@ -605,6 +610,22 @@ def p_debug_verdict(verdict: str) -> Out:
         r, _ = _robotarium(number_of_robots=2, initial_conditions=np.array([[-0.5, 0.5], [0.0, 0.0], [0.0, 0.0]]),
                            skip_initialization=True)
         out = {"iteration": r._iteration}
+    _, out["debug"] = _capture(r.debug)
+    return out
+
+
+def p_debug_edges(case: str) -> Out:
+    """Edges of debug()'s text and tally: a percentage that rounds half, commands exactly at the limits."""
+    r, _ = _robotarium(number_of_robots=1, initial_conditions=np.array([[0.0], [0.0], [0.0]]), skip_initialization=True)
+    abc = _rps("robotarium_abc").ARobotarium
+    if case == "half":  # 1 of 200 steps over the limit: 0.5 %
+        out = _drive(r, 200, lambda k, x: np.array([[0.3 if k == 7 else 0.0], [0.0]]))
+    elif case == "five":  # 5 of 200: 2.5 %
+        out = _drive(r, 200, lambda k, x: np.array([[0.3 if k % 40 == 3 else 0.0], [0.0]]))
+    else:  # at the limits exactly: the tally counts only what the float arithmetic puts over
+        cmds = [[abc.MAX_LINEAR_VELOCITY, 0.0], [0.0, abc.MAX_ANGULAR_VELOCITY], [0.0, -abc.MAX_ANGULAR_VELOCITY],
+                [-abc.MAX_LINEAR_VELOCITY, 0.0], [0.1, abc.MAX_ANGULAR_VELOCITY / 2], [0.2 + 1e-12, 0.0]]
+        out = _drive(r, 12, lambda k, x: np.array(cmds[k % len(cmds)]).reshape(2, 1))
     _, out["debug"] = _capture(r.debug)
     return out
 
@@ -892,7 +913,8 @@ def _misc_probes(add: _Add) -> None:
 def _graph_probes(add: _Add) -> None:
     for n in (1, 2, 3, 6):
         add(f"graph-laplacians-n{n}", p_graph_laplacians, n=n)
-    for v, e, s in ((1, 0, 1), (2, 3, 2), (5, 0, 3), (6, 4, 4), (8, 100, 5), (10, 7, 6)):
+    for v, e, s in ((1, 0, 1), (2, 3, 2), (5, 0, 3), (6, 4, 4), (8, 100, 5), (10, 7, 6), (1, 5, 7), (4, 6, 8),
+                    (12, 3, 9), (3, 0, 10)):
         add(f"graph-random_connectedGL-v{v}-e{e}-seed{s}", p_random_connectedGL, s, v=v, e=e)
         add(f"graph-randomGL-v{v}-e{e}-seed{s}", p_randomGL, s, v=v, e=e)
     for n, d, s in ((1, 0.5, 1), (2, 0.1, 2), (6, 0.6, 3), (9, 0.8, 4)):
@@ -948,6 +970,9 @@ def _sensor_probes(add: _Add) -> None:
 
 def _robotarium_probes(add: _Add) -> None:
     add("robotarium-attributes-seed1", p_robotarium_attributes, 1)
+    add("robotarium-attributes-sensors-seed8", p_robotarium_attributes, 8, sensors=True)
+    for i, case in enumerate(("half", "five", "limits")):
+        add(f"robotarium-debug-{case}-seed{16 + i}", p_debug_edges, 16 + i, case=case)
     add("robotarium-arguments-seed2", p_robotarium_args, 2)
     add("robotarium-arguments-counts-seed9", p_robotarium_args, 9, counts=True)
     add("robotarium-set_velocities-one-seed3", p_set_velocities, 3, n_cols=1)
