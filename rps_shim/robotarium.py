@@ -222,6 +222,7 @@ class Robotarium(ARobotarium):
         self._startup_wall_s = 0.0
         self._startup_placed: list[int] = []
 
+        self._official_startup = n <= OFFICIAL_MAX_ROBOTS and (ic.size > 0 or n <= OFFICIAL_MAX_RANDOM_ROBOTS)
         if self.skip_initialization:
             self._poses = goals.copy()
         else:
@@ -330,7 +331,10 @@ class Robotarium(ARobotarium):
         if self._figure is not None and not self._figure.headless:
             label = self._figure.startup_label()
 
-        barrier = create_uni_barrier_certificate(solver="testbed")
+        # The testbed's own QP wherever the official can run this start-up (so steps and draws are its);
+        # for the teams it cannot seat or give goals to, our exact solver (same certificate, faster).
+        solver = "testbed" if getattr(self, "_official_startup", True) else None
+        barrier = create_uni_barrier_certificate(solver=solver)
         controller = create_pose_controller_hybrid(
             angular_velocity_limit=np.pi / 3.0, position_epsilon=0.03, position_error=0.05, rotation_error=0.1
         )

@@ -13,31 +13,58 @@ PI = np.pi
 V2 = {
     "rps.utilities.transformations": {
         "create_si_to_uni_dynamics": [("linear_velocity_gain", 1), ("angular_velocity_limit", PI)],
-        "create_si_to_uni_dynamics_with_backwards_motion": [("linear_velocity_gain", 1), ("angular_velocity_limit", PI)],
+        "create_si_to_uni_dynamics_with_backwards_motion": [
+            ("linear_velocity_gain", 1),
+            ("angular_velocity_limit", PI),
+        ],
         "create_si_to_uni_mapping": [("projection_distance", 0.05)],
         "create_uni_to_si_mapping": [("projection_distance", 0.05)],
     },
     "rps.utilities.controllers": {
-        "create_si_position_controller": [("x_velocity_gain", 0.8), ("y_velocity_gain", 0.8), ("velocity_magnitude_limit", 0.15)],
+        "create_si_position_controller": [
+            ("x_velocity_gain", 0.8),
+            ("y_velocity_gain", 0.8),
+            ("velocity_magnitude_limit", 0.15),
+        ],
         "create_uni_position_controller": [
-            ("x_velocity_gain", 0.8), ("y_velocity_gain", 0.8), ("velocity_magnitude_limit", 0.15), ("projection_distance", 0.03)
+            ("x_velocity_gain", 0.8),
+            ("y_velocity_gain", 0.8),
+            ("velocity_magnitude_limit", 0.15),
+            ("projection_distance", 0.03),
         ],
         "create_pose_controller_clf": [
-            ("approach_angle_gain", 1), ("desired_angle_gain", 2.7), ("rotation_error_gain", 1),
-            ("wheel_velocity_limit", 10.0), ("wheel_radius", 0.016), ("base_length", 0.105),
+            ("approach_angle_gain", 1),
+            ("desired_angle_gain", 2.7),
+            ("rotation_error_gain", 1),
+            ("wheel_velocity_limit", 10.0),
+            ("wheel_radius", 0.016),
+            ("base_length", 0.105),
         ],
         "create_pose_controller_hybrid": [
-            ("linear_velocity_gain", 0.8), ("angular_velocity_limit", PI), ("velocity_magnitude_limit", 0.15),
-            ("position_error", 0.03), ("position_epsilon", 0.01), ("rotation_error", 0.05),
+            ("linear_velocity_gain", 0.8),
+            ("angular_velocity_limit", PI),
+            ("velocity_magnitude_limit", 0.15),
+            ("position_error", 0.03),
+            ("position_epsilon", 0.01),
+            ("rotation_error", 0.05),
         ],
         "create_pose_parking_controller_clf": [
-            ("approach_angle_gain", 1), ("desired_angle_gain", 2.7), ("rotation_error_gain", 1),
-            ("wheel_velocity_limit", 10.0), ("wheel_radius", 0.016), ("base_length", 0.105),
-            ("position_error", 0.05), ("rotation_error", 0.2),
+            ("approach_angle_gain", 1),
+            ("desired_angle_gain", 2.7),
+            ("rotation_error_gain", 1),
+            ("wheel_velocity_limit", 10.0),
+            ("wheel_radius", 0.016),
+            ("base_length", 0.105),
+            ("position_error", 0.05),
+            ("rotation_error", 0.2),
         ],
         "create_pose_parking_controller_hybrid": [
-            ("linear_velocity_gain", 0.8), ("angular_velocity_limit", PI), ("velocity_magnitude_limit", 0.15),
-            ("position_error", 0.05), ("position_epsilon", 0.01), ("rotation_error", 0.2),
+            ("linear_velocity_gain", 0.8),
+            ("angular_velocity_limit", PI),
+            ("velocity_magnitude_limit", 0.15),
+            ("position_error", 0.05),
+            ("position_epsilon", 0.01),
+            ("rotation_error", 0.2),
         ],
     },
     "rps.utilities.graph": {
@@ -60,26 +87,70 @@ V2 = {
         "unique_filename": [("file_name", NOTHING)],
     },
     "rps.utilities.sensors": {
-        name: [(p, NOTHING) for p in (
-            "poses", "obstacles", "distance_sensors_orientation", "robot_diameter", "robot_center_offset",
-            "distance_sensor_range", "distance_sensor_error", "distance_sensor_dropout_prob", "distance_sensor_outlier_prob",
-        )]
-        for name in ("simulate_distance_sensors", "simulate_distance_sensors_without_robots")
+        "simulate_distance_sensors": [
+            (p, NOTHING)
+            for p in (
+                "poses",
+                "obstacles",
+                "distance_sensors_orientation",
+                "robot_diameter",
+                "robot_center_offset",
+                "distance_sensor_range",
+                "distance_sensor_error",
+                "distance_sensor_dropout_prob",
+                "distance_sensor_outlier_prob",
+            )
+        ],
+        "simulate_distance_sensors_without_robots": [
+            (p, NOTHING)
+            for p in (
+                "poses",
+                "obstacles",
+                "distance_sensors_orientation",
+                "distance_sensor_range",
+                "distance_sensor_error",
+                "distance_sensor_dropout_prob",
+                "distance_sensor_outlier_prob",
+            )
+        ],
     },
 }
 
 ROBOTARIUM_PARAMS = [
-    ("number_of_robots", -1), ("show_figure", False), ("initial_conditions", np.array([])), ("use_distance_sensors", False),
-    ("obstacles", None), ("sim_in_real_time", True), ("skip_initialization", False), ("show_arena_boundaries", True),
-    ("show_robot_patches", True), ("show_distance_endpoints", True), ("show_distance_rays", False), ("show_obstacles", True),
+    ("number_of_robots", -1),
+    ("show_figure", False),
+    ("initial_conditions", np.array([])),
+    ("use_distance_sensors", False),
+    ("obstacles", None),
+    ("sim_in_real_time", True),
+    ("skip_initialization", False),
+    ("show_arena_boundaries", True),
+    ("show_robot_patches", True),
+    ("show_distance_endpoints", True),
+    ("show_distance_rays", False),
+    ("show_obstacles", True),
 ]
 
 CONSTANTS = {
-    "TIME_STEP": 0.033, "MAX_LINEAR_VELOCITY": 0.2, "ROBOT_DIAMETER": 0.11, "WHEEL_RADIUS": 0.016, "BASE_LENGTH": 0.11,
-    "COLLISION_DIAMETER": 0.135, "COLLISION_OFFSET": 0.025, "CENTER_OFFSET": 0.01, "MAX_WHEEL_VELOCITY": 12.5,
-    "MAX_ANGULAR_VELOCITY": 2 * (0.016 / 0.11) * (0.2 / 0.016), "DISTANCE_SENSOR_RANGE": 1.2, "DISTANCE_SENSOR_ERROR": 0.03,
-    "DISTANCE_SENSOR_DROPOUT_PROB": 0.035, "DISTANCE_SENSOR_OUTLIER_PROB": 0.014, "ENCODER_COUNTS_PER_REVOLUTION": 28,
-    "MOTOR_GEAR_RATIO": 100.37, "ENCODER_NOISE_STD": 0.25, "MAGNETOMETER_Z_AVG": -39.8594, "MAGNETOMETER_XY_AVG": 6.0712,
+    "TIME_STEP": 0.033,
+    "MAX_LINEAR_VELOCITY": 0.2,
+    "ROBOT_DIAMETER": 0.11,
+    "WHEEL_RADIUS": 0.016,
+    "BASE_LENGTH": 0.11,
+    "COLLISION_DIAMETER": 0.135,
+    "COLLISION_OFFSET": 0.025,
+    "CENTER_OFFSET": 0.01,
+    "MAX_WHEEL_VELOCITY": 12.5,
+    "MAX_ANGULAR_VELOCITY": 2 * (0.016 / 0.11) * (0.2 / 0.016),
+    "DISTANCE_SENSOR_RANGE": 1.2,
+    "DISTANCE_SENSOR_ERROR": 0.03,
+    "DISTANCE_SENSOR_DROPOUT_PROB": 0.035,
+    "DISTANCE_SENSOR_OUTLIER_PROB": 0.014,
+    "ENCODER_COUNTS_PER_REVOLUTION": 28,
+    "MOTOR_GEAR_RATIO": 100.37,
+    "ENCODER_NOISE_STD": 0.25,
+    "MAGNETOMETER_Z_AVG": -39.8594,
+    "MAGNETOMETER_XY_AVG": 6.0712,
     "ORIENTATION_NOISE_STD": 0.310830,
 }
 ARRAY_CONSTANTS = {
@@ -105,7 +176,7 @@ def _same_default(a, b):
 def _check_signature(func, expected):
     params = list(inspect.signature(func).parameters.values())
     assert [p.name for p in params] == [name for name, _ in expected]
-    for p, (name, default) in zip(params, expected):
+    for p, (name, default) in zip(params, expected, strict=False):
         assert p.kind is inspect.Parameter.POSITIONAL_OR_KEYWORD, name
         if default is NOTHING:
             assert p.default is NOTHING, name
@@ -137,10 +208,27 @@ def test_robotarium_methods_exist_with_v2_signatures():
 
     assert issubclass(Robotarium, ARobotarium)
     expected = {
-        "get_poses": [], "step": [], "debug": [], "set_velocities": ["ids", "velocities"], "get_distances": [],
-        "get_distance_endpoints": [], "get_accelerations": [], "get_orientations": [], "get_magnetic_fields": [],
-        "get_gyros": [], "get_encoders": [], "robot_colormap": [], "validation_report": [], "validation_report_json": [],
+        "get_poses": [],
+        "step": [],
+        "debug": [],
+        "set_velocities": ["ids", "velocities"],
+        "get_distances": [],
+        "get_distance_endpoints": [],
+        "get_accelerations": [],
+        "get_orientations": [],
+        "get_magnetic_fields": [],
+        "get_gyros": [],
+        "get_encoders": [],
+        "robot_colormap": [],
+        "validation_report": [],
+        "validation_report_json": [],
         "call_at_scripts_end": [],
+        "initialize": ["initial_conditions"],
+        "simulate_encoder_readings": [],
+        "simulate_accelerations": [],
+        "simulate_gyros": [],
+        "simulate_magnetometers": [],
+        "simulate_orientations": [],
     }
     for name, args in expected.items():
         assert list(inspect.signature(getattr(Robotarium, name)).parameters)[1:] == args, name

@@ -1,6 +1,12 @@
-"""Behaviour of rps.robotarium.Robotarium: arguments, call order, thresholding, validation, debug, report, start-up."""
+"""Behaviour of rps.robotarium.Robotarium: arguments, call order, set_velocities, dynamics, validation, sensors,
+debug text, report, start-up, and facts measured side by side with the official simulator V2.
+
+Literal expected values in the ``official`` tests were measured by running the official simulator (commit
+b23069e, numpy 2.2.6, cvxopt 1.3.2) on the same calls and seeds; everything else is a property.
+"""
 
 import json
+import random
 import warnings
 
 import numpy as np
@@ -11,6 +17,7 @@ from rps.errors import ArgumentError, CallOrderError, LegacyNameWarning, NonFini
 OK = "No errors or warnings in your simulation!  Your script will run on the Robotarium!"
 WARN = "No hard errors detected, your script will run on the Robotarium!"
 ERR = "Errors detected, your script will NOT run on the Robotarium!"
+START = ["Initializing {n} robots to initial conditions...", "At initial conditions... Starting Experiment"]
 
 
 def run(r, dxu, steps):
@@ -19,6 +26,11 @@ def run(r, dxu, steps):
         r.get_poses()
         r.set_velocities(np.arange(n), dxu)
         r.step()
+
+
+def seed(s):
+    np.random.seed(s)
+    random.seed(s)
 
 
 # ---------------------------------------------------------------- arguments
@@ -42,9 +54,12 @@ def run(r, dxu, steps):
     ],
 )
 def test_bad_arguments_name_the_argument(kwargs, name):
+    state = np.random.get_state()[1].copy(), random.getstate()
     with pytest.raises(ArgumentError, match=name) as info:
         robotarium.Robotarium(skip_initialization=True, **kwargs)
     assert isinstance(info.value, AssertionError)
+    # Checked before anything is drawn.
+    assert np.array_equal(np.random.get_state()[1], state[0]) and random.getstate() == state[1]
 
 
 def test_unknown_keyword_suggests_the_right_one():
@@ -58,20 +73,20 @@ def test_number_of_robots_default_comes_from_initial_conditions():
     assert r.number_of_robots == 2
 
 
-def test_integer_initial_conditions_are_accepted(make_r):
-    ic = np.array([[0, 1], [0, 0], [0, 3]])
+def test_initial_conditions_are_kept_as_given(make_r):
+    # Integers become floats; headings are not wrapped (the official copies them as they are).
+    ic = np.array([[0, 1], [0, 0], [0, 5]])
     r = make_r(poses=ic)
     x = r.get_poses()
     assert x.dtype == np.float64
-    np.testing.assert_allclose(x, [[0, 1], [0, 0], [0, 3]])
+    np.testing.assert_array_equal(x, [[0, 1], [0, 0], [0, 5]])
 
 
 def test_v1_positional_call_warns_once_and_maps_arguments():
     ic = np.array([[0.0, 0.5], [0.0, 0.0], [0.0, 0.0]])
     with pytest.warns(LegacyNameWarning, match="positional"):
-        r = robotarium.Robotarium(2, False, False, ic)
-    assert r.sim_in_real_time is False or r._requested["sim_in_real_time"] is False
-    assert r._requested["show_figure"] is False
+        r = robotarium.Robotarium(2, False, False, ic, skip_initialization=True)
+    assert r._requested == {"show_figure": False, "sim_in_real_time": False}
     np.testing.assert_allclose(r.initial_conditions, ic)
     with warnings.catch_warnings():
         warnings.simplefilter("error", LegacyNameWarning)
@@ -101,19 +116,37 @@ def test_get_poses_returns_a_copy(make_r):
     assert np.all(np.abs(r.get_poses()) < 2)
 
 
-def test_set_velocities_by_ids_and_checks(make_r):
+# ---------------------------------------------------------------- set_velocities
+def test_set_velocities_takes_what_numpy_indexing_takes(make_r):
+    r = make_r(4)
+    r.set_velocities(np.arange(4), np.array([[0.1], [0.2]]))  # one column broadcast to all
+    np.testing.assert_array_equal(r._velocities, [[0.1] * 4, [0.2] * 4])
+    r.set_velocities([-1, 0], np.array([[0.05, 0.02], [0.1, 0.3]]))  # negative ids
+    np.testing.assert_array_equal(r._velocities[:, [3, 0]], [[0.05, 0.02], [0.1, 0.3]])
+    r.set_velocities([1, 1], np.array([[0.05, 0.07], [0.1, 0.3]]))  # repeated: the last one wins
+    np.testing.assert_array_equal(r._velocities[:, 1], [0.07, 0.3])
+    r.set_velocities(np.array([True, False, True, False]), np.array([[0.01, 0.03], [0.0, 0.3]]))  # a mask
+    np.testing.assert_array_equal(r._velocities[:, [0, 2]], [[0.01, 0.03], [0.0, 0.3]])
+    r.set_velocities(np.arange(2), np.zeros((2, 2), dtype=int))
+    assert r._velocities.dtype == np.float64 and not r._velocities[:, :2].any()
+
+
+def test_set_velocities_extras_and_errors(make_r):
     r = make_r(3)
-    r.set_velocities([2], np.array([[0.1], [0.0]]))
-    r.set_velocities(0, np.array([0.05, 0.0]))
-    np.testing.assert_allclose(r._velocities, [[0.05, 0, 0.1], [0, 0, 0]])
+    r.set_velocities(0, np.array([0.05, 0.0]))  # ours: a flat pair for one id
+    r.set_velocities(2, np.array([[0.1], [0.0]]))  # ours: one id, 2 x 1
+    np.testing.assert_array_equal(r._velocities, [[0.05, 0, 0.1], [0, 0, 0]])
+    with pytest.raises(ArgumentError, match="velocities"):
+        r.set_velocities(np.arange(4), np.zeros((2, 4)))  # more columns than robots
     with pytest.raises(ArgumentError, match="velocities"):
         r.set_velocities(np.arange(3), np.zeros((2, 2)))
+    with pytest.raises(ArgumentError, match="velocities"):
+        r.set_velocities(np.arange(3), [[0, 0, 0], [0, 0, 0]])
     with pytest.raises(ArgumentError, match="ids"):
         r.set_velocities([3], np.zeros((2, 1)))
     with pytest.raises(ArgumentError, match="ids"):
-        r.set_velocities([0, 0], np.zeros((2, 2)))
-    with pytest.raises(ArgumentError, match="ids"):
         r.set_velocities(np.array([0.0]), np.zeros((2, 1)))
+    np.testing.assert_array_equal(r._velocities, [[0.05, 0, 0.1], [0, 0, 0]])  # a refused call changes nothing
 
 
 def test_nonfinite_velocity_names_robot_and_step(make_r):
@@ -122,127 +155,232 @@ def test_nonfinite_velocity_names_robot_and_step(make_r):
     with pytest.raises(NonFiniteVelocityError, match=r"robot 1 at step 4"):
         r.set_velocities(np.arange(3), np.array([[0.0, np.nan, 0.0], [0.0, 0.0, 0.0]]))
     with pytest.raises(NonFiniteVelocityError, match="robot 2"):
-        r.set_velocities([2], np.array([[0.0], [np.inf]]))
+        r.set_velocities([-1], np.array([[0.0], [np.inf]]))
+    assert np.isfinite(r._velocities).all()
 
 
 # ---------------------------------------------------------------- dynamics
+def _wheels(r, dxu):
+    return r._uni_to_diff(np.asarray(dxu, dtype=float))
+
+
 def test_euler_step_and_heading_wrap(make_r):
     r = make_r(poses=np.array([[0.0], [0.0], [np.pi - 0.01]]))
     r.get_poses()
     r.set_velocities([0], np.array([[0.1], [1.0]]))
     r.step()
     x = r.get_poses()
+    v = r._velocities[:, 0]  # the thresholded command: the wheel round trip rounds
     dt = r.TIME_STEP
-    np.testing.assert_allclose(x[:2, 0], [dt * 0.1 * np.cos(np.pi - 0.01), dt * 0.1 * np.sin(np.pi - 0.01)], atol=1e-15)
-    expected = np.pi - 0.01 + dt * 1.0 - 2 * np.pi
-    assert x[2, 0] == pytest.approx(expected, abs=1e-12)
+    assert v == pytest.approx([0.1, 1.0], rel=1e-14)
+    np.testing.assert_array_equal(x[:2, 0], [dt * v[0] * np.cos(np.pi - 0.01), dt * v[0] * np.sin(np.pi - 0.01)])
+    h = np.pi - 0.01 + dt * v[1]
+    assert x[2, 0] == np.arctan2(np.sin(h), np.cos(h))
     assert -np.pi < x[2, 0] <= np.pi
 
 
-def test_wheel_thresholding_clips_and_counts(make_r):
+def test_thresholding_clips_each_wheel_and_persists(make_r):
     r = make_r(poses=np.zeros((3, 1)))
     r.get_poses()
     r.set_velocities([0], np.array([[0.5], [0.0]]))  # 31.25 rad/s per wheel, over 12.5
     r.step()
+    assert r._velocities[0, 0] == pytest.approx(r.MAX_LINEAR_VELOCITY, rel=1e-12)  # kept for the next steps
     x = r.get_poses()
     assert x[0, 0] == pytest.approx(r.TIME_STEP * r.MAX_LINEAR_VELOCITY, rel=1e-12)
-    rep = r.validation_report()
-    assert rep["errors"]["exceeded_actuator_limits"] == 1
-    assert rep["first_error_step"]["exceeded_actuator_limits"] == 0
-    # Spinning: each wheel clipped separately, curvature kept for a pure turn.
-    r.set_velocities([0], np.array([[0.0], [50.0]]))
+    r.step()  # no new command: the thresholded one drives on
+    assert r.get_poses()[0, 0] == pytest.approx(2 * r.TIME_STEP * r.MAX_LINEAR_VELOCITY, rel=1e-12)
+    assert r._errors["exceeded_actuator_limits"] >= 1
+    r.set_velocities([0], np.array([[0.0], [50.0]]))  # spinning: each wheel clipped, a pure turn stays one
     r.step()
-    x2 = r.get_poses()
     omega_max = 2 * r.WHEEL_RADIUS * r.MAX_WHEEL_VELOCITY / r.BASE_LENGTH
-    assert x2[2, 0] == pytest.approx(r.TIME_STEP * omega_max, rel=1e-12)
+    assert r._velocities[1, 0] == pytest.approx(omega_max, rel=1e-12)
     assert omega_max == pytest.approx(r.MAX_ANGULAR_VELOCITY)
 
 
-def test_command_exactly_at_the_limit_is_not_counted(make_r):
+def test_actuator_limit_has_no_tolerance(make_r):
     r = make_r(poses=np.zeros((3, 1)))
-    run(r, np.array([[r.MAX_LINEAR_VELOCITY], [0.0]]), 3)
-    assert r.validation_report()["verdict"] == "ok"
+    v = r.MAX_LINEAR_VELOCITY
+    while np.abs(_wheels(r, [[v], [0.0]])).max() <= r.MAX_WHEEL_VELOCITY:
+        v = np.nextafter(v, 1.0)
+    r.get_poses()
+    r.set_velocities([0], np.array([[v], [0.0]]))  # the first command whose wheels exceed the limit, by rounding
+    r.step()
+    assert r._errors == {"exceeded_actuator_limits": 1}
 
 
 # ---------------------------------------------------------------- validation tallies
+def test_errors_dict_gets_a_key_on_its_first_count(make_r):
+    r = make_r(2)
+    run(r, np.zeros((2, 2)), 3)
+    assert r._errors == {}
+    assert r.validation_report()["errors"] == dict.fromkeys(
+        ("robots_too_close", "robots_outside_boundaries", "exceeded_actuator_limits"), 0
+    )
+
+
 def test_collision_counts_once_per_pair_per_step(make_r):
     # Three robots 0.1 m apart on a line facing +x: pairs (0,1), (1,2) collide; (0,2) 0.2 m apart does not.
     poses = np.array([[0.0, 0.1, 0.2], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
     r = make_r(poses=poses)
     run(r, np.zeros((2, 3)), 5)
     rep = r.validation_report()
-    assert rep["errors"] == {"robots_too_close": 10, "robots_outside_boundaries": 0, "exceeded_actuator_limits": 0}
+    assert r._errors == {"robots_too_close": 10}
     assert rep["first_error_step"]["robots_too_close"] == 0
     assert rep["verdict"] == "errors"
 
 
+def test_collision_distance_equal_to_the_diameter_counts(make_r):
+    d = robotarium.Robotarium.COLLISION_DIAMETER
+    x1 = d
+    while (x1 + 0.025) - 0.025 != d:  # collision centres exactly one diameter apart
+        x1 = np.nextafter(x1, 1.0)
+    r = make_r(poses=np.array([[0.0, x1], [0.0, 0.0], [0.0, 0.0]]))
+    run(r, np.zeros((2, 2)), 1)
+    assert r._errors == {"robots_too_close": 1}
+    r = make_r(poses=np.array([[0.0, np.nextafter(x1 + 1e-15, 1.0)], [0.0, 0.0], [0.0, 0.0]]))
+    run(r, np.zeros((2, 2)), 1)
+    assert r._errors == {}
+
+
 def test_collision_uses_offset_circle_centres(make_r):
     # Centres 0.15 m apart, facing each other: collision circles (0.025 m ahead) are 0.10 m apart -> collision.
-    facing = np.array([[0.0, 0.15], [0.0, 0.0], [0.0, np.pi]])
-    r = make_r(poses=facing)
+    r = make_r(poses=np.array([[0.0, 0.15], [0.0, 0.0], [0.0, np.pi]]))
     run(r, np.zeros((2, 2)), 1)
-    assert r.validation_report()["errors"]["robots_too_close"] == 1
+    assert r._errors == {"robots_too_close": 1}
     # Back to back: circles 0.20 m apart -> no collision.
-    back = np.array([[0.0, 0.15], [0.0, 0.0], [np.pi, 0.0]])
-    r = make_r(poses=back)
+    r = make_r(poses=np.array([[0.0, 0.15], [0.0, 0.0], [np.pi, 0.0]]))
     run(r, np.zeros((2, 2)), 1)
-    assert r.validation_report()["errors"]["robots_too_close"] == 0
+    assert r._errors == {}
 
 
-def test_boundary_counts_once_per_step_and_first_step(make_r):
+def test_boundary_counts_once_per_step(make_r):
     # Two robots at the right wall driving out: counted once per step however many are outside.
-    poses = np.array([[1.59, 1.59], [0.5, -0.5], [0.0, 0.0]])
-    r = make_r(poses=poses)
+    r = make_r(poses=np.array([[1.59, 1.59], [0.5, -0.5], [0.0, 0.0]]))
     run(r, np.array([[0.1, 0.1], [0.0, 0.0]]), 10)
     rep = r.validation_report()
     # x after k steps: 1.59 + 0.0033 k > 1.6 from k = 4 on; validation sees the pose before each step: steps 4..9.
-    assert rep["errors"]["robots_outside_boundaries"] == 6
+    assert r._errors == {"robots_outside_boundaries": 6}
     assert rep["first_error_step"]["robots_outside_boundaries"] == 4
-    assert rep["errors"]["robots_too_close"] == 0
 
 
-def test_startup_is_not_validated():
-    np.random.seed(3)
-    ic = np.array([[0.3, -0.3], [0.2, -0.2], [0.0, 1.0]])
-    r = robotarium.Robotarium(number_of_robots=2, initial_conditions=ic)
-    rep = r.validation_report()
-    assert rep["iterations"] == 0 and rep["startup"]["steps"] > 0
-    assert rep["errors"] == dict.fromkeys(rep["errors"], 0)
+# ---------------------------------------------------------------- sensors
+def test_each_step_draws_twelve_normals_per_robot(make_r):
+    r = make_r(4)
+    x = r.get_poses()
+    state = np.random.get_state()
+    r.set_velocities(np.arange(4), np.array([[0.1], [0.5]]))
+    r.step()
+    after = np.random.rand()
+    np.random.set_state(state)
+    np.random.randn(12 * 4)  # encoders 2N, accelerometer 3N, gyro 3N, magnetometer 3N, orientation N
+    assert np.random.rand() == after
+    assert x.shape == (3, 4)
 
 
-# ---------------------------------------------------------------- debug and report
-@pytest.mark.parametrize(
-    "poses, dxu, verdict, lines",
-    [
-        (np.array([[0.0, 0.5], [0.0, 0.0], [0.0, 0.0]]), np.zeros((2, 2)), "ok", [OK]),
-        (np.array([[0.0, 0.5], [0.0, 0.0], [np.pi / 2, np.pi / 2]]), np.array([[0.0, 0.0], [5.0, 0.0]]), "warnings", [WARN, "Warning: 4 steps (100.00% of 4)"]),
-        (np.array([[0.0, 0.1], [0.0, 0.0], [0.0, 0.0]]), np.zeros((2, 2)), "errors", [ERR, "4 times robots were too close"]),
-        (np.array([[1.7 - 0.09, 0.0], [0.0, 0.0], [0.0, 0.0]]), np.zeros((2, 2)), "errors", [ERR, "4 steps with robots outside"]),
-    ],
-    ids=["ok", "actuator-warnings", "collisions", "boundary"],
-)
-def test_debug_verdicts(make_r, capsys, poses, dxu, verdict, lines):
-    r = make_r(poses=poses) if verdict != "errors" or poses[0, 0] < 1.6 else None
-    if r is None:  # a pose outside the arena cannot be an initial condition: push it out
-        r = make_r(poses=np.array([[1.6, 0.0], [0.0, 0.0], [0.0, 0.0]]))
-        r.get_poses()
-        r.set_velocities([0], np.array([[0.1], [0.0]]))
-        r.step()
-        r._errors = dict.fromkeys(r._errors, 0)
-        r._first_error = dict.fromkeys(r._first_error, None)
-        r._iterations = 0
-        r.get_poses = r.get_poses  # keep the public path below
-        r._called_get_poses = False
-    run(r, dxu, 4)
-    before = r.validation_report()
+def test_sensor_models_follow_the_official_formulas(make_r):
+    r = make_r(poses=np.array([[0.0, 0.5], [0.0, 0.0], [0.0, np.pi / 2]]))
+    np.random.seed(5)
+    run(r, np.array([[0.1, 0.0], [0.0, 1.0]]), 1)
+    np.random.seed(5)
+    noise = np.random.randn(12 * 2)
+    enc, acc, gyro, mag, ori = np.split(noise, np.cumsum([4, 6, 6, 6]))
+    v = r._velocities
+    wheels = r._uni_to_diff(v)
+    delta = wheels * r.TIME_STEP * 28 * 100.37 / (2 * np.pi)
+    expected_enc = np.round(delta + 0.25 * np.sqrt(np.maximum(np.abs(delta), 1.0)) * enc.reshape(2, 2))
+    np.testing.assert_array_equal(r.get_encoders(), expected_enc.astype(np.int32))
+    assert r.get_encoders().dtype == np.int32
+    imu = r.IMU_ORIENTATION
+    w2 = v[1] ** 2
+    clean = np.vstack((-w2 * imu[0], -w2 * imu[1], [-9.81, -9.81]))  # the change of command is zero here, as there
+    np.testing.assert_allclose(r.get_accelerations(), clean + r.ACCELEROMETER_NOISE_STDS[:, None] * acc.reshape(3, 2))
+    np.testing.assert_allclose(
+        r.get_gyros(), np.vstack(([0, 0], [0, 0], v[1])) + r.GYRO_NOISE_STDS[:, None] * gyro.reshape(3, 2)
+    )
+    th = r.get_poses()[2]
+    field = np.vstack((6.0712 * np.cos(th), -6.0712 * np.sin(th), [-39.8594, -39.8594]))
+    np.testing.assert_allclose(r.get_magnetic_fields(), field + r.MAGNETOMETER_NOISE_STDS[:, None] * mag.reshape(3, 2))
+    np.testing.assert_allclose(r.get_orientations(), np.mod(np.degrees(th) + 0.31083 * ori, 360.0))
+    # Reading twice gives the same values (the draws happen in step()).
+    np.testing.assert_array_equal(r.get_gyros(), r.get_gyros())
+
+
+def test_sensor_methods_are_public_and_draw(make_r):
+    r = make_r(2)
+    before = r.get_gyros()
+    state = np.random.get_state()
+    r.simulate_gyros()
+    assert not np.array_equal(r.get_gyros(), before)
+    np.random.set_state(state)
+    np.random.randn(3, 2)
+    after = np.random.rand()
+    np.random.set_state(state)
+    r.simulate_gyros()
+    assert np.random.rand() == after
+    for name in (
+        "simulate_encoder_readings",
+        "simulate_accelerations",
+        "simulate_magnetometers",
+        "simulate_orientations",
+    ):
+        getattr(r, name)()
+
+
+def test_distances_and_endpoints(make_r):
+    wall = np.array([[[-1.5, 0.3], [1.5, 0.3]]])
+    r = make_r(poses=np.array([[0.0], [0.0], [np.pi / 2]]), use_distance_sensors=True, obstacles=wall)
+    assert np.isnan(r.get_distances()).all()  # NaN until the first step
+    np.random.seed(0)
+    run(r, np.zeros((2, 1)), 1)
+    d, e = r.get_distances(), r.get_distance_endpoints()
+    assert d.shape == (7, 1) and e.shape == (2, 7, 1)
+    hit = d[:, 0] >= 0
+    assert hit[3] and (~hit[[0, 6]]).all()  # the front sensor sees the wall, the rear ones see nothing
+    np.testing.assert_array_equal(np.isnan(e[0, :, 0]), ~hit)
+    assert e[1, 3, 0] == pytest.approx(0.3, abs=0.05)
+
+
+# ---------------------------------------------------------------- debug text and report
+def _debug_text(r, capsys):
+    capsys.readouterr()
     r.debug()
-    out = capsys.readouterr().out
-    assert "Your simulation will take approximately 1 real seconds" in out
-    for line in lines:
-        assert line in out
-    assert before["verdict"] == verdict
-    after = r.validation_report()
-    assert after["errors"] == before["errors"] and after["iterations"] == before["iterations"]
+    return capsys.readouterr().out
+
+
+def test_debug_ok_text(make_r, capsys):
+    r = make_r(2)
+    run(r, np.zeros((2, 2)), 4)
+    assert _debug_text(r, capsys) == (
+        "Your simulation took approximately 0.13 real seconds to execute.\n\n" + OK + "\n\n"
+    )
+
+
+def test_debug_warning_text(make_r, capsys):
+    r = make_r(poses=np.array([[0.0, 0.5], [0.0, 0.0], [0.0, 0.0]]))
+    run(r, np.array([[0.0, 0.0], [5.0, 0.0]]), 3)
+    run(r, np.zeros((2, 2)), 7)
+    assert _debug_text(r, capsys) == (
+        "Your simulation took approximately 0.33 real seconds to execute.\n\n" + WARN + "\n\n"
+        "WARNING: 3 out of 10 (~30%) timesteps had velocity command(s) exceed actuator limits.\n"
+        "         A large percentage of exceeded actuator commands will cause noticeable\n"
+        "         differences between this simulation and the physical Robotarium.\n"
+    )
+
+
+def test_debug_error_text(make_r, capsys):
+    r = make_r(poses=np.array([[0.0, 0.1, 1.59], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]))
+    run(r, np.array([[0.0, 0.0, 0.1], [5.0, 0.0, 0.0]]), 6)
+    text = _debug_text(r, capsys)
+    assert r._errors == {"robots_too_close": 6, "robots_outside_boundaries": 2, "exceeded_actuator_limits": 6}
+    assert text == (
+        "Your simulation took approximately 0.20 real seconds to execute.\n\n" + ERR + "\n\n"
+        "Errors:\n"
+        "\t Simulation had 6 time steps where robots were too close (potential collision).\n"
+        "\t Simulation had 2 time steps where robots were outside boundaries.\n"
+        "\nPlease fix the noted errors in your simulation; otherwise, your experiment will be rejected.\n"
+    )
+    assert r.validation_report()["verdict"] == "errors"
+    assert _debug_text(r, capsys) == text  # debug() changes no tally
 
 
 def test_report_keys_and_json(make_r):
@@ -250,13 +388,30 @@ def test_report_keys_and_json(make_r):
     run(r, np.zeros((2, 3)), 7)
     rep = r.validation_report()
     assert set(rep) >= {
-        "n_robots", "iterations", "duration_s", "verdict", "errors", "actuator_limit_fraction", "first_error_step",
-        "wall_time_s", "step_compute_s", "rps", "rps_version",
+        "n_robots",
+        "iterations",
+        "duration_s",
+        "total_iterations",
+        "debug_duration_s",
+        "verdict",
+        "errors",
+        "actuator_limit_fraction",
+        "first_error_step",
+        "wall_time_s",
+        "step_compute_s",
+        "startup",
+        "rps",
+        "rps_version",
     }
-    assert rep["n_robots"] == 3 and rep["iterations"] == 7
+    assert rep["n_robots"] == 3 and rep["iterations"] == 7 and rep["total_iterations"] == 7
     assert rep["duration_s"] == pytest.approx(7 * 0.033)
+    assert rep["startup"] == {"steps": 0, "wall_time_s": 0.0, "robots_placed_directly": []}
     assert rep["rps"] == "local-shim"
-    assert rep["first_error_step"] == {"robots_too_close": None, "robots_outside_boundaries": None, "exceeded_actuator_limits": None}
+    assert rep["first_error_step"] == {
+        "robots_too_close": None,
+        "robots_outside_boundaries": None,
+        "exceeded_actuator_limits": None,
+    }
     c = rep["step_compute_s"]
     assert 0 <= c["median"] <= c["p99"] <= c["max"]
     assert rep["wall_time_s"] >= 0
@@ -299,111 +454,114 @@ def test_realtime_pacing_sleeps_not_spins(make_r, monkeypatch):
     assert rep["step_compute_s"]["max"] < r.TIME_STEP  # pacing excluded from the compute time
 
 
-# ---------------------------------------------------------------- start-up
-@pytest.mark.parametrize("n", [1, 8, 20, 50])
-def test_startup_reaches_initial_conditions(n):
-    from rps.utilities.misc import create_at_pose, generate_initial_poses
-
-    np.random.seed(10 + n)
-    if n <= 20:
-        r = robotarium.Robotarium(number_of_robots=n)  # random poses
-        ic = r.initial_conditions
-    else:
-        # Near the chargers (fast): 0.15 m ahead of each charger, turned by up to 0.5 rad.
-        ch = generate_initial_poses(n, width=robotarium._CHARGER_WIDTH, height=robotarium._CHARGER_HEIGHT)
-        ahead = ch[:2] + 0.15 * np.vstack((np.cos(ch[2]), np.sin(ch[2])))
-        ic = np.vstack((ahead, ch[2] + np.random.uniform(-0.5, 0.5, n)))
-        r = robotarium.Robotarium(number_of_robots=n, initial_conditions=ic)
+# ---------------------------------------------------------------- the start-up, against the official
+def test_official_startup_two_robots(capsys):
+    seed(0)
+    ic = np.array([[0.3, -0.3], [0.2, -0.2], [0.0, 1.0]])
+    r = robotarium.Robotarium(number_of_robots=2, show_figure=False, sim_in_real_time=False, initial_conditions=ic)
+    assert capsys.readouterr().out.splitlines() == [START[0].format(n=2), START[1]]
+    assert r._iteration == 418 and not r.initializing
+    np.testing.assert_allclose(
+        r.get_poses(), [[0.3001382, -0.28865611], [0.18002339, -0.18391896], [0.09622429, 1.17704689]], atol=5e-9
+    )
+    np.testing.assert_array_equal(r.get_encoders(), [[33741, 41517], [29077, 30534]])  # counted from construction
+    assert np.random.rand() == 0.04728418130307299 and random.random() == 0.04048437818077755
     rep = r.validation_report()
-    assert rep["startup"]["robots_placed_directly"] == []
-    done, _ = create_at_pose(position_error=0.05, rotation_error=0.2)(r.get_poses(), ic)
-    assert done
+    assert rep["iterations"] == 0 and rep["total_iterations"] == 418 and rep["startup"]["steps"] == 418
+    assert r._errors == {}  # the start-up is not validated
+    r.step()
+    assert _debug_text(r, capsys).startswith("Your simulation took approximately 13.83 real seconds to execute.\n\n")
 
 
-def test_random_poses_work_up_to_50_without_initial_conditions():
-    np.random.seed(0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # dense starts may fall back to placing robots
-        r = robotarium.Robotarium(number_of_robots=50)
+def test_official_startup_eight_random_robots(capsys):
+    seed(3)
+    r = robotarium.Robotarium(number_of_robots=8, show_figure=False, sim_in_real_time=False)
+    assert capsys.readouterr().out.splitlines() == [START[0].format(n=8), START[1]]
+    assert r._iteration == 789
     x = r.get_poses()
-    assert x.shape == (3, 50)
-    d = np.hypot(*(r.initial_conditions[:2, :, None] - r.initial_conditions[:2, None, :]))
+    np.testing.assert_allclose(x[:, 0], [1.20180615e-01, 3.68271826e-01, 2.89711508e00], atol=5e-9)
+    np.testing.assert_allclose(x[:, 7], [-3.06735733e-01, 7.83623519e-01, 2.67974105e-01], atol=5e-9)
+    np.testing.assert_array_equal(r.get_encoders()[:, 0], [26052, 39693])
+    assert np.random.rand() == 0.6206223757923461 and random.random() == 0.013167991554874137
+
+
+def test_official_startup_one_robot():
+    seed(1)
+    r = robotarium.Robotarium(
+        number_of_robots=1, sim_in_real_time=False, initial_conditions=np.array([[0.2], [0.1], [0.5]])
+    )
+    assert r._iteration == 409
+    np.testing.assert_allclose(r.get_poses(), [[0.16098623], [0.07148649], [0.63441364]], atol=5e-9)
+    assert np.random.rand() == 0.589918991241211 and random.random() == 0.5692038748222122
+
+
+def test_startup_steps_are_real_steps(monkeypatch):
+    calls = []
+    real_step = robotarium.Robotarium.step
+
+    def counting(self):
+        calls.append(self.initializing)
+        real_step(self)
+
+    monkeypatch.setattr(robotarium.Robotarium, "step", counting)
+    seed(1)
+    r = robotarium.Robotarium(number_of_robots=1, initial_conditions=np.array([[0.2], [0.1], [0.5]]))
+    assert len(calls) == r._iteration == r.validation_report()["startup"]["steps"] and all(calls)
+
+
+def test_startup_step_cap_places_the_robots(monkeypatch, capsys):
+    monkeypatch.setattr(robotarium, "STARTUP_MAX_STEPS", 5)
+    seed(0)
+    ic = np.array([[0.3, -0.3], [0.2, -0.2], [0.0, 1.0]])
+    with pytest.warns(RuntimeWarning, match=r"robots \[0, 1\] did not reach"):
+        r = robotarium.Robotarium(number_of_robots=2, initial_conditions=ic)
+    assert capsys.readouterr().out.splitlines()[-1] == START[1]
+    np.testing.assert_array_equal(r.get_poses(), ic)
+    assert r._iteration == 6 and r.validation_report()["startup"]["robots_placed_directly"] == [0, 1]
+
+
+# ---------------------------------------------------------------- where the official fails: our extensions
+def test_teams_over_22_get_chargers(capsys):
+    seed(2)
+    r = robotarium.Robotarium(number_of_robots=30, skip_initialization=True)
+    x = r.get_poses()
+    assert x.shape == (3, 30)
+    d = np.hypot(*(x[:2, :, None] - x[:2, None, :]))
     np.fill_diagonal(d, np.inf)
-    assert d.min() >= 0.25 - 1e-9
+    assert d.min() > 0.2  # random goals at a spacing the sampler manages
+    assert (np.abs(x[:2]) <= [[1.6], [1.0]]).all()
+    assert capsys.readouterr().out == ""  # no start-up, no prints
+
+
+def test_twenty_robots_without_initial_conditions_get_random_goals():
+    seed(0)
+    a = robotarium.Robotarium(number_of_robots=20, skip_initialization=True).get_poses()
+    seed(0)
+    b = robotarium.Robotarium(number_of_robots=20, skip_initialization=True).get_poses()
+    np.testing.assert_array_equal(a, b)
+    d = np.hypot(*(a[:2, :, None] - a[:2, None, :]))
+    np.fill_diagonal(d, np.inf)
+    assert d.min() >= 0.3
+
+
+def test_no_robots():
+    r = robotarium.Robotarium(number_of_robots=0, sim_in_real_time=False)
+    assert r.get_poses().shape == (3, 0)
+    r.step()
+    assert r.validation_report()["verdict"] == "ok"
 
 
 def test_same_seed_same_trajectory():
     def trajectory():
-        np.random.seed(42)
-        r = robotarium.Robotarium(number_of_robots=4, use_distance_sensors=True)
-        out = [r.get_poses()]
-        r.step()
+        seed(42)
+        r = robotarium.Robotarium(number_of_robots=3, use_distance_sensors=True, skip_initialization=True)
+        out = []
         for _ in range(20):
             x = r.get_poses()
-            r.set_velocities(np.arange(4), np.vstack((0.05 * np.ones(4), 0.3 * np.ones(4))))
+            r.set_velocities(np.arange(3), np.vstack((0.05 * np.ones(3), 0.3 * np.ones(3))))
             r.step()
             out.append(x)
-        return np.array(out), r.get_distances(), r.get_encoders()
+        return np.array(out), r.get_distances(), r.get_encoders(), np.random.rand()
 
-    a, b = trajectory(), trajectory()
-    for u, v in zip(a, b):
+    for u, v in zip(trajectory(), trajectory(), strict=True):
         np.testing.assert_array_equal(u, v)
-
-
-# ---------------------------------------------------------------- charger assignment (no scipy.optimize)
-def test_min_cost_assignment_matches_scipy():
-    from rps.robotarium import min_cost_assignment
-    from scipy.optimize import linear_sum_assignment
-
-    rng = np.random.default_rng(7)
-    for _ in range(60):
-        n = int(rng.integers(1, 51))
-        m = n + int(rng.integers(0, 3))
-        cost = rng.random((n, m)) * rng.choice([1e-3, 1.0, 50.0])
-        cols = min_cost_assignment(cost)
-        _, ref = linear_sum_assignment(cost)
-        assert cols.shape == (n,) and len(set(cols.tolist())) == n
-        np.testing.assert_array_equal(cols, ref)
-    # Tie-heavy costs (small integers, squared distances on a coarse grid): still scipy's choice,
-    # so start-up paths (and every seeded run) are the ones the scipy version gave.
-    for t in range(300):
-        n = int(rng.integers(1, 20))
-        m = n + int(rng.integers(0, 3))
-        if t % 2:
-            cost = rng.integers(0, 3, (n, m)).astype(float)
-        else:
-            g, h = 0.5 * rng.integers(0, 4, (2, n)), 0.5 * rng.integers(0, 4, (2, m))
-            cost = ((g[:, :, None] - h[:, None, :]) ** 2).sum(axis=0)
-        np.testing.assert_array_equal(min_cost_assignment(cost), linear_sum_assignment(cost)[1])
-
-
-def test_min_cost_assignment_ties_and_edges():
-    from rps.errors import ArgumentError
-    from rps.robotarium import min_cost_assignment
-
-    # All assignments cost the same: any permutation is optimal, it must still be one.
-    cols = min_cost_assignment(np.ones((5, 5)))
-    assert sorted(cols.tolist()) == list(range(5))
-    # The squared distances of robots on a line to chargers on the same line: identity is optimal.
-    x = np.arange(6.0)
-    cost = (x[:, None] - x[None, ::-1]) ** 2
-    assert cost[np.arange(6), min_cost_assignment(cost)].sum() == 0.0
-    assert min_cost_assignment(np.zeros((0, 3))).shape == (0,)
-    with pytest.raises(ArgumentError, match="cost"):
-        min_cost_assignment(np.zeros((3, 2)))
-    with pytest.raises(ArgumentError, match="cost"):
-        min_cost_assignment(np.array([[0.0, np.nan]]))
-
-
-def test_startup_assigns_chargers_like_scipy():
-    """The start-up path (which robot leaves which charger) is the one scipy's assignment gave."""
-    import rps.robotarium as robotarium
-    from rps.utilities.misc import generate_initial_poses, generate_random_poses
-    from scipy.optimize import linear_sum_assignment
-
-    np.random.seed(4)
-    goals = generate_random_poses(12, spacing=0.5, width=2.75, height=1.75)
-    chargers = generate_initial_poses(12, width=3.0, height=1.6)
-    cost = ((goals[:2, :, None] - chargers[:2, None, :]) ** 2).sum(axis=0)
-    _, ref = linear_sum_assignment(cost)
-    np.testing.assert_array_equal(robotarium.Robotarium._assign_chargers(chargers, goals), chargers[:, ref])
