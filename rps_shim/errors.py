@@ -10,6 +10,8 @@ from __future__ import annotations
 __all__ = [
     "RobotariumError",
     "ArgumentError",
+    "RobotCountError",
+    "SensorsDisabledError",
     "CallOrderError",
     "NonFiniteVelocityError",
     "BarrierCertificateWarning",
@@ -27,6 +29,14 @@ class ArgumentError(RobotariumError, TypeError):
     Also a :class:`TypeError`, so code written against plain Python signatures
     still catches it.
     """
+
+
+class RobotCountError(ArgumentError, ValueError):
+    """A robot count the Robotarium cannot take (also a :class:`ValueError`, as the official's failure there)."""
+
+
+class SensorsDisabledError(RobotariumError, AttributeError):
+    """A distance-sensor reading asked of a Robotarium built without them (an :class:`AttributeError` there)."""
 
 
 class CallOrderError(RobotariumError):

@@ -37,14 +37,18 @@ from typing import Any
 import numpy as np
 from rps import _environment
 from rps._checks import check_bool, check_int, describe
-from rps.errors import ArgumentError, CallOrderError
+from rps.errors import ArgumentError, CallOrderError, RobotCountError
 from rps.robotarium_abc import ARobotarium
 
-__all__ = ["Robotarium", "STARTUP_MAX_STEPS", "OFFICIAL_MAX_ROBOTS", "OFFICIAL_MAX_RANDOM_ROBOTS"]
+__all__ = [
+    "Robotarium", "STARTUP_MAX_STEPS", "STARTUP_MAX_STEPS_EXTENDED", "OFFICIAL_MAX_ROBOTS", "OFFICIAL_MAX_RANDOM_ROBOTS"
+]
 
 #: Start-up loop iterations after which the robots not yet in place are put there directly (RuntimeWarning).
 #: The official loops for ever; where it finishes, it takes a few thousand steps at most.
 STARTUP_MAX_STEPS = 30000
+#: The same cap for the teams the official cannot start at all (over 22 robots, or 20+ without goals).
+STARTUP_MAX_STEPS_EXTENDED = 3000
 #: Largest team the official can seat on its 22 chargers (random.sample of 22 poses).
 OFFICIAL_MAX_ROBOTS = 22
 #: Largest team the official can give random goals (0.5 m apart in 2.75 m x 1.75 m).
@@ -142,7 +146,7 @@ class Robotarium(ARobotarium):
     Parameters
     ----------
     number_of_robots : int
-        Robots, 0..50. The default -1 takes N from ``initial_conditions``
+        Robots, 1..50. The default -1 takes N from ``initial_conditions``
         (an error without them).
     show_figure : bool
         Draw the arena (overridden by ``RPS_SHOW_FIGURE`` / ``RPS_VIDEO``;
@@ -178,7 +182,11 @@ class Robotarium(ARobotarium):
         if isinstance(number_of_robots, (int, np.integer)) and not _is_bool(number_of_robots):
             if int(number_of_robots) == -1 and ic.size:
                 number_of_robots = ic.shape[1]  # ours: -1 (the default) takes N from initial_conditions
-        n = check_int("number_of_robots", number_of_robots, 0, 50)
+        n = check_int("number_of_robots", number_of_robots)
+        if not 1 <= n <= 50:
+            # The official fails here too (random.sample refuses N < 0; no random goals for N = 0).
+            hint = " (the default -1 takes N from initial_conditions, which are empty)" if n == -1 else ""
+            raise RobotCountError(f"number_of_robots: expected an int in [1, 50], got {n}{hint}")
         if ic.size and ic.shape[1] != n:
             raise ArgumentError(
                 f"initial_conditions: expected shape (3, {n}) for number_of_robots={n}, got {describe(ic)}"
@@ -191,8 +199,6 @@ class Robotarium(ARobotarium):
         chargers = _charger_poses(n)
         if ic.size:
             goals = ic
-        elif n == 0:
-            goals = np.zeros((3, 0))  # ours: the official's sampler refuses N = 0
         else:
             goals = _spaced_poses(n, _GOAL_SPACING)
         super().__init__(
@@ -333,8 +339,9 @@ class Robotarium(ARobotarium):
 
         # The testbed's own QP wherever the official can run this start-up (so steps and draws are its);
         # for the teams it cannot seat or give goals to, our exact solver (same certificate, faster).
-        solver = "testbed" if getattr(self, "_official_startup", True) else None
-        barrier = create_uni_barrier_certificate(solver=solver)
+        official = getattr(self, "_official_startup", True)
+        barrier = create_uni_barrier_certificate(solver="testbed" if official else None)
+        cap = STARTUP_MAX_STEPS if official else STARTUP_MAX_STEPS_EXTENDED
         controller = create_pose_controller_hybrid(
             angular_velocity_limit=np.pi / 3.0, position_epsilon=0.03, position_error=0.05, rotation_error=0.1
         )
@@ -345,7 +352,7 @@ class Robotarium(ARobotarium):
         timers = np.zeros(n, dtype=int)
         last_deadlock_poses = x.copy()
         waypointing = np.zeros(n, dtype=bool)
-        waypoints = _spaced_poses(n, _WAYPOINT_SPACING) if n else np.zeros((3, 0))
+        waypoints = _spaced_poses(n, _WAYPOINT_SPACING)
         b = self.BOUNDARIES
         robots = np.arange(n)
 
@@ -358,8 +365,8 @@ class Robotarium(ARobotarium):
         self.step()
         # The loop condition looks at the poses read before the previous step, as the official's does.
         while not at_pose(x, goals)[0]:
-            if step >= STARTUP_MAX_STEPS:
-                self._place_stragglers(goals, at_pose)
+            if step >= cap:
+                self._place_stragglers(goals, at_pose, cap)
                 break
             x = self.get_poses()
             dxu = controller(x, goals)
@@ -397,13 +404,13 @@ class Robotarium(ARobotarium):
         if label is not None:
             label.remove()
 
-    def _place_stragglers(self, goals: np.ndarray, at_pose: Any) -> None:
+    def _place_stragglers(self, goals: np.ndarray, at_pose: Any, cap: int) -> None:
         """Ours: put the robots that are not at their goals there (after STARTUP_MAX_STEPS), with a warning."""
         away = np.flatnonzero(~at_pose(self._poses, goals)[1])
         self._startup_placed = [int(i) for i in away]
         warnings.warn(
             f"Robotarium start-up: robots {self._startup_placed} did not reach their initial conditions in "
-            f"{STARTUP_MAX_STEPS} steps (the official would keep trying for ever); they were placed there directly",
+            f"{cap} steps (the official would keep trying for ever); they were placed there directly",
             RuntimeWarning,
             stacklevel=4,
         )

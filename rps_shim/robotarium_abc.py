@@ -23,7 +23,7 @@ import numpy as np
 from rps import _environment
 from rps._checks import check_obstacles, describe
 from rps._drawing import RobotFigure, robot_colormap
-from rps.errors import ArgumentError, NonFiniteVelocityError
+from rps.errors import ArgumentError, NonFiniteVelocityError, SensorsDisabledError
 
 __all__ = ["ARobotarium"]
 
@@ -347,8 +347,18 @@ class ARobotarium(ABC):
         return self._distances.copy()
 
     def get_distance_endpoints(self) -> np.ndarray:
-        """World coordinates of each reading's end point, ``2 x 7 x N`` (m; NaN where there is no reading)."""
-        self._warn_no_sensors()
+        """World coordinates of each reading's end point, ``2 x 7 x N`` (m; NaN where there is no reading).
+
+        Raises
+        ------
+        rps.errors.SensorsDisabledError
+            Built with ``use_distance_sensors=False`` (an AttributeError, as the official's).
+        """
+        if not self._distance_sensors_enabled:
+            raise SensorsDisabledError(
+                "get_distance_endpoints: the Robotarium was built with use_distance_sensors=False; "
+                "pass use_distance_sensors=True to get distance readings"
+            )
         return self._distance_endpoints.copy()
 
     def get_accelerations(self) -> np.ndarray:

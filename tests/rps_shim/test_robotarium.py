@@ -544,11 +544,22 @@ def test_twenty_robots_without_initial_conditions_get_random_goals():
     assert d.min() >= 0.3
 
 
-def test_no_robots():
-    r = robotarium.Robotarium(number_of_robots=0, sim_in_real_time=False)
-    assert r.get_poses().shape == (3, 0)
-    r.step()
-    assert r.validation_report()["verdict"] == "ok"
+@pytest.mark.parametrize("kwargs", [{"number_of_robots": 0}, {"number_of_robots": -2}, {}])
+def test_robot_counts_the_official_refuses(kwargs):
+    from rps.errors import RobotCountError
+
+    with pytest.raises(RobotCountError, match="number_of_robots") as info:
+        robotarium.Robotarium(sim_in_real_time=False, **kwargs)
+    # The official fails with ValueError (random.sample) or AssertionError (random goals for N = 0).
+    assert isinstance(info.value, ValueError) and isinstance(info.value, AssertionError)
+
+
+def test_distance_endpoints_need_the_sensors(make_r):
+    r = make_r(2)
+    with pytest.raises(AttributeError, match="use_distance_sensors"):
+        r.get_distance_endpoints()
+    with pytest.warns(UserWarning, match="use_distance_sensors"):
+        assert np.isnan(r.get_distances()).all()
 
 
 def test_same_seed_same_trajectory():
