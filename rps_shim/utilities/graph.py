@@ -163,7 +163,7 @@ def random_connectedGL(v, e) -> np.ndarray:
 
 
 def _agent(value: Any, n: int) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or not 0 <= value < n:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or not 0 <= int(value) < n:
         raise ArgumentError(f"agent: expected an int in 0..{n - 1}, got {describe(value)}")
     return int(value)
 

@@ -208,7 +208,9 @@ def test_parking_controllers_strict_tolerances():
 
 
 # ---------------------------------------------------------------- graph
-@pytest.mark.parametrize("make, n, degrees", [(G.completeGL, 5, [4] * 5), (G.cycleGL, 5, [2] * 5), (G.lineGL, 4, [1, 2, 2, 1])])
+@pytest.mark.parametrize(
+    "make, n, degrees", [(G.completeGL, 5, [4] * 5), (G.cycleGL, 5, [2] * 5), (G.lineGL, 4, [1, 2, 2, 1])]
+)
 def test_laplacians(make, n, degrees):
     L = make(n)
     assert L.shape == (n, n) and L.dtype == np.float64
