@@ -183,6 +183,33 @@ def p_constants(owner: str) -> Out:
     return {name: getattr(cls, name) for name in _CONSTANTS}
 
 
+# ----------------------------------------------------------------------------- surface
+
+
+def p_star_import(module: str) -> Out:
+    """What ``from rps.<module> import *`` gives a script: the names of rps's own functions and classes.
+
+    Compared as a subset (keys ``subset_*``): ours may offer more, never less.
+    """
+    ns: dict[str, Any] = {}
+    exec(f"from rps.{module} import *", ns)  # noqa: S102 - the star import is what is probed
+    own = sorted(k for k, v in ns.items()
+                 if not k.startswith("__") and str(getattr(v, "__module__", "") or "").split(".")[0] == "rps")
+    return {"subset_names": "\n".join(own)}
+
+
+def p_public_attributes() -> Out:
+    """Public names of the Robotarium class and of an instance (subset: ours may offer more)."""
+    robotarium = _rps("robotarium")
+    r, _ = _robotarium(number_of_robots=2, initial_conditions=np.array([[0.0, 0.5], [0.0, 0.0], [0.0, 0.0]]),
+                       skip_initialization=True, use_distance_sensors=True)
+    cls_names = sorted(n for n in dir(robotarium.Robotarium) if not n.startswith("_"))
+    inst_names = sorted({n for n in vars(r) if not n.startswith("_")} | set(cls_names))
+    documented = [n for n in ("_iteration", "_errors") if hasattr(r, n)]
+    return {"subset_class": "\n".join(cls_names), "subset_instance": "\n".join(inst_names),
+            "subset_documented": "\n".join(documented)}
+
+
 # ----------------------------------------------------------------------------- misc
 
 
@@ -1051,6 +1078,10 @@ def _build() -> list[Probe]:
 
     add("constants-ARobotarium", p_constants, owner="robotarium_abc")
     add("constants-Robotarium", p_constants, owner="robotarium")
+    for module in ("robotarium", "robotarium_abc", "utilities.misc", "utilities.graph", "utilities.controllers",
+                   "utilities.transformations", "utilities.barrier_certificates", "utilities.sensors"):
+        add(f"surface-import_star-{module.split('.')[-1]}", p_star_import, module=module)
+    add("surface-public_attributes", p_public_attributes)
     for part in (_misc_probes, _graph_probes, _transformation_probes, _controller_probes, _sensor_probes,
                  _robotarium_probes, _certificate_probes, _loop_probes, _startup_probes):
         part(add)

@@ -8,7 +8,8 @@ Tolerances (issue 11):
 
 - 1e-9 (absolute, or relative for magnitudes over 1) for deterministic arithmetic; exact for
   integers, booleans, strings (printed text line for line), shapes, dtypes, raised error
-  classes and the global ``np.random`` / ``random`` states after each probe.
+  classes and the global ``np.random`` / ``random`` states after each probe. Name lists
+  (keys ``subset_*``: star imports, public attributes) must hold every official name.
 - Certificates in our default (exact) mode: the official stops its cvxopt solve at
   reltol = feastol = 1e-2 (abstol 1e-7), so its answer is only near the optimum. With
   ``pc`` the cvxopt primal objective of the official answer (``J - ||v_hat||^2``), cvxopt's
@@ -26,7 +27,7 @@ Tolerances (issue 11):
 
 Test ids start with the probe's area (``constants``, ``misc``, ``graph``,
 ``transformations``, ``controllers``, ``sensors``, ``robotarium``, ``certificates``,
-``loop``, ``startup``), so ``pytest -k misc`` runs one area.
+``loop``, ``startup``, ``surface``), so ``pytest -k misc`` runs one area.
 """
 
 from __future__ import annotations
@@ -172,6 +173,11 @@ def check(probe_id: str, exact_certificates: bool) -> None:
         if key not in ours:
             continue
         if objective and (key.startswith("cert_") or key in ("qp_J", "qp_v", "qp_violation")):
+            continue
+        if key.startswith("subset_"):  # names the official offers: ours must offer them too
+            lost = sorted(set(desc["value"].split("\n")) - set(str(ours[key]).split("\n")) - {""})
+            if lost:
+                diffs.append(f"{key}: ours lacks {lost}")
             continue
         tol = 0.0 if key.startswith("rng_") else TOL
         d = first_diff(key, desc, ARRAYS.get(f"{probe_id}/{key}"), ours[key], tol)
