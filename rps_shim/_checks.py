@@ -77,7 +77,7 @@ def check_real(
 
 
 def _shape_text(shape: Sequence[int | None], names: Sequence[str]) -> str:
-    parts = [str(s) if s is not None else n for s, n in zip(shape, names)]
+    parts = [str(s) if s is not None else n for s, n in zip(shape, names, strict=True)]
     return "(" + ", ".join(parts) + (",)" if len(parts) == 1 else ")")
 
 
@@ -116,7 +116,7 @@ def check_array(
         isinstance(value, np.ndarray)
         and value.dtype.kind in "iuf"
         and value.ndim == len(shape)
-        and all(s is None or s == d for s, d in zip(shape, value.shape))
+        and all(s is None or s == d for s, d in zip(shape, value.shape, strict=False))
     ):
         arr = value if value.dtype == np.float64 else value.astype(np.float64)
         if not finite or np.isfinite(arr).all():
@@ -134,7 +134,7 @@ def check_array(
             raise ArgumentError(f"{name}: expected {expected}, got {describe(value)}")
     if value.dtype.kind not in "iuf":
         raise ArgumentError(f"{name}: expected {expected} of real numbers, got {describe(value)}")
-    if value.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, value.shape)):
+    if value.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, value.shape, strict=False)):
         raise ArgumentError(f"{name}: expected {expected}, got {describe(value)}")
     arr = value.astype(np.float64, copy=False)
     if finite and not np.all(np.isfinite(arr)):

@@ -86,13 +86,17 @@ LEGACY_NAMES: dict[str, str] = {
     "at_pose": "rps.utilities.misc.create_at_pose(...) (returns a checker giving (done, mask))",
     "at_position": "rps.utilities.misc.create_at_position(...) (returns a checker giving (done, mask))",
     "cycle_GL": "rps.utilities.graph.cycleGL",
-    "determine_marker_size": "nothing (removed in V2; compute marker sizes from r._axes_handle, or use determine_font_size)",
+    "determine_marker_size": (
+        "nothing (removed in V2; compute marker sizes from r._axes_handle, or use determine_font_size)"
+    ),
 }
 
 _warned: set[str] = set()
 _lock = threading.Lock()
 
 _V1_BOUNDARY = (-1.6, 1.6, -1.0, 1.0)
+_V1_BOUNDARY_POINTS = np.array(_V1_BOUNDARY)
+_V1_BOUNDARY_POINTS.setflags(write=False)  # a shared default: nobody may change it
 
 
 def warn_legacy(name: str, stacklevel: int = 3) -> None:
@@ -135,7 +139,7 @@ def create_single_integrator_barrier_certificate(barrier_gain=100, safety_radius
 
 
 def create_single_integrator_barrier_certificate_with_boundary(
-    barrier_gain=100, safety_radius=0.17, magnitude_limit=0.2, boundary_points=np.array(_V1_BOUNDARY)
+    barrier_gain=100, safety_radius=0.17, magnitude_limit=0.2, boundary_points=_V1_BOUNDARY_POINTS
 ):
     """V1 name of :func:`rps.utilities.barrier_certificates.create_si_barrier_certificate_with_boundary`."""
     warn_legacy("create_single_integrator_barrier_certificate_with_boundary")
@@ -149,7 +153,9 @@ def create_single_integrator_barrier_certificate_with_boundary(
     )
 
 
-def create_unicycle_barrier_certificate(barrier_gain=100, safety_radius=0.12, projection_distance=0.05, magnitude_limit=0.2):
+def create_unicycle_barrier_certificate(
+    barrier_gain=100, safety_radius=0.12, projection_distance=0.05, magnitude_limit=0.2
+):
     """V1 name of :func:`rps.utilities.barrier_certificates.create_uni_barrier_certificate` (V1 defaults)."""
     warn_legacy("create_unicycle_barrier_certificate")
     from rps.utilities.barrier_certificates import create_uni_barrier_certificate
@@ -167,7 +173,7 @@ def create_unicycle_barrier_certificate_with_boundary(
     safety_radius=0.12,
     projection_distance=0.05,
     magnitude_limit=0.2,
-    boundary_points=np.array(_V1_BOUNDARY),
+    boundary_points=_V1_BOUNDARY_POINTS,
 ):
     """V1 name of :func:`rps.utilities.barrier_certificates.create_uni_barrier_certificate_with_boundary`.
 

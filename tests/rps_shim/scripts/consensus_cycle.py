@@ -10,7 +10,9 @@ N = 6
 initial_conditions = np.array(
     [[-1.2, -0.6, 0.0, 0.6, 1.2, 0.0], [0.5, -0.5, 0.6, -0.5, 0.5, -0.1], [0, 1, 2, 3, -2, -1]]
 )  # integer headings on purpose: the official code crashes on integer initial conditions
-r = robotarium.Robotarium(number_of_robots=N, show_figure=True, initial_conditions=initial_conditions, sim_in_real_time=True)
+r = robotarium.Robotarium(
+    number_of_robots=N, show_figure=True, initial_conditions=initial_conditions, sim_in_real_time=True
+)
 
 L = cycleGL(N)
 si_to_uni_dyn, uni_to_si_states = create_si_to_uni_mapping()
@@ -30,6 +32,6 @@ for _ in range(600):
     r.step()
 
 x_si = uni_to_si_states(r.get_poses())
-print("spread: %.3f m" % np.max(np.linalg.norm(x_si - x_si.mean(axis=1, keepdims=True), axis=0)))
+print(f"spread: {np.max(np.linalg.norm(x_si - x_si.mean(axis=1, keepdims=True), axis=0)):.3f} m")
 r.step()
 r.debug()

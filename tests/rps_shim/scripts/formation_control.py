@@ -34,6 +34,6 @@ for _ in range(900):
 
 x_si = uni_to_si_states(r.get_poses())
 d = np.linalg.norm(x_si[:, :, None] - x_si[:, None, :], axis=0)
-print("formation error: %.3f m" % np.max(np.abs(d - weights)))
+print(f"formation error: {np.max(np.abs(d - weights)):.3f} m")
 r.step()
 r.debug()

@@ -15,7 +15,9 @@ N = 5
 initial_conditions = np.array([[-1.0, -0.5, 0.0, 0.5, 1.0], [0.3, -0.3, 0.3, -0.3, 0.3], [0.0, 0.0, 0.0, 0.0, 0.0]])
 goal_points = generate_random_positions(N, spacing=0.5, width=2.5, height=1.5)
 
-r = robotarium.Robotarium(number_of_robots=N, show_figure=True, initial_conditions=initial_conditions, sim_in_real_time=True)
+r = robotarium.Robotarium(
+    number_of_robots=N, show_figure=True, initial_conditions=initial_conditions, sim_in_real_time=True
+)
 
 si_to_uni_dyn, uni_to_si_states = create_si_to_uni_mapping()
 si_position_controller = create_si_position_controller(velocity_magnitude_limit=0.1)
@@ -25,7 +27,9 @@ at_position = create_at_position(position_error=0.05)
 # Goals drawn on the figure the testbed records.
 CM = r.robot_colormap()
 for i in range(N):
-    r._axes_handle.scatter(goal_points[0, i], goal_points[1, i], s=80, marker="s", facecolors="none", edgecolors=CM(i), zorder=-2)
+    r._axes_handle.scatter(
+        goal_points[0, i], goal_points[1, i], s=80, marker="s", facecolors="none", edgecolors=CM(i), zorder=-2
+    )
 
 x = r.get_poses()
 r.step()

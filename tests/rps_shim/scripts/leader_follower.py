@@ -9,7 +9,9 @@ from rps.utilities.transformations import create_si_to_uni_dynamics, create_si_t
 
 N = 4
 initial_conditions = np.array([[0.6, 0.2, -0.2, -0.6], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
-r = robotarium.Robotarium(number_of_robots=N, show_figure=True, initial_conditions=initial_conditions, sim_in_real_time=True)
+r = robotarium.Robotarium(
+    number_of_robots=N, show_figure=True, initial_conditions=initial_conditions, sim_in_real_time=True
+)
 
 L = lineGL(N)
 desired_distance = 0.3
