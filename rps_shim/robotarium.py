@@ -542,33 +542,30 @@ class Robotarium(ARobotarium):
         linear_acc = (self._velocities[0, :] - self._velocities_old[0, :]) / self.TIME_STEP
         angular_acc = (self._velocities[1, :] - self._velocities_old[1, :]) / self.TIME_STEP
         omega2 = np.square(self._velocities[1, :])
-        zero = np.zeros(n)
-        acc = (
-            np.vstack([linear_acc, zero, zero])
-            + np.vstack([-angular_acc * imu[1], angular_acc * imu[0], zero])
-            + np.vstack([-omega2 * imu[0], -omega2 * imu[1], zero])
-            + np.vstack([zero, zero, self.GRAVITY_Z * np.ones(n)])
-        )
+        # Row by row, the official's sum translational + tangential + centripetal + gravity, in that order.
+        acc = np.empty((3, n))
+        acc[0] = linear_acc + -angular_acc * imu[1] + -omega2 * imu[0] + 0.0
+        acc[1] = 0.0 + angular_acc * imu[0] + -omega2 * imu[1] + 0.0
+        acc[2] = 0.0 + 0.0 + 0.0 + self.GRAVITY_Z
         self._accelerations = acc + self.ACCELEROMETER_NOISE_STDS.reshape(3, 1) * np.random.randn(3, n)
 
     def simulate_gyros(self) -> None:
         """Gyroscope ``3 x N`` (rad/s): ``[0, 0, omega]`` plus noise (one ``randn(3, N)``)."""
         n = self.number_of_robots
         noise = self.GYRO_NOISE_STDS.reshape(3, 1) * np.random.randn(3, n)
-        self._gyros = np.vstack([np.zeros(n), np.zeros(n), self._velocities[1, :]]) + noise
+        rate = np.zeros((3, n))
+        rate[2] = self._velocities[1, :]
+        self._gyros = rate + noise
 
     def simulate_magnetometers(self) -> None:
         """Magnetometer ``3 x N`` (uT): ``[XY cos(theta), -XY sin(theta), Z]`` plus noise (one ``randn(3, N)``)."""
         n = self.number_of_robots
         theta = self._poses[2, :]
         noise = self.MAGNETOMETER_NOISE_STDS.reshape(3, 1) * np.random.randn(3, n)
-        field = np.vstack(
-            [
-                self.MAGNETOMETER_XY_AVG * np.cos(theta),
-                -self.MAGNETOMETER_XY_AVG * np.sin(theta),
-                self.MAGNETOMETER_Z_AVG * np.ones(n),
-            ]
-        )
+        field = np.empty((3, n))
+        field[0] = self.MAGNETOMETER_XY_AVG * np.cos(theta)
+        field[1] = -self.MAGNETOMETER_XY_AVG * np.sin(theta)
+        field[2] = self.MAGNETOMETER_Z_AVG
         self._magnetic_fields = field + noise
 
     def simulate_orientations(self) -> None:

@@ -258,14 +258,19 @@ class ARobotarium(ABC):
     def _uni_to_diff(self, dxu: np.ndarray) -> np.ndarray:
         """``[left; right]`` wheel speeds (rad/s) of unicycle commands ``dxu`` (``2 x N``)."""
         r, base = self.WHEEL_RADIUS, self.BASE_LENGTH
-        return np.vstack(
-            ((1 / (2 * r)) * (2 * dxu[0, :] - base * dxu[1, :]), (1 / (2 * r)) * (2 * dxu[0, :] + base * dxu[1, :]))
-        )
+        two_v, l_omega = 2 * dxu[0, :], base * dxu[1, :]
+        out = np.empty((2, two_v.shape[0]))
+        np.multiply(1 / (2 * r), two_v - l_omega, out=out[0])
+        np.multiply(1 / (2 * r), two_v + l_omega, out=out[1])
+        return out
 
     def _diff_to_uni(self, dxdd: np.ndarray) -> np.ndarray:
         """Unicycle commands ``[v; omega]`` of ``[left; right]`` wheel speeds (``2 x N``)."""
         r, base = self.WHEEL_RADIUS, self.BASE_LENGTH
-        return np.vstack(((r / 2) * (dxdd[0, :] + dxdd[1, :]), (r / base) * (dxdd[1, :] - dxdd[0, :])))
+        out = np.empty((2, dxdd.shape[1]))
+        np.multiply(r / 2, dxdd[0, :] + dxdd[1, :], out=out[0])
+        np.multiply(r / base, dxdd[1, :] - dxdd[0, :], out=out[1])
+        return out
 
     def _threshold(self, dxu: np.ndarray) -> np.ndarray:
         """Clip each wheel to +-MAX_WHEEL_VELOCITY and convert back (the round trip rounds, as the official's)."""
