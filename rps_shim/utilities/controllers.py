@@ -23,7 +23,9 @@ from rps.utilities.transformations import (
     _real,
     _wrap,
     create_si_to_uni_dynamics,
+    create_si_to_uni_dynamics_with_backwards_motion,
     create_si_to_uni_mapping,
+    create_uni_to_si_mapping,
 )
 
 __all__ = [
@@ -37,6 +39,11 @@ __all__ = [
     "create_clf_unicycle_position_controller",
     "create_clf_unicycle_pose_controller",
     "create_hybrid_unicycle_pose_controller",
+    # The official module star-imports the transformations, so ``from ...controllers import *`` gives them too.
+    "create_si_to_uni_dynamics",
+    "create_si_to_uni_dynamics_with_backwards_motion",
+    "create_si_to_uni_mapping",
+    "create_uni_to_si_mapping",
 ]
 
 

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from rps._checks import check_int, describe
 from rps.errors import ArgumentError
+from rps.robotarium_abc import ARobotarium
 from rps.utilities.transformations import _matrix, _real
 
 __all__ = [
@@ -36,6 +37,8 @@ __all__ = [
     "at_pose",
     "at_position",
     "determine_marker_size",
+    # Imported by the official module (for a type hint), so its star import gives it.
+    "ARobotarium",
 ]
 
 Checker = Callable[[np.ndarray, np.ndarray], tuple[bool, np.ndarray]]
