@@ -233,7 +233,7 @@ def test_argument_errors_survive_python_O():
     )
     res = _python("-O", code=code)
     assert res.returncode == 0, res.stderr
-    assert "raised ArgumentError number_of_robots" in res.stdout
+    assert "raised RobotCountError number_of_robots" in res.stdout
 
 
 SCRIPTS = Path(__file__).parent / "scripts"
