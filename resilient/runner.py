@@ -417,7 +417,10 @@ def _install_hooks(state: dict[str, Any], max_steps: int | None) -> None:
         state["instances"].append(self)
 
     def step(self, *args, **kwargs):
+        starting = getattr(self, "initializing", False)  # rps's start-up drive steps too, as the official's
         out = orig_step(self, *args, **kwargs)
+        if starting:
+            return out
         state["steps"] += 1
         if max_steps is not None and state["steps"] > max_steps:
             state["step_limit_hit"] = True
