@@ -7,7 +7,9 @@ closed-loop states, infeasible and fewer than two robots), recorded by
 1.3.2). Two modes are checked:
 
 * ``solver='testbed'``: the same QP (rows bit for bit) and the same answers to
-  1e-9, the same warnings, the input object itself for N < 2;
+  1e-9, the same warnings, the input object itself for N < 2, and the
+  official's closed loops rerun step by step to 1e-9 (measured: at most
+  9e-13 after 108 steps);
 * ``solver='exact'``: our answer lies within the official solver's own error
   of the official answer. cvxopt's iterate ``x`` is primal feasible
   (``primal infeasibility`` ~1e-13 here) and the objective ``|u - u_hat|^2``
@@ -176,3 +178,49 @@ def test_solve_qp_matches_the_official():
         if out is not None:
             assert out.shape == (2, 1)
             assert np.max(np.abs(out - DATA[f"{k}/out"])) <= 1e-9
+
+
+def _recorded_loops():
+    """The official closed loops of the golden set: {(kind, rep): {step: case index}}."""
+    loops: dict = {}
+    for k, case in CASES:
+        if case["name"].startswith("recorded_"):
+            kind, rep, step = case["name"][len("recorded_"):].rsplit("_", 2)
+            loops.setdefault((kind, int(rep)), {})[int(step)] = k
+    return loops
+
+
+@pytest.mark.parametrize("loop", sorted(_recorded_loops()), ids=lambda v: f"{v[0]}-{v[1]}")
+def test_testbed_closed_loops_follow_the_official(loop):
+    """The golden set's closed loops (120 steps, as make_certificates.recorded) rerun in the testbed mode.
+
+    Every 12th state and nominal command must match the official's run to 1e-9.
+    """
+    kind, rep = loop
+    steps = _recorded_loops()[loop]
+    f = FACTORY[kind](solver="testbed")
+    x0 = DATA[f"{steps[0]}/x"]
+    p, theta = x0[:2].copy(), (x0[2].copy() if kind.startswith("uni") else None)
+    goal = -p if rep == 0 else np.zeros_like(p)
+    worst = 0.0
+    for step in range(120):
+        dxi = np.clip(goal - p, -1.0, 1.0) * 0.5
+        if theta is not None:
+            x = np.vstack([p, theta])
+            heading = np.vstack([np.cos(theta), np.sin(theta)])
+            along = np.sum(heading * dxi, axis=0)
+            across = np.sum(np.vstack([-heading[1], heading[0]]) * dxi, axis=0)
+            dx = np.vstack([along, 4.0 * np.arctan2(across, along)])
+        else:
+            x, dx = p.copy(), dxi
+        if step in steps:
+            k = steps[step]
+            worst = max(worst, float(np.max(np.abs(x - DATA[f"{k}/x"]))), float(np.max(np.abs(dx - DATA[f"{k}/dx"]))))
+        out = f(dx, x)
+        if theta is not None:
+            p = p + 0.033 * out[0] * heading
+            theta = theta + 0.033 * out[1]
+        else:
+            p = p + 0.033 * out
+    assert len(steps) == 10
+    assert worst <= 1e-9
