@@ -258,7 +258,8 @@ def p_at_position(seed: int, n: int, **kw: Any) -> Out:
 def p_rotation_matrix() -> Out:
     misc = _rps("utilities.misc")
     return {"scalar": misc.rotation_matrix(0.3), "vector": misc.rotation_matrix(np.array([-4.0, 0.0, np.pi, 7.5])),
-            "matrix": misc.rotation_matrix(np.array([[0.1, 0.2], [0.3, 0.4]]))}
+            "matrix": misc.rotation_matrix(np.array([[0.1, 0.2], [0.3, 0.4]])),
+            "empty": misc.rotation_matrix(np.array([])), "list": misc.rotation_matrix([0.5, -0.5])}
 
 
 def p_unique_filename() -> Out:
@@ -769,7 +770,7 @@ def p_startup(n: int, given: bool, extra_steps: int) -> Out:
     return out
 
 
-def p_initialize_explicit(n: int, swap: bool = False) -> Out:
+def p_initialize_explicit(n: int, swap: bool = False, already: bool = False) -> Out:
     """initialize() called by the user on a Robotarium placed with skip_initialization.
 
     With ``swap`` two robots face each other 0.6 m apart and must trade places: the
@@ -784,10 +785,27 @@ def p_initialize_explicit(n: int, swap: bool = False) -> Out:
         rs = np.random.RandomState(500 + n)
         ic = _spaced_poses(rs, n, 0.45, 2.4, 1.4)
         goal = _spaced_poses(rs, n, 0.45, 2.4, 1.4)
+    if already:  # at the goal from the start: the drive loop never runs
+        goal = ic + np.array([[0.01], [-0.01], [0.05]])
     r, printed = _robotarium(number_of_robots=n, initial_conditions=ic, skip_initialization=True)
     _, printed2 = _capture(lambda: r.initialize(goal))
     return {"printed": printed, "printed_initialize": printed2, "iteration": r._iteration, "poses": r.get_poses(),
             "initializing": r.initializing}
+
+
+def p_startup_figure() -> Out:
+    """The start-up drive with the figure on (Agg): the same drive, and the label removed at the end.
+
+    Drawing costs, so the goal is 0.2 m from the charger that seed 55 picks (-1.236, -0.945).
+    """
+    ic = np.array([[-1.1], [-0.8], [1.0]])
+    r, printed = _robotarium(number_of_robots=1, show_figure=True, initial_conditions=ic)
+    out: Out = {"printed": printed, "iteration": r._iteration, "poses": r.get_poses(),
+                "texts_left": len(r._axes_handle.texts) if hasattr(r, "_axes_handle") else -1}
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+    return out
 
 
 def p_startup_skip(n: int, given: bool) -> Out:
@@ -988,7 +1006,8 @@ def _sensor_probes(add: _Add) -> None:
     cases = ((1, "none", True, 0.035, 0.014, 1), (3, "inner", True, 0.035, 0.014, 2),
              (8, "arena", True, 0.035, 0.014, 3), (8, "arena", True, 0.3, 0.3, 4), (6, "none", True, 0.2, 0.2, 5),
              (3, "empty", True, 0.035, 0.014, 6), (8, "arena", False, 0.035, 0.014, 7),
-             (3, "inner", False, 0.3, 0.3, 8))
+             (3, "inner", False, 0.3, 0.3, 8), (2, "arena", True, 0.5, 0.5, 9), (10, "arena", True, 0.035, 0.014, 10),
+             (5, "empty", False, 0.1, 0.1, 11))
     for n, obs, robots, dp, op, s in cases:
         name = "sensors-distance" if robots else "sensors-distance_without_robots"
         add(f"{name}-n{n}-{obs}-seed{s}", p_distance_sensors, s, seed=s, n=n, obstacles=obs, robots=robots,
@@ -1065,6 +1084,8 @@ def _startup_probes(add: _Add) -> None:
             extra_steps=2)
     add("startup-initialize-n2", p_initialize_explicit, 47, cert="startup", n=2)
     add("startup-initialize-deadlock-n2", p_initialize_explicit, 53, cert="startup", n=2, swap=True)
+    add("startup-initialize-already-n3", p_initialize_explicit, 54, cert="startup", n=3, already=True)
+    add("startup-n1-figure", p_startup_figure, 55)
     # n > 19 without poses is left out: the official fails there, ours places up to 50 robots
     for n, given, s in ((1, False, 48), (5, True, 49), (5, False, 50), (19, False, 51), (22, True, 52)):
         add(f"startup-skip-n{n}-{'given' if given else 'random'}", p_startup_skip, s, n=n, given=given)

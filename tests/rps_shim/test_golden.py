@@ -216,9 +216,9 @@ def test_golden(probe_id: str, official_environment: pytest.MonkeyPatch) -> None
 
 
 # the keyword on every certificate probe and loop; the environment variable on the certificates
-# and on the two cheapest start-ups (the start-ups run in the default mode too, and cost seconds)
+# and on the cheapest start-up with a QP (the start-ups run in the default mode too, and cost seconds)
 _TESTBED = [f"{pid}-kw" for pid in _ids({"qp", "loop"})]
-_TESTBED += [f"{pid}-env" for pid in _ids({"qp"}) + ["startup-n2-given", "startup-initialize-n2"]]
+_TESTBED += [f"{pid}-env" for pid in _ids({"qp"}) + ["startup-n2-given"]]
 
 
 @pytest.mark.parametrize("case", _TESTBED)
@@ -232,7 +232,8 @@ def test_golden_testbed(case: str, official_environment: pytest.MonkeyPatch) -> 
     check(probe_id, exact_certificates=False)
 
 
-_SWITCHED = [pid for pid in _ids({"none"}) if pid.startswith(("robotarium", "startup", "misc-determine_font_size"))]
+_SWITCHED = [pid for pid in _ids({"none"})
+             if pid.startswith(("robotarium", "startup", "misc-determine_font_size")) and pid != "startup-n1-figure"]
 
 
 @pytest.mark.parametrize("probe_id", _SWITCHED)
