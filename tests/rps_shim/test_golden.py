@@ -158,10 +158,10 @@ def _objective_diffs(probe_id: str, outputs: dict[str, Any], ours: dict[str, Any
     return diffs
 
 
-def check(probe_id: str, exact_certificates: bool) -> None:
-    """Run one probe on our rps and assert it matches the golden outputs."""
+def check(probe_id: str, exact_certificates: bool, probe: Any = None) -> None:
+    """Run one probe (or a stand-in ``probe`` under its id) on our rps and assert it matches the golden outputs."""
     entry = META["probes"][probe_id]
-    probe = BY_ID[probe_id]
+    probe = BY_ID[probe_id] if probe is None else probe
     ours = probes.run_probe(probe)
     outputs = entry["outputs"]
     diffs: list[str] = []
@@ -255,6 +255,31 @@ def test_golden_files_current() -> None:
     assert {k: MANIFEST["versions"][k] for k in TESTBED_VERSIONS} == TESTBED_VERSIONS
     size = sum((GOLDEN / n).stat().st_size for n in ("golden.npz", "golden.json", "manifest.json"))
     assert size < 5e6
+
+
+@pytest.mark.parametrize("change", ["extra_draw", "python_draw", "nudge", "text"])
+def test_golden_detects_changes(change: str, official_environment: pytest.MonkeyPatch) -> None:
+    """A probe that drifts from the official (one more random draw, a nudged pose, a changed line) fails."""
+    import dataclasses
+    import random
+
+    base = BY_ID["robotarium-step-n4-x1.0-seed6"]
+
+    def drifted(**kwargs: Any) -> dict[str, Any]:
+        if change == "extra_draw":
+            np.random.random_sample()
+        elif change == "python_draw":
+            random.random()
+        out = base.func(**kwargs)
+        if change == "nudge":
+            out["final"] = out["final"] + 1e-8
+        elif change == "text":
+            out["debug"] = out["debug"].replace("WARNING: ", "WARNING:  ")
+        return out
+
+    check(base.id, exact_certificates=True)  # the unchanged probe passes
+    with pytest.raises(AssertionError):
+        check(base.id, exact_certificates=True, probe=dataclasses.replace(base, func=drifted))
 
 
 def test_comparison_detects_differences() -> None:
