@@ -54,6 +54,7 @@ import re
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
@@ -70,6 +71,7 @@ __all__ = [
     "first_difference",
     "run_one",
     "markdown_table",
+    "load_records",
     "main",
 ]
 
@@ -362,6 +364,18 @@ def _root(path: Path) -> Path:
     raise FileNotFoundError(f"--official: {path} is neither the official rps package nor the folder holding it")
 
 
+def load_records(paths: list[Path]) -> dict[str, dict[str, dict[str, Any]]]:
+    """Records of earlier ``--out`` files by example and side; later files win, runs killed by a signal are skipped."""
+    old: dict[str, dict[str, dict[str, Any]]] = {}
+    for earlier in paths:
+        for e in json.loads(earlier.read_text(encoding="utf-8"))["examples"]:
+            for side in SIDES:
+                rec = e.get(side)
+                if rec is not None and rec.get("error") != _NOT_RUN and (rec.get("exit_code") or 0) >= 0:
+                    old.setdefault(e["example"], {})[side] = rec
+    return old
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command line: see the module docstring."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -376,17 +390,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sides", nargs="+", choices=SIDES, default=["official", "ours", "resilient"],
                    help="what to run (default: official ours resilient)")
     p.add_argument("--jobs", type=int, default=1, help="examples run at the same time (default 1)")
-    p.add_argument("--reuse", type=Path, default=None,
-                   help="take the records of sides not run from this earlier --out FILE")
+    p.add_argument("--reuse", type=Path, nargs="+", default=[],
+                   help="take the records of sides not run from these earlier --out FILEs (later files win; "
+                        "runs killed by a signal are skipped)")
     args = p.parse_args(argv)
     root = _root(args.official.resolve())
     scripts = find_examples(root)
     if args.only:
         scripts = [s for s in scripts if any(k in str(s) for k in args.only)]
-    old: dict[str, dict[str, Any]] = {}
-    if args.reuse is not None:
-        data = json.loads(args.reuse.read_text(encoding="utf-8"))
-        old = {e["example"]: e for e in data["examples"]}
+    old = load_records(args.reuse)
+    done: list[dict[str, Any]] = []
+    lock = threading.Lock()
+
+    def save(rows: list[dict[str, Any]]) -> None:
+        if args.out is None:
+            return
+        data = {"official_root": str(root), "seed": args.seed, "timeout_s": args.timeout,
+                "examples": [{k: (asdict(v) if isinstance(v, RunRecord) else v) for k, v in r.items()}
+                             for r in sorted(rows, key=lambda r: r["example"])]}
+        args.out.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
     with tempfile.TemporaryDirectory(prefix="official-examples-site-") as site:
         site_dir = Path(site)
         (site_dir / "sitecustomize.py").write_text(_SITECUSTOMIZE, encoding="utf-8")
@@ -409,6 +431,9 @@ def main(argv: list[str] | None = None) -> int:
             row["first_difference"] = first_difference(row["official"].stdout, row["ours"].stdout)
             print(f"{name}: " + "; ".join(f"{side} {_status(row[side])} {row[side].steps} steps {row[side].wall_s} s"
                                           for side in SIDES if row[side] is not None), file=sys.stderr, flush=True)
+            with lock:  # the file grows as examples finish, so a long run that is stopped keeps what it did
+                done.append(row)
+                save(done)
             return row
 
         # Each example's runs are subprocesses: threads are enough to run several examples at once.
@@ -421,11 +446,7 @@ def main(argv: list[str] | None = None) -> int:
             if diff is not None:
                 n, a, b = diff
                 print(f"\n{row['example']}, {side}, stdout line {n}:\n  official: {a!r}\n  {side}: {b!r}")
-    if args.out is not None:
-        data = {"official_root": str(root), "seed": args.seed, "timeout_s": args.timeout,
-                "examples": [{**{k: (asdict(v) if isinstance(v, RunRecord) else v) for k, v in r.items()}}
-                             for r in rows]}
-        args.out.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    save(rows)
     return 0
 
 
