@@ -387,8 +387,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=1, help="seed of np.random and random in every run (default 1)")
     p.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit of each run (s, default 600)")
     p.add_argument("--only", nargs="*", default=None, help="run only examples whose path contains one of these")
-    p.add_argument("--sides", nargs="+", choices=SIDES, default=["official", "ours", "resilient"],
-                   help="what to run (default: official ours resilient)")
+    p.add_argument("--sides", nargs="*", choices=SIDES, default=["official", "ours", "resilient"],
+                   help="what to run (default: official ours resilient; none: only merge the --reuse files)")
     p.add_argument("--jobs", type=int, default=1, help="examples run at the same time (default 1)")
     p.add_argument("--reuse", type=Path, nargs="+", default=[],
                    help="take the records of sides not run from these earlier --out FILEs (later files win; "
