@@ -27,12 +27,13 @@ it, with a warning.
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["RobotFigure", "robot_colormap", "FIGURE_SIZE"]
+__all__ = ["RobotFigure", "robot_colormap", "FIGURE_SIZE", "GTERNALPatchData", "gternal_patch", "GTERNALRobotPatch"]
 
 _PAD = 0.05  # m of margin around BOUNDARIES
 _SCALE = 2.5  # in per m of arena, as the official's figure
@@ -93,6 +94,79 @@ class _Outlines:
             self._shapes = tuple(out)
             self._computed = self.version
         return self._shapes
+
+
+@dataclass
+class GTERNALPatchData:
+    """Outline of one robot in its body frame.
+
+    ``vertices`` ``V x 2`` (m, +x forward), ``faces`` (index arrays into
+    them), ``colors`` ``F x 3`` RGB in [0, 1].
+    """
+
+    vertices: np.ndarray
+    faces: list
+    colors: np.ndarray
+
+
+def gternal_patch() -> GTERNALPatchData:
+    """Our drawing of a robot under the official's name: a square body, a front triangle and an LED square.
+
+    The official draws the GTernal's outline; ours is the simpler figure the
+    simulator draws, with the same parts (body, marks, LED last).
+    """
+    half = 0.055  # m: half the ROBOT_DIAMETER
+    body = half * _Outlines.SQUARE
+    front = half * _Outlines.FRONT
+    led = half * np.array([[-0.2, 0.2], [-0.6, 0.2], [-0.6, -0.2], [-0.2, -0.2]])
+    vertices = np.vstack((body, front, led))
+    faces = [np.arange(0, 4), np.arange(4, 7), np.arange(7, 11)]
+    colors = np.array([[0.70, 0.64, 0.42], [0.25, 0.25, 0.25], [1.0, 1.0, 1.0]])
+    return GTERNALPatchData(vertices=vertices, faces=faces, colors=colors)
+
+
+class GTERNALRobotPatch:
+    """The patches of one robot on ``axes``, at ``pose`` ``[x, y, theta]`` (m, rad); the LED is the last face.
+
+    Parameters
+    ----------
+    axes : matplotlib.axes.Axes
+        Where to draw.
+    pose : array_like
+        ``(3,)`` pose.
+    patch_data : GTERNALPatchData, optional
+        The outline (default :func:`gternal_patch`).
+    """
+
+    def __init__(self, axes: Any, pose: Any, patch_data: GTERNALPatchData | None = None) -> None:
+        from matplotlib.patches import Polygon
+
+        self._data = gternal_patch() if patch_data is None else patch_data
+        self._patches = []
+        for face, colour in zip(self._data.faces, self._data.colors, strict=True):
+            patch = Polygon(self._world(self._data.vertices[face], pose), closed=True, facecolor=colour, zorder=2)
+            axes.add_patch(patch)
+            self._patches.append(patch)
+
+    @staticmethod
+    def _world(verts: np.ndarray, pose: Any) -> np.ndarray:
+        x, y, th = (float(v) for v in np.asarray(pose, dtype=float)[:3])
+        c, s = np.cos(th), np.sin(th)
+        return np.column_stack((x + c * verts[:, 0] - s * verts[:, 1], y + s * verts[:, 0] + c * verts[:, 1]))
+
+    def set_pose(self, pose: Any) -> None:
+        """Move every part to ``pose``."""
+        for face, patch in zip(self._data.faces, self._patches, strict=True):
+            patch.set_xy(self._world(self._data.vertices[face], pose))
+
+    def set_led(self, rgb: Any) -> None:
+        """LED colour, ``(3,)`` RGB in ``[0, 255]``."""
+        self._patches[-1].set_facecolor(np.asarray(rgb, dtype=float) / 255.0)
+
+    def set_zorder(self, zorder: int) -> None:
+        """Draw order of every part."""
+        for patch in self._patches:
+            patch.set_zorder(zorder)
 
 
 _FOLLOWING_POLYGON: Any = None

@@ -41,8 +41,40 @@ from rps.errors import ArgumentError, CallOrderError, RobotCountError
 from rps.robotarium_abc import ARobotarium
 
 __all__ = [
-    "Robotarium", "STARTUP_MAX_STEPS", "STARTUP_MAX_STEPS_EXTENDED", "OFFICIAL_MAX_ROBOTS", "OFFICIAL_MAX_RANDOM_ROBOTS"
+    "Robotarium",
+    "STARTUP_MAX_STEPS",
+    "STARTUP_MAX_STEPS_EXTENDED",
+    "OFFICIAL_MAX_ROBOTS",
+    "OFFICIAL_MAX_RANDOM_ROBOTS",
+    # What the official module's star import gives a script (it imports these at its top; here on first use):
+    "ARobotarium",
+    "generate_random_poses",  # noqa: F822
+    "generate_initial_poses",  # noqa: F822
+    "create_at_pose",  # noqa: F822
+    "determine_font_size",  # noqa: F822
+    "create_uni_barrier_certificate",  # noqa: F822
+    "create_pose_controller_hybrid",  # noqa: F822
+    "simulate_distance_sensors",  # noqa: F822
 ]
+
+_REEXPORTS = {
+    "generate_random_poses": "misc",
+    "generate_initial_poses": "misc",
+    "create_at_pose": "misc",
+    "determine_font_size": "misc",
+    "create_uni_barrier_certificate": "barrier_certificates",
+    "create_pose_controller_hybrid": "controllers",
+    "simulate_distance_sensors": "sensors",
+}
+
+
+def __getattr__(name: str) -> Any:
+    # The utilities the official imports eagerly, here on first use: `import rps.robotarium` stays light.
+    if name in _REEXPORTS:
+        import importlib
+
+        return getattr(importlib.import_module(f"rps.utilities.{_REEXPORTS[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 #: Start-up loop iterations after which the robots not yet in place are put there directly (RuntimeWarning).
 #: The official loops for ever; where it finishes, it takes a few thousand steps at most.

@@ -22,10 +22,11 @@ from typing import Any
 import numpy as np
 from rps import _environment
 from rps._checks import check_obstacles, describe
-from rps._drawing import RobotFigure, robot_colormap
+from rps._drawing import GTERNALRobotPatch, RobotFigure, gternal_patch, robot_colormap
 from rps.errors import ArgumentError, NonFiniteVelocityError, SensorsDisabledError
 
-__all__ = ["ARobotarium"]
+# The official module's star import also gives its robot patch helpers.
+__all__ = ["ARobotarium", "gternal_patch", "GTERNALRobotPatch"]
 
 
 def _frozen(values) -> np.ndarray:
