@@ -18,7 +18,9 @@ Tolerances (issue 11):
   official's, and since the objective is strongly convex (``J(v) - J(v*) >= ||v - v*||^2``),
   our velocities within ``sqrt(tol)`` (2-norm over all robots) of the official's. On the
   recorded probes, tightly solved with the official's own problem, the official's error
-  stays under half of that bound (worst ``J`` gap 4.7e-3 |pc|).
+  stays under half of that bound (worst ``J`` gap 4.7e-3 |pc|). With obstacles the official
+  also solves the obstacles' velocities but returns only the robots'; ``J`` and the bound
+  then cover the robots' part (the velocity bound still holds for a part of the vector).
 - Under the testbed-identical certificate (keyword ``solver="testbed"`` or
   ``RPS_CERTIFICATE=testbed``): everything, closed loops and start-up included, to 1e-9.
 
