@@ -340,7 +340,8 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
     body = []
     for row in rows:
         o, u, r, t = row["official"], row["ours"], row["resilient"], row.get("testbed")
-        res = _status(r) if r is not None else "-"
+        # `resilient run` exits 1 for the verdict "errors": show the verdict, and the exit status only otherwise.
+        res = "-" if r is None else (r.verdict if r.verdict is not None and r.exit_code in (0, 1) else _status(r))
         if r is not None and r.steps is not None:
             res += f" ({r.steps} steps)"
         line = (f"| `{row['example']}` | {o.steps} / {u.steps} | {_tally_text(o)} / {_tally_text(u)} "
