@@ -77,7 +77,7 @@ def check_real(
 
 
 def _shape_text(shape: Sequence[int | None], names: Sequence[str]) -> str:
-    parts = [str(s) if s is not None else n for s, n in zip(shape, names, strict=True)]
+    parts = [str(s) if s is not None else n for s, n in zip(shape, names, strict=False)]
     return "(" + ", ".join(parts) + (",)" if len(parts) == 1 else ")")
 
 
