@@ -223,7 +223,8 @@ def test_limit_wheel_speeds_scales_only_what_is_over():
     wheels = np.abs(np.vstack((2 * out[0] - r.BASE_LENGTH * out[1], 2 * out[0] + r.BASE_LENGTH * out[1])))
     assert np.all(wheels / (2 * r.WHEEL_RADIUS) <= r.MAX_WHEEL_VELOCITY)
     for k in (1, 2, 3):  # same direction: a scaled copy
-        assert abs(np.cross(out[:, k], dxu[:, k])) < 1e-12 and out[:, k] @ dxu[:, k] > 0
+        a, b = out[:, k], dxu[:, k]
+        assert abs(a[0] * b[1] - a[1] * b[0]) < 1e-12 and a @ b > 0
 
 
 def test_duration_env(monkeypatch):
