@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import functools
 import os
+import random
 import warnings
 from typing import Any
 
@@ -109,6 +110,13 @@ def seed() -> int:
     if value < 0:
         raise ValueError(f"RESILIENT_SEED: expected a non-negative integer, got {value}")
     return value
+
+
+# The Robotarium's start-up draws its charger poses from Python's random and its waypoints and sensor
+# noise from np.random, as the official simulator's does: seeded here, before the script builds its
+# Robotarium, so that a run (start-up included) is reproducible from its seed.
+random.seed(seed())
+np.random.seed(seed())
 
 
 def limit_wheel_speeds(dxu: np.ndarray, r: Any) -> np.ndarray:
