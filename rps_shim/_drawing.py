@@ -161,7 +161,8 @@ class GTERNALRobotPatch:
 
     def set_led(self, rgb: Any) -> None:
         """LED colour, ``(3,)`` RGB in ``[0, 255]``."""
-        self._patches[-1].set_facecolor(np.asarray(rgb, dtype=float) / 255.0)
+        r, g, b = (float(c) / 255.0 for c in np.asarray(rgb, dtype=float)[:3])
+        self._patches[-1].set_facecolor((r, g, b))
 
     def set_zorder(self, zorder: int) -> None:
         """Draw order of every part."""
@@ -217,7 +218,7 @@ def _gif_writer_class():
 
         def grab_frame(self, **savefig_kwargs: Any) -> None:
             super().grab_frame(**savefig_kwargs)
-            self._frames[-1] = self._frames[-1].convert("RGB").quantize(_GIF_COLOURS)
+            self._frames[-1] = self._frames[-1].convert("RGB").quantize(_GIF_COLOURS)  # type: ignore[attr-defined]
 
     return PaletteGifWriter
 
@@ -233,7 +234,7 @@ class _Recorder:
         self.stride = 1
         if path.suffix.lower() == ".mp4":
             if animation.writers.is_available("ffmpeg"):
-                self.writer = animation.FFMpegWriter(fps=1.0 / time_step)
+                self.writer = animation.FFMpegWriter(fps=1.0 / time_step)  # type: ignore[arg-type]
                 dpi = _MP4_DPI
             else:
                 gif = path.with_suffix(".gif")
@@ -270,7 +271,7 @@ class _Recorder:
         else:
             # No frame: leave no half-written file behind.
             try:
-                self.writer.cleanup()
+                self.writer.cleanup()  # type: ignore[attr-defined]
             except Exception:  # noqa: BLE001 - best effort on an empty recording
                 pass
 
@@ -398,7 +399,7 @@ class RobotFigure:
                 segs = np.stack(
                     (np.stack((origins[0].ravel(), origins[1].ravel()), -1), np.stack((ex, ey), -1)), 1
                 )[ok]
-                self.rays.set_segments(list(segs))
+                self.rays.set_segments(list(segs))  # type: ignore[attr-defined]
 
     def refresh(self, record: bool = True) -> None:
         """Show the new state: redraw an on-screen figure, take a video frame if recording (and ``record``)."""
