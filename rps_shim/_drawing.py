@@ -27,16 +27,18 @@ it, with a warning.
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["RobotFigure", "robot_colormap", "FIGURE_SIZE"]
+__all__ = ["RobotFigure", "robot_colormap", "FIGURE_SIZE", "GTERNALPatchData", "gternal_patch", "GTERNALRobotPatch"]
 
-#: Figure size (in) of the official simulator's default ``plt.subplots()``.
-FIGURE_SIZE = (6.4, 4.8)
 _PAD = 0.05  # m of margin around BOUNDARIES
+_SCALE = 2.5  # in per m of arena, as the official's figure
+#: Figure size (in) of the official simulator: the padded arena at 2.5 in/m, (8.25, 5.25).
+FIGURE_SIZE = ((3.2 + 2 * _PAD) * _SCALE, (2.0 + 2 * _PAD) * _SCALE)
 _MP4_DPI = 100
 _GIF_DPI = 60
 _GIF_STRIDE = 3
@@ -94,6 +96,80 @@ class _Outlines:
         return self._shapes
 
 
+@dataclass
+class GTERNALPatchData:
+    """Outline of one robot in its body frame.
+
+    ``vertices`` ``V x 2`` (m, +x forward), ``faces`` (index arrays into
+    them), ``colors`` ``F x 3`` RGB in [0, 1].
+    """
+
+    vertices: np.ndarray
+    faces: list
+    colors: np.ndarray
+
+
+def gternal_patch() -> GTERNALPatchData:
+    """Our drawing of a robot under the official's name: a square body, a front triangle and an LED square.
+
+    The official draws the GTernal's outline; ours is the simpler figure the
+    simulator draws, with the same parts (body, marks, LED last).
+    """
+    half = 0.055  # m: half the ROBOT_DIAMETER
+    body = half * _Outlines.SQUARE
+    front = half * _Outlines.FRONT
+    led = half * np.array([[-0.2, 0.2], [-0.6, 0.2], [-0.6, -0.2], [-0.2, -0.2]])
+    vertices = np.vstack((body, front, led))
+    faces = [np.arange(0, 4), np.arange(4, 7), np.arange(7, 11)]
+    colors = np.array([[0.70, 0.64, 0.42], [0.25, 0.25, 0.25], [1.0, 1.0, 1.0]])
+    return GTERNALPatchData(vertices=vertices, faces=faces, colors=colors)
+
+
+class GTERNALRobotPatch:
+    """The patches of one robot on ``axes``, at ``pose`` ``[x, y, theta]`` (m, rad); the LED is the last face.
+
+    Parameters
+    ----------
+    axes : matplotlib.axes.Axes
+        Where to draw.
+    pose : array_like
+        ``(3,)`` pose.
+    patch_data : GTERNALPatchData, optional
+        The outline (default :func:`gternal_patch`).
+    """
+
+    def __init__(self, axes: Any, pose: Any, patch_data: GTERNALPatchData | None = None) -> None:
+        from matplotlib.patches import Polygon
+
+        self._data = gternal_patch() if patch_data is None else patch_data
+        self._patches = []
+        for face, colour in zip(self._data.faces, self._data.colors, strict=True):
+            patch = Polygon(self._world(self._data.vertices[face], pose), closed=True, facecolor=colour, zorder=2)
+            axes.add_patch(patch)
+            self._patches.append(patch)
+
+    @staticmethod
+    def _world(verts: np.ndarray, pose: Any) -> np.ndarray:
+        x, y, th = (float(v) for v in np.asarray(pose, dtype=float)[:3])
+        c, s = np.cos(th), np.sin(th)
+        return np.column_stack((x + c * verts[:, 0] - s * verts[:, 1], y + s * verts[:, 0] + c * verts[:, 1]))
+
+    def set_pose(self, pose: Any) -> None:
+        """Move every part to ``pose``."""
+        for face, patch in zip(self._data.faces, self._patches, strict=True):
+            patch.set_xy(self._world(self._data.vertices[face], pose))
+
+    def set_led(self, rgb: Any) -> None:
+        """LED colour, ``(3,)`` RGB in ``[0, 255]``."""
+        r, g, b = (float(c) / 255.0 for c in np.asarray(rgb, dtype=float)[:3])
+        self._patches[-1].set_facecolor((r, g, b))
+
+    def set_zorder(self, zorder: int) -> None:
+        """Draw order of every part."""
+        for patch in self._patches:
+            patch.set_zorder(zorder)
+
+
 _FOLLOWING_POLYGON: Any = None
 
 
@@ -142,7 +218,7 @@ def _gif_writer_class():
 
         def grab_frame(self, **savefig_kwargs: Any) -> None:
             super().grab_frame(**savefig_kwargs)
-            self._frames[-1] = self._frames[-1].convert("RGB").quantize(_GIF_COLOURS)
+            self._frames[-1] = self._frames[-1].convert("RGB").quantize(_GIF_COLOURS)  # type: ignore[attr-defined]
 
     return PaletteGifWriter
 
@@ -158,7 +234,7 @@ class _Recorder:
         self.stride = 1
         if path.suffix.lower() == ".mp4":
             if animation.writers.is_available("ffmpeg"):
-                self.writer = animation.FFMpegWriter(fps=1.0 / time_step)
+                self.writer = animation.FFMpegWriter(fps=1.0 / time_step)  # type: ignore[arg-type]
                 dpi = _MP4_DPI
             else:
                 gif = path.with_suffix(".gif")
@@ -195,7 +271,7 @@ class _Recorder:
         else:
             # No frame: leave no half-written file behind.
             try:
-                self.writer.cleanup()
+                self.writer.cleanup()  # type: ignore[attr-defined]
             except Exception:  # noqa: BLE001 - best effort on an empty recording
                 pass
 
@@ -257,7 +333,7 @@ class RobotFigure:
             import matplotlib.pyplot as plt
 
             self.fig, self.ax = plt.subplots(figsize=FIGURE_SIZE)
-        self.fig.subplots_adjust(left=-0.03, right=1.03, bottom=-0.03, top=1.03, wspace=0, hspace=0)
+        self.fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=0.99)
         b = np.asarray(boundaries, dtype=float)
         ax = self.ax
         ax.set_axis_off()
@@ -266,10 +342,10 @@ class RobotFigure:
         ax.set_ylim(b[2] - _PAD, b[3] + _PAD)
         if show_arena_boundaries:
             ax.add_patch(
-                patches.Rectangle((b[0], b[2]), b[1] - b[0], b[3] - b[2], fill=False, edgecolor="k", linewidth=1.5)
+                patches.Rectangle((b[0], b[2]), b[1] - b[0], b[3] - b[2], linewidth=2, edgecolor="k", facecolor="none")
             )
         if show_obstacles and obstacles.shape[0]:
-            ax.add_collection(LineCollection(list(obstacles), colors="k", linewidths=3, zorder=1))
+            ax.add_collection(LineCollection(list(obstacles), colors="0.5", linewidths=4))
         self._outlines = _Outlines(robot_diameter / 2, poses)
         n = poses.shape[1]
         cmap = robot_colormap()
@@ -323,15 +399,24 @@ class RobotFigure:
                 segs = np.stack(
                     (np.stack((origins[0].ravel(), origins[1].ravel()), -1), np.stack((ex, ey), -1)), 1
                 )[ok]
-                self.rays.set_segments(list(segs))
+                self.rays.set_segments(list(segs))  # type: ignore[attr-defined]
 
-    def refresh(self) -> None:
-        """Show the new state: redraw an on-screen figure, take a video frame if recording."""
+    def refresh(self, record: bool = True) -> None:
+        """Show the new state: redraw an on-screen figure, take a video frame if recording (and ``record``)."""
         if not self.headless:
             self.fig.canvas.draw_idle()
             self.fig.canvas.flush_events()
-        if self.recorder is not None:
+        if record and self.recorder is not None:
             self.recorder.grab()
+
+    def startup_label(self) -> Any:
+        """The blue "...INITIALIZING..." text the official shows during the start-up (0.1 m high); remove() it after."""
+        self.fig.canvas.draw()
+        size = self.fig.get_size_inches()[1] * self.fig.dpi * (0.1 / 2.0)
+        return self.ax.text(
+            0, -0.5, "...INITIALIZING...", fontsize=size, color="b", fontweight="bold",
+            horizontalalignment="center", verticalalignment="center", zorder=999,
+        )
 
     def close_video(self) -> Path | None:
         """Finish the video file (idempotent); return its path, or None when not recording."""
