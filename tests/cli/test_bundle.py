@@ -23,7 +23,9 @@ def test_string_literal_round_trips_any_text(text: str) -> None:
     assert ast.literal_eval(string_literal(text)) == "\n" + text
 
 
-@pytest.mark.parametrize("text", ["a'''b", 'a"""b', "a'''b\"\"\"c", "ends with \\", "ends'", 'ends"', "cr\rlf", "x = r'\\d'\n"])
+@pytest.mark.parametrize(
+    "text", ["a'''b", 'a"""b', "a'''b\"\"\"c", "ends with \\", "ends'", 'ends"', "cr\rlf", "x = r'\\d'\n"]
+)
 def test_string_literal_tricky_cases(text: str) -> None:
     lit = string_literal(text)
     assert ast.literal_eval(lit) == "\n" + text
@@ -54,7 +56,7 @@ rec = logs.LogRecorder(1, 0.033)
 print("LOADED", sorted(m for m in sys.modules if m.split(".")[0] in ("resilient", "filterpy", "cvxpy", "helper")))
 '''
 
-HELPER = '''\
+HELPER = """\
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
@@ -71,7 +73,7 @@ def offline_only():
     import cvxpy  # not on the testbed: the bundle leaves this out and says so
 
     return cvxpy
-'''
+"""
 
 
 def _run(script: Path, cwd: Path, blocker: Path | None) -> subprocess.CompletedProcess:
@@ -103,8 +105,8 @@ def test_bundle_runs_without_cvxpy_filterpy_resilient_and_matches(project: Path,
     bundled = _run(result.path, tmp_path / "out", blocker)
     assert plain.returncode == 0, plain.stderr
     assert bundled.returncode == 0, bundled.stderr
-    out_plain = [l for l in plain.stdout.splitlines() if not l.startswith("LOADED")]
-    out_bundled = [l for l in bundled.stdout.splitlines() if not l.startswith("LOADED")]
+    out_plain = [line for line in plain.stdout.splitlines() if not line.startswith("LOADED")]
+    out_bundled = [line for line in bundled.stdout.splitlines() if not line.startswith("LOADED")]
     assert out_plain == out_bundled
     # The blocker really hides the packages: the unbundled script fails under it.
     assert _run(project / "main.py", project, blocker).returncode != 0

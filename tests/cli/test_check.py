@@ -34,7 +34,8 @@ GOOD = HEADER + textwrap.dedent(
     from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
     N = 4
     r = robotarium.Robotarium(number_of_robots=N, show_figure=False, sim_in_real_time=False, skip_initialization=True,
-                              initial_conditions=np.array([[-0.6, -0.2, 0.2, 0.6], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]))
+                              initial_conditions=np.array([[-0.6, -0.2, 0.2, 0.6], [0.0, 0.0, 0.0, 0.0],
+                                                           [0.0, 0.0, 0.0, 0.0]]))
     safe = create_uni_barrier_certificate_with_boundary()
     for k in range(60):
         x = r.get_poses()
@@ -99,18 +100,26 @@ def test_static_findings_each_kind_with_line(tmp_path: Path) -> None:
     [("0", False), ("1", True), ("20", True), ("21", False), ("N_TOTAL", False), ("len([1, 2, 3])", True)],
 )
 def test_robot_count_is_checked_when_static(tmp_path: Path, count: str, ok: bool) -> None:
-    script = _write(tmp_path, HEADER + f"N_TOTAL = 10 + 15\nr = robotarium.Robotarium(number_of_robots={count})\nr.debug()\n")
+    script = _write(
+        tmp_path, HEADER + f"N_TOTAL = 10 + 15\nr = robotarium.Robotarium(number_of_robots={count})\nr.debug()\n"
+    )
     assert ("robot-count" not in _codes(static_findings(script))) == ok
 
 
 def test_robot_count_from_literal_initial_conditions(tmp_path: Path) -> None:
     cols = ", ".join(["0.0"] * 21)
-    script = _write(tmp_path, HEADER + f"IC = np.array([[{cols}], [{cols}], [{cols}]])\nr = robotarium.Robotarium(initial_conditions=IC)\nr.debug()\n")
+    script = _write(
+        tmp_path,
+        HEADER
+        + f"IC = np.array([[{cols}], [{cols}], [{cols}]])\nr = robotarium.Robotarium(initial_conditions=IC)\nr.debug()\n",  # noqa: E501 - a line of a generated script
+    )
     assert _codes(static_findings(script))["robot-count"] == [4]
 
 
 def test_logging_debug_is_not_robotarium_debug(tmp_path: Path) -> None:
-    script = _write(tmp_path, HEADER + "import logging\nr = robotarium.Robotarium(number_of_robots=2)\nlogging.debug('done')\n")
+    script = _write(
+        tmp_path, HEADER + "import logging\nr = robotarium.Robotarium(number_of_robots=2)\nlogging.debug('done')\n"
+    )
     assert _codes(static_findings(script))["missing-debug"] == [4]
 
 
@@ -129,7 +138,7 @@ def test_good_script_is_ready_after_a_dry_run(tmp_path: Path) -> None:
 def _loop(body: str, n: int = 2, steps: int = 40, ic: str = "[[-0.5, 0.5], [0.0, 0.0], [0.0, 3.1416]]") -> str:
     lines = [
         "import time",
-        f"r = robotarium.Robotarium(number_of_robots={n}, show_figure=False, sim_in_real_time=False, skip_initialization=True, initial_conditions=np.array({ic}))",
+        f"r = robotarium.Robotarium(number_of_robots={n}, show_figure=False, sim_in_real_time=False, skip_initialization=True, initial_conditions=np.array({ic}))",  # noqa: E501 - a line of a generated script
         f"for k in range({steps}):",
         "    x = r.get_poses()",
         *("    " + line for line in body.splitlines()),
@@ -141,11 +150,23 @@ def _loop(body: str, n: int = 2, steps: int = 40, ic: str = "[[-0.5, 0.5], [0.0,
 
 DYNAMIC_CASES = {
     # two robots facing each other at 1 m, driven head-on without a certificate
-    "collision": (_loop("r.set_velocities(np.arange(2), np.array([[0.2, 0.2], [0.0, 0.0]]))", steps=150), "error", "r.step()"),
+    "collision": (
+        _loop("r.set_velocities(np.arange(2), np.array([[0.2, 0.2], [0.0, 0.0]]))", steps=150),
+        "error",
+        "r.step()",
+    ),
     # one robot driven out of the arena
-    "boundary": (_loop("r.set_velocities(np.arange(1), np.array([[0.2], [0.0]]))", n=1, steps=200, ic="[[1.3], [0.0], [0.0]]"), "error", "r.step()"),
+    "boundary": (
+        _loop("r.set_velocities(np.arange(1), np.array([[0.2], [0.0]]))", n=1, steps=200, ic="[[1.3], [0.0], [0.0]]"),
+        "error",
+        "r.step()",
+    ),
     # wheel speeds over the limit
-    "actuator-limit": (_loop("r.set_velocities(np.arange(2), np.array([[0.5, 0.0], [0.0, 0.0]]))", steps=5), "warning", "r.step()"),
+    "actuator-limit": (
+        _loop("r.set_velocities(np.arange(2), np.array([[0.5, 0.0], [0.0, 0.0]]))", steps=5),
+        "warning",
+        "r.step()",
+    ),
     # a loop that never ends: stopped at the (shortened) simulated-time limit
     "duration": (_loop("r.set_velocities(np.arange(2), np.zeros((2, 2)))", steps=10**9), "error", "r.step()"),
     # the script raises
@@ -158,7 +179,7 @@ DYNAMIC_CASES = {
 @pytest.mark.parametrize("code", sorted(DYNAMIC_CASES))
 def test_dynamic_findings(tmp_path: Path, code: str) -> None:
     text, severity, where = DYNAMIC_CASES[code]
-    line = next(i for i, l in enumerate(text.splitlines(), 1) if where in l)  # where the finding must point
+    line = next(i for i, text_line in enumerate(text.splitlines(), 1) if where in text_line)  # the finding's line
     report = check_script(_write(tmp_path, text), timeout_s=120, max_duration_s=3.0)
     hits = [f for f in report.findings if f.code == code]
     assert hits, report.format_text()
@@ -167,7 +188,11 @@ def test_dynamic_findings(tmp_path: Path, code: str) -> None:
 
 
 def test_wall_clock_timeout_is_no_termination(tmp_path: Path) -> None:
-    script = _write(tmp_path, HEADER + "import time\nr = robotarium.Robotarium(number_of_robots=1)\nx = r.get_poses()\nr.step()\ntime.sleep(60)\nr.debug()\n")
+    script = _write(
+        tmp_path,
+        HEADER
+        + "import time\nr = robotarium.Robotarium(number_of_robots=1)\nx = r.get_poses()\nr.step()\ntime.sleep(60)\nr.debug()\n",  # noqa: E501 - a line of a generated script
+    )
     report = check_script(script, timeout_s=4.0)
     assert "no-termination" in _codes(report.findings)
 

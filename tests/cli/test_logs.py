@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _cli_helpers import make_log
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from resilient import logs
 from resilient.logs import LogFormatError, LogRecorder, load_log, save_log
@@ -96,17 +98,20 @@ def test_save_is_atomic_on_failure(tmp_path: Path) -> None:
     rec = LogRecorder(2, 0.033)
     rec.record(phi=np.zeros(2))
     with pytest.raises(LogFormatError):  # most required keys are missing
-        rec.save(tmp_path / "bad.npz", meta={}, config={}, schedule={}, thresholds={"cusum": 1, "bernoulli": 1, "doa": 1}, attack_windows=[])
+        rec.save(
+            tmp_path / "bad.npz",
+            meta={},
+            config={},
+            schedule={},
+            thresholds={"cusum": 1, "bernoulli": 1, "doa": 1},
+            attack_windows=[],
+        )
     assert list(tmp_path.iterdir()) == []
 
 
 def test_converging_log_without_metrics_module_still_loads(tmp_path: Path) -> None:
     path = make_log(tmp_path / "still.npz", converge=False)
     assert load_log(path)["x"].shape == (300, 3, 2)
-
-
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 
 @settings(max_examples=25, deadline=None)
@@ -116,14 +121,27 @@ def test_round_trip_is_exact_for_any_size(tmp_path_factory, n: int, k: int, seed
     rec = LogRecorder(n, 0.033)
     for _ in range(k):
         rec.record(
-            poses=rng.normal(size=(n, 3)), x=rng.normal(size=(n, 2)), y=rng.normal(size=(n, 2)),
-            x_hat=rng.normal(size=(n, 2)), residual=rng.normal(size=(n, 2)), u=rng.normal(size=(n, 2)),
-            stale=rng.random(n) < 0.5, cusum=rng.random(n), bernoulli=rng.random(n), doa=rng.random(n),
-            alarm_deception=rng.random(n) < 0.1, alarm_dos=rng.random(n) < 0.1,
-            flag=rng.integers(0, 3, n).astype(np.int8), mode=rng.integers(0, 4, n).astype(np.int8), phi=rng.random(n),
+            poses=rng.normal(size=(n, 3)),
+            x=rng.normal(size=(n, 2)),
+            y=rng.normal(size=(n, 2)),
+            x_hat=rng.normal(size=(n, 2)),
+            residual=rng.normal(size=(n, 2)),
+            u=rng.normal(size=(n, 2)),
+            stale=rng.random(n) < 0.5,
+            cusum=rng.random(n),
+            bernoulli=rng.random(n),
+            doa=rng.random(n),
+            alarm_deception=rng.random(n) < 0.1,
+            alarm_dos=rng.random(n) < 0.1,
+            flag=rng.integers(0, 3, n).astype(np.int8),
+            mode=rng.integers(0, 4, n).astype(np.int8),
+            phi=rng.random(n),
         )
     path = rec.save(
-        tmp_path_factory.mktemp("rt") / "log.npz", meta={"scenario": "random"}, config={}, schedule={},
+        tmp_path_factory.mktemp("rt") / "log.npz",
+        meta={"scenario": "random"},
+        config={},
+        schedule={},
         thresholds={"cusum": 1.0, "bernoulli": np.full(n, 2.0), "doa": rng.random((k, n))},
         attack_windows=[(n - 1, 2, 0.5, None)],
     )
@@ -136,5 +154,11 @@ def test_round_trip_is_exact_for_any_size(tmp_path_factory, n: int, k: int, seed
 
 def test_empty_recorder_cannot_save(tmp_path: Path) -> None:
     with pytest.raises(LogFormatError, match="required key missing"):
-        LogRecorder(2, 0.033).save(tmp_path / "e.npz", meta={}, config={}, schedule={},
-                                   thresholds={"cusum": 1, "bernoulli": 1, "doa": 1}, attack_windows=[])
+        LogRecorder(2, 0.033).save(
+            tmp_path / "e.npz",
+            meta={},
+            config={},
+            schedule={},
+            thresholds={"cusum": 1, "bernoulli": 1, "doa": 1},
+            attack_windows=[],
+        )

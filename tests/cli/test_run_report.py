@@ -50,7 +50,8 @@ def test_runs_like_python_script_with_out_dir_as_cwd(tmp_path: Path) -> None:
         import companion
         assert __name__ == "__main__"
         print("argv0", os.path.basename(sys.argv[0]), "path0", sys.path[0])
-        print("seed", os.environ.get("RESILIENT_SEED"), "headless", os.environ.get("RPS_HEADLESS"), "realtime", os.environ.get("RPS_REALTIME"))
+        e = os.environ
+        print("seed", e.get("RESILIENT_SEED"), "headless", e.get("RPS_HEADLESS"), "realtime", e.get("RPS_REALTIME"))
         open("written.txt", "w").write(str(companion.VALUE + 1))
         """,
     )
@@ -88,7 +89,12 @@ def test_default_out_dir_is_fresh(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     "kwargs, name",
-    [({"seed": -1}, "seed"), ({"timeout_s": 0.0}, "timeout_s"), ({"realtime": 1}, "realtime"), ({"env": (("A", 1),)}, "env")],
+    [
+        ({"seed": -1}, "seed"),
+        ({"timeout_s": 0.0}, "timeout_s"),
+        ({"realtime": 1}, "realtime"),
+        ({"env": (("A", 1),)}, "env"),
+    ],
 )
 def test_run_options_refuse_bad_values(kwargs: dict, name: str) -> None:
     with pytest.raises((TypeError, ValueError), match=rf"^{name}"):
@@ -104,10 +110,18 @@ def test_summarize_log_consensus_detections_false_alarms(synthetic_log: Path) ->
     assert s["time_to_consensus_s"] == pytest.approx(np.ceil(5.0 * (1 - 0.4 / d0) / 0.033) * 0.033, abs=1e-6)
     assert s["attacked"] == [1, 2]
     (d1,) = s["detections"]["1"]
-    assert d1 == {"type": "deception", "onset_s": 2.0, "detected_type": "deception", "correct": True, "delay_s": pytest.approx(1.0, abs=0.034)}
+    assert d1 == {
+        "type": "deception",
+        "onset_s": 2.0,
+        "detected_type": "deception",
+        "correct": True,
+        "delay_s": pytest.approx(1.0, abs=0.034),
+    }
     (d2,) = s["detections"]["2"]
     # First flagged with the wrong type at 5 s, the right one at 6 s.
-    assert d2["detected_type"] == "deception" and d2["correct"] is False and d2["delay_s"] == pytest.approx(2.0, abs=0.034)
+    assert (
+        d2["detected_type"] == "deception" and d2["correct"] is False and d2["delay_s"] == pytest.approx(2.0, abs=0.034)
+    )
     assert s["all_detected_correctly"] is False
     assert s["false_alarms"] == 1  # robot 0's DoS flag at 1 s
 
@@ -116,7 +130,9 @@ def test_summarize_log_without_consensus(tmp_path: Path) -> None:
     s = report.summarize_log(logs.load_log(make_log(tmp_path / "apart.npz", converge=False)))
     assert s["consensus"] is False and s["time_to_consensus_s"] is None
     x0 = np.array([[-0.5, 0.0], [0.5, 0.0], [0.0, 0.5]])
-    assert s["max_centroid_distance_final_m"] == pytest.approx(np.linalg.norm(x0 - x0.mean(axis=0), axis=1).max(), abs=1e-4)
+    assert s["max_centroid_distance_final_m"] == pytest.approx(
+        np.linalg.norm(x0 - x0.mean(axis=0), axis=1).max(), abs=1e-4
+    )
 
 
 def test_report_cli_draws_png_and_pdf(tmp_path: Path, synthetic_log: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -160,7 +176,9 @@ def test_run_cli_records_a_video(tmp_path: Path, name: str) -> None:
     out, video = tmp_path / "run", tmp_path / "videos" / name
     assert main(["run", str(script), "--out", str(out), "--quiet", "--video", str(video)]) == 0
     s = json.loads((out / runner.SUMMARY_FILE).read_text())
-    expected = video if video.suffix == ".gif" or animation.writers.is_available("ffmpeg") else video.with_suffix(".gif")
+    expected = (
+        video if video.suffix == ".gif" or animation.writers.is_available("ffmpeg") else video.with_suffix(".gif")
+    )
     assert s["video"] == str(expected.resolve()) and s["verdict"] == "ok"
     if expected.suffix == ".gif":
         with Image.open(expected) as gif:
@@ -180,10 +198,15 @@ def test_run_survives_a_closed_stdout(tmp_path: Path) -> None:
     import subprocess
     import sys
 
-    script = _script(tmp_path / "src", "for i in range(20000):\n    print('line', i)\nopen('done.txt', 'w').write('yes')\n")
+    script = _script(
+        tmp_path / "src", "for i in range(20000):\n    print('line', i)\nopen('done.txt', 'w').write('yes')\n"
+    )
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "resilient.cli.main", "run", str(script), "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "resilient.cli.main", "run", str(script), "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     proc.stdout.read(10)
     proc.stdout.close()
     err = proc.stderr.read().decode()

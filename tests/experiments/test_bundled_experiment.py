@@ -98,11 +98,16 @@ def test_bundle_runs_without_cvxpy_filterpy_resilient_and_matches_the_script(tmp
 
 
 # ---------------------------------------------------------------------------- a venv at the testbed's versions
-TESTBED_PINS = ("numpy==2.2.6", "scipy==1.15.3", "matplotlib==3.10.8")  # from shared/testbed/libraries.txt
+TESTBED_PINS = (
+    "numpy==2.2.6",
+    "scipy==1.15.3",
+    "matplotlib==3.10.8",
+    "cvxopt==1.3.2",
+)  # from shared/testbed/libraries.txt
 
 
 def _testbed_python() -> Path:
-    """A virtual environment holding only numpy, scipy and matplotlib at the testbed's versions, plus our rps.
+    """A virtual environment holding only numpy, scipy, matplotlib and cvxopt at the testbed's versions, plus our rps.
 
     Built once per machine under the user's cache folder (pip needs the package
     index); skipped, with the reason, where it cannot be built. rps is copied
@@ -147,8 +152,8 @@ def test_bundle_runs_in_a_venv_at_the_testbed_versions(tmp_path: Path) -> None:
         [
             str(python),
             "-c",
-            "import numpy, scipy, matplotlib, importlib.util as u; "
-            "print(numpy.__version__, scipy.__version__, matplotlib.__version__, "
+            "import numpy, scipy, matplotlib, cvxopt, importlib.util as u; "
+            "print(numpy.__version__, scipy.__version__, matplotlib.__version__, cvxopt.__version__, "
             "[m for m in ('cvxpy', 'filterpy', 'resilient') if u.find_spec(m)])",
         ],
         capture_output=True,
@@ -157,7 +162,7 @@ def test_bundle_runs_in_a_venv_at_the_testbed_versions(tmp_path: Path) -> None:
         cwd=tmp_path,
         env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"},
     )
-    assert probe.stdout.split()[:3] == [p.split("==")[1] for p in TESTBED_PINS]
+    assert probe.stdout.split()[: len(TESTBED_PINS)] == [p.split("==")[1] for p in TESTBED_PINS]
     assert probe.stdout.strip().endswith("[]")  # no cvxpy, filterpy or resilient there
 
     name = "deception"
