@@ -46,9 +46,9 @@ from cvxopt import matrix, sparse
 from cvxopt.solvers import options, qp
 from rps._checks import check_real, describe
 from rps.errors import ArgumentError, BarrierCertificateWarning
+from rps.utilities._projection import Frame, robot_major
 from rps.utilities._qp import BarrierQP, BarrierSpec, load_lapack
 from rps.utilities._qp import testbed as _testbed
-from rps.utilities._qp.projection import Frame, robot_major
 from rps.utilities.transformations import create_si_to_uni_mapping, create_uni_to_si_mapping
 
 __all__ = [

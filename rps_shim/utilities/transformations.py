@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from rps._checks import describe
 from rps.errors import ArgumentError
+from rps.utilities._projection import Frame
 
 __all__ = [
     "create_si_to_uni_dynamics",
@@ -72,68 +73,33 @@ def _pair(dx_name: str, dx: Any, st_name: str, states: Any, st_rows: int = 3) ->
         )
     return dx, states
 
-class _Projected:
-    """Unchecked kernels of the projection maps at one set of headings (computed once).
+class _Projected(Frame):
+    """The complex-heading kernel (:class:`rps.utilities._projection.Frame`) with the 2 x N forms.
 
-    Planar vectors are complex numbers here: the heading is ``z = cos theta +
-    i sin theta``, so ``R(theta) a`` is ``a z`` and ``R(-theta) a`` is
-    ``a conj(z)`` (the same products and sums as the 2 x 2 rotations, in the
-    same order, so the same bits). A complex array of length N viewed as
-    float64 is the robot-major ``(N, 2)`` layout the barrier QP works in: the
-    unicycle certificates check once, then map both ways with no transposed
-    copies. The public factories below check their arguments and use the 2 x N
-    forms.
+    The certificates work on the complex forms; the public factories below check
+    their arguments and use these 2 x N forms of the same products and sums.
     """
 
-    __slots__ = ("states", "d", "z")
+    __slots__ = ()
 
-    def __init__(self, states: np.ndarray, d: float) -> None:
-        self.states, self.d = states, d
-        self.z = np.exp(1j * states[2])  # exp(0 + i theta) = cos theta + i sin theta
-
-    # ------------------------------------------- complex (robot-major) forms
-    def offset_c(self) -> np.ndarray:
-        """``d e^{i theta}``: from each pose to its SI point."""
-        return self.d * self.z
-
-    def si_points_c(self) -> np.ndarray:
-        """The SI points ``(x + i y) + d e^{i theta}``."""
-        xy = 1j * self.states[1]
-        xy += self.states[0]
-        xy += self.offset_c()
-        return xy
-
-    def to_si_c(self, dxu: np.ndarray) -> np.ndarray:
-        """``[v; omega]`` (2 x N) to the SI velocities of the points, ``(v + i d omega) e^{i theta}``."""
-        u = 1j * (self.d * dxu[1])
-        u += dxu[0]
-        u *= self.z
-        return u
-
-    def to_uni_c(self, u: np.ndarray) -> np.ndarray:
-        """SI velocities (complex, length N) to ``[v; omega]`` (2 x N): ``u e^{-i theta} = v + i d omega``."""
-        q = u * self.z.conjugate()
-        return _rows(q.real, q.imag / self.d)
-
-    # ------------------------------------------------------------ 2 x N forms
     def offset(self) -> np.ndarray:
         """``d [cos theta; sin theta]``, 2 x N: from each pose to its SI point."""
-        return _planar_rows(self.offset_c())
+        return _planar_rows(self.d * self.z)
 
     def si_points(self) -> np.ndarray:
         """``[x; y] + d [cos theta; sin theta]``, 2 x N."""
-        return _planar_rows(self.si_points_c())
+        return _planar_rows(super().si_points())
 
     def to_uni(self, dxi: np.ndarray) -> np.ndarray:
         """SI velocities of the points (2 x N) to ``[v; omega]``."""
         u = np.empty(self.z.shape[0], dtype=np.complex128)
         u.real = dxi[0]
         u.imag = dxi[1]
-        return self.to_uni_c(u)
+        return super().to_uni(u)
 
     def to_si(self, dxu: np.ndarray) -> np.ndarray:
         """``[v; omega]`` (2 x N) to the SI velocities of the points."""
-        return _planar_rows(self.to_si_c(dxu))
+        return _planar_rows(super().to_si(dxu))
 
 
 def _rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -147,11 +113,6 @@ def _rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _planar_rows(v: np.ndarray) -> np.ndarray:
     """Complex planar vectors (length N) as a new 2 x N array ``[re; im]``."""
     return _rows(v.real, v.imag)
-
-
-def as_robot_major(v: np.ndarray) -> np.ndarray:
-    """Complex planar vectors (length N, contiguous) as an ``(N, 2)`` float64 view ``[re, im]`` (no copy)."""
-    return v.view(np.float64).reshape(v.shape[0], 2)
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:

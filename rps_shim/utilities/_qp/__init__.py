@@ -9,7 +9,6 @@ Modules:
 * :mod:`.fallback`: the cvxpy problem (Clarabel, OSQP), its answers checked;
 * :mod:`.problem`: one certificate's QP, exact solver then fallback;
 * :mod:`.testbed`: the official module's cvxopt problem, value for value;
-* :mod:`.projection`: the unicycle maps of the exact mode.
 """
 
 from rps.utilities._qp.active_set import DUAL_TOL, PRIMAL_TOL, dual_active_set

@@ -1,4 +1,4 @@
-"""The projection maps of the unicycle certificates in the exact mode, on complex headings.
+"""The complex-heading kernel of the projection maps: the exact certificates and the public transformations.
 
 A planar vector is a complex number here and the heading is
 ``z = e^{i theta}``, so ``R(theta) a`` is ``a z`` and ``R(-theta) a`` is
@@ -7,9 +7,9 @@ the robot-major ``(N, 2)`` layout the QP works in, so the certificate maps
 poses and velocities once per call with no transposed copies.
 
 The testbed mode does not use these: it reproduces the official maps' exact
-floating-point operations (:mod:`rps.utilities._qp.testbed`). Kept here, not
-imported from :mod:`rps.utilities.transformations`, so the certificate does
-not depend on that module's private kernels.
+floating-point operations (:mod:`rps.utilities._qp.testbed`). The public
+projection maps of :mod:`rps.utilities.transformations` build their 2 x N
+forms on this same kernel.
 """
 
 from __future__ import annotations
