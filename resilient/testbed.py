@@ -38,8 +38,9 @@ TESTBED_MAX_DURATION_S = 900.0
 #: Robots stop when no command arrives within this time (s).
 TESTBED_STOP_LIMIT_S = 0.5
 
-#: Modules of the testbed's own ``rps`` (the official V2 layout). Our ``rps``
-#: has more (``rps.errors``, ``rps.compat``): they are not on the testbed.
+#: Modules of the testbed's own ``rps`` (the official V2 layout), including the
+#: example package an official example imports its EKF from. Our ``rps`` has
+#: more (``rps.errors``, ``rps.compat``): they are not on the testbed.
 RPS_V2_MODULES = frozenset(
     {
         "rps",
@@ -50,6 +51,10 @@ RPS_V2_MODULES = frozenset(
             f"rps.utilities.{m}"
             for m in ("barrier_certificates", "controllers", "transformations", "graph", "misc", "sensors")
         ),
+        "rps.examples",
+        "rps.examples.state_estimation",
+        "rps.examples.state_estimation.extended_kalman_filter",
+        "rps.examples.state_estimation.extended_kalman_filter.uni_ekf",
     }
 )
 

@@ -95,6 +95,20 @@ def test_static_findings_each_kind_with_line(tmp_path: Path) -> None:
     assert _codes(main_file, "info")["companion-module"] == [7]
 
 
+def test_official_example_imports_are_on_the_testbed(tmp_path: Path) -> None:
+    # Official V2 examples import the package's EKF and the certificate module's private QP helper.
+    script = _write(
+        tmp_path,
+        """\
+        from rps.examples.state_estimation.extended_kalman_filter.uni_ekf import UnicycleEKF
+        from rps.utilities.barrier_certificates import _solve_qp
+        import rps.examples.consensus
+        """,
+    )
+    codes = _codes([f for f in static_findings(script) if f.file == str(script)])
+    assert codes["rps-module-not-on-testbed"] == [3]  # only the example package's EKF path is on the testbed
+
+
 @pytest.mark.parametrize(
     "count, ok",
     [("0", False), ("1", True), ("20", True), ("21", False), ("N_TOTAL", False), ("len([1, 2, 3])", True)],
