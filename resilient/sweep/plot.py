@@ -23,11 +23,13 @@ DEFENCE_STYLE = {
 def _panel(ax: Any, summary: Sequence[Mapping[str, Any]], config: Any, fraction: float, attack: str) -> None:
     sizes = list(config.sizes)
     k = len(config.defences)
-    width = 0.8 * (min(b - a for a, b in zip(sizes, sizes[1:], strict=False)) if len(sizes) > 1 else 1.0)
+    # The defences of one N sit side by side over a third of the gap to the next N: close
+    # enough to read as that N, apart enough that their intervals do not overlap.
+    width = 0.35 * (min(b - a for a, b in zip(sizes, sizes[1:], strict=False)) if len(sizes) > 1 else 1.0)
     for j, defence in enumerate(config.defences):
         label, colour, marker = DEFENCE_STYLE[defence]
         xs, ys, lo, hi = [], [], [], []
-        for _n_i, n in enumerate(sizes):
+        for n in sizes:
             row = next(
                 (
                     r
@@ -38,20 +40,21 @@ def _panel(ax: Any, summary: Sequence[Mapping[str, Any]], config: Any, fraction:
             )
             if row is None:
                 continue
-            # Side by side: the defences of one N are spread over 0.8 of the gap to the next N.
-            xs.append(n + (j - (k - 1) / 2) * width / max(k, 1) * 0.9)
+            xs.append(n + (j - (k - 1) / 2) * width / max(k - 1, 1))
             ys.append(row["consensus_rate"])
             # max(0, .): the CSV round trip may leave a rate a hair outside its own interval.
             lo.append(max(0.0, row["consensus_rate"] - row["ci_low"]))
             hi.append(max(0.0, row["ci_high"] - row["consensus_rate"]))
         if xs:
+            # A thin line joins a defence's points so its trend against N reads at once.
             ax.errorbar(
                 xs, ys, yerr=[lo, hi], fmt=marker, color=colour, label=label,
-                capsize=3, markersize=5, linewidth=1.2, linestyle="none",
+                capsize=3, markersize=6, elinewidth=1.4, linewidth=1.0, linestyle="-", alpha=0.9,
             )
     ax.set_xticks(sizes)
-    ax.set_ylim(-0.03, 1.03)
+    ax.set_ylim(-0.04, 1.04)  # points at 0 or 1 keep their intervals visible
     ax.grid(True, axis="y", alpha=0.3)
+    ax.tick_params(labelsize=11)
 
 
 def _save(fig: Any, stem: Path) -> list[Path]:
@@ -92,18 +95,18 @@ def plot_consensus_rates(summary: Sequence[Mapping[str, Any]], config: Any, dire
             for j, attack in enumerate(attacks):
                 ax = axes[i][j]
                 _panel(ax, summary, config, fraction, attack)
-                ax.set_title(f"{attack}, {fraction * 100:g} % compromised", fontsize=10)
+                ax.set_title(f"{attack}, {fraction * 100:g} % compromised", fontsize=12)
                 if j == 0:
-                    ax.set_ylabel("consensus rate")
+                    ax.set_ylabel("consensus rate\n(fraction of runs)", fontsize=11)
                 if i == nr - 1:
-                    ax.set_xlabel("team size N")
+                    ax.set_xlabel("team size N (robots)", fontsize=11)
         handles, labels = axes[0][0].get_legend_handles_labels()
         if handles:
-            fig.legend(handles, labels, loc="outside lower center", ncol=len(handles), frameon=False)
+            fig.legend(handles, labels, loc="outside lower center", ncol=len(handles), frameon=False, fontsize=12)
         runs = max((int(r["runs"]) for r in summary), default=0)
         fig.suptitle(
             f"Consensus rate, {runs} runs per point, 95 % Wilson intervals ({crit})",
-            fontsize=10,
+            fontsize=12,
         )
         paths.extend(_save(fig, directory / stem))
 
