@@ -469,7 +469,7 @@ def test_glr_every_code_path_equals_the_brute_force_ratio(make):
 
 
 def test_doa_evidence_is_blocked_by_rows_without_changing_a_number(monkeypatch):
-    from resilient import sensing
+    from resilient import doa, sensing
     from resilient.streams import Streams
 
     rng = np.random.default_rng(5)
@@ -485,7 +485,7 @@ def test_doa_evidence_is_blocked_by_rows_without_changing_a_number(monkeypatch):
     g, shift = dn.doa_evidence(CFG, pm.bearings, claimed, adj, prev, **kw)
     assert (g[:, 0] > 0).mean() >= 0.5  # the liars are seen
     for block in (1, n, 3 * n + 2):  # one robot, one run, blocks across runs
-        monkeypatch.setattr(dn, "_DOA_BLOCK_ELEMENTS", block * n)
+        monkeypatch.setattr(doa, "DOA_BLOCK_ELEMENTS", block * n)
         g2, s2 = dn.doa_evidence(CFG, pm.bearings, claimed, adj, prev, **kw)
         assert np.array_equal(g2, g) and np.array_equal(s2, shift)
     for b in range(B):  # each run alone

@@ -1,0 +1,298 @@
+"""The direction-of-arrival consistency evidence of the deception detector.
+
+Part of :mod:`resilient.detection` (which re-exports :func:`doa_evidence`; the
+method is in that module's docstring and in docs/detection.md): each robot
+compares the bearings it measures to its neighbours with the bearings the
+neighbours' claimed positions imply, and finds the shift of its own claim that
+best explains them.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .detection import DetectionConfig
+
+__all__ = ["doa_evidence", "DOA_BLOCK_ELEMENTS"]
+
+#: Pairwise entries per block of rows (256 KiB of float64 per array: L2-sized).
+DOA_BLOCK_ELEMENTS = 32768
+
+
+def _solve2(M00, M01, M11, v0, v1):
+    det = M00 * M11 - M01 * M01
+    return (M11 * v0 - M01 * v1) / det, (M00 * v1 - M01 * v0) / det
+
+
+def doa_evidence(
+    config: DetectionConfig,
+    bearings: np.ndarray,
+    claimed: np.ndarray,
+    adjacency: np.ndarray,
+    shift_prev: np.ndarray | None = None,
+    *,
+    ranges: np.ndarray | None = None,
+    range_log_sigma: float = 0.307,
+    range_floor_m: float = 0.02,
+    directions: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-step DoA evidence ``g`` that each robot's own claim is off (module docstring).
+
+    Parameters
+    ----------
+    config : DetectionConfig
+    bearings : ndarray, shape (..., N, N)
+        Measured bearing from i to j (rad).
+    claimed : ndarray, shape (..., N, 2)
+        Broadcast positions (m).
+    adjacency : ndarray of bool, shape (..., N, N)
+        ``[i, j]``: i measured j's bearing and received its claim this step.
+    shift_prev : ndarray, shape (..., N, 2), optional
+        Previous shift, a second starting point of the search.
+    ranges : ndarray, shape (..., N, N), optional
+        Ranges from received power (m, :func:`resilient.sensing.range_from_power`);
+        adds the radial residual ``max(t_ij . (c_j - c_i + a), floor) - rho_ij`` along the
+        measured bearing ``t_ij`` to each neighbour's cost, with standard deviation
+        ``range_log_sigma sqrt(rho_ij max(t_ij . (c_j - c_i + a), rho_ij / 4))`` (the log-normal
+        shadowing, symmetric in log range) combined with the claims' noise.
+    range_log_sigma : float
+        Standard deviation of ``ln rho`` (``ChannelConfig.log_range_sigma``).
+    range_floor_m : float
+        Shortest distance the path-loss model resolves (m; ``1 / distance_scale``).
+    directions : (ndarray, ndarray), each shape (..., N, N), optional
+        ``cos(bearings)`` and ``sin(bearings)`` when the caller has them
+        (``PhysicalMeasurements.cos``, ``.sin``): saves two trigonometric passes.
+
+    Returns
+    -------
+    g : ndarray, shape (..., N)
+        Evidence (dimensionless, >= 0).
+    shift : ndarray, shape (..., N, 2)
+        Best own shift ``a`` (m); 0 where no shift beats honesty.
+    """
+    lead = claimed.shape[:-1]  # (..., N)
+    n = claimed.shape[-2]
+    # Every robot's evidence depends on its own row [i, :] only, so the work runs on
+    # rows (R = batch x N, N), in blocks of rows whose arrays stay in cache (measured
+    # 1.5-2x faster than whole batches at N = 24), and robots that cannot have evidence
+    # leave early.
+    cx, cy = claimed[..., 0], claimed[..., 1]
+    dx = (cx[..., None, :] - cx[..., :, None]).reshape(-1, n)  # [i, j] = c_j - c_i
+    dy = (cy[..., None, :] - cy[..., :, None]).reshape(-1, n)
+    beta = np.asarray(bearings).reshape(-1, n)
+    adj = np.asarray(adjacency).reshape(-1, n)
+    rr = None if ranges is None else np.asarray(ranges).reshape(-1, n)
+    if directions is None:
+        tx, ty = np.cos(beta), np.sin(beta)
+    else:
+        tx, ty = (np.asarray(v).reshape(-1, n) for v in directions)
+    if shift_prev is not None:
+        sp = np.asarray(shift_prev).reshape(-1, 2)
+    rows_total = adj.shape[0]
+    g = np.empty(rows_total)
+    shift = np.empty((rows_total, 2))
+    block = max(1, DOA_BLOCK_ELEMENTS // n)
+    for lo in range(0, rows_total, block):
+        sl = slice(lo, min(rows_total, lo + block))
+        g[sl], shift[sl] = _doa_rows(
+            config, dx[sl], dy[sl], tx[sl], ty[sl], adj[sl], None if shift_prev is None else sp[sl],
+            None if rr is None else rr[sl], range_log_sigma, range_floor_m,
+        )
+    return g.reshape(lead), shift.reshape(lead + (2,))
+
+
+
+
+def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, range_floor_m):
+    """:func:`doa_evidence` over rows ``(R, N)``: evidence ``(R,)`` and shift ``(R, 2)``."""
+    c2 = config.doa_cap**2
+    # n_ij = (-ty, tx): offset across the bearing and claimed range along it, at a = 0.
+    eps = tx * dy
+    eps -= ty * dx
+    along = tx * dx
+    along += ty * dy
+    rho2 = dx * dx
+    rho2 += dy * dy
+    if config.doa_min_separation_m > 0.0:
+        adj = adj & (rho2 >= config.doa_min_separation_m**2)
+    claim_var = 2.0 * config.claim_sigma_m**2
+    rho2 *= config.doa_sigma_rad**2
+    rho2 += claim_var
+    w = np.divide(adj, rho2)  # 0 off the references, so every cost below is 0 there too
+    rows = _DoaRows(tx=tx, ty=ty, eps=eps, w=w)
+    if rr is not None:
+        use_r = adj & (rr > 0.0)
+        rhat = np.where(use_r, rr, 1.0)
+        rows.add_range(use_r, rhat, along, range_log_sigma**2, claim_var, range_floor_m)
+    zero = np.zeros(adj.shape[0])
+    j0, q0, wr0 = rows.cost(zero, zero, c2)
+    g = np.zeros(adj.shape[0])
+    bx, by = np.zeros_like(g), np.zeros_like(g)
+    # Exact early exit: the evidence j0 - min_a J(a) - margin c^2 is 0 wherever j0 itself
+    # is at most margin c^2 (J >= 0), whatever the search would find.
+    live = np.nonzero(j0 > config.doa_margin * c2)[0]
+    if live.size:
+        sub = rows.take(live) if live.size < g.size else rows
+        q0s, wr0s = (q0[live], None if wr0 is None else wr0[live]) if sub is not rows else (q0, wr0)
+        j0s = j0[live]
+        iters = config.doa_iterations
+        # Start 1: the least-squares fit over every reference, then the trimmed passes.
+        ax, ay = sub.fit(sub.w >= 0.0, wr0s)
+        for it in range(iters):
+            j_last, q, wr = sub.cost(ax, ay, c2, total=it == iters - 1)
+            if it == iters - 1:
+                pre_j, pre_x, pre_y = j_last, ax, ay
+            ax, ay = sub.fit(q < c2, wr)
+        best_j, _, _ = sub.cost(ax, ay, c2)
+        sx, sy = ax, ay
+        if shift_prev is not None:
+            # Start 2: from the previous shift. Where that is 0 and no reference is an
+            # outlier at a = 0, its first trimmed fit *is* start 1's first fit, so its
+            # passes are start 1's minus the last one: its result is known (exactly) and
+            # only the other robots run it.
+            px, py = shift_prev[live, 0], shift_prev[live, 1]
+            j2, x2, y2 = best_j.copy(), sx.copy(), sy.copy()
+            if iters >= 1:
+                same = (px == 0.0) & (py == 0.0) & (q0s < c2).all(axis=-1)
+                j2[same], x2[same], y2[same] = pre_j[same], pre_x[same], pre_y[same]
+                todo = np.nonzero(~same)[0]
+            else:
+                todo = np.arange(px.size)
+            if todo.size:
+                part = sub.take(todo) if todo.size < px.size else sub
+                ax, ay = px[todo], py[todo]
+                q0t = q0s[todo]
+                wr0t = None if wr0s is None else wr0s[todo]
+                for it in range(iters):
+                    if it == 0:
+                        # Where the previous shift is 0 the first cost is the one at a = 0.
+                        q, wr = _cost_from(part, ax, ay, c2, q0t, wr0t)
+                    else:
+                        _, q, wr = part.cost(ax, ay, c2, total=False)  # the trim needs the terms only
+                    ax, ay = part.fit(q < c2, wr)
+                j2[todo], _, _ = part.cost(ax, ay, c2)
+                x2[todo], y2[todo] = ax, ay
+            better = j2 < best_j
+            best_j = np.where(better, j2, best_j)
+            sx, sy = np.where(better, x2, sx), np.where(better, y2, sy)
+        gs = np.maximum(0.0, j0s - best_j - config.doa_margin * c2)
+        pos = gs > 0.0
+        g[live] = gs
+        bx[live] = np.where(pos, sx, 0.0)
+        by[live] = np.where(pos, sy, 0.0)
+    return g, np.stack([bx, by], axis=-1)
+
+
+class _DoaRows:
+    """The per-pair arrays of the DoA check over rows ``(R, N)`` (one row per robot), with row subsets."""
+
+    _RIDGE = 1.0  # 1/m^2, tiny against one neighbour's ~200/m^2: keeps a single line or none solvable
+
+    def __init__(self, tx, ty, eps, w):
+        self.tx, self.ty, self.eps, self.w = tx, ty, eps, w
+        self.ranged = False
+        self._normal = None
+
+    # Gathered by take(); everything else is derived from them on the subset.
+    _FIELDS = ("tx", "ty", "eps", "w")
+    _RANGE_FIELDS = ("use_r", "rhat", "along")
+
+    def add_range(self, use_r, rhat, along, s2, claim_var, floor):
+        self.ranged = True
+        self.use_r = use_r.astype(float)
+        self.rhat, self.along = rhat, along
+        self.s2, self.claim_var, self.floor = s2, claim_var, floor
+        self._derive_range()
+
+    def _derive_range(self):
+        self.s2rhat = self.s2 * self.rhat
+        self.rquarter = 0.25 * self.rhat
+
+    def take(self, idx):
+        """The same arrays for the rows ``idx`` only."""
+        new = _DoaRows.__new__(_DoaRows)
+        new.ranged = self.ranged
+        new._normal = None
+        for f in self._FIELDS + (self._RANGE_FIELDS if self.ranged else ()):
+            setattr(new, f, getattr(self, f)[idx])
+        if self.ranged:
+            new.s2, new.claim_var, new.floor = self.s2, self.claim_var, self.floor
+            new._derive_range()
+        return new
+
+    def _normal_terms(self):
+        # Shift-independent pieces of the normal equations (n = (-ty, tx)), made on first use.
+        if self._normal is None:
+            wt = self.w * self.ty
+            we = self.w * self.eps
+            wx = self.w * self.tx
+            terms = [wt * self.ty, wt * self.tx, wx * self.tx, we * self.ty, we * self.tx]
+            if self.ranged:
+                terms.append(self.along - self.rhat)
+            self._normal = terms
+        return self._normal
+
+    def cost(self, ax, ay, c2, total=True):
+        """Capped cost ``J(a)`` per row (``None`` unless ``total``), uncapped terms ``q``, radial weights at ``a``."""
+        ax, ay = ax[:, None], ay[:, None]
+        e = self.ty * ax
+        np.subtract(self.eps, e, out=e)
+        e += self.tx * ay
+        q = self.w * e
+        q *= e
+        wr = None
+        if self.ranged:
+            al = self.tx * ax
+            np.add(self.along, al, out=al)
+            al += self.ty * ay
+            den = np.maximum(al, self.rquarter)
+            den *= self.s2rhat
+            den += self.claim_var
+            wr = np.divide(self.use_r, den, out=den)
+            np.maximum(al, self.floor, out=al)
+            al -= self.rhat
+            al *= al
+            al *= wr
+            q += al
+        return (np.minimum(q, c2).sum(-1) if total else None), q, wr
+
+    def fit(self, mask, wr):
+        """Weighted least-squares shift over the neighbours in ``mask``; radial weights ``wr`` (IRLS)."""
+        m = mask.astype(float)
+        ridge = self._RIDGE
+        a00, a01, a11, e0, e1, *er = self._normal_terms()
+        M00 = (a00 * m).sum(-1) + ridge
+        M01 = -(a01 * m).sum(-1)
+        M11 = (a11 * m).sum(-1) + ridge
+        v0 = (e0 * m).sum(-1)
+        v1 = -(e1 * m).sum(-1)
+        if self.ranged:
+            wrm = wr * m
+            p = wrm * self.tx
+            M00 = M00 + (p * self.tx).sum(-1)
+            M01 = M01 + (p * self.ty).sum(-1)
+            M11 = M11 + ((wrm * self.ty) * self.ty).sum(-1)
+            wre = wrm * er[0]
+            v0 = v0 - (wre * self.tx).sum(-1)
+            v1 = v1 - (wre * self.ty).sum(-1)
+        return _solve2(M00, M01, M11, v0, v1)
+
+
+def _cost_from(rows, ax, ay, c2, q0, wr0):
+    """``cost`` at ``a``, reusing the terms at ``a = 0`` for the rows whose ``a`` is 0 (exact)."""
+    nz = np.nonzero((ax != 0.0) | (ay != 0.0))[0]
+    if nz.size == 0:
+        return q0, wr0
+    if nz.size == ax.size:
+        return rows.cost(ax, ay, c2, total=False)[1:]
+    _, qn, wrn = rows.take(nz).cost(ax[nz], ay[nz], c2, total=False)
+    q = q0.copy()
+    q[nz] = qn
+    wr = None
+    if wr0 is not None:
+        wr = wr0.copy()
+        wr[nz] = wrn
+    return q, wr
