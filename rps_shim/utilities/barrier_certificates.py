@@ -342,19 +342,23 @@ def create_si_barrier_certificate_with_boundary(
 
 
 # ------------------------------------------------------------------ unicycle
+def _uni_arguments(dxu: Any, x: Any, obstacles: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """A unicycle certificate's checked arguments: ``dxu`` (2, N), ``x`` (3, N), obstacles (2, M) or None."""
+    checked = _state_array("dxu", dxu, (2,))
+    return checked, _state_array("x", x, (3,), checked.shape[1]), _obstacle_array(obstacles)
+
+
 def _uni_certificate(spec: BarrierSpec, d: float, solver: str, kind: str) -> Callable[..., np.ndarray]:
     """The unicycle certificate: SI points ``d`` ahead, the SI QP (obstacles as extra agents), mapped back."""
     if solver == "testbed":
         tb = _Testbed(spec)
 
         def f(dxu: np.ndarray, x: np.ndarray, obstacles: np.ndarray | None = None) -> np.ndarray:
-            given = dxu
-            dxu = _state_array("dxu", dxu, (2,))
-            x = _state_array("x", x, (3,), dxu.shape[1])
-            obs = _obstacle_array(obstacles)
-            n = dxu.shape[1]
+            checked, x, obs = _uni_arguments(dxu, x, obstacles)
+            n = checked.shape[1]
             if n < 2:
-                return given
+                return dxu  # the very input, as the official returns it
+            dxu = checked
             xi = _testbed.si_points(x, d)
             dxi = _testbed.uni_to_si_velocities(dxu, x, d)
             if obs is not None:
@@ -370,13 +374,11 @@ def _uni_certificate(spec: BarrierSpec, d: float, solver: str, kind: str) -> Cal
     cert = _Exact(spec)
 
     def g(dxu: np.ndarray, x: np.ndarray, obstacles: np.ndarray | None = None) -> np.ndarray:
-        given = dxu
-        dxu = _state_array("dxu", dxu, (2,))
-        x = _state_array("x", x, (3,), dxu.shape[1])
-        obs = _obstacle_array(obstacles)
-        n = dxu.shape[1]
+        checked, x, obs = _uni_arguments(dxu, x, obstacles)
+        n = checked.shape[1]
         if n < 2:
-            return given
+            return dxu  # the very input, as the official returns it
+        dxu = checked
         frame = Frame(x, d)
         u_hat, p = _with_obstacles(robot_major(frame.to_si(dxu)), robot_major(frame.si_points()),
                                    None if obs is None else obs.T)
