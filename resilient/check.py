@@ -100,18 +100,19 @@ class CheckReport:
         }
 
     def format_text(self) -> str:
-        """Human-readable report, one finding a line, then the verdict."""
+        """Human-readable report: one finding a line, what the dry run did in words, then the verdict."""
+        from .summary_words import outcome_in_words
+
         lines = [f.format() for f in self.findings]
         d = self.dry_run
         if d is not None:
             comp = d.get("step_compute_s") or {}
             timing = ""
             if comp.get("median") is not None:
-                timing = f", step compute median {1e3 * comp['median']:.1f} ms, max {1e3 * comp['max']:.1f} ms"
-            lines.append(
-                f"dry run: verdict {d.get('verdict')}, {d.get('steps')} steps ({d.get('sim_time_s')} s simulated), "
-                f"{d.get('wall_time_s')} s wall{timing}"
-            )
+                timing = f"; step compute median {1e3 * comp['median']:.1f} ms, max {1e3 * comp['max']:.1f} ms"
+            wall = d.get("wall_time_s")
+            wall_text = f"; {wall:.1f} s wall" if isinstance(wall, (int, float)) else ""
+            lines.append(f"dry run: {outcome_in_words(d)}{wall_text}{timing}")
         n_err = sum(f.severity == "error" for f in self.findings)
         n_warn = sum(f.severity == "warning" for f in self.findings)
         if self.ready:

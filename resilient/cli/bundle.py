@@ -53,9 +53,7 @@ def run(args: argparse.Namespace) -> int:
     if args.check:
         from resilient.check import check_script
 
-        from .check import format_report
-
         report = check_script(result.path, dynamic=False)
-        print(format_report(report))
+        print(report.format_text())
         return 0 if report.ready else 1
     return 0

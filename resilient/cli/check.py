@@ -5,12 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
 
 from ._errors import guarded, input_file
-from ._words import outcome_in_words
 
-__all__ = ["register", "run", "format_report"]
+__all__ = ["register", "run"]
 
 
 def _timeout(text: str) -> float:
@@ -46,27 +44,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def format_report(report: Any) -> str:
-    """The report as text: one finding a line, what the dry run did in words, then the verdict."""
-    lines = [f.format() for f in report.findings]
-    d = report.dry_run
-    if d is not None:
-        comp = d.get("step_compute_s") or {}
-        timing = ""
-        if comp.get("median") is not None:
-            timing = f"; step compute median {1e3 * comp['median']:.1f} ms, max {1e3 * comp['max']:.1f} ms"
-        wall = d.get("wall_time_s")
-        wall_text = f"; {wall:.1f} s wall" if isinstance(wall, (int, float)) else ""
-        lines.append(f"dry run: {outcome_in_words(d)}{wall_text}{timing}")
-    n_err = sum(f.severity == "error" for f in report.findings)
-    n_warn = sum(f.severity == "warning" for f in report.findings)
-    if report.ready:
-        lines.append(f"{report.script}: ready for the testbed ({n_warn} warning(s))")
-    else:
-        lines.append(f"{report.script}: NOT ready for the testbed: {n_err} error(s), {n_warn} warning(s)")
-    return "\n".join(lines)
-
-
 @guarded("check")
 def run(args: argparse.Namespace) -> int:
     """Execute ``resilient check``."""
@@ -79,6 +56,6 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report.to_dict(), indent=2, default=str))
     else:
-        print(format_report(report))
+        print(report.format_text())
     failed = not report.ready or (args.strict and any(f.severity == "warning" for f in report.findings))
     return 1 if failed else 0

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..summary_words import run_in_words, script_traceback
 from ._errors import (
     INTERRUPTED,
     TERMINATED,
@@ -17,7 +18,6 @@ from ._errors import (
     output_folder,
     say,
 )
-from ._words import run_in_words, script_traceback
 
 __all__ = ["register", "run"]
 
