@@ -1,0 +1,41 @@
+"""The per-script Team gives the logs it gave before the speed work (golden arrays of seeded runs).
+
+``data/team_golden.npz`` holds the logs of three seeded 8-robot runs of
+:func:`resilient.script_loop.run_model_loop` (150 steps each), captured at
+commit 1e9333c, before ``Team.step`` and ``KalmanBank`` were made faster.
+A change that moves any number by more than 1e-12 fails here.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from resilient import scenarios, team
+from resilient.constants import TIME_STEP
+from resilient.script_loop import run_model_loop
+
+GOLDEN = Path(__file__).parent / "data" / "team_golden.npz"
+KEYS = ("x_hat", "residual", "u", "cusum", "bernoulli", "doa", "glr", "flag", "mode", "alarm_deception", "alarm_dos")
+CASES = (("switching", "hybrid", 3), ("wmsr", "deception", 4), ("switching", "dos", 5))
+
+
+@pytest.mark.parametrize(("defence", "kind", "seed"), CASES)
+def test_team_logs_match_golden(defence: str, kind: str, seed: int) -> None:
+    n = 8
+    golden = np.load(GOLDEN)
+    cfg = team.TeamConfig(defence=defence)
+    x0 = scenarios.random_initial_positions(n, np.random.default_rng(seed), connected=False)
+    plan = scenarios.random_schedule(n, 0.5, kind, np.random.default_rng(seed)).compile(n, TIME_STEP)
+    log = run_model_loop(cfg, x0, plan, np.random.default_rng(10_000 + seed), 150)
+    for key in KEYS:
+        want = golden[f"{defence}_{kind}_{key}"]
+        got = log[key]
+        assert got.shape == want.shape, key
+        assert got.dtype == want.dtype, key
+        if want.dtype.kind == "f":
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12, err_msg=key)
+        else:
+            np.testing.assert_array_equal(got, want, err_msg=key)
