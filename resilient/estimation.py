@@ -16,8 +16,9 @@ information: with ``stale`` given, those robots skip the update
 The gain stays the steady one (the covariance is not grown on a skipped
 step), so both implementations keep computing the same numbers.
 
-* :class:`KalmanBank` - one :class:`filterpy.kalman.KalmanFilter` per robot
-  (the per-script form; filterpy travels in a testbed bundle).
+* :class:`KalmanBank` - the team's filters as one block-diagonal
+  :class:`filterpy.kalman.KalmanFilter` (the per-script form; filterpy
+  travels in a testbed bundle).
 * :func:`kalman_step` - the same arithmetic over arrays ``(..., N, n)``.
 
 A test shows the two agree to 1e-12.
@@ -119,7 +120,14 @@ def kalman_step(
 
 
 class KalmanBank:
-    """One steady-state :class:`filterpy.kalman.KalmanFilter` per robot (the per-script form).
+    """The steady-state Kalman filters of a team as one :class:`filterpy.kalman.KalmanFilter` (the per-script form).
+
+    The team's states are stacked, robot after robot (``x = [x_0; x_1; ...]``,
+    ``N n`` entries), and the filter's matrices are block diagonal
+    (``F = I_N kron A``, likewise ``B``, ``H``, ``Q``, ``R``, ``P``, ``K``,
+    ``S``): one filterpy filter steps every robot at once, and each robot's
+    numbers are those of a filter of its own (the off-diagonal blocks add
+    exact zeros).
 
     Parameters
     ----------
@@ -130,12 +138,13 @@ class KalmanBank:
 
     Attributes
     ----------
-    filters : list of filterpy.kalman.KalmanFilter
-        One per robot, holding the DARE solution: ``K`` the steady gain, ``P``
-        the a posteriori and ``S`` the residual covariance. Each step runs
-        filterpy's ``predict_steadystate`` / ``update_steadystate`` (the
-        estimate moves, ``K`` and ``P`` stay: the gain is constant, and a
-        skipped update cannot grow ``P``).
+    filter : filterpy.kalman.KalmanFilter
+        The stacked filter (``dim_x = N n``), holding the DARE solution: ``K``
+        the steady gain, ``P`` the a posteriori and ``S`` the residual
+        covariance, block by block. Each step runs filterpy's
+        ``predict_steadystate`` / ``update_steadystate`` (the estimate moves,
+        ``K`` and ``P`` stay: the gain is constant, and a skipped update cannot
+        grow ``P``).
     x_post : ndarray, shape (N, n)
         Current estimates.
     """
@@ -146,32 +155,33 @@ class KalmanBank:
 
         self.model = _check_model(model)
         x0 = as_float_array("x0", x0, shape=(None, model.n))
-        if x0.shape[0] < 1:
+        n_robots = x0.shape[0]
+        if n_robots < 1:
             raise ValueError(f"x0: expected at least one robot, got shape {x0.shape}")
         self.steady = model.steady_state()
-        self.filters = []
-        for i in range(x0.shape[0]):
-            kf = KalmanFilter(dim_x=model.n, dim_z=model.m, dim_u=model.p)
-            kf.F = np.array(model.A)
-            kf.B = np.array(model.B)
-            kf.H = np.array(model.C)
-            kf.Q = np.array(model.Q)
-            kf.R = np.array(model.R)
-            kf.P = np.array(self.steady.P_post)
-            kf.K = np.array(self.steady.K)
-            kf.S = np.array(self.steady.S)
-            kf.x = x0[i].reshape(model.n, 1).copy()
-            self.filters.append(kf)
+        eye = np.eye(n_robots)
+        kf = KalmanFilter(dim_x=n_robots * model.n, dim_z=n_robots * model.m, dim_u=n_robots * model.p)
+        kf.F = np.kron(eye, model.A)
+        kf.B = np.kron(eye, model.B)
+        kf.H = np.kron(eye, model.C)
+        kf.Q = np.kron(eye, model.Q)
+        kf.R = np.kron(eye, model.R)
+        kf.P = np.kron(eye, self.steady.P_post)
+        kf.K = np.kron(eye, self.steady.K)
+        kf.S = np.kron(eye, self.steady.S)
+        kf.x = x0.reshape(-1, 1).copy()
+        self.filter = kf
+        self._n_robots = n_robots
 
     @property
     def n_robots(self) -> int:
         """N."""
-        return len(self.filters)
+        return self._n_robots
 
     @property
     def x_post(self) -> np.ndarray:
         """Current estimates ``(N, n)`` (m)."""
-        return np.stack([kf.x[:, 0] for kf in self.filters])
+        return self.filter.x.reshape(self._n_robots, self.model.n).copy()
 
     def step(self, y: np.ndarray, u_prev: np.ndarray, stale: np.ndarray | None = None) -> Innovation:
         """Predict with ``u_prev``, then update with ``y`` (skipped for stale robots).
@@ -190,21 +200,25 @@ class KalmanBank:
             Arrays of shape ``(N, ...)``.
         """
         m = self.model
-        N = self.n_robots
+        N = self._n_robots
         y = as_float_array("y", y, shape=(N, m.m))
         u_prev = as_float_array("u_prev", u_prev, shape=(N, m.p))
         stale = _check_stale(stale, (N,))
-        x_prior = np.empty((N, m.n))
-        r = np.empty((N, m.m))
-        x_post = np.empty((N, m.n))
-        for i, kf in enumerate(self.filters):
-            kf.predict_steadystate(u=u_prev[i].reshape(m.p, 1))
-            x_prior[i] = kf.x[:, 0]
-            z = y[i].reshape(m.m, 1)
-            if stale is not None and stale[i]:
-                r[i] = (z - m.C @ kf.x)[:, 0]
-            else:
-                kf.update_steadystate(z)
-                r[i] = kf.y[:, 0]
-            x_post[i] = kf.x[:, 0]
-        return Innovation(x_prior=x_prior, r=r, x_post=x_post)
+        return self.step_unchecked(y, u_prev, stale)
+
+    def step_unchecked(self, y: np.ndarray, u_prev: np.ndarray, stale: np.ndarray | None) -> Innovation:
+        """:meth:`step` on checked arguments: float64 ``y`` (N, m), ``u_prev`` (N, p), bool ``stale`` (N,) or None."""
+        m = self.model
+        N = self._n_robots
+        kf = self.filter
+        kf.predict_steadystate(u=u_prev.reshape(-1, 1))
+        x_prior = kf.x.reshape(N, m.n).copy()
+        z = y.reshape(-1, 1)
+        r = (z - kf.H @ kf.x).reshape(N, m.m)
+        if stale is not None and stale.any():
+            # A stale robot's measurement is replaced by its prediction: its innovation is exactly zero,
+            # so the update leaves its estimate where the prediction put it (x+ = x-).
+            z = z.copy()
+            z.reshape(N, m.m)[stale] = (kf.H @ kf.x).reshape(N, m.m)[stale]
+        kf.update_steadystate(z)
+        return Innovation(x_prior=x_prior, r=r, x_post=kf.x.reshape(N, m.n).copy())

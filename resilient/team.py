@@ -166,8 +166,10 @@ class Team:
         if u_applied is not None:
             u_applied = as_float_array("u_applied", u_applied, shape=(n, 2))
             self.state = self.state._replace(u_prev=u_applied.copy())
-        inn = self.bank.step(y_a, self.state.u_prev, stale)
-        u, self.state, rec = team_step(self.config, self.state, y_a, stale, x_true, self.streams, innovation=inn)
+        # The arguments are checked above and the state and streams are this object's own: the
+        # filter and the kernel run without checking them again (team_step would repeat every check).
+        inn = self.bank.step_unchecked(y_a, self.state.u_prev, stale)
+        u, self.state, rec = team_step_kernel(self.config, self.state, y_a, stale, x_true, self.streams, inn)
         self._records.append(rec)
         self._inputs.append((y_a.copy(), stale.copy(), x_true.copy()))
         return u.copy()

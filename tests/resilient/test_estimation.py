@@ -33,7 +33,8 @@ def test_bank_and_batched_twin_agree_on_the_same_noise():
         x = x + u @ m.B.T
     assert worst <= 1e-12
     np.testing.assert_allclose(bank.x_post, xp, atol=1e-12)
-    np.testing.assert_allclose(bank.filters[0].K, st.K, atol=1e-12)  # the gain stayed the steady one
+    # the gain stayed the steady one, block by block
+    np.testing.assert_allclose(bank.filter.K, np.kron(np.eye(bank.n_robots), st.K), atol=1e-12)
 
 
 def test_residual_is_white_with_covariance_S():
