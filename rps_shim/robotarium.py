@@ -395,18 +395,21 @@ class Robotarium(ARobotarium):
             return np.array([wx, wy, np.random.uniform(low=-np.pi, high=np.pi)])
 
         self.step()
-        # The loop condition looks at the poses read before the previous step, as the official's does.
-        while not at_pose(x, goals)[0]:
+        # The loop condition looks at the poses read before the previous step, as the official's does:
+        # the check of the poses of the previous iteration, kept from there (at_pose is pure).
+        done = at_pose(x, goals)[0]
+        while not done:
             if step >= cap:
                 self._place_stragglers(goals, at_pose, cap)
                 break
             x = self.get_poses()
             dxu = controller(x, goals)
-            mask = at_pose(x, goals)[1]
+            done, mask = at_pose(x, goals)
             # The official tests membership of the robot ids in the boolean mask, i.e. in {0, 1}
             # as numbers: robots 0 and 1 are skipped when their values occur, all others always run.
             # Kept as is, since it decides every later pose and draw.
-            active = robots[~np.isin(robots, mask)]
+            present = set(mask.tolist())
+            active = [i for i in range(n) if i > 1 or i not in present]
             for i in active:
                 # The controller keeps its approach phase per team size: one-robot calls in this
                 # loop reset it, exactly as the official's do, so the calls stay one by one.

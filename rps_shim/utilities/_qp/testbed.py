@@ -22,6 +22,9 @@ official module sets four of them when it is imported, and
 
 from __future__ import annotations
 
+import functools
+from typing import Any
+
 import numpy as np
 
 __all__ = [
@@ -73,11 +76,11 @@ def solve_qp(N: int, vhat: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarr
         status or any exception raised while stating or solving the problem
         (cvxopt's options as they stand in ``cvxopt.solvers.options``).
     """
-    from cvxopt import matrix, spmatrix
+    from cvxopt import matrix
     from cvxopt.solvers import qp
 
     # Stated outside the try, as the official: a bad N or vhat raises, a solver failure returns None.
-    P = spmatrix(2.0, range(2 * N), range(2 * N), (2 * N, 2 * N))
+    P = _objective(2 * N)
     q = matrix(-2.0 * vhat.reshape(-1, order="F"))
     try:
         sol = qp(P, q, matrix(A), matrix(b))
@@ -86,6 +89,49 @@ def solve_qp(N: int, vhat: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarr
     except Exception:  # noqa: BLE001 - the official treats any solver error as a failed QP
         pass
     return None
+
+
+@functools.lru_cache(maxsize=16)
+def _objective(size: int) -> Any:
+    """The official's ``P = 2 I`` (a cvxopt ``spmatrix``), built once per size: cvxopt only reads it."""
+    from cvxopt import spmatrix
+
+    return spmatrix(2.0, range(size), range(size), (size, size))
+
+
+@functools.lru_cache(maxsize=16)
+def _template(n: int, walls: bool, magnitude_limit: float) -> tuple[np.ndarray, np.ndarray, tuple]:
+    """The rows of :func:`si_problem` that do not depend on the positions, built once per team size.
+
+    Returns ``A`` and ``b`` with the wall and speed rows filled (the pair rows
+    and wall bounds zero) and the pair index arrays ``(I, J, pair rows)``.
+    Callers copy ``A`` and ``b`` before filling them.
+    """
+    I, J = np.triu_indices(n, k=1)  # noqa: E741 - the pair index arrays
+    P = I.shape[0]
+    k_walls = 4 if walls else 0
+    rows = P + (k_walls + 8) * n
+    A = np.zeros((rows, 2 * n))
+    b = np.zeros(rows)
+    robot = np.arange(n)
+    first = P
+    if walls:
+        wall_rows = first + 4 * robot[:, None] + np.arange(4)
+        A[wall_rows, 2 * robot[:, None] + np.array([1, 1, 0, 0])] = _WALLS.sum(axis=1)
+        first += 4 * n
+    for k in range(8):
+        A[first + 8 * robot + k, 2 * robot] = _POLYGON[k, 0]
+        A[first + 8 * robot + k, 2 * robot + 1] = _POLYGON[k, 1]
+    lim = magnitude_limit * np.cos(np.pi / 8)
+    bounds = np.full(8, lim)
+    if not walls:
+        bounds[0] = magnitude_limit
+    b[first:] = np.tile(bounds, n)
+    for arr in (A, b, I, J):
+        arr.setflags(write=False)
+    pr = np.arange(P)
+    pr.setflags(write=False)
+    return A, b, (I, J, pr)
 
 
 def si_problem(x: np.ndarray, safety_radius: float, barrier_gain: float, magnitude_limit: float,
@@ -98,39 +144,23 @@ def si_problem(x: np.ndarray, safety_radius: float, barrier_gain: float, magnitu
     ``magnitude_limit cos(pi/8)`` with one (as the official).
     """
     n = x.shape[1]
-    I, J = np.triu_indices(n, k=1)  # noqa: E741 - the pair index arrays
+    template_A, template_b, (I, J, pr) = _template(n, boundary is not None, float(magnitude_limit))  # noqa: E741
+    A = template_A.copy()
+    b = template_b.copy()
     P = I.shape[0]
-    k_walls = 0 if boundary is None else 4
-    rows = P + (k_walls + 8) * n
-    A = np.zeros((rows, 2 * n))
-    b = np.zeros(rows)
     diff = x[:2, I] - x[:2, J]
     h = diff[0] * diff[0] + diff[1] * diff[1] - safety_radius**2
-    pr = np.arange(P)
     A[pr, 2 * I] = -2 * diff[0]
     A[pr, 2 * I + 1] = -2 * diff[1]
     A[pr, 2 * J] = 2 * diff[0]
     A[pr, 2 * J + 1] = 2 * diff[1]
     b[:P] = barrier_gain * np.power(h, 3)
-    robot = np.arange(n)
-    first = P
     if boundary is not None:
         bp = boundary
         half = safety_radius / 2
         px, py = x[0], x[1]
         margins = np.stack([bp[3] - half - py, py - bp[2] - half, bp[1] - half - px, px - bp[0] - half], axis=1)
-        wall_rows = first + 4 * robot[:, None] + np.arange(4)
-        A[wall_rows, 2 * robot[:, None] + np.array([1, 1, 0, 0])] = _WALLS.sum(axis=1)
-        b[first:first + 4 * n] = (0.4 * barrier_gain * np.power(margins, 3)).ravel()
-        first += 4 * n
-    for k in range(8):
-        A[first + 8 * robot + k, 2 * robot] = _POLYGON[k, 0]
-        A[first + 8 * robot + k, 2 * robot + 1] = _POLYGON[k, 1]
-    lim = magnitude_limit * np.cos(np.pi / 8)
-    bounds = np.full(8, lim)
-    if boundary is None:
-        bounds[0] = magnitude_limit
-    b[first:] = np.tile(bounds, n)
+        b[P:P + 4 * n] = (0.4 * barrier_gain * np.power(margins, 3)).ravel()
     return A, b
 
 
