@@ -29,9 +29,7 @@ from __future__ import annotations
 import difflib
 import inspect
 import json
-import math
 import time
-import warnings
 from typing import Any
 
 import numpy as np
@@ -86,12 +84,6 @@ OFFICIAL_MAX_ROBOTS = 22
 #: Largest team the official can give random goals (0.5 m apart in 2.75 m x 1.75 m).
 OFFICIAL_MAX_RANDOM_ROBOTS = 19
 
-_GOAL_SPACING, _WAYPOINT_SPACING, _AREA_WIDTH, _AREA_HEIGHT = 0.5, 0.4, 2.75, 1.75
-_SPACING_DECREMENT = 0.025  # m: the extension's spacing shrinks by this until the sampler succeeds
-_DEADLOCK_STEPS = 5 * 30
-_DEADLOCK_EPSILON = 0.1  # m
-_WAYPOINT_REACH = 0.25  # m: half-width of the box a deadlock waypoint is drawn in
-
 _PARAMETERS = (
     ("number_of_robots", -1),
     ("show_figure", False),
@@ -124,52 +116,6 @@ def _version() -> str:
 
 def _is_bool(value: Any) -> bool:
     return isinstance(value, (bool, np.bool_))
-
-
-def _capacity(spacing: float) -> int:
-    """The official sampler's feasibility bound for ``spacing`` in the 2.75 m x 1.75 m area."""
-    return int(np.floor((_AREA_WIDTH * _AREA_HEIGHT) / (spacing**2)))
-
-
-def _spaced_poses(n: int, spacing: float) -> np.ndarray:
-    """``generate_random_poses(n, spacing, 2.75, 1.75)`` as the official calls it; where it fails, smaller spacings.
-
-    The official call comes first with the official spacing, so its draws are
-    the official's. Only where it raises (too many robots for the spacing, or
-    no placement found in its 10000 attempts) does the spacing shrink by
-    2.5 cm per try, from the largest one the sampler's bound admits.
-    """
-    from rps.utilities.misc import generate_random_poses
-
-    try:
-        return generate_random_poses(n, spacing=spacing, width=_AREA_WIDTH, height=_AREA_HEIGHT)
-    except AssertionError:
-        pass
-    s = min(spacing, math.floor(math.sqrt(_AREA_WIDTH * _AREA_HEIGHT / n) / _SPACING_DECREMENT) * _SPACING_DECREMENT)
-    while s > 0:
-        if s < spacing and _capacity(s) >= n:
-            try:
-                return generate_random_poses(n, spacing=s, width=_AREA_WIDTH, height=_AREA_HEIGHT)
-            except AssertionError:
-                pass
-        s = round(s - _SPACING_DECREMENT, 10)
-    raise RuntimeError(f"no spacing places {n} random poses in {_AREA_WIDTH} m x {_AREA_HEIGHT} m")
-
-
-def _charger_poses(n: int) -> np.ndarray:
-    """Charger poses of ``n`` robots, ``generate_initial_poses`` as the official calls it (stdlib ``random``).
-
-    The rows span the arena less a robot diameter. Beyond 22 robots, where
-    the official's ``random.sample`` raises, the utility adds rows of
-    chargers further in (see :func:`rps.utilities.misc.generate_initial_poses`).
-    """
-    from rps.utilities.misc import generate_initial_poses
-
-    b = ARobotarium.BOUNDARIES
-    poses = generate_initial_poses(
-        n, width=b[1] - b[0] - ARobotarium.ROBOT_DIAMETER, height=b[3] - b[2] - ARobotarium.ROBOT_DIAMETER
-    )
-    return np.asarray(poses, dtype=np.float64).reshape(3, n)
 
 
 class Robotarium(ARobotarium):
@@ -228,11 +174,10 @@ class Robotarium(ARobotarium):
         check_obstacles("obstacles", values["obstacles"])  # before any draw
 
         # The official's order of draws: chargers (stdlib random), then random goals (np.random).
-        chargers = _charger_poses(n)
-        if ic.size:
-            goals = ic
-        else:
-            goals = _spaced_poses(n, _GOAL_SPACING)
+        from rps import _startup
+
+        chargers = _startup.charger_poses(n)
+        goals = ic if ic.size else _startup.spaced_poses(n, _startup.GOAL_SPACING)
         super().__init__(
             number_of_robots=n,
             poses=chargers,
@@ -358,98 +303,12 @@ class Robotarium(ARobotarium):
             After STARTUP_MAX_STEPS iterations (where the official would loop
             for ever) the robots still away are placed at their goals.
         """
-        from rps.utilities.barrier_certificates import create_uni_barrier_certificate
-        from rps.utilities.controllers import create_pose_controller_hybrid
-        from rps.utilities.misc import create_at_pose
+        from rps import _startup
 
-        n = self.number_of_robots
-        goals = initial_conditions
-        print(f"Initializing {n} robots to initial conditions...")
-        label = None
-        if self._figure is not None and not self._figure.headless:
-            label = self._figure.startup_label()
-
-        # The testbed's own QP wherever the official can run this start-up (so steps and draws are its);
-        # for the teams it cannot seat or give goals to, our exact solver (same certificate, faster).
         official = getattr(self, "_official_startup", True)
-        barrier = create_uni_barrier_certificate(solver="testbed" if official else None)
+        # The caps are read here, at each start-up, so that a test can lower them on this module.
         cap = STARTUP_MAX_STEPS if official else STARTUP_MAX_STEPS_EXTENDED
-        controller = create_pose_controller_hybrid(
-            angular_velocity_limit=np.pi / 3.0, position_epsilon=0.03, position_error=0.05, rotation_error=0.1
-        )
-        at_pose = create_at_pose(position_error=0.05, rotation_error=0.2)
-
-        x = self.get_poses()
-        step = 0
-        timers = np.zeros(n, dtype=int)
-        last_deadlock_poses = x.copy()
-        waypointing = np.zeros(n, dtype=bool)
-        waypoints = _spaced_poses(n, _WAYPOINT_SPACING)
-        b = self.BOUNDARIES
-        robots = np.arange(n)
-
-        def deadlock_waypoint(i: int) -> np.ndarray:
-            # Three scalar draws, x then y then heading; low > high is what the official asks numpy for.
-            wx = np.random.uniform(low=min(x[0, i] + _WAYPOINT_REACH, b[1]), high=max(x[0, i] - _WAYPOINT_REACH, b[0]))
-            wy = np.random.uniform(low=min(x[1, i] + _WAYPOINT_REACH, b[3]), high=max(x[1, i] - _WAYPOINT_REACH, b[2]))
-            return np.array([wx, wy, np.random.uniform(low=-np.pi, high=np.pi)])
-
-        self.step()
-        # The loop condition looks at the poses read before the previous step, as the official's does:
-        # the check of the poses of the previous iteration, kept from there (at_pose is pure).
-        done = at_pose(x, goals)[0]
-        while not done:
-            if step >= cap:
-                self._place_stragglers(goals, at_pose, cap)
-                break
-            x = self.get_poses()
-            dxu = controller(x, goals)
-            done, mask = at_pose(x, goals)
-            # The official tests membership of the robot ids in the boolean mask, i.e. in {0, 1}
-            # as numbers: robots 0 and 1 are skipped when their values occur, all others always run.
-            # Kept as is, since it decides every later pose and draw.
-            present = set(mask.tolist())
-            active = [i for i in range(n) if i > 1 or i not in present]
-            for i in active:
-                # The controller keeps its approach phase per team size: one-robot calls in this
-                # loop reset it, exactly as the official's do, so the calls stay one by one.
-                moved = np.linalg.norm(last_deadlock_poses[:2, i] - x[:2, i])
-                if waypointing[i]:
-                    dxu[:, i] = controller(x[:, i].reshape(-1, 1), waypoints[:, i].reshape(-1, 1)).squeeze(1)
-                    if moved > _DEADLOCK_EPSILON:
-                        waypointing[i] = False
-                    elif step - timers[i] > _DEADLOCK_STEPS:
-                        waypoints[:, i] = deadlock_waypoint(i)
-                        timers[i] = step
-                elif step - timers[i] > _DEADLOCK_STEPS and moved < _DEADLOCK_EPSILON:
-                    waypointing[i] = True
-                    waypoints[:, i] = deadlock_waypoint(i)
-                    timers[i] = step
-                elif (
-                    moved > _DEADLOCK_EPSILON
-                    or np.linalg.norm(controller(x[:, i].reshape(-1, 1), goals[:, i].reshape(-1, 1)).squeeze(1)) <= 0.1
-                ):
-                    timers[i] = step
-                    last_deadlock_poses[:, i] = x[:, i].copy()
-            step += 1
-            self.set_velocities(robots, barrier(dxu, x))
-            self.step()
-
-        print("At initial conditions... Starting Experiment")
-        if label is not None:
-            label.remove()
-
-    def _place_stragglers(self, goals: np.ndarray, at_pose: Any, cap: int) -> None:
-        """Ours: put the robots that are not at their goals there (after STARTUP_MAX_STEPS), with a warning."""
-        away = np.flatnonzero(~at_pose(self._poses, goals)[1])
-        self._startup_placed = [int(i) for i in away]
-        warnings.warn(
-            f"Robotarium start-up: robots {self._startup_placed} did not reach their initial conditions in "
-            f"{cap} steps (the official would keep trying for ever); they were placed there directly",
-            RuntimeWarning,
-            stacklevel=4,
-        )
-        self._poses[:, away] = goals[:, away]
+        _startup.drive(self, initial_conditions, official=official, cap=cap)
 
     # ---------------------------------------------------------------- the loop
     def _pace(self) -> None:
