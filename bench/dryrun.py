@@ -19,9 +19,21 @@ with like.
 Target (issue 6): an 8-robot, 60 s experiment dry-runs in <= 2 s wall on
 this machine.
 
-Run: ``python bench/dryrun.py [--quick] [--repeat N] [--no-reference] [--json PATH]``;
+With ``--official PATH`` (the folder holding the official ``rps``) it also
+runs each official V2 example headless on the official simulator (with
+``--official-python``, the official's environment) and on ours, through the
+machinery of ``scripts/official_examples.py`` (same seeds, same headless
+switches, a fresh working folder per run), and prints both wall times, their
+ratio and whether the verdict is the same. ``--official-exclude ekf`` leaves
+out examples whose path contains ``ekf`` (the EKF example renders its figure
+every step and takes over 10 minutes on the official); ``--no-experiments``
+runs only the examples.
+
+Run: ``python bench/dryrun.py [--quick] [--repeat N] [--no-reference] [--json PATH]
+[--official PATH [--official-python PY] [--official-only S ...] [--official-exclude S ...]]``;
 ``--json`` writes ``{"experiments": [{"script", "variant", "sim_time_s",
-"wall_time_s", "realtime_factor", ...}], "meta": {...}}``.
+"wall_time_s", "realtime_factor", ...}], "official_examples": [{"example",
+"official_wall_s", "ours_wall_s", "ratio", "same_verdict", ...}], "meta": {...}}``.
 """
 
 from __future__ import annotations
@@ -38,6 +50,8 @@ from resilient import runner
 from resilient.config import atomic_write_text
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Ours at least this many times faster than the official on every example (issue 14).
+TARGET_OFFICIAL_RATIO = 3.0
 EXPERIMENTS = ("no_attack", "undefended", "deception", "dos", "hybrid")
 TARGET_WALL_S = 2.0
 
@@ -99,6 +113,63 @@ def _row(name: str, variant: str, runs: list[dict]) -> dict:
     }
 
 
+def official_examples(path: Path, python: str, only: list[str] | None, exclude: list[str] | None,
+                      timeout_s: float, seed: int = 1) -> list[dict]:
+    """Each official example on the official simulator and on ours: wall times, ratio, same verdict.
+
+    Runs through :func:`official_examples.run_examples` (``scripts/``), sides ``official`` and ``ours``.
+    """
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import official_examples as oe
+
+    root = oe.official_root(path.resolve())
+    scripts = oe.find_examples(root)
+    if only:
+        scripts = [p for p in scripts if any(k in str(p) for k in only)]
+    if exclude:
+        scripts = [p for p in scripts if not any(k in str(p) for k in exclude)]
+    rows = []
+    for row in oe.run_examples(root, scripts, ("official", "ours"), python=python, seed=seed, timeout_s=timeout_s):
+        o, u = row["official"], row["ours"]
+        ok = o.exit_code == 0 and u.exit_code == 0
+        rows.append({
+            "example": row["example"],
+            "official_wall_s": o.wall_s,
+            "ours_wall_s": u.wall_s,
+            "ratio": round(o.wall_s / u.wall_s, 2) if ok and u.wall_s > 0 else None,
+            "same_verdict": ok and o.verdict is not None and o.verdict == u.verdict,
+            "official_verdict": o.verdict,
+            "ours_verdict": u.verdict,
+            "official_steps": o.steps,
+            "ours_steps": u.steps,
+        })
+    return rows
+
+
+def _print_official(rows: list[dict]) -> None:
+    print_table(
+        rows,
+        [
+            Column("example", "example"),
+            Column("official_steps", "steps official", "d"),
+            Column("ours_steps", "steps ours", "d"),
+            Column("official_wall_s", "official wall s", ".2f"),
+            Column("ours_wall_s", "ours wall s", ".2f"),
+            Column("ratio", "official/ours", ".1f"),
+            Column("official_verdict", "verdict official"),
+            Column("ours_verdict", "verdict ours"),
+            Column("same_verdict", "same verdict"),
+        ],
+        title="Official V2 examples, headless: the official simulator against ours (wall time per run)",
+    )
+    slow = [r["example"] for r in rows if r["ratio"] is None or r["ratio"] < TARGET_OFFICIAL_RATIO]
+    differ = [r["example"] for r in rows if not r["same_verdict"]]
+    verdict = "met" if not slow and not differ else "NOT met"
+    print(f"\ntarget: ours >= {TARGET_OFFICIAL_RATIO:.0f}x faster on every example, same verdict: {verdict}"
+          + (f"; under {TARGET_OFFICIAL_RATIO:.0f}x: {', '.join(slow)}" if slow else "")
+          + (f"; verdict differs: {', '.join(differ)}" if differ else ""))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = benchmark_parser(__doc__.split("\n\n")[0])
     parser.add_argument(
@@ -107,9 +178,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=60.0, help="experiment length (s), via RESILIENT_DURATION_S")
     parser.add_argument("--no-reference", action="store_true", help="skip the testbed-style certificate runs")
     parser.add_argument("--only", action="append", choices=EXPERIMENTS, help="run only these experiments (repeatable)")
+    parser.add_argument("--official", type=Path, default=None, metavar="PATH",
+                        help="also run the official V2 examples on the official simulator (PATH holds its rps/) "
+                             "and on ours")
+    parser.add_argument("--official-python", default=sys.executable, metavar="PY",
+                        help="interpreter of the official's environment (default: this one)")
+    parser.add_argument("--official-only", nargs="+", default=None, metavar="S",
+                        help="run only the examples whose path contains one of these")
+    parser.add_argument("--official-exclude", nargs="+", default=None, metavar="S",
+                        help="leave out the examples whose path contains one of these (e.g. ekf)")
+    parser.add_argument("--official-timeout", type=float, default=1800.0,
+                        help="wall-clock limit of each example run (s, default 1800)")
+    parser.add_argument("--no-experiments", action="store_true", help="skip the experiment dry runs")
     args = parser.parse_args(argv)
     duration = 10.0 if args.quick else args.duration
-    names = tuple(args.only or EXPERIMENTS)
+    names = () if args.no_experiments else tuple(args.only or EXPERIMENTS)
     variants = ["ours"] + ([] if args.no_reference or args.quick else ["reference"])
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-dryrun-") as tmp:
@@ -128,6 +211,23 @@ def main(argv: list[str] | None = None) -> int:
                 runs = [_one(target, tmp_path / f"{name}-{variant}-{i}", duration) for i in range(max(1, args.repeat))]
                 rows.append(_row(name, variant, runs))
                 print(f"  {name:<11s} {variant:<9s} wall {rows[-1]['wall_time_s']:.2f} s", file=sys.stderr)
+    if rows:
+        _print_experiments(rows, duration)
+    examples = None
+    if args.official is not None:
+        examples = official_examples(args.official, args.official_python, args.official_only, args.official_exclude,
+                                     args.official_timeout)
+        _print_official(examples)
+    if args.json:
+        payload: dict = {"experiments": rows}
+        if examples is not None:
+            payload["official_examples"] = examples
+        payload["meta"] = {**environment(), "duration_s": duration, "repeat": args.repeat}
+        atomic_write_text(args.json, json.dumps(payload, indent=2) + "\n")
+    return 0
+
+
+def _print_experiments(rows: list[dict], duration: float) -> None:
     print_table(
         rows,
         [
@@ -157,10 +257,6 @@ def main(argv: list[str] | None = None) -> int:
         ref = next((x for x in rows if x["script"] == r["script"] and x["variant"] == "reference"), None)
         if ref:
             print(f"{r['script']}: reference/ours wall = {ref['wall_time_s'] / r['wall_time_s']:.2f}")
-    if args.json:
-        payload = {"experiments": rows, "meta": {**environment(), "duration_s": duration, "repeat": args.repeat}}
-        atomic_write_text(args.json, json.dumps(payload, indent=2) + "\n")
-    return 0
 
 
 if __name__ == "__main__":

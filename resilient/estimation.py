@@ -28,6 +28,8 @@ This module runs on the testbed: numpy, and filterpy inside :class:`KalmanBank`.
 
 from __future__ import annotations
 
+import sys
+import types
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -119,6 +121,75 @@ def kalman_step(
     return Innovation(x_prior=x_prior, r=r, x_post=x_prior + gain)
 
 
+def _kalman_filter_class() -> Any:
+    """filterpy's ``KalmanFilter`` class, loaded without the rest of filterpy where possible.
+
+    ``import filterpy.kalman`` runs every filterpy subpackage, which imports
+    scipy.stats, scipy.optimize and scipy.ndimage: about a second of a dry
+    run, for a class that needs numpy alone. So filterpy's own
+    ``kalman/kalman_filter.py`` is executed as a module of its own, with
+    ``filterpy.common``'s helpers loaded from their file and ``logpdf`` (used
+    only by the likelihood properties) imported from ``filterpy.stats`` on its
+    first call. The stand-ins exist in ``sys.modules`` only while that file
+    runs, so a later ``import filterpy`` is the real one. Where filterpy is
+    already imported, or its files are not laid out as expected, the class
+    comes from ``filterpy.kalman`` as usual.
+    """
+    import importlib.util
+
+    if "filterpy.kalman" not in sys.modules:
+        try:
+            return _load_kalman_filter(importlib.util)
+        except Exception:  # noqa: BLE001 - any surprise in the layout: the ordinary import below
+            pass
+    from filterpy.kalman import KalmanFilter
+
+    return KalmanFilter
+
+
+def _load_kalman_filter(util: Any) -> Any:
+    spec = util.find_spec("filterpy")
+    if spec is None or not spec.submodule_search_locations:
+        raise ImportError("filterpy")
+    from pathlib import Path
+
+    root = Path(next(iter(spec.submodule_search_locations)))
+
+    def load(name: str, path: Path) -> types.ModuleType:
+        file_spec = util.spec_from_file_location(name, path)
+        if file_spec is None or file_spec.loader is None:
+            raise ImportError(str(path))
+        module = util.module_from_spec(file_spec)
+        file_spec.loader.exec_module(module)
+        return module
+
+    def logpdf(*args: Any, **kwargs: Any) -> Any:
+        from filterpy.stats import logpdf as real
+
+        return real(*args, **kwargs)
+
+    helpers = load("_resilient_filterpy_helpers", root / "common" / "helpers.py")
+    stand_ins = {
+        "filterpy": types.ModuleType("filterpy"),
+        "filterpy.stats": types.ModuleType("filterpy.stats"),
+        "filterpy.common": types.ModuleType("filterpy.common"),
+    }
+    stand_ins["filterpy"].__path__ = []
+    stand_ins["filterpy.stats"].logpdf = logpdf  # type: ignore[attr-defined]
+    stand_ins["filterpy.common"].pretty_str = helpers.pretty_str  # type: ignore[attr-defined]
+    stand_ins["filterpy.common"].reshape_z = helpers.reshape_z  # type: ignore[attr-defined]
+    saved = {name: sys.modules.get(name) for name in stand_ins}
+    if any(module is not None for module in saved.values()):
+        raise ImportError("filterpy is partly imported")
+    sys.modules.update(stand_ins)
+    try:
+        module = load("_resilient_filterpy_kalman_filter", root / "kalman" / "kalman_filter.py")
+    finally:
+        for name in stand_ins:
+            sys.modules.pop(name, None)
+    return module.KalmanFilter
+
+
 class KalmanBank:
     """The steady-state Kalman filters of a team as one :class:`filterpy.kalman.KalmanFilter` (the per-script form).
 
@@ -150,9 +221,7 @@ class KalmanBank:
     """
 
     def __init__(self, model: LTIModel, x0: np.ndarray):
-        # filterpy is imported here: only the per-script form needs it (it travels in a bundle).
-        from filterpy.kalman import KalmanFilter
-
+        KalmanFilter = _kalman_filter_class()
         self.model = _check_model(model)
         x0 = as_float_array("x0", x0, shape=(None, model.n))
         n_robots = x0.shape[0]

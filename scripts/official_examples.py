@@ -72,6 +72,8 @@ __all__ = [
     "run_one",
     "markdown_table",
     "load_records",
+    "official_root",
+    "run_examples",
     "main",
 ]
 
@@ -357,7 +359,8 @@ def _same(a: RunRecord, b: RunRecord) -> str:
     return "identical" if diff is None else f"differs from line {diff[0]}"
 
 
-def _root(path: Path) -> Path:
+def official_root(path: Path) -> Path:
+    """The folder holding the official ``rps`` package, from that folder or from ``rps`` itself."""
     if (path / "rps" / "robotarium.py").is_file():
         return path
     if path.name == "rps" and (path / "robotarium.py").is_file():
@@ -375,6 +378,70 @@ def load_records(paths: list[Path]) -> dict[str, dict[str, dict[str, Any]]]:
                 if rec is not None and rec.get("error") != _NOT_RUN and (rec.get("exit_code") or 0) >= 0:
                     old.setdefault(e["example"], {})[side] = rec
     return old
+
+
+def run_examples(root: Path, scripts: list[Path], sides: list[str] | tuple[str, ...], *, python: str,
+                 ours_python: str = sys.executable, seed: int = 1, timeout_s: float = 600.0, jobs: int = 1,
+                 old: dict[str, dict[str, dict[str, Any]]] | None = None,
+                 on_progress: Any = None) -> list[dict[str, Any]]:
+    """Run each of ``scripts`` on each of ``sides``; one row per example (``bench/dryrun.py --official`` uses it too).
+
+    Parameters
+    ----------
+    root : Path
+        The folder holding the official ``rps`` (:func:`official_root`).
+    scripts : list of Path
+        Example scripts (:func:`find_examples`).
+    sides : sequence of str
+        Among :data:`SIDES`; the other sides come from ``old`` where it has them.
+    python, ours_python : str
+        Interpreters of the official side and of ours.
+    seed, timeout_s, jobs
+        Seed of every child, wall-clock limit of each run (s), examples run at the same time.
+    old : dict, optional
+        Earlier records (:func:`load_records`).
+    on_progress : callable, optional
+        Called with the rows done so far each time an example finishes.
+
+    Returns
+    -------
+    list of dict
+        ``{"example", "official", "ours", "resilient", "testbed", "first_difference"}`` in the order of
+        ``scripts``; a side is a :class:`RunRecord` or None (``official`` and ``ours`` always records).
+    """
+    old = old or {}
+    done: list[dict[str, Any]] = []
+    lock = threading.Lock()
+    with tempfile.TemporaryDirectory(prefix="official-examples-site-") as site:
+        site_dir = Path(site)
+        (site_dir / "sitecustomize.py").write_text(_SITECUSTOMIZE, encoding="utf-8")
+        kw: dict[str, Any] = dict(official_root=root, site_dir=site_dir, seed=seed, timeout_s=timeout_s)
+
+        def one(script: Path) -> dict[str, Any]:
+            name = str(script.relative_to(root / "rps" / "examples"))
+            row: dict[str, Any] = {"example": name}
+            for side in SIDES:
+                if side in sides:
+                    row[side] = run_one(script, side, python=python if side == "official" else ours_python, **kw)
+                elif old.get(name, {}).get(side) is not None:
+                    row[side] = RunRecord(**old[name][side])
+                else:
+                    row[side] = None
+            for side in ("official", "ours"):
+                if row[side] is None:
+                    row[side] = RunRecord(error=_NOT_RUN)
+            row["first_difference"] = first_difference(row["official"].stdout, row["ours"].stdout)
+            print(f"{name}: " + "; ".join(f"{side} {_status(row[side])} {row[side].steps} steps {row[side].wall_s} s"
+                                          for side in SIDES if row[side] is not None), file=sys.stderr, flush=True)
+            with lock:  # the file grows as examples finish, so a long run that is stopped keeps what it did
+                done.append(row)
+                if on_progress is not None:
+                    on_progress(done)
+            return row
+
+        # Each example's runs are subprocesses: threads are enough to run several examples at once.
+        with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+            return list(pool.map(one, scripts))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -395,13 +462,10 @@ def main(argv: list[str] | None = None) -> int:
                    help="take the records of sides not run from these earlier --out FILEs (later files win; "
                         "runs killed by a signal are skipped)")
     args = p.parse_args(argv)
-    root = _root(args.official.resolve())
+    root = official_root(args.official.resolve())
     scripts = find_examples(root)
     if args.only:
         scripts = [s for s in scripts if any(k in str(s) for k in args.only)]
-    old = load_records(args.reuse)
-    done: list[dict[str, Any]] = []
-    lock = threading.Lock()
 
     def save(rows: list[dict[str, Any]]) -> None:
         if args.out is None:
@@ -410,36 +474,10 @@ def main(argv: list[str] | None = None) -> int:
                 "examples": [{k: (asdict(v) if isinstance(v, RunRecord) else v) for k, v in r.items()}
                              for r in sorted(rows, key=lambda r: r["example"])]}
         args.out.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
-    with tempfile.TemporaryDirectory(prefix="official-examples-site-") as site:
-        site_dir = Path(site)
-        (site_dir / "sitecustomize.py").write_text(_SITECUSTOMIZE, encoding="utf-8")
-        kw: dict[str, Any] = dict(official_root=root, site_dir=site_dir, seed=args.seed, timeout_s=args.timeout)
 
-        def one(script: Path) -> dict[str, Any]:
-            name = str(script.relative_to(root / "rps" / "examples"))
-            row: dict[str, Any] = {"example": name}
-            for side in SIDES:
-                if side in args.sides:
-                    python = args.python if side == "official" else args.ours_python
-                    row[side] = run_one(script, side, python=python, **kw)
-                elif old.get(name, {}).get(side) is not None:
-                    row[side] = RunRecord(**old[name][side])
-                else:
-                    row[side] = None
-            for side in ("official", "ours"):
-                if row[side] is None:
-                    row[side] = RunRecord(error=_NOT_RUN)
-            row["first_difference"] = first_difference(row["official"].stdout, row["ours"].stdout)
-            print(f"{name}: " + "; ".join(f"{side} {_status(row[side])} {row[side].steps} steps {row[side].wall_s} s"
-                                          for side in SIDES if row[side] is not None), file=sys.stderr, flush=True)
-            with lock:  # the file grows as examples finish, so a long run that is stopped keeps what it did
-                done.append(row)
-                save(done)
-            return row
-
-        # Each example's runs are subprocesses: threads are enough to run several examples at once.
-        with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-            rows = list(pool.map(one, scripts))
+    rows = run_examples(root, scripts, args.sides, python=args.python, ours_python=args.ours_python,
+                        seed=args.seed, timeout_s=args.timeout, jobs=args.jobs, old=load_records(args.reuse),
+                        on_progress=save)
     print(markdown_table(rows))
     for row in rows:
         for side in ("ours", "testbed"):

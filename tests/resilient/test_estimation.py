@@ -94,3 +94,24 @@ def test_errors_name_the_argument():
     bank = KalmanBank(m, np.zeros((3, 2)))
     with pytest.raises(ValueError, match="stale"):
         bank.step(np.zeros((3, 2)), np.zeros((3, 2)), np.zeros(3))
+
+
+def test_bank_loads_filterpys_kalman_filter_alone():
+    # The bank's filter is filterpy's KalmanFilter, from its own file, without importing scipy.stats;
+    # a later `import filterpy` is the real package.
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np\n"
+        "from resilient.estimation import KalmanBank\n"
+        "from resilient.model import LTIModel\n"
+        "b = KalmanBank(LTIModel.robotarium(), np.zeros((3, 2)))\n"
+        "assert 'scipy.stats' not in sys.modules and 'filterpy' not in sys.modules, sorted(sys.modules)\n"
+        "import filterpy.kalman\n"
+        "ours, real = type(b.filter).update_steadystate, filterpy.kalman.KalmanFilter.update_steadystate\n"
+        "assert ours.__code__.co_filename == real.__code__.co_filename\n"
+        "assert type(b.filter) is not filterpy.kalman.KalmanFilter\n"
+        "assert KalmanBank(LTIModel.robotarium(), np.zeros((3, 2))).filter.__class__ is filterpy.kalman.KalmanFilter\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
