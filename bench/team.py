@@ -17,7 +17,9 @@ steps, 910 = the sweep's 30 s) in batches of B, and reports
   the batch per run; and the first run stepped the way an experiment script
   steps (``team.Team`` with filterpy's Kalman bank, the sensor and attack
   functions, the single-integrator plant), for as many steps as the batch
-  ran it;
+  ran it, its runs/s and CPU ms per step (the team step with the sensor and
+  attack layers and the plant around it) and of ``Team.step`` alone (target
+  0.3 ms at N = 8, issue 14);
 * the peak traced memory (tracemalloc) of the first 40 steps of a batch
   (the batch is largest at the start; finished runs are dropped later).
 
@@ -124,9 +126,23 @@ def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, 
         same &= bool(r1.consensus[0] == cons[b])
 
     x0, plans, rngs = make_runs(n, range(1), attack, fraction)
-    c0 = time.process_time()
-    script_loop(config, x0[0], plans.run(0), rngs[0], int(first_steps))
-    c_script = time.process_time() - c0
+    team_step_s = [0.0]
+    real_step = team.Team.step
+
+    def timed_step(self, *a, **kw):
+        t0 = time.process_time()
+        try:
+            return real_step(self, *a, **kw)
+        finally:
+            team_step_s[0] += time.process_time() - t0
+
+    team.Team.step = timed_step
+    try:
+        c0 = time.process_time()
+        script_loop(config, x0[0], plans.run(0), rngs[0], int(first_steps))
+        c_script = time.process_time() - c0
+    finally:
+        team.Team.step = real_step
 
     # Peak memory of a full batch (first 40 steps: the batch only shrinks later).
     x0, plans, rngs = make_runs(n, range(batch), attack, fraction)
@@ -151,6 +167,8 @@ def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, 
         "single_runs_per_s": single_rate,
         "speedup": rate / single_rate,
         "script_runs_per_s": 1.0 / c_script,
+        "script_step_ms": 1e3 * c_script / max(int(first_steps), 1),
+        "team_step_ms": 1e3 * team_step_s[0] / max(int(first_steps), 1),
         "script_speedup": rate * c_script,
         "single_matches": same,
         "peak_mb": peak / 2**20,
@@ -205,6 +223,8 @@ _COLUMNS = [
     Column("single_matches", "same result", ""),
     Column("speedup", "speed-up", ".0f"),
     Column("script_runs_per_s", "script-loop runs/s", ".2f"),
+    Column("script_step_ms", "script-loop ms/step", ".3f"),
+    Column("team_step_ms", "Team.step ms", ".3f"),
     Column("script_speedup", "speed-up vs script", ".0f"),
     Column("peak_mb", "peak MB", ".0f"),
 ]
