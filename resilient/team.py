@@ -16,6 +16,8 @@ dynamics="unicycle")``.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from ._validate import as_float_array, check_int
@@ -24,7 +26,6 @@ from .metrics import phi
 from .model import LTIModel
 from .protocols import ProtocolConfig
 from .sensing import ChannelConfig
-from .simulation import SimResult, simulate
 from .streams import Streams
 from .supervisor import SupervisorConfig
 from .team_step import (
@@ -39,6 +40,9 @@ from .team_step import (
     team_step,
     team_step_kernel,
 )
+
+if TYPE_CHECKING:
+    from .simulation import SimResult, simulate
 
 __all__ = [
     "DEFENCES",
@@ -60,6 +64,18 @@ __all__ = [
     "ProtocolConfig",
     "SupervisorConfig",
 ]
+
+
+
+
+def __getattr__(name: str) -> Any:
+    # The batched simulation, re-exported on first use: an experiment script that only steps a Team
+    # does not import it.
+    if name in ("simulate", "SimResult"):
+        from . import simulation
+
+        return getattr(simulation, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # ---------------------------------------------------------------------------
