@@ -71,7 +71,7 @@ class _Part1Timer:
     def __init__(self, clock=time.process_time) -> None:
         self.seconds = 0.0
         self.clock = clock
-        self._orig = {}
+        self._orig: dict = {}
 
     def __enter__(self) -> _Part1Timer:
         for name in self.names:
@@ -136,13 +136,13 @@ def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, 
         finally:
             team_step_s[0] += time.process_time() - t0
 
-    team.Team.step = timed_step
+    setattr(team.Team, "step", timed_step)  # noqa: B010 - a timing wrapper, removed below
     try:
         c0 = time.process_time()
         script_loop(config, x0[0], plans.run(0), rngs[0], int(first_steps))
         c_script = time.process_time() - c0
     finally:
-        team.Team.step = real_step
+        setattr(team.Team, "step", real_step)  # noqa: B010
 
     # Peak memory of a full batch (first 40 steps: the batch only shrinks later).
     x0, plans, rngs = make_runs(n, range(batch), attack, fraction)
