@@ -16,8 +16,9 @@ information: with ``stale`` given, those robots skip the update
 The gain stays the steady one (the covariance is not grown on a skipped
 step), so both implementations keep computing the same numbers.
 
-* :class:`KalmanBank` - one :class:`filterpy.kalman.KalmanFilter` per robot
-  (the per-script form; filterpy travels in a testbed bundle).
+* :class:`KalmanBank` - the team's filters as one block-diagonal
+  :class:`filterpy.kalman.KalmanFilter` (the per-script form; filterpy
+  travels in a testbed bundle).
 * :func:`kalman_step` - the same arithmetic over arrays ``(..., N, n)``.
 
 A test shows the two agree to 1e-12.
@@ -27,6 +28,8 @@ This module runs on the testbed: numpy, and filterpy inside :class:`KalmanBank`.
 
 from __future__ import annotations
 
+import sys
+import types
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -118,8 +121,84 @@ def kalman_step(
     return Innovation(x_prior=x_prior, r=r, x_post=x_prior + gain)
 
 
+def _kalman_filter_class() -> Any:
+    """filterpy's ``KalmanFilter`` class, loaded without the rest of filterpy where possible.
+
+    ``import filterpy.kalman`` runs every filterpy subpackage, which imports
+    scipy.stats, scipy.optimize and scipy.ndimage: about a second of a dry
+    run, for a class that needs numpy alone. So filterpy's own
+    ``kalman/kalman_filter.py`` is executed as a module of its own, with
+    ``filterpy.common``'s helpers loaded from their file and ``logpdf`` (used
+    only by the likelihood properties) imported from ``filterpy.stats`` on its
+    first call. The stand-ins exist in ``sys.modules`` only while that file
+    runs, so a later ``import filterpy`` is the real one. Where filterpy is
+    already imported, or its files are not laid out as expected, the class
+    comes from ``filterpy.kalman`` as usual.
+    """
+    import importlib.util
+
+    if "filterpy.kalman" not in sys.modules:
+        try:
+            return _load_kalman_filter(importlib.util)
+        except Exception:  # noqa: BLE001 - any surprise in the layout: the ordinary import below
+            pass
+    from filterpy.kalman import KalmanFilter
+
+    return KalmanFilter
+
+
+def _load_kalman_filter(util: Any) -> Any:
+    spec = util.find_spec("filterpy")
+    if spec is None or not spec.submodule_search_locations:
+        raise ImportError("filterpy")
+    from pathlib import Path
+
+    root = Path(next(iter(spec.submodule_search_locations)))
+
+    def load(name: str, path: Path) -> types.ModuleType:
+        file_spec = util.spec_from_file_location(name, path)
+        if file_spec is None or file_spec.loader is None:
+            raise ImportError(str(path))
+        module = util.module_from_spec(file_spec)
+        file_spec.loader.exec_module(module)
+        return module
+
+    def logpdf(*args: Any, **kwargs: Any) -> Any:
+        from filterpy.stats import logpdf as real
+
+        return real(*args, **kwargs)
+
+    helpers = load("_resilient_filterpy_helpers", root / "common" / "helpers.py")
+    stand_ins = {
+        "filterpy": types.ModuleType("filterpy"),
+        "filterpy.stats": types.ModuleType("filterpy.stats"),
+        "filterpy.common": types.ModuleType("filterpy.common"),
+    }
+    stand_ins["filterpy"].__path__ = []
+    stand_ins["filterpy.stats"].logpdf = logpdf  # type: ignore[attr-defined]
+    stand_ins["filterpy.common"].pretty_str = helpers.pretty_str  # type: ignore[attr-defined]
+    stand_ins["filterpy.common"].reshape_z = helpers.reshape_z  # type: ignore[attr-defined]
+    saved = {name: sys.modules.get(name) for name in stand_ins}
+    if any(module is not None for module in saved.values()):
+        raise ImportError("filterpy is partly imported")
+    sys.modules.update(stand_ins)
+    try:
+        module = load("_resilient_filterpy_kalman_filter", root / "kalman" / "kalman_filter.py")
+    finally:
+        for name in stand_ins:
+            sys.modules.pop(name, None)
+    return module.KalmanFilter
+
+
 class KalmanBank:
-    """One steady-state :class:`filterpy.kalman.KalmanFilter` per robot (the per-script form).
+    """The steady-state Kalman filters of a team as one :class:`filterpy.kalman.KalmanFilter` (the per-script form).
+
+    The team's states are stacked, robot after robot (``x = [x_0; x_1; ...]``,
+    ``N n`` entries), and the filter's matrices are block diagonal
+    (``F = I_N kron A``, likewise ``B``, ``H``, ``Q``, ``R``, ``P``, ``K``,
+    ``S``): one filterpy filter steps every robot at once, and each robot's
+    numbers are those of a filter of its own (the off-diagonal blocks add
+    exact zeros).
 
     Parameters
     ----------
@@ -130,48 +209,48 @@ class KalmanBank:
 
     Attributes
     ----------
-    filters : list of filterpy.kalman.KalmanFilter
-        One per robot, holding the DARE solution: ``K`` the steady gain, ``P``
-        the a posteriori and ``S`` the residual covariance. Each step runs
-        filterpy's ``predict_steadystate`` / ``update_steadystate`` (the
-        estimate moves, ``K`` and ``P`` stay: the gain is constant, and a
-        skipped update cannot grow ``P``).
+    filter : filterpy.kalman.KalmanFilter
+        The stacked filter (``dim_x = N n``), holding the DARE solution: ``K``
+        the steady gain, ``P`` the a posteriori and ``S`` the residual
+        covariance, block by block. Each step runs filterpy's
+        ``predict_steadystate`` / ``update_steadystate`` (the estimate moves,
+        ``K`` and ``P`` stay: the gain is constant, and a skipped update cannot
+        grow ``P``).
     x_post : ndarray, shape (N, n)
         Current estimates.
     """
 
     def __init__(self, model: LTIModel, x0: np.ndarray):
-        # filterpy is imported here: only the per-script form needs it (it travels in a bundle).
-        from filterpy.kalman import KalmanFilter
-
+        KalmanFilter = _kalman_filter_class()
         self.model = _check_model(model)
         x0 = as_float_array("x0", x0, shape=(None, model.n))
-        if x0.shape[0] < 1:
+        n_robots = x0.shape[0]
+        if n_robots < 1:
             raise ValueError(f"x0: expected at least one robot, got shape {x0.shape}")
         self.steady = model.steady_state()
-        self.filters = []
-        for i in range(x0.shape[0]):
-            kf = KalmanFilter(dim_x=model.n, dim_z=model.m, dim_u=model.p)
-            kf.F = np.array(model.A)
-            kf.B = np.array(model.B)
-            kf.H = np.array(model.C)
-            kf.Q = np.array(model.Q)
-            kf.R = np.array(model.R)
-            kf.P = np.array(self.steady.P_post)
-            kf.K = np.array(self.steady.K)
-            kf.S = np.array(self.steady.S)
-            kf.x = x0[i].reshape(model.n, 1).copy()
-            self.filters.append(kf)
+        eye = np.eye(n_robots)
+        kf = KalmanFilter(dim_x=n_robots * model.n, dim_z=n_robots * model.m, dim_u=n_robots * model.p)
+        kf.F = np.kron(eye, model.A)
+        kf.B = np.kron(eye, model.B)
+        kf.H = np.kron(eye, model.C)
+        kf.Q = np.kron(eye, model.Q)
+        kf.R = np.kron(eye, model.R)
+        kf.P = np.kron(eye, self.steady.P_post)
+        kf.K = np.kron(eye, self.steady.K)
+        kf.S = np.kron(eye, self.steady.S)
+        kf.x = x0.reshape(-1, 1).copy()
+        self.filter = kf
+        self._n_robots = n_robots
 
     @property
     def n_robots(self) -> int:
         """N."""
-        return len(self.filters)
+        return self._n_robots
 
     @property
     def x_post(self) -> np.ndarray:
         """Current estimates ``(N, n)`` (m)."""
-        return np.stack([kf.x[:, 0] for kf in self.filters])
+        return self.filter.x.reshape(self._n_robots, self.model.n).copy()
 
     def step(self, y: np.ndarray, u_prev: np.ndarray, stale: np.ndarray | None = None) -> Innovation:
         """Predict with ``u_prev``, then update with ``y`` (skipped for stale robots).
@@ -190,21 +269,25 @@ class KalmanBank:
             Arrays of shape ``(N, ...)``.
         """
         m = self.model
-        N = self.n_robots
+        N = self._n_robots
         y = as_float_array("y", y, shape=(N, m.m))
         u_prev = as_float_array("u_prev", u_prev, shape=(N, m.p))
         stale = _check_stale(stale, (N,))
-        x_prior = np.empty((N, m.n))
-        r = np.empty((N, m.m))
-        x_post = np.empty((N, m.n))
-        for i, kf in enumerate(self.filters):
-            kf.predict_steadystate(u=u_prev[i].reshape(m.p, 1))
-            x_prior[i] = kf.x[:, 0]
-            z = y[i].reshape(m.m, 1)
-            if stale is not None and stale[i]:
-                r[i] = (z - m.C @ kf.x)[:, 0]
-            else:
-                kf.update_steadystate(z)
-                r[i] = kf.y[:, 0]
-            x_post[i] = kf.x[:, 0]
-        return Innovation(x_prior=x_prior, r=r, x_post=x_post)
+        return self.step_unchecked(y, u_prev, stale)
+
+    def step_unchecked(self, y: np.ndarray, u_prev: np.ndarray, stale: np.ndarray | None) -> Innovation:
+        """:meth:`step` on checked arguments: float64 ``y`` (N, m), ``u_prev`` (N, p), bool ``stale`` (N,) or None."""
+        m = self.model
+        N = self._n_robots
+        kf = self.filter
+        kf.predict_steadystate(u=u_prev.reshape(-1, 1))
+        x_prior = kf.x.reshape(N, m.n).copy()
+        z = y.reshape(-1, 1)
+        r = (z - kf.H @ kf.x).reshape(N, m.m)
+        if stale is not None and stale.any():
+            # A stale robot's measurement is replaced by its prediction: its innovation is exactly zero,
+            # so the update leaves its estimate where the prediction put it (x+ = x-).
+            z = z.copy()
+            z.reshape(N, m.m)[stale] = (kf.H @ kf.x).reshape(N, m.m)[stale]
+        kf.update_steadystate(z)
+        return Innovation(x_prior=x_prior, r=r, x_post=kf.x.reshape(N, m.n).copy())
