@@ -252,6 +252,7 @@ def physical_measurements(
     *,
     doa: bool = True,
     power: bool = True,
+    within: np.ndarray | None = None,
 ) -> PhysicalMeasurements:
     """Draw one step of the physical layer: DoA bearings and received power.
 
@@ -264,6 +265,12 @@ def physical_measurements(
     channel : ChannelConfig
     doa, power : bool
         Compute (and draw) only the parts needed; the other field is ``None``.
+    within : numpy.ndarray of bool, shape (..., N, N), optional
+        The pairs that are measured (e.g. the disk graph of ``x_true``): only
+        they are computed, the others hold "no measurement" as the diagonal
+        does (0 rad, cos 1, sin 0, 0 W). The draws are the same either way
+        (every pair's noise is drawn), and a measured pair's numbers are the
+        same bit for bit as without ``within``.
 
     Returns
     -------
@@ -274,9 +281,17 @@ def physical_measurements(
     x = as_float_array("x_true", x_true)
     _check_layout("x_true", x, streams, 2)
     n = x.shape[-2]
+    if within is not None:
+        within = np.asarray(within)
+        if within.dtype != np.bool_ or within.shape != x.shape[:-1] + (n,):
+            raise ValueError(
+                f"within: expected a bool array of shape {x.shape[:-1] + (n,)}, got {within.dtype} {within.shape}"
+            )
     # Draws first (whole batch, so the numbers do not depend on the blocks below).
     doa_noise = streams.normal("doa", (n, n)) if doa else None
     rss_noise = streams.normal("rss", (n, n)) if power else None
+    if within is not None:
+        return _physical_pairs(x, doa_noise, rss_noise, channel, within)
     shape = x.shape[:-1] + (n,)
     beta = np.empty(shape) if doa else None
     c = np.empty(shape) if doa else None
@@ -300,6 +315,66 @@ def physical_measurements(
 
 # Pairwise entries per block of runs (256 KiB of float64 per temporary).
 _BLOCK_ELEMENTS = 32768
+
+
+def _physical_pairs(x, doa_noise, rss_noise, channel, within) -> PhysicalMeasurements:
+    """The physical layer on the pairs of ``within`` only (unchecked kernel of ``physical_measurements``).
+
+    The same operations in the same order as :func:`_physical_block`, on the
+    measured pairs gathered into flat arrays (a sweep's disk graph holds a
+    quarter to all of the pairs): elementwise the numbers are the same bit for
+    bit; the transcendental passes (the cost) run on those pairs only.
+    Integer gathers (``take``/``put``), several times cheaper than boolean masks.
+    """
+    n = x.shape[-2]
+    shape = x.shape[:-1] + (n,)
+    idx = np.flatnonzero(within & ~np.eye(n, dtype=bool))  # a robot never measures itself
+    row = idx // n  # flat (run, i): the measuring robot
+    col = row - row % n + idx % n  # flat (run, j): the robot measured
+    px, py = np.ascontiguousarray(x[..., 0]).ravel(), np.ascontiguousarray(x[..., 1]).ravel()
+    dx = px.take(col)  # x_j - x_i
+    dx -= px.take(row)
+    dy = py.take(col)
+    dy -= py.take(row)
+    dist = dx * dx
+    dist += dy * dy
+    np.sqrt(dist, out=dist)
+    beta = c = s = pw = None
+    if doa_noise is not None:
+        noise = np.ascontiguousarray(doa_noise).ravel().take(idx)
+        noise *= channel.doa_sigma_rad
+        th = np.arctan2(dy, dx)
+        th += noise
+        beta = np.zeros(shape)
+        beta.ravel()[idx] = wrap_angle(th)
+        apart = dist > 0.0
+        inv = np.divide(1.0, dist, out=np.zeros_like(dist), where=apart)
+        ux = dx * inv
+        ux += ~apart
+        uy = dy * inv
+        cn, sn = np.cos(noise), np.sin(noise)
+        cv = ux * cn
+        cv -= uy * sn
+        sv = uy * cn
+        sv += ux * sn
+        c, s = np.ones(shape), np.zeros(shape)
+        c.ravel()[idx] = cv
+        s.ravel()[idx] = sv
+    if rss_noise is not None:
+        dist *= channel.distance_scale
+        np.maximum(dist, 1.0, out=dist)
+        rss = np.log10(dist, out=dist)
+        rss *= -10.0 * channel.path_loss_exponent
+        rss += channel.c0_dbm
+        shadow = np.ascontiguousarray(rss_noise).ravel().take(idx)
+        shadow *= channel.shadowing_db
+        rss += shadow
+        rss *= np.log(10.0) / 10.0
+        np.exp(rss, out=rss)
+        rss *= 1e-3
+        pw = np.zeros(shape)
+        pw.ravel()[idx] = rss
+    return PhysicalMeasurements(bearings=cast(np.ndarray, beta), power=cast(np.ndarray, pw), cos=c, sin=s)
 
 
 def _physical_block(x, doa_noise, rss_noise, channel, beta, c, s, pw) -> None:
@@ -370,13 +445,15 @@ def range_from_power(power: np.ndarray, channel: ChannelConfig = ChannelConfig()
     p = as_float_array("power", power, min_ndim=2)
     if p.shape[-1] != p.shape[-2]:
         raise ValueError(f"power: expected a pairwise array (..., N, N), got {p.shape}")
-    heard = p > 0.0
-    # rho = 10^((C0 - 10 log10(P / 1 mW)) / (10 n)) / s, as exp(ln K - ln(P) / n): one log, one exp.
+    # rho = 10^((C0 - 10 log10(P / 1 mW)) / (10 n)) / s, as exp(ln K - ln(P) / n): one log, one exp,
+    # on the measured entries only (a sweep's pairs out of range hold 0 W).
     n = channel.path_loss_exponent
     ln_k = (channel.c0_dbm - 30.0) * np.log(10.0) / (10.0 * n) - np.log(channel.distance_scale)
-    rho = np.log(np.where(heard, p, 1.0))
-    rho *= -1.0 / n
-    rho += ln_k
-    np.exp(rho, out=rho)
-    rho[~heard] = 0.0
+    idx = np.flatnonzero(p > 0.0)
+    rho_heard = np.log(np.ascontiguousarray(p).ravel().take(idx))
+    rho_heard *= -1.0 / n
+    rho_heard += ln_k
+    np.exp(rho_heard, out=rho_heard)
+    rho = np.zeros(p.shape)
+    rho.ravel()[idx] = rho_heard
     return rho

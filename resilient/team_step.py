@@ -373,7 +373,9 @@ def team_step_kernel(
     x_hat = inn.x_post
     adjacency = network.disk_adjacency(x_true, config.radius)
     received = network.deliver(adjacency, streams, config.packet_loss)
-    phys = physical_measurements(x_true, streams, config.channel)
+    # Only pairs in range are measured (every reader masks by the received links, a subset):
+    # the same numbers on those pairs, the transcendental passes on them only.
+    phys = physical_measurements(x_true, streams, config.channel, within=adjacency)
     det_state, det = detect(
         config.detection,
         state.detector,
