@@ -24,6 +24,12 @@ writes the numbers (keys ``full_grid_runs``, ``estimated_full_grid_s``,
 ``runs_per_s``, ``speedup_vs_one_at_a_time``, ...).
 
 Usage: ``python bench/sweep.py [--runs-per-cell 20] [--script-runs 2] [--workers 2] [--json out.json]``
+
+Side by side with another commit (issue 14): ``python bench/sweep.py --reference TREE [--sizes 8,24]
+[--repeats 3] [--batch-runs 160] [--barrier] [--json out.json]`` runs one batch per N of this tree and
+of the source tree TREE (``git worktree add /tmp/base <commit>``) in fresh processes, interleaved, and
+prints the median CPU per run-step of each and their ratio (keys ``sizes.<N>.cpu_us_per_run_step``,
+``reference_cpu_us_per_run_step``, ``ratio``).
 """
 
 from __future__ import annotations
@@ -58,6 +64,81 @@ task = sweep.plan_tasks(cfg, team.TeamConfig())[0]
 sweep.run_task(task)
 print(len(task.runs), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 """
+
+
+# One batch (50 % compromised, hybrid) of one N in a fresh process: the per-run-step CPU of the batched
+# step. Run under PYTHONPATH=<tree> it measures another checkout (``--reference``) the same way.
+_STEP_PROBE = """
+import json, sys, time
+from resilient import sweep, team
+n, runs, barrier, defence, dur = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3] == "1", sys.argv[4], float(sys.argv[5])
+cfg = sweep.SweepConfig(sizes=(n,), fractions=(0.5,), attacks=("hybrid",), defences=(defence,), runs=runs,
+                        max_duration_s=dur, barrier=barrier, attack_start_s=(2.0, 6.0) if dur > 6.0 else (0.5, dur / 2))
+task = sweep.plan_tasks(cfg, team.TeamConfig(), batch_size=runs)[0]
+p0 = time.process_time()
+result = sweep.simulate_batch(task)
+cpu = time.process_time() - p0
+print(json.dumps({"module": sweep.__file__, "runs": result.batch, "steps": int(result.end_step.sum()), "cpu_s": cpu}))
+"""
+
+
+def _step_probe(tree: Path | None, n: int, runs: int, barrier: bool, defence: str, max_duration_s: float) -> dict:
+    """CPU per run-step (us) of one batch in a fresh process, of this tree or of ``tree`` (a checkout)."""
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = str(tree) + os.pathsep + env.get("PYTHONPATH", "")
+    out = subprocess.run(
+        [sys.executable, "-c", _STEP_PROBE, str(n), str(runs), "1" if barrier else "0", defence, str(max_duration_s)],
+        capture_output=True, text=True, env=env, cwd=tree or Path(__file__).resolve().parent.parent,
+    )
+    if out.returncode:
+        raise RuntimeError(f"step probe failed (tree {tree or 'this'}):\n{out.stderr}")
+    row = json.loads(out.stdout.strip().splitlines()[-1])
+    if tree is not None and not Path(row["module"]).resolve().is_relative_to(Path(tree).resolve()):
+        raise RuntimeError(f"--reference: the probe imported {row['module']}, not the tree {tree}")
+    row["cpu_us_per_run_step"] = 1e6 * row["cpu_s"] / max(row["steps"], 1)
+    return row
+
+
+def side_by_side(args: argparse.Namespace) -> dict:
+    """This tree against ``args.reference``, interleaved, ``args.repeats`` times per N: medians and ratios."""
+    import statistics
+
+    out: dict = {"reference": str(args.reference), "repeats": args.repeats, "barrier": args.barrier,
+                 "batch_runs": args.batch_runs, "defence": args.defence, "max_duration_s": args.max_duration,
+                 "sizes": {}}
+    for n in args.sizes:
+        ours, ref = [], []
+        for _ in range(args.repeats):
+            ref.append(_step_probe(args.reference, n, args.batch_runs, args.barrier, args.defence, args.max_duration))
+            ours.append(_step_probe(None, n, args.batch_runs, args.barrier, args.defence, args.max_duration))
+        if [r["steps"] for r in ours] != [r["steps"] for r in ref]:
+            raise RuntimeError(f"N = {n}: the two trees simulated different steps; they do not run the same runs")
+        m_ours = statistics.median(r["cpu_us_per_run_step"] for r in ours)
+        m_ref = statistics.median(r["cpu_us_per_run_step"] for r in ref)
+        out["sizes"][str(n)] = {
+            "runs": ours[0]["runs"], "run_steps": ours[0]["steps"],
+            "cpu_us_per_run_step": m_ours, "reference_cpu_us_per_run_step": m_ref, "ratio": m_ref / m_ours,
+            "samples_us": [r["cpu_us_per_run_step"] for r in ours],
+            "reference_samples_us": [r["cpu_us_per_run_step"] for r in ref],
+        }
+    out["load_average_1min_at_end"] = os.getloadavg()[0]
+    return out
+
+
+def _side_table(res: dict) -> str:
+    lines = [
+        f"per-run-step CPU, this tree against {res['reference']} ({'barrier' if res['barrier'] else 'SI'}, "
+        f"defence {res['defence']}, one batch of {res['batch_runs']} runs, 50 % hybrid, median of "
+        f"{res['repeats']}, interleaved; load average {res['load_average_1min_at_end']:.1f})",
+        f"{'N':>4} {'run-steps':>10} {'reference us':>13} {'ours us':>8} {'ratio':>6}",
+    ]
+    for n, r in res["sizes"].items():
+        lines.append(
+            f"{n:>4} {r['run_steps']:>10} {r['reference_cpu_us_per_run_step']:>13.1f} "
+            f"{r['cpu_us_per_run_step']:>8.1f} {r['ratio']:>6.2f}"
+        )
+    return "\n".join(lines)
 
 
 def _children_cpu_s() -> float:
@@ -233,9 +314,26 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--defence", default="switching", choices=sweep.DEFENCES)
     p.add_argument("--max-duration", type=float, default=sweep.SweepConfig().max_duration_s)
     p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the numbers as JSON")
+    p.add_argument(
+        "--reference", type=Path, default=None, metavar="TREE",
+        help="instead: per-run-step CPU of this tree against the source tree TREE (e.g. a `git worktree add` "
+        "of another commit), one batch per N in fresh processes, interleaved",
+    )
+    p.add_argument("--sizes", default="8,24", help="with --reference: team sizes (default 8,24)")
+    p.add_argument("--repeats", type=int, default=3, help="with --reference: probes per N and tree (default 3)")
+    p.add_argument("--barrier", action="store_true", help="with --reference: unicycles behind the certificate")
     args = p.parse_args(argv)
-    if min(args.runs_per_cell, args.batch_runs, args.script_runs, args.workers) < 1:
-        p.error("--runs-per-cell, --batch-runs, --script-runs and --workers must be >= 1")
+    if min(args.runs_per_cell, args.batch_runs, args.script_runs, args.workers, args.repeats) < 1:
+        p.error("--runs-per-cell, --batch-runs, --script-runs, --workers and --repeats must be >= 1")
+    if args.reference is not None:
+        if not (args.reference / "resilient" / "__init__.py").is_file():
+            p.error(f"--reference: {args.reference} holds no resilient/ package")
+        args.sizes = [int(v) for v in args.sizes.split(",")]
+        res = side_by_side(args)
+        print(_side_table(res))
+        if args.json is not None:
+            args.json.write_text(json.dumps(res, indent=2) + "\n")
+        return 0
     res = bench(args)
     print(_table(res))
     if args.json is not None:
