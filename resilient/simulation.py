@@ -152,18 +152,24 @@ class _Unicycle:
         motion exactly, so the filter's prediction sees what the robot did.
         """
         before = self.si_points()
-        for b in range(self.poses.shape[0]):
-            pose = self.poses[b].T
-            dxu = self.barrier(self.si_to_uni(u[b].T, pose), pose)
-            # Wheel saturation as on the robot: convert, clip, convert back.
-            v, w = dxu
-            wr = np.clip((2 * v + self._L * w) / (2 * self._R), -self._WHEEL, self._WHEEL)
-            wl = np.clip((2 * v - self._L * w) / (2 * self._R), -self._WHEEL, self._WHEEL)
-            v, w = self._R * (wr + wl) / 2, self._R * (wr - wl) / self._L
-            th = pose[2]
-            new = np.vstack([pose[0] + self.dt * v * np.cos(th), pose[1] + self.dt * v * np.sin(th), th + self.dt * w])
-            new[2] = np.mod(new[2] + np.pi, 2 * np.pi) - np.pi
-            self.poses[b] = new.T
+        B, N = self.poses.shape[:2]
+        # The projection of the whole batch in one call (it maps column by column: the same numbers
+        # as run by run); only the certificate (a QP per run) stays in the loop over runs.
+        dxu = self.si_to_uni(u.reshape(B * N, 2).T, self.poses.reshape(B * N, 3).T).reshape(2, B, N)
+        cert = np.empty((2, B, N))
+        for b in range(B):
+            cert[:, b] = self.barrier(dxu[:, b], self.poses[b].T)
+        # Wheel saturation as on the robot: convert, clip, convert back (elementwise, the batch at once).
+        v, w = cert[0], cert[1]
+        wr = np.clip((2 * v + self._L * w) / (2 * self._R), -self._WHEEL, self._WHEEL)
+        wl = np.clip((2 * v - self._L * w) / (2 * self._R), -self._WHEEL, self._WHEEL)
+        v, w = self._R * (wr + wl) / 2, self._R * (wr - wl) / self._L
+        th = self.poses[..., 2]
+        new = np.empty_like(self.poses)
+        new[..., 0] = self.poses[..., 0] + self.dt * v * np.cos(th)
+        new[..., 1] = self.poses[..., 1] + self.dt * v * np.sin(th)
+        new[..., 2] = np.mod(th + self.dt * w + np.pi, 2 * np.pi) - np.pi
+        self.poses = new
         after = self.si_points()
         return after, (after - before) / self.dt
 
