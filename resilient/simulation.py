@@ -153,12 +153,13 @@ class _Unicycle:
         """
         before = self.si_points()
         B, N = self.poses.shape[:2]
-        # The projection of the whole batch in one call (it maps column by column: the same numbers
-        # as run by run); only the certificate (a QP per run) stays in the loop over runs.
-        dxu = self.si_to_uni(u.reshape(B * N, 2).T, self.poses.reshape(B * N, 3).T).reshape(2, B, N)
+        # Projection and certificate run by run: rps maps with complex products, whose last bits
+        # depend on an element's place in the array on SIMD builds, so a batch-wide call would
+        # not give the same numbers as one run alone.
         cert = np.empty((2, B, N))
         for b in range(B):
-            cert[:, b] = self.barrier(dxu[:, b], self.poses[b].T)
+            pose = self.poses[b].T
+            cert[:, b] = self.barrier(self.si_to_uni(u[b].T, pose), pose)
         # Wheel saturation as on the robot: convert, clip, convert back (elementwise, the batch at once).
         v, w = cert[0], cert[1]
         wr = np.clip((2 * v + self._L * w) / (2 * self._R), -self._WHEEL, self._WHEEL)

@@ -4,8 +4,8 @@
   (``physical_measurements(within=...)``) against every pair computed;
 * ``range_from_power`` on the measured entries only against the plain
   formula over every entry;
-* the unicycle plant's batched projection and wheel saturation against the
-  certificate applied run by run through rps's public maps.
+* the unicycle plant's batched wheel saturation and integration against
+  the per-run formula (odd and even team sizes).
 """
 
 from __future__ import annotations
@@ -93,14 +93,15 @@ def test_range_from_power_equals_the_plain_formula(seed):
     assert np.array_equal(sensing.range_from_power(full, ch), _range_plain(full, ch))
 
 
-def test_unicycle_plant_equals_the_certificate_run_by_run():
+@pytest.mark.parametrize("N", [5, 6])
+def test_unicycle_plant_equals_the_certificate_run_by_run(N):
     pytest.importorskip("rps")
     from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
     from rps.utilities.transformations import create_si_to_uni_mapping
 
     from resilient.simulation import _Unicycle
 
-    B, N, dt = 3, 6, 0.033
+    B, dt = 3, 0.033
     rng = np.random.default_rng(9)
     x0 = rng.uniform(-1.0, 1.0, (B, N, 2)) * np.array([1.2, 0.7])
     plant = _Unicycle(x0, dt)
