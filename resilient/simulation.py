@@ -132,7 +132,9 @@ class _Unicycle:
 
         self.d = 0.05  # projection distance of the SI point (m), rps's default mapping
         self.si_to_uni, self.uni_to_si = create_si_to_uni_mapping(projection_distance=self.d)
-        self.barrier = create_uni_barrier_certificate_with_boundary()
+        # One certificate per run: rps's QP warm-starts from its previous call's active set, so
+        # a certificate shared by the runs of a batch made a run's numbers depend on its batch.
+        self.barriers = [create_uni_barrier_certificate_with_boundary() for _ in range(x0.shape[0])]
         self.dt = dt
         # Start heading +x; the pose sits d behind the SI point.
         self.poses = np.concatenate([x0 - np.array([self.d, 0.0]), np.zeros(x0.shape[:-1] + (1,))], axis=-1)
@@ -143,6 +145,7 @@ class _Unicycle:
 
     def take(self, idx: np.ndarray) -> None:
         self.poses = self.poses[idx]
+        self.barriers = [self.barriers[i] for i in np.asarray(idx).reshape(-1)]
 
     def advance(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Certify and apply SI velocities ``u (B, N, 2)``; return the new SI points and the SI velocity applied.
@@ -159,7 +162,7 @@ class _Unicycle:
         cert = np.empty((2, B, N))
         for b in range(B):
             pose = self.poses[b].T
-            cert[:, b] = self.barrier(self.si_to_uni(u[b].T, pose), pose)
+            cert[:, b] = self.barriers[b](self.si_to_uni(u[b].T, pose), pose)
         # Wheel saturation as on the robot: convert, clip, convert back (elementwise, the batch at once).
         v, w = cert[0], cert[1]
         wr = np.clip((2 * v + self._L * w) / (2 * self._R), -self._WHEEL, self._WHEEL)

@@ -65,6 +65,18 @@ def test_processes_dask_and_batch_sizes_give_the_same_rows(tmp_path, reference):
     assert _files(tmp_path / "d") == ref
 
 
+def test_barrier_rows_do_not_depend_on_the_batch(tmp_path):
+    # rps's QP warm-starts from its previous call: each run needs its own certificate, or a
+    # run's numbers depend on the runs that share its batch (found at 1e9333c).
+    cfg = sweep.SweepConfig(
+        sizes=(8,), fractions=(0.25,), attacks=("dos",), defences=("none",), runs=4, seed=0,
+        max_duration_s=12.0, attack_start_s=(0.3, 0.6), barrier=True,
+    )
+    sweep.run_sweep(cfg, tmp_path / "b4", workers=1, batch_size=4, progress=False, figures=False)
+    sweep.run_sweep(cfg, tmp_path / "b1", workers=1, batch_size=1, progress=False, figures=False)
+    assert (tmp_path / "b4" / "runs.csv").read_bytes() == (tmp_path / "b1" / "runs.csv").read_bytes()
+
+
 def test_cli_killed_then_resumed_gives_the_uninterrupted_files(tmp_path, reference):
     _, ref = reference
     out = tmp_path / "killed"
