@@ -40,7 +40,7 @@ from pathlib import Path
 
 from resilient import sweep
 from resilient import team as team_mod
-from resilient.script_loop import run_model_loop
+from resilient.plant import run_model_loop
 
 __all__ = ["main"]
 

@@ -42,7 +42,7 @@ from _timing import Column, benchmark_parser, environment, print_table, write_js
 
 from resilient import attacks, scenarios, team, team_step  # noqa: E402
 from resilient.constants import TIME_STEP  # noqa: E402
-from resilient.script_loop import run_model_loop  # noqa: E402
+from resilient.plant import run_model_loop  # noqa: E402
 
 KINDS = ("deception", "dos", "hybrid")
 FRACTIONS = (0.25, 0.5, 0.75)
@@ -92,7 +92,7 @@ class _Part1Timer:
 
 
 def script_loop(config, x0: np.ndarray, plan, rng: np.random.Generator, steps: int) -> None:
-    """One run stepped as an experiment script steps it (:func:`resilient.script_loop.run_model_loop`)."""
+    """One run through the loop of the experiment scripts on the SI plant (:func:`resilient.plant.run_model_loop`)."""
     run_model_loop(config, x0, plan, rng, steps)
 
 

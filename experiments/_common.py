@@ -1,24 +1,17 @@
-"""The control loop shared by the five experiment scripts (a companion module).
+"""What the five experiment scripts share (a companion module): initial conditions, run-time parameters, the loop.
 
 Each script of ``experiments/`` creates its Robotarium (8 robots, fixed
 initial conditions), states its attack schedule and defence, calls
-:func:`run_experiment`, then ``r.debug()``. This module is the loop between:
-every step
-
-1. ``get_poses`` through the sensor layer (measurement noise) and the attack
-   layer (deception bias / DoS stale sample) of :mod:`resilient.wrappers`;
-2. the team (:class:`resilient.team.Team`): Kalman filters, detectors, flags,
-   supervisor, protocols -> single-integrator velocities;
-3. SI -> unicycle map, handed to the attack layer as the *nominal* command
-   (``AttackLayer(..., commands="nominal")``): the layer applies the
-   actuator attack (DoS: stale command), then the unicycle barrier
-   certificate *with boundary* on the true poses and
-4. the wheel-speed scaling so no command exceeds the actuator limits, once
-   per step, on exactly what the robots execute: no attack bypasses the
-   certificate, and no step pays for two;
-5. ``set_velocities`` and ``step``;
-
-and at the end a log (:mod:`resilient.logs`, ``np.savez``) in the working
+:func:`run_experiment`, then ``r.debug()``. :func:`run_experiment` runs
+:func:`resilient.script_loop.run_script_loop` (the per-script loop: sensor and
+attack layers, the team, the attack layer's certified commands, ``step``) on
+the Robotarium with :func:`robotarium_maps`: the rps SI <-> unicycle
+transformations at a projection distance of 5 cm, and as the certificate of
+every executed command the unicycle barrier certificate *with boundary* on
+the true poses followed by the wheel-speed scaling of
+:func:`limit_wheel_speeds` (once per step, on exactly what the robots
+execute: no attack bypasses the certificate, and no step pays for two). At
+the end it writes a log (:mod:`resilient.logs`, ``np.savez``) in the working
 directory, which on the testbed comes back as the experiment's data file.
 
 Run-time parameters, read from the environment so that the *same file* runs
@@ -41,7 +34,6 @@ from __future__ import annotations
 import functools
 import os
 import random
-import warnings
 from typing import Any
 
 import numpy as np
@@ -50,8 +42,8 @@ from rps.utilities.transformations import create_si_to_uni_mapping, create_uni_t
 
 from resilient import logs
 from resilient.attacks import AttackSchedule
-from resilient.team import Team, TeamConfig
-from resilient.wrappers import AttackLayer, SensorLayer
+from resilient.script_loop import PlantMaps, run_script_loop
+from resilient.team import TeamConfig
 
 __all__ = [
     "N_ROBOTS",
@@ -62,6 +54,7 @@ __all__ = [
     "duration_s",
     "seed",
     "limit_wheel_speeds",
+    "robotarium_maps",
     "run_experiment",
 ]
 
@@ -136,40 +129,30 @@ def limit_wheel_speeds(dxu: np.ndarray, r: Any) -> np.ndarray:
 
 
 def _save(
-    team: Team,
-    true_poses: list,
-    schedule: AttackSchedule,
-    team_config: TeamConfig,
-    *,
-    complete: bool,
-    log_file: str | None,
-    scenario: str,
-    run_seed: int,
-    defence: str,
-    dt: float,
-    duration: float,
-    initial_conditions: np.ndarray,
+    arrays: dict, schedule: AttackSchedule, team_config: TeamConfig, meta: dict, path: str, *, complete: bool
 ) -> Any:
     """Write the log of the steps done (``meta["complete"]`` says whether the run finished)."""
-    team_log = team.log()
-    k = team_log["t"].shape[0]  # steps the team completed; a pose read before an interruption is dropped
-    n = team.n_robots
-    poses = np.stack(true_poses[:k]) if k else np.zeros((0, n, 3))
-    meta = {
-        "scenario": scenario,
-        "seed": run_seed,
-        "defence": defence,
-        "n_robots": n,
-        "dt": dt,
-        "duration_s": duration,
-        "complete": complete,
-        "collision_avoidance": True,
-        "consensus_criterion": "centroid",
-        "projection_distance_m": PROJECTION_DISTANCE_M,
-        "initial_conditions": np.asarray(initial_conditions, dtype=float).tolist(),
-    }
-    arrays = logs.run_log_arrays(team_log, poses, schedule, team_config, meta)
-    return logs.save_log(os.path.join(os.getcwd(), log_file or f"{scenario}_log.npz"), arrays)
+    arrays = dict(arrays)
+    poses = arrays.pop("poses")
+    meta = {**meta, "complete": complete}
+    return logs.save_log(path, logs.run_log_arrays(arrays, poses, schedule, team_config, meta))
+
+
+def robotarium_maps(r: Any) -> PlantMaps:
+    """The rps transformations at ``PROJECTION_DISTANCE_M`` and the certificate of every executed command.
+
+    The certificate is the unicycle barrier certificate with boundary on the true poses, then
+    :func:`limit_wheel_speeds`: the attack layer applies both to every command after the actuator
+    attack, so a replaced (stale) command goes through them too.
+    """
+    si_to_uni_dyn, uni_to_si_states = create_si_to_uni_mapping(projection_distance=PROJECTION_DISTANCE_M)
+    uni_to_si_dyn, _ = create_uni_to_si_mapping(projection_distance=PROJECTION_DISTANCE_M)
+    barrier = create_uni_barrier_certificate_with_boundary()
+
+    def safe(dxu: np.ndarray, physical: np.ndarray) -> np.ndarray:
+        return limit_wheel_speeds(barrier(dxu, physical), r)
+
+    return PlantMaps(si_to_uni_dyn, uni_to_si_states, uni_to_si_dyn, safe)
 
 
 def run_experiment(
@@ -204,49 +187,29 @@ def run_experiment(
     log_file : str, optional
         Default ``<scenario>_log.npz`` in the working directory.
     """
-    n = int(r.number_of_robots)
     dt = float(r.TIME_STEP)
     duration = duration_s() if duration is None else float(duration)
     run_seed = seed() if run_seed is None else int(run_seed)
-    steps = int(round(duration / dt))
-    # One child generator per stochastic layer: the numbers of one do not shift when another changes.
-    g_sensor, g_attack, g_team = np.random.default_rng(run_seed).spawn(3)
-
     team_config = TeamConfig(defence=defence, dt=dt, criterion="centroid")
-    si_to_uni_dyn, uni_to_si_states = create_si_to_uni_mapping(projection_distance=PROJECTION_DISTANCE_M)
-    uni_to_si_dyn, _ = create_uni_to_si_mapping(projection_distance=PROJECTION_DISTANCE_M)
-    barrier = create_uni_barrier_certificate_with_boundary()
-
-    def safe(dxu: np.ndarray, physical: np.ndarray) -> np.ndarray:
-        # The certificate, then the wheel limits: the attack layer applies this to every
-        # command after the actuator attack, so a replaced (stale) command goes through it too.
-        return limit_wheel_speeds(barrier(dxu, physical), r)
-
-    env = AttackLayer(SensorLayer(r, team_config.model, g_sensor), schedule, g_attack, safety=safe, commands="nominal")
-    team = Team(team_config, n, uni_to_si_states(np.asarray(initial_conditions, dtype=float)).T, g_team)
-
-    ids = np.arange(n)
-    true_poses: list[np.ndarray] = []
+    meta = {
+        "scenario": scenario,
+        "seed": run_seed,
+        "defence": defence,
+        "n_robots": int(r.number_of_robots),
+        "dt": dt,
+        "duration_s": duration,
+        "complete": False,  # set when the log is written
+        "collision_avoidance": True,
+        "consensus_criterion": "centroid",
+        "projection_distance_m": PROJECTION_DISTANCE_M,
+        "initial_conditions": np.asarray(initial_conditions, dtype=float).tolist(),
+    }
     save = functools.partial(
-        _save, team, true_poses, schedule, team_config, log_file=log_file, scenario=scenario, run_seed=run_seed,
-        defence=defence, dt=dt, duration=duration, initial_conditions=initial_conditions,
+        _save, schedule=schedule, team_config=team_config, meta=meta,
+        path=os.path.join(os.getcwd(), log_file or f"{scenario}_log.npz"),
     )
-    try:
-        for _ in range(steps):
-            poses = env.get_poses()  # what the robots' software sees: noisy, possibly attacked
-            physical = env.physical_poses  # where the bodies are: for the certificate and the radio channel
-            true_poses.append(physical.T.copy())
-            # The filter predicts with what the wheels were told last step (certified, maybe stale),
-            # mapped to the SI point: not the nominal command, which the certificate may have changed.
-            u_applied = uni_to_si_dyn(env.executed_command, physical).T
-            u = team.step(uni_to_si_states(poses).T, env.stale, uni_to_si_states(physical).T, u_applied=u_applied)
-            env.set_velocities(ids, si_to_uni_dyn(u.T, poses))  # nominal: the layer certifies it
-            env.step()
-    except BaseException:
-        # A run stopped early (an error, a stop): the steps done are data too; keep the original error.
-        try:
-            save(complete=False)
-        except Exception as exc:  # pragma: no cover - reporting only
-            warnings.warn(f"the partial log could not be saved: {exc}", RuntimeWarning, stacklevel=2)
-        raise
-    return str(save(complete=True))
+    arrays = run_script_loop(
+        r, team_config, schedule, initial_conditions, int(round(duration / dt)), np.random.default_rng(run_seed),
+        robotarium_maps(r), on_stop=functools.partial(save, complete=False),
+    )
+    return str(save(arrays, complete=True))

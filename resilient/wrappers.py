@@ -87,6 +87,15 @@ Safety = Callable[[np.ndarray, np.ndarray], np.ndarray]
 _COMMAND_KINDS = ("certified", "nominal")
 
 
+def _streams(name: str, rng: Any) -> Streams:
+    # A Streams is shared as it is (one run's named streams, as the batched path draws them).
+    if isinstance(rng, Streams):
+        if rng.batch is not None:
+            raise ValueError(f"{name}: expected a single-run Streams, got a batch of {rng.batch}")
+        return rng
+    return Streams(check_generator(name, rng))
+
+
 class RobotariumWrapper:
     """Base wrapper: explicit forwarding to ``env`` (a Robotarium or another wrapper).
 
@@ -187,18 +196,18 @@ class SensorLayer(RobotariumWrapper):
     model : LTIModel
         Its ``R`` (and ``C``) define the sensor; the wrapper measures positions, so
         ``model.n == model.m == 2``.
-    rng : numpy.random.Generator
-        Seeds the ``"measurement"`` stream.
+    rng : numpy.random.Generator or Streams
+        Seeds the ``"measurement"`` stream (a single-run Streams is drawn from as it is).
     """
 
-    def __init__(self, env: Any, model: LTIModel, rng: np.random.Generator):
+    def __init__(self, env: Any, model: LTIModel, rng: np.random.Generator | Streams):
         super().__init__(env)
         if not isinstance(model, LTIModel):
             raise TypeError(f"model: expected an LTIModel, got {type(model).__name__}")
         if model.n != 2 or model.m != 2:
             raise ValueError(f"model: expected a planar position model (n = m = 2), got n = {model.n}, m = {model.m}")
         self.model = model
-        self.streams = Streams(check_generator("rng", rng))
+        self.streams = _streams("rng", rng)
 
     def get_poses(self) -> np.ndarray:
         poses = np.array(super().get_poses(), dtype=float, copy=True)
@@ -215,8 +224,8 @@ class AttackLayer(RobotariumWrapper):
         Usually a :class:`SensorLayer`.
     schedule : AttackSchedule or AttackPlan
         Compiled with ``env.TIME_STEP`` if a schedule.
-    rng : numpy.random.Generator
-        Seeds the ``"attack"`` and ``"dos"`` streams.
+    rng : numpy.random.Generator or Streams
+        Seeds the ``"attack"`` and ``"dos"`` streams (a single-run Streams is drawn from as it is).
     safety : callable or None
         ``safety(dxu 2 x N, poses 3 x N) -> 2 x N``, the barrier certificate
         (applied with the physical poses). Pass ``None`` explicitly to
@@ -250,7 +259,7 @@ class AttackLayer(RobotariumWrapper):
         self,
         env: Any,
         schedule: AttackSchedule | AttackPlan,
-        rng: np.random.Generator,
+        rng: np.random.Generator | Streams,
         safety: Safety | None,
         *,
         link_loss: float = 0.0,
@@ -278,7 +287,7 @@ class AttackLayer(RobotariumWrapper):
         self.commands = commands
         self.plan = plan
         self.safety = safety
-        self.streams = Streams(check_generator("rng", rng))
+        self.streams = _streams("rng", rng)
         self._state = init_attack_state(plan, n_outputs=3, n_inputs=2)
         self._k = -1
         self._stale = np.zeros(n, bool)

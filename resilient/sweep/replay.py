@@ -118,7 +118,7 @@ def replay(directory: str | Path, key: str, *, out: str | Path | None = None) ->
     steps = int(result.end_step[0])
     if not config.barrier:
         from .. import logs, report
-        from ..script_loop import run_model_loop
+        from ..plant import run_model_loop
 
         x0, schedule, rng = run_scenario(task, seed)
         team_cfg = team_config_for(base, cell.defence)

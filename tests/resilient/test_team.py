@@ -6,7 +6,7 @@ import pytest
 
 from resilient import attacks, network, scenarios, team
 from resilient import supervisor as sv
-from resilient.script_loop import run_model_loop
+from resilient.plant import run_model_loop
 from resilient.sensing import measure
 from resilient.streams import Streams
 
@@ -74,7 +74,7 @@ def test_dos_on_half_followers_inside_leader_hull_and_consensus():
 
 
 def _one_at_a_time(config, x0, plan, seed, steps):
-    """The per-script loop (resilient.script_loop): Team (filterpy) + the same sensor, attack and plant functions."""
+    """The per-script loop of the experiments (resilient.script_loop) on the SI plant (resilient.plant.ModelPlant)."""
     log = run_model_loop(config, x0, plan, np.random.default_rng(seed), steps)
     return log["x"], log
 

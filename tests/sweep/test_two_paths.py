@@ -17,7 +17,7 @@ import pytest
 
 from resilient import logs, report, sweep
 from resilient.detection import DetectionConfig
-from resilient.script_loop import run_model_loop
+from resilient.plant import run_model_loop
 from resilient.team import TeamConfig
 
 CONFIG = sweep.SweepConfig(
