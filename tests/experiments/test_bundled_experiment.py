@@ -84,6 +84,8 @@ def test_bundle_runs_without_cvxpy_filterpy_resilient_and_matches_the_script(tmp
     result = bundle_script(EXPERIMENTS_DIR / f"{name}.py", tmp_path / "upload")
     embedded = {m.name for m in result.modules}
     assert {"_common", "resilient.team", "resilient.wrappers", "filterpy.kalman.kalman_filter"} <= embedded
+    assert "resilient.script_loop" in embedded  # the per-script loop the replay and the benches run travels
+    assert "resilient.plant" not in embedded  # the single-integrator stand-in for the Robotarium stays here
     assert not any(m.startswith(("cvxpy", "rps")) for m in embedded)
 
     _run(result.path, tmp_path / "bundled", str(_blocker(tmp_path / "blocker")))

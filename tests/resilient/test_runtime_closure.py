@@ -15,6 +15,8 @@ RUNTIME = [
     "sensing",
     "attacks",
     "wrappers",
+    "script_loop",
+    "logs",
     "estimation",
     "detection",
     "metrics",
