@@ -105,19 +105,9 @@ def random_initial_positions(
         raise ValueError(f"bounds: the area inside the margin {margin} m is empty for bounds {tuple(b)}")
     if min_separation >= radius:
         raise ValueError(f"min_separation: expected less than radius = {radius} m, got {min_separation}")
-    sep2 = min_separation * min_separation
     for _ in range(max_tries):
-        x = np.empty((n, 2))
-        placed = 0
-        attempts = 0
-        while placed < n and attempts < 200 * n:
-            attempts += 1
-            p = lo + (hi - lo) * rng.random(2)
-            if placed and np.min(np.sum((x[:placed] - p) ** 2, axis=1)) < sep2:
-                continue
-            x[placed] = p
-            placed += 1
-        if placed < n:
+        x = _separated_draw(n, lo, hi, min_separation, rng)
+        if x is None:
             continue
         adj = disk_adjacency(x, radius)
         if not adj.any(axis=1).all():
@@ -129,6 +119,27 @@ def random_initial_positions(
         f"max_tries: no configuration of n = {n} robots with min_separation = {min_separation} m and every robot "
         f"within radius = {radius} m of another{' (connected)' if connected else ''} found in {max_tries} tries"
     )
+
+
+def _separated_draw(
+    n: int, lo: np.ndarray, hi: np.ndarray, min_separation: float, rng: np.random.Generator
+) -> np.ndarray | None:
+    """``n`` uniform positions in the box ``[lo, hi]``, each at least ``min_separation`` from those before it.
+
+    A draw too close to a placed robot is rejected; after ``200 n`` draws the configuration is given up (None).
+    """
+    sep2 = min_separation * min_separation
+    x = np.empty((n, 2))
+    placed = 0
+    attempts = 0
+    while placed < n and attempts < 200 * n:
+        attempts += 1
+        p = lo + (hi - lo) * rng.random(2)
+        if placed and np.min(np.sum((x[:placed] - p) ** 2, axis=1)) < sep2:
+            continue
+        x[placed] = p
+        placed += 1
+    return x if placed == n else None
 
 
 def random_schedule(

@@ -237,8 +237,60 @@ def _sibling_module(folder: Path, name: str) -> Path | None:
     return None
 
 
-# One branch per kind of import the testbed can or cannot satisfy, in the order a reader checks them.
-def _classify_imports(  # noqa: C901
+def _rps_findings(module: str, names: Sequence[str], severity: str, file: str, line: int) -> list[Finding]:
+    """An import of ``rps``: only the V2 modules exist on the testbed."""
+    if module not in RPS_V2_MODULES:
+        layout = ", ".join(sorted(RPS_V2_MODULES))
+        msg = f"{module} is not a module of the testbed's rps (V2 layout: {layout})"
+        return [Finding("rps-module-not-on-testbed", severity, msg, file, line)]
+    if module != "rps":
+        return []
+    bad = [n for n in names if f"rps.{n}" not in RPS_V2_MODULES and n != "*"]
+    msg = "rps.{} is not a module of the testbed's rps"
+    return [Finding("rps-module-not-on-testbed", severity, msg.format(n), file, line) for n in bad]
+
+
+def _missing_finding(top: str, severity: str, nested: bool, file: str, line: int) -> Finding:
+    """An import the testbed cannot satisfy and that does not travel with the script."""
+    default = f"{top} is not in the testbed's package list and does not travel with the script"
+    hint = _NOT_ON_TESTBED_HINTS.get(top, default)
+    code = "needs-bundle" if top == "resilient" else "import-not-on-testbed"
+    if nested:
+        hint += " (imported inside a function of an embedded module: fails only if that function runs)"
+    elif severity == "warning":
+        hint += " (guarded by try/except ImportError: the script must work without it)"
+    return Finding(code, severity, hint, file, line)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Scope:
+    """What the import check of one file knows: where it is, what travels and what the testbed has."""
+
+    file: str
+    folder: Path
+    travelling: Mapping[str, str]
+    libraries: frozenset[str]
+    seen: set[Path]
+
+
+def _companion_findings(scope: _Scope, module: str, top: str, line: int) -> list[Finding] | None:
+    """A module beside the script (must be uploaded with it; checked in turn), or None if there is none."""
+    sibling = _sibling_module(scope.folder, module)
+    if sibling is None or top == "resilient":
+        return None
+    msg = (
+        f"imports {top} from {sibling.name}, which must be uploaded with the main file "
+        "(or use `resilient bundle` to make one file)"
+    )
+    findings = [Finding("companion-module", "info", msg, scope.file, line)]
+    sub = sibling.resolve()
+    if sub not in scope.seen:
+        scope.seen.add(sub)
+        findings.extend(_static_file(sibling, scope.travelling, scope.libraries, scope.seen, is_main=False))
+    return findings
+
+
+def _classify_imports(
     tree: ast.Module,
     file: str,
     folder: Path,
@@ -248,6 +300,8 @@ def _classify_imports(  # noqa: C901
     is_main: bool,
     lenient_nested: bool = False,
 ) -> list[Finding]:
+    """Findings of the imports of one file, checked in the order a reader checks them."""
+    scope = _Scope(file, folder, travelling, libraries, seen)
     findings: list[Finding] = []
     guarded = guarded_lines(tree)
     skip = type_checking_lines(tree)
@@ -258,80 +312,26 @@ def _classify_imports(  # noqa: C901
     for module, level, line, names in _imports(tree):
         if line in skip:
             continue
-        severity = "warning" if line in guarded else "error"
         nested = lenient_nested and line not in module_level
-        if nested:
-            severity = "warning"
+        severity = "warning" if line in guarded or nested else "error"
         if level:
             if is_main:
-                findings.append(
-                    Finding(
-                        "relative-import",
-                        "error",
-                        "relative import in a main file (it is not inside a package)",
-                        file,
-                        line,
-                    )
-                )
+                msg = "relative import in a main file (it is not inside a package)"
+                findings.append(Finding("relative-import", "error", msg, file, line))
             continue
         top = module.split(".")[0]
         if not top or top == "__future__" or top in stdlib:
             continue
         if top == "rps":
-            if module not in RPS_V2_MODULES:
-                findings.append(
-                    Finding(
-                        "rps-module-not-on-testbed",
-                        severity,
-                        f"{module} is not a module of the testbed's rps "
-                        f"(V2 layout: {', '.join(sorted(RPS_V2_MODULES))})",
-                        file,
-                        line,
-                    )
-                )
-            elif module == "rps":
-                bad = [n for n in names if f"rps.{n}" not in RPS_V2_MODULES and n != "*"]
-                for n in bad:
-                    findings.append(
-                        Finding(
-                            "rps-module-not-on-testbed",
-                            severity,
-                            f"rps.{n} is not a module of the testbed's rps",
-                            file,
-                            line,
-                        )
-                    )
+            findings.extend(_rps_findings(module, names, severity, file, line))
             continue
-        if module in travelling or top in travelling:
+        if module in travelling or top in travelling or top in libraries:
             continue
-        if top in libraries:
+        companion = _companion_findings(scope, module, top, line)
+        if companion is not None:
+            findings.extend(companion)
             continue
-        sibling = _sibling_module(folder, module)
-        if sibling is not None and top != "resilient":
-            sub = sibling.resolve()
-            findings.append(
-                Finding(
-                    "companion-module",
-                    "info",
-                    f"imports {top} from {sibling.name}, which must be uploaded with the main file "
-                    "(or use `resilient bundle` to make one file)",
-                    file,
-                    line,
-                )
-            )
-            if sub not in seen:
-                seen.add(sub)
-                findings.extend(_static_file(sibling, travelling, libraries, seen, is_main=False))
-            continue
-        hint = _NOT_ON_TESTBED_HINTS.get(
-            top, f"{top} is not in the testbed's package list and does not travel with the script"
-        )
-        code = "needs-bundle" if top == "resilient" else "import-not-on-testbed"
-        if nested:
-            hint += " (imported inside a function of an embedded module: fails only if that function runs)"
-        elif severity == "warning":
-            hint += " (guarded by try/except ImportError: the script must work without it)"
-        findings.append(Finding(code, severity, hint, file, line))
+        findings.append(_missing_finding(top, severity, nested, file, line))
     return findings
 
 

@@ -11,12 +11,16 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import logs, report
+from ..config import from_dict
+from ..plant import run_model_loop
+from ..simulation import SimResult
+from ..team import TeamConfig
 from .batch import result_rows, run_scenario, simulate_batch, team_config_for
 from .driver import Job, load_config
-from .grid import RUN_COLUMNS, Task, cells, parse_key, run_seed
-from .io import (
-    read_table,
-)
+from .grid import RUN_COLUMNS, Cell, Task, cells, parse_key, run_seed
+from .io import format_value, read_table
+from .plot import plot_replay_traces
 
 __all__ = ["ReplayResult", "replay"]
 
@@ -82,75 +86,87 @@ def replay(directory: str | Path, key: str, *, out: str | Path | None = None) ->
     ValueError
         ``key`` is not a run key of this sweep's grid.
     """
-    from .. import team as team_mod
-    from ..config import from_dict
-    from .io import format_value
-
     directory = Path(directory)
     config, team_doc = load_config(directory)
     cell, run = parse_key(key)
     if cell not in cells(config) or run >= config.runs:
         raise ValueError(f"key: {key!r} is not a run of the sweep in {directory} (see its runs.csv)")
-    base = from_dict(team_mod.TeamConfig, team_doc)
+    base = from_dict(TeamConfig, team_doc)
     seed = run_seed(config.seed, cell.n, cell.fraction, cell.attack, run)
     task = Task(config, base, cell, (run,), (seed,))
     result = simulate_batch(task, record_traces=True)
     full = Job(lambda t: result_rows(t, result))(task)[0]
     rerun = {c: format_value(full[c]) for c in RUN_COLUMNS}
-
-    row = None
-    runs_path = directory / "runs.csv"
-    if runs_path.exists():
-        row = next((r for r in read_table(runs_path, RUN_COLUMNS) if r["key"] == key), None)
+    row = _saved_row(directory / "runs.csv", key)
     diffs = [] if row is None else [c for c in RUN_COLUMNS if row[c] != rerun[c]]
-    mismatch = (
-        ""
-        if not diffs or row is None
-        else f"replay: the rerun of {key} differs from runs.csv in {', '.join(diffs)} "
-        f"(e.g. {diffs[0]}: saved {row[diffs[0]]!r}, rerun {rerun[diffs[0]]!r}); was the code changed since the sweep?"
-    )
 
     target = Path(out) if out is not None else directory / "replay" / key
     target.mkdir(parents=True, exist_ok=True)
-    files: list[Path] = []
-    log_path = None
-    deviation = math.nan
     steps = int(result.end_step[0])
-    if not config.barrier:
-        from .. import logs, report
-        from ..plant import run_model_loop
-
-        x0, schedule, rng = run_scenario(task, seed)
-        team_cfg = team_config_for(base, cell.defence)
-        arrays = run_model_loop(team_cfg, x0, schedule, rng, steps)
-        deviation = float(np.max(np.abs(arrays["x"] - result.traces["x"][0, :steps]))) if steps else 0.0
-        poses = arrays.pop("poses")
-        meta = {
-            "scenario": f"sweep {key}",
-            "n_robots": cell.n,
-            "dt": float(team_cfg.dt),
-            "seed": str(seed),
-            "defence": cell.defence,
-            "sweep_dir": str(directory),
-            "plant": "single integrator (no heading: poses hold theta = 0)",
-            "collision_avoidance": False,
-            "consensus_criterion": result.criterion,
-        }
-        log_path = logs.save_log(target / f"{key}.npz", logs.run_log_arrays(arrays, poses, schedule, team_cfg, meta))
-        files.append(log_path)
-        files.extend(report.draw_all(logs.load_log(log_path), target))
+    log_path, deviation = None, math.nan
+    if config.barrier:
+        files = list(plot_replay_traces(result.traces, steps, float(base.dt), key, target))
     else:
-        from .plot import plot_replay_traces
-
-        files.extend(plot_replay_traces(result.traces, steps, float(base.dt), key, target))
+        log_path, deviation = _script_rerun(task, key, seed, result, directory, target)
+        files = [log_path, *report.draw_all(logs.load_log(log_path), target)]
     return ReplayResult(
         key=key,
         seed=seed,
         row=row,
         rerun=rerun,
         matches=not diffs,
-        mismatch=mismatch,
+        mismatch=_mismatch(key, row, rerun, diffs),
         script_deviation_m=deviation,
         log=log_path,
         files=tuple(files),
     )
+
+
+def _saved_row(runs_path: Path, key: str) -> dict[str, str] | None:
+    """The run's row of ``runs.csv`` (strings), None if the file or the row is not there yet."""
+    if not runs_path.exists():
+        return None
+    return next((r for r in read_table(runs_path, RUN_COLUMNS) if r["key"] == key), None)
+
+
+def _mismatch(key: str, row: dict[str, str] | None, rerun: dict[str, str], diffs: list[str]) -> str:
+    """What differs between the saved row and the rerun, in words ("" when nothing does)."""
+    if not diffs or row is None:
+        return ""
+    first = diffs[0]
+    return (
+        f"replay: the rerun of {key} differs from runs.csv in {', '.join(diffs)} "
+        f"(e.g. {first}: saved {row[first]!r}, rerun {rerun[first]!r}); was the code changed since the sweep?"
+    )
+
+
+def _script_rerun(
+    task: Task, key: str, seed: int, result: SimResult, directory: Path, target: Path
+) -> tuple[Path, float]:
+    """Rerun the run through the per-script loop on the SI plant; write its log; return it and its deviation (m).
+
+    The deviation is the largest distance between the true positions of this rerun and of the
+    batched one (``result``, with traces).
+    """
+    cell: Cell = task.cell
+    steps = int(result.end_step[0])
+    x0, schedule, rng = run_scenario(task, seed)
+    team_cfg = team_config_for(task.team, cell.defence)
+    arrays = run_model_loop(team_cfg, x0, schedule, rng, steps)
+    if result.traces is None:
+        raise ValueError("result: expected a batched run simulated with record_traces=True")
+    deviation = float(np.max(np.abs(arrays["x"] - result.traces["x"][0, :steps]))) if steps else 0.0
+    poses = arrays.pop("poses")
+    meta = {
+        "scenario": f"sweep {key}",
+        "n_robots": cell.n,
+        "dt": float(team_cfg.dt),
+        "seed": str(seed),
+        "defence": cell.defence,
+        "sweep_dir": str(directory),
+        "plant": "single integrator (no heading: poses hold theta = 0)",
+        "collision_avoidance": False,
+        "consensus_criterion": result.criterion,
+    }
+    path = logs.save_log(target / f"{key}.npz", logs.run_log_arrays(arrays, poses, schedule, team_cfg, meta))
+    return path, deviation
