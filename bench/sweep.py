@@ -69,28 +69,25 @@ def _slice(runs_per_cell: int, defence: str, max_duration_s: float) -> sweep.Swe
     return sweep.SweepConfig(runs=runs_per_cell, defences=(defence,), max_duration_s=max_duration_s)
 
 
-def bench(args: argparse.Namespace) -> dict:
-    """Run the benchmark; return its numbers."""
-    cfg = _slice(args.runs_per_cell, args.defence, args.max_duration)
-    base = team_mod.TeamConfig()
-    full = sweep.SweepConfig(defences=(args.defence,), max_duration_s=args.max_duration)
-
-    # 1. The slice through the engine, as `resilient sweep` runs it.
+def _engine_slice(cfg: sweep.SweepConfig, base: team_mod.TeamConfig, workers: int) -> tuple[float, float, float]:
+    """The slice through the engine, as `resilient sweep` runs it: wall s, CPU s, workers' peak RSS (MB)."""
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
         c0 = _children_cpu_s()
         p0 = time.process_time()
         t0 = time.perf_counter()
-        sweep.run_sweep(cfg, Path(tmp) / "slice", team=base, workers=args.workers, progress=False, figures=False)
+        sweep.run_sweep(cfg, Path(tmp) / "slice", team=base, workers=workers, progress=False, figures=False)
         engine_s = time.perf_counter() - t0
         # CPU seconds of the workers (reaped at pool shutdown) and of the driver: on a
         # shared machine wall time depends on the others' load, CPU time much less.
         engine_cpu_s = _children_cpu_s() - c0 + time.process_time() - p0
-    workers_rss_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+    return engine_s, engine_cpu_s, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
 
-    # 2. One cell per team size (50 % compromised, hybrid) in this process, one batch: one core's rate.
+
+def _batched_per_n(args: argparse.Namespace, sizes, base: team_mod.TeamConfig) -> dict[int, dict]:
+    """One cell per team size (50 % compromised, hybrid) in this process, one batch: one core's rate."""
     per_n: dict[int, dict] = {}
     probe_cfg = _slice(args.batch_runs, args.defence, args.max_duration)
-    for n in cfg.sizes:
+    for n in sizes:
         task = next(
             t for t in sweep.plan_tasks(probe_cfg, base, batch_size=args.batch_runs)
             if (t.cell.n, t.cell.fraction, t.cell.attack) == (n, 0.5, "hybrid")
@@ -105,32 +102,45 @@ def bench(args: argparse.Namespace) -> dict:
             "batched_cpu_s": cpu,
             "probe": (task, result),
         }
+    return per_n
 
-    # 3. The same runs one at a time through the per-script path.
+
+def _add_script_rates(row: dict, script_runs: int, base: team_mod.TeamConfig) -> None:
+    """The same runs one at a time through the per-script path; their rates and ratios into ``row``."""
+    task, result = row.pop("probe")
+    script_s, script_cpu, script_steps = 0.0, 0.0, 0
+    for i in range(min(script_runs, len(task.runs))):
+        x0, schedule, rng = sweep.run_scenario(task, task.seeds[i])
+        cfg_d = sweep.team_config_for(base, task.cell.defence)
+        steps = int(result.end_step[i])
+        t0, p0 = time.perf_counter(), time.process_time()
+        run_model_loop(cfg_d, x0, schedule, rng, steps)
+        script_s += time.perf_counter() - t0
+        script_cpu += time.process_time() - p0
+        script_steps += steps
+    # Per run-step, in CPU seconds: the same runs for the same steps, so the
+    # ratio is the cost of one run either way, and the others' load on this
+    # shared machine drops out.
+    row["script_cpu_s_per_step"] = script_cpu / max(script_steps, 1)
+    row["batched_cpu_s_per_run_step"] = row["batched_cpu_s"] / max(row["steps"], 1)
+    row["speedup"] = row["script_cpu_s_per_step"] / row["batched_cpu_s_per_run_step"]
+    row["steps_per_run"] = row["steps"] / row["runs"]
+    row["runs_per_s"] = row["runs"] / row["batched_cpu_s"]
+    row["script_runs_per_s"] = 1.0 / (row["script_cpu_s_per_step"] * row["steps_per_run"])
+    row["wall_speedup"] = (script_s / max(script_steps, 1)) / (row["batched_s"] / max(row["steps"], 1))
+
+
+def bench(args: argparse.Namespace) -> dict:
+    """Run the benchmark; return its numbers."""
+    cfg = _slice(args.runs_per_cell, args.defence, args.max_duration)
+    base = team_mod.TeamConfig()
+    full = sweep.SweepConfig(defences=(args.defence,), max_duration_s=args.max_duration)
+    engine_s, engine_cpu_s, workers_rss_mb = _engine_slice(cfg, base, args.workers)
+    per_n = _batched_per_n(args, cfg.sizes, base)
     for row in per_n.values():
-        task, result = row.pop("probe")
-        script_s, script_cpu, script_steps = 0.0, 0.0, 0
-        for i in range(min(args.script_runs, len(task.runs))):
-            x0, schedule, rng = sweep.run_scenario(task, task.seeds[i])
-            cfg_d = sweep.team_config_for(base, task.cell.defence)
-            steps = int(result.end_step[i])
-            t0, p0 = time.perf_counter(), time.process_time()
-            run_model_loop(cfg_d, x0, schedule, rng, steps)
-            script_s += time.perf_counter() - t0
-            script_cpu += time.process_time() - p0
-            script_steps += steps
-        # Per run-step, in CPU seconds: the same runs for the same steps, so the
-        # ratio is the cost of one run either way, and the others' load on this
-        # shared machine drops out.
-        row["script_cpu_s_per_step"] = script_cpu / max(script_steps, 1)
-        row["batched_cpu_s_per_run_step"] = row["batched_cpu_s"] / max(row["steps"], 1)
-        row["speedup"] = row["script_cpu_s_per_step"] / row["batched_cpu_s_per_run_step"]
-        row["steps_per_run"] = row["steps"] / row["runs"]
-        row["runs_per_s"] = row["runs"] / row["batched_cpu_s"]
-        row["script_runs_per_s"] = 1.0 / (row["script_cpu_s_per_step"] * row["steps_per_run"])
-        row["wall_speedup"] = (script_s / max(script_steps, 1)) / (row["batched_s"] / max(row["steps"], 1))
+        _add_script_rates(row, args.script_runs, base)
 
-    # 4. Memory of one default-size batch of the largest team.
+    # Memory of one default-size batch of the largest team.
     n_max = max(cfg.sizes)
     probe = subprocess.run(
         [sys.executable, "-c", _MEMORY_PROBE, str(n_max), args.defence, "1.5"],
