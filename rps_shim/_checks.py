@@ -24,6 +24,10 @@ __all__ = [
     "check_array",
     "check_ids",
     "check_obstacles",
+    "check_factory_number",
+    "check_real_number",
+    "check_matrix",
+    "wrap_angle",
 ]
 
 
@@ -190,3 +194,39 @@ def check_obstacles(name: str, value: Any) -> np.ndarray:
     if isinstance(value, np.ndarray) and value.size == 0 and value.dtype.kind in "iuf":
         return np.zeros((0, 2, 2))
     return check_array(name, value, (None, 2, 2), dim_names=("M",), allow_lists=False).copy()
+
+
+def check_factory_number(name: str, value: Any, *, strict: bool) -> float:
+    """The official factories' test: an ``int`` or ``float`` (bools and ``np.float64`` included) ``> 0`` or ``>= 0``."""
+    ok = isinstance(value, (int, float)) and (value > 0 if strict else value >= 0)
+    if not ok:
+        op = ">" if strict else ">="
+        raise ArgumentError(f"{name}: expected an int or float {op} 0, got {describe(value)}")
+    return float(value)
+
+
+def check_real_number(name: str, value: Any) -> float:
+    """A real number (inf included: the official uses such parameters in comparisons and products only)."""
+    if not isinstance(value, numbers.Real):
+        raise ArgumentError(f"{name}: expected a real number, got {describe(value)}")
+    return float(value)
+
+
+def check_matrix(name: str, value: Any, rows: int | None = None, *, min_rows: int | None = None) -> np.ndarray:
+    """``value`` as a float64 2-D array with ``rows`` rows (or at least ``min_rows``); any number of columns.
+
+    Like the official (which reads ``.shape`` and indexes), only ndarrays are
+    taken; real and bool dtypes are converted, non-finite values pass through.
+    """
+    if not isinstance(value, np.ndarray) or value.ndim != 2 or value.dtype.kind not in "biuf":
+        want = f"({rows}, N)" if rows is not None else f"(>= {min_rows}, N)"
+        raise ArgumentError(f"{name}: expected a real ndarray of shape {want}, got {describe(value)}")
+    if (rows is not None and value.shape[0] != rows) or (min_rows is not None and value.shape[0] < min_rows):
+        want = f"({rows}, N)" if rows is not None else f"(>= {min_rows}, N)"
+        raise ArgumentError(f"{name}: expected an ndarray of shape {want}, got {describe(value)}")
+    return value if value.dtype == np.float64 else value.astype(np.float64)
+
+
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [-pi, pi] the official way (``arctan2`` of sine and cosine)."""
+    return np.arctan2(np.sin(angle), np.cos(angle))

@@ -33,17 +33,11 @@ ALLOWED_PRIVATE: dict[tuple[str, str], str] = {
     **{("rps_shim/compat.py", f"from rps.utilities.controllers import {n}"): _TO_FIX
        for n in ("_states_and_goals", "_make_clf_pose", "_make_hybrid")},
     ("rps_shim/compat.py", "from rps.utilities.misc import _points_per_metre"): _TO_FIX,
-    **{(f"rps_shim/utilities/{m}.py", f"from rps.utilities.transformations import {n}"): _TO_FIX
-       for m, names in (("controllers", ("_matrix", "_positive_number", "_real", "_wrap")),
-                        ("graph", ("_matrix", "_real")), ("misc", ("_matrix", "_real")),
-                        ("sensors", ("_matrix", "_real")))
-       for n in names},
 }
 
 #: Modules allowed over the limit for now, with the reason.
 ALLOWED_LONG: dict[str, str] = {
     "resilient/attacks.py": "being split",
-    "rps_shim/robotarium.py": "being split",
 }
 
 

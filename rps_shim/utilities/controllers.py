@@ -15,13 +15,9 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from rps._checks import describe
+from rps._checks import check_factory_number, check_matrix, check_real_number, describe, wrap_angle
 from rps.errors import ArgumentError
 from rps.utilities.transformations import (
-    _matrix,
-    _positive_number,
-    _real,
-    _wrap,
     create_si_to_uni_dynamics,
     create_si_to_uni_dynamics_with_backwards_motion,
     create_si_to_uni_mapping,
@@ -58,7 +54,7 @@ def _states_and_goals(states, state_rows: tuple, goals, goal_rows: tuple, goal_n
         if not isinstance(value, np.ndarray) or value.ndim != 2 or value.shape[0] not in rows:
             text = " or ".join(str(r) for r in rows)
             raise ArgumentError(f"{name}: expected an ndarray of shape ({text}, N), got {describe(value)}")
-        checked.append(_matrix(name, value, value.shape[0]))
+        checked.append(check_matrix(name, value, value.shape[0]))
     states, goals = checked
     if goals.shape[1] != states.shape[1]:
         raise ArgumentError(
@@ -94,9 +90,9 @@ def create_si_position_controller(x_velocity_gain=0.8, y_velocity_gain=0.8, velo
     callable
         ``f(states 2xN, poses 2xN) -> dxi 2xN`` (m/s).
     """
-    kx = _positive_number("x_velocity_gain", x_velocity_gain, strict=True)
-    ky = _positive_number("y_velocity_gain", y_velocity_gain, strict=True)
-    limit = _positive_number("velocity_magnitude_limit", velocity_magnitude_limit, strict=False)
+    kx = check_factory_number("x_velocity_gain", x_velocity_gain, strict=True)
+    ky = check_factory_number("y_velocity_gain", y_velocity_gain, strict=True)
+    limit = check_factory_number("velocity_magnitude_limit", velocity_magnitude_limit, strict=False)
     gains = np.diag([kx, ky])
 
     def si_position_controller(states: np.ndarray, poses: np.ndarray) -> np.ndarray:
@@ -154,12 +150,12 @@ def _make_clf_pose(
 
     ``wheel_velocity_limit`` None (V1) applies no wheel limit.
     """
-    gamma = _real("approach_angle_gain", approach_angle_gain)
-    k = _real("desired_angle_gain", desired_angle_gain)
-    h = _real("rotation_error_gain", rotation_error_gain)
-    limit = None if wheel_velocity_limit is None else _real("wheel_velocity_limit", wheel_velocity_limit)
-    r = _real("wheel_radius", wheel_radius)
-    L = _real("base_length", base_length)
+    gamma = check_real_number("approach_angle_gain", approach_angle_gain)
+    k = check_real_number("desired_angle_gain", desired_angle_gain)
+    h = check_real_number("rotation_error_gain", rotation_error_gain)
+    limit = None if wheel_velocity_limit is None else check_real_number("wheel_velocity_limit", wheel_velocity_limit)
+    r = check_real_number("wheel_radius", wheel_radius)
+    L = check_real_number("base_length", base_length)
     if r == 0 or L == 0 or not np.isfinite(r) or not np.isfinite(L):
         name, value = ("wheel_radius", r) if r == 0 or not np.isfinite(r) else ("base_length", L)
         raise ArgumentError(f"{name}: expected a finite non-zero length (m), got {value}")
@@ -175,7 +171,7 @@ def _make_clf_pose(
         ex, ey = (0.0 + c * dx) - s * dy, (0.0 + s * dx) + c * dy
         e = np.hypot(ex, ey)
         theta = np.arctan2(ey, ex)
-        alpha = _wrap(theta - (states[2] - poses[2]))
+        alpha = wrap_angle(theta - (states[2] - poses[2]))
         ca, sa = np.cos(alpha), np.sin(alpha)
         small = np.abs(alpha) < _SINC_ALPHA_MIN
         sinc = np.divide(sa, alpha, out=np.ones_like(alpha), where=~small)
@@ -197,7 +193,7 @@ def _make_clf_pose(
 def _park(dxu: np.ndarray, states: np.ndarray, poses: np.ndarray, position_error: float, rotation_error: float) -> None:
     """Zero (in place) the commands of robots strictly within both tolerances of their poses."""
     near = np.linalg.norm(states[:2] - poses[:2], axis=0) < position_error
-    aligned = np.abs(_wrap(states[2] - poses[2])) < rotation_error
+    aligned = np.abs(wrap_angle(states[2] - poses[2])) < rotation_error
     dxu[:, near & aligned] = 0.0
 
 
@@ -237,7 +233,7 @@ def create_pose_controller_clf(
     callable
         ``f(states 3xN, poses 3xN) -> dxu 2xN``.
     """
-    _real("wheel_velocity_limit", wheel_velocity_limit)
+    check_real_number("wheel_velocity_limit", wheel_velocity_limit)
     return _make_clf_pose(
         approach_angle_gain, desired_angle_gain, rotation_error_gain, wheel_velocity_limit, wheel_radius, base_length
     )
@@ -258,9 +254,9 @@ def create_pose_parking_controller_clf(
     A robot is at its pose when strictly within ``position_error`` (m) and
     ``rotation_error`` (rad) of it. Returns ``f(states 3xN, poses 3xN) -> dxu 2xN``.
     """
-    _real("wheel_velocity_limit", wheel_velocity_limit)
-    pe = _real("position_error", position_error)
-    re = _real("rotation_error", rotation_error)
+    check_real_number("wheel_velocity_limit", wheel_velocity_limit)
+    pe = check_real_number("position_error", position_error)
+    re = check_real_number("rotation_error", rotation_error)
     return _make_clf_pose(
         approach_angle_gain,
         desired_angle_gain,
@@ -309,21 +305,21 @@ def _make_hybrid(
     si_to_uni = create_si_to_uni_dynamics(
         linear_velocity_gain=linear_velocity_gain, angular_velocity_limit=angular_velocity_limit
     )
-    v_lim = _real("velocity_magnitude_limit", velocity_magnitude_limit)
-    pe = _real("position_error", position_error)
-    eps = _real("position_epsilon", position_epsilon)
-    re = _real("rotation_error", rotation_error)
-    k_rot = _ROTATION_GAIN if rotation_gain is None else _real("angular_velocity_gain", rotation_gain)
+    v_lim = check_real_number("velocity_magnitude_limit", velocity_magnitude_limit)
+    pe = check_real_number("position_error", position_error)
+    eps = check_real_number("position_epsilon", position_epsilon)
+    re = check_real_number("rotation_error", rotation_error)
+    k_rot = _ROTATION_GAIN if rotation_gain is None else check_real_number("angular_velocity_gain", rotation_gain)
     # The approach flags kept between calls (float 1/0 as the official); fresh ones when N changes.
     memory = {"approach": np.ones(0)}
 
     def pose_hybrid_controller(
         states: np.ndarray, poses: np.ndarray, in_approach_state: Any = None
     ) -> np.ndarray | tuple[np.ndarray, Any]:
-        states = _matrix("states", states, 3)
+        states = check_matrix("states", states, 3)
         n = states.shape[1]
         # The official reads the first N columns and three rows of poses and ignores the rest.
-        poses = _matrix("poses", poses, min_rows=3)
+        poses = check_matrix("poses", poses, min_rows=3)
         if poses.shape[1] < n:
             raise ArgumentError(
                 f"poses: expected at least {n} columns (one per robot of states), got shape {poses.shape}"
@@ -341,7 +337,7 @@ def _make_hybrid(
         )
         err = poses[:2] - states[:2]
         dist = np.linalg.norm(err, axis=0)
-        heading = _wrap(poses[2] - states[2])
+        heading = wrap_angle(poses[2] - states[2])
         driving = flags & (dist > pe - eps)
         turning = ~driving & (np.abs(heading) > re)
         dxu = np.zeros((2, n))
@@ -447,8 +443,8 @@ def create_pose_parking_controller_hybrid(
         rotation_error,
         parking=False,
     )
-    pe = _real("position_error", position_error)
-    re = _real("rotation_error", rotation_error)
+    pe = check_real_number("position_error", position_error)
+    re = check_real_number("rotation_error", rotation_error)
 
     def pose_hybrid_parking_controller(states: np.ndarray, poses: np.ndarray) -> np.ndarray:
         dxu = ctrl(states, poses)

@@ -15,9 +15,8 @@ import numbers
 from typing import Any
 
 import numpy as np
-from rps._checks import describe
+from rps._checks import check_matrix, check_real_number, describe
 from rps.errors import ArgumentError
-from rps.utilities.transformations import _matrix, _real
 
 __all__ = [
     "completeGL",
@@ -185,10 +184,10 @@ def delta_disk_neighbors(poses, agent, delta) -> np.ndarray:
     numpy.ndarray
         1-D int64 indices, ascending.
     """
-    poses = _matrix("poses", poses, min_rows=2)
+    poses = check_matrix("poses", poses, min_rows=2)
     n = poses.shape[1]
     agent = _agent(agent, n)
-    delta = _real("delta", delta)
+    delta = check_real_number("delta", delta)
     others = np.delete(np.arange(n), agent)
     if others.size == 0:
         return others

@@ -18,10 +18,9 @@ from datetime import datetime
 from typing import Any
 
 import numpy as np
-from rps._checks import check_int, describe
+from rps._checks import check_int, check_matrix, check_real_number, describe
 from rps.errors import ArgumentError
 from rps.robotarium_abc import ARobotarium
-from rps.utilities.transformations import _matrix, _real
 
 __all__ = [
     "generate_random_poses",
@@ -110,8 +109,8 @@ def generate_initial_poses(N, width=3.0, height=1.0) -> np.ndarray:
         ``N`` is not an int >= 0, or the rows needed do not fit 0.2 m apart in ``height``.
     """
     N = check_int("N", N, 0)
-    width = _real("width", width)
-    height = _real("height", height)
+    width = check_real_number("width", width)
+    height = check_real_number("height", height)
     n_rows = max(2, -(-N // CHARGERS_PER_ROW))
     return np.array(random.sample(_charger_poses(n_rows, width, height), N)).T
 
@@ -122,7 +121,7 @@ def _official_sizes(N: Any, spacing: Any, width: Any, height: Any, what: str) ->
         raise ArgumentError(f"N: expected a Python int > 0, got {describe(N)}")
     values = []
     for name, value in (("spacing", spacing), ("width", width), ("height", height)):
-        if not (_real(name, value) > 0):
+        if not (check_real_number(name, value) > 0):
             raise ArgumentError(f"{name}: expected a real number > 0 (m), got {describe(value)}")
         values.append(value)
     spacing, width, height = values
@@ -233,10 +232,10 @@ def generate_random_poses(N, spacing=0.5, width=3.0, height=1.8) -> np.ndarray:
 
 def _check_against(states: Any, goals: Any, goal_name: str, state_rows: int | None, goal_rows: int) -> tuple:
     if state_rows is None:
-        states = _matrix("states", states, min_rows=2)
+        states = check_matrix("states", states, min_rows=2)
     else:
-        states = _matrix("states", states, state_rows)
-    goals = _matrix(goal_name, goals, goal_rows)
+        states = check_matrix("states", states, state_rows)
+    goals = check_matrix(goal_name, goals, goal_rows)
     if goals.shape[1] != states.shape[1]:
         raise ArgumentError(
             f"{goal_name}: expected {states.shape[1]} columns (one per robot of states), got shape {goals.shape}"
@@ -260,8 +259,8 @@ def create_at_pose(position_error=0.05, rotation_error=0.2) -> Checker:
         ``f(states 3xN, poses 3xN) -> (done, mask)``: ``mask`` bool ``(N,)``
         true for robots at their pose, ``done`` a bool, true when all are.
     """
-    pe = _real("position_error", position_error)
-    re = _real("rotation_error", rotation_error)
+    pe = check_real_number("position_error", position_error)
+    re = check_real_number("rotation_error", rotation_error)
 
     def at_pose(states: np.ndarray, poses: np.ndarray) -> tuple[bool, np.ndarray]:
         states, poses = _check_against(states, poses, "poses", 3, 3)
@@ -287,7 +286,7 @@ def create_at_position(position_error=0.05) -> Checker:
         ``f(states, positions 2xN) -> (done, mask)``: ``states`` has at least
         two rows (x, y; more are ignored); ``mask`` bool ``(N,)``.
     """
-    pe = _real("position_error", position_error)
+    pe = check_real_number("position_error", position_error)
 
     def at_position(states: np.ndarray, positions: np.ndarray) -> tuple[bool, np.ndarray]:
         states, positions = _check_against(states, positions, "positions", None, 2)
@@ -362,7 +361,7 @@ def determine_font_size(robotarium_instance, font_height_meters):
     numpy.float64
         The size, for ``fontsize=`` of ``Axes.text``.
     """
-    h = _real("font_height_meters", font_height_meters)
+    h = check_real_number("font_height_meters", font_height_meters)
     fig = getattr(robotarium_instance, "_fig", None)
     bounds = getattr(robotarium_instance, "BOUNDARIES", None)
     if fig is None or bounds is None:

@@ -34,9 +34,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from rps._checks import describe
+from rps._checks import check_matrix, check_real_number, describe
 from rps.errors import ArgumentError
-from rps.utilities.transformations import _matrix, _real
 
 __all__ = [
     "simulate_distance_sensors",
@@ -161,16 +160,16 @@ def _obstacles(value: Any) -> np.ndarray:
 
 
 def _check_all(poses, obstacles, orientation, rng_range, error, dropout, outlier) -> tuple:
-    poses = _matrix("poses", poses, min_rows=3)[:3]
-    orientation = _matrix("distance_sensors_orientation", orientation, min_rows=3)
+    poses = check_matrix("poses", poses, min_rows=3)[:3]
+    orientation = check_matrix("distance_sensors_orientation", orientation, min_rows=3)
     return (
         poses,
         _obstacles(obstacles),
         orientation,
-        _real("distance_sensor_range", rng_range),
-        _real("distance_sensor_error", error),
-        _real("distance_sensor_dropout_prob", dropout),
-        _real("distance_sensor_outlier_prob", outlier),
+        check_real_number("distance_sensor_range", rng_range),
+        check_real_number("distance_sensor_error", error),
+        check_real_number("distance_sensor_dropout_prob", dropout),
+        check_real_number("distance_sensor_outlier_prob", outlier),
     )
 
 
@@ -250,7 +249,10 @@ def simulate_distance_sensors(
         distance_sensor_dropout_prob,
         distance_sensor_outlier_prob,
     )
-    robots = (_real("robot_diameter", robot_diameter), _real("robot_center_offset", robot_center_offset))
+    robots = (
+        check_real_number("robot_diameter", robot_diameter),
+        check_real_number("robot_center_offset", robot_center_offset),
+    )
     d = _true_distances(poses, obstacles, orientation, rng_range, robots)
     return _noisy(d, rng_range, error, dropout, outlier)
 

@@ -11,12 +11,11 @@ V1 name kept for old scripts (warns once): ``create_uni_to_si_dynamics``.
 
 from __future__ import annotations
 
-import numbers
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from rps._checks import describe
+from rps._checks import check_factory_number, check_matrix, wrap_angle
 from rps.errors import ArgumentError
 from rps.utilities._projection import Frame
 
@@ -32,41 +31,10 @@ __all__ = [
 ArrayFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
-def _positive_number(name: str, value: Any, *, strict: bool) -> float:
-    """The official factories' test: an ``int`` or ``float`` (bools and ``np.float64`` included) ``> 0`` or ``>= 0``."""
-    ok = isinstance(value, (int, float)) and (value > 0 if strict else value >= 0)
-    if not ok:
-        op = ">" if strict else ">="
-        raise ArgumentError(f"{name}: expected an int or float {op} 0, got {describe(value)}")
-    return float(value)
-
-
-def _real(name: str, value: Any) -> float:
-    """A real number (inf included: the official uses such parameters in comparisons and products only)."""
-    if not isinstance(value, numbers.Real):
-        raise ArgumentError(f"{name}: expected a real number, got {describe(value)}")
-    return float(value)
-
-
-def _matrix(name: str, value: Any, rows: int | None = None, *, min_rows: int | None = None) -> np.ndarray:
-    """``value`` as a float64 2-D array with ``rows`` rows (or at least ``min_rows``); any number of columns.
-
-    Like the official (which reads ``.shape`` and indexes), only ndarrays are
-    taken; real and bool dtypes are converted, non-finite values pass through.
-    """
-    if not isinstance(value, np.ndarray) or value.ndim != 2 or value.dtype.kind not in "biuf":
-        want = f"({rows}, N)" if rows is not None else f"(>= {min_rows}, N)"
-        raise ArgumentError(f"{name}: expected a real ndarray of shape {want}, got {describe(value)}")
-    if (rows is not None and value.shape[0] != rows) or (min_rows is not None and value.shape[0] < min_rows):
-        want = f"({rows}, N)" if rows is not None else f"(>= {min_rows}, N)"
-        raise ArgumentError(f"{name}: expected an ndarray of shape {want}, got {describe(value)}")
-    return value if value.dtype == np.float64 else value.astype(np.float64)
-
-
 def _pair(dx_name: str, dx: Any, st_name: str, states: Any, st_rows: int = 3) -> tuple[np.ndarray, np.ndarray]:
     """Check a ``2 x N`` velocity and ``st_rows x N`` states with equal N (the official's three asserts)."""
-    dx = _matrix(dx_name, dx, 2)
-    states = _matrix(st_name, states, st_rows)
+    dx = check_matrix(dx_name, dx, 2)
+    states = check_matrix(st_name, states, st_rows)
     if states.shape[1] != dx.shape[1]:
         raise ArgumentError(
             f"{st_name}: expected {dx.shape[1]} columns (one per column of {dx_name}), got shape {states.shape}"
@@ -115,8 +83,7 @@ def _planar_rows(v: np.ndarray) -> np.ndarray:
     return _rows(v.real, v.imag)
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return np.arctan2(np.sin(angle), np.cos(angle))
+
 
 
 def _along_across(dxi: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -153,8 +120,8 @@ def create_si_to_uni_dynamics(linear_velocity_gain=1, angular_velocity_limit=np.
         ``f(dxi, states) -> dxu``: ``dxi`` ``2 x N`` (m/s), ``states`` ``3 x N``
         poses, ``dxu`` a new ``2 x N`` float64 ``[v; omega]``.
     """
-    gain = _positive_number("linear_velocity_gain", linear_velocity_gain, strict=True)
-    limit = _positive_number("angular_velocity_limit", angular_velocity_limit, strict=False)
+    gain = check_factory_number("linear_velocity_gain", linear_velocity_gain, strict=True)
+    limit = check_factory_number("angular_velocity_limit", angular_velocity_limit, strict=False)
 
     def si_to_uni_dyn(dxi: np.ndarray, states: np.ndarray) -> np.ndarray:
         dxi, states = _pair("dxi", dxi, "states", states)
@@ -189,15 +156,15 @@ def create_si_to_uni_dynamics_with_backwards_motion(linear_velocity_gain=1, angu
     callable
         ``f(dxi 2xN, states 3xN) -> dxu 2xN``.
     """
-    gain = _positive_number("linear_velocity_gain", linear_velocity_gain, strict=True)
-    limit = _positive_number("angular_velocity_limit", angular_velocity_limit, strict=False)
+    gain = check_factory_number("linear_velocity_gain", linear_velocity_gain, strict=True)
+    limit = check_factory_number("angular_velocity_limit", angular_velocity_limit, strict=False)
 
     def si_to_uni_dyn(dxi: np.ndarray, states: np.ndarray) -> np.ndarray:
         dxi, states = _pair("dxi", dxi, "states", states)
         theta = states[2]
-        off = _wrap(np.arctan2(dxi[1], dxi[0]) - theta)
+        off = wrap_angle(np.arctan2(dxi[1], dxi[0]) - theta)
         forwards = (off > -np.pi / 2) & (off < np.pi / 2)
-        heading = np.where(forwards, theta, _wrap(theta + np.pi))
+        heading = np.where(forwards, theta, wrap_angle(theta + np.pi))
         along, across = _along_across(dxi, heading)
         v = gain * along
         omega = limit * np.arctan2(across, v) / (np.pi / 2)
@@ -207,7 +174,7 @@ def create_si_to_uni_dynamics_with_backwards_motion(linear_velocity_gain=1, angu
 
 
 def _projection(projection_distance: Any) -> float:
-    return _positive_number("projection_distance", projection_distance, strict=True)
+    return check_factory_number("projection_distance", projection_distance, strict=True)
 
 
 def create_si_to_uni_mapping(projection_distance=0.05) -> tuple[ArrayFn, Callable[[np.ndarray], np.ndarray]]:
@@ -234,7 +201,7 @@ def create_si_to_uni_mapping(projection_distance=0.05) -> tuple[ArrayFn, Callabl
         return _Projected(states, d).to_uni(dxi)
 
     def uni_to_si_states(states: np.ndarray) -> np.ndarray:
-        return _Projected(_matrix("states", states, 3), d).si_points()
+        return _Projected(check_matrix("states", states, 3), d).si_points()
 
     return si_to_uni_dyn, uni_to_si_states
 
@@ -264,8 +231,8 @@ def create_uni_to_si_mapping(projection_distance=0.05) -> tuple[ArrayFn, ArrayFn
         return _Projected(states, d).to_si(dxu)
 
     def si_to_uni_states(uni_states: np.ndarray, si_states: np.ndarray) -> np.ndarray:
-        uni_states = _matrix("uni_states", uni_states, 3)
-        si_states = _matrix("si_states", si_states, 2)
+        uni_states = check_matrix("uni_states", uni_states, 3)
+        si_states = check_matrix("si_states", si_states, 2)
         if si_states.shape[1] != uni_states.shape[1]:
             raise ArgumentError(
                 f"si_states: expected {uni_states.shape[1]} columns (one per column of uni_states), "
