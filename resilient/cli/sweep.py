@@ -26,7 +26,7 @@ from ._errors import (
     say,
 )
 
-__all__ = ["register", "run_sweep_command", "run_replay_command"]
+__all__ = ["register", "run_sweep_command", "run_replay_command", "detection_team"]
 
 _ATTACKS = ("deception", "dos", "hybrid")
 
@@ -113,6 +113,42 @@ def _window(text: str) -> tuple[float, float]:
     return low, high
 
 
+def _strengths(text: str) -> tuple[str, ...]:
+    from ..sweep.strength import canonical_strength
+
+    try:
+        out = tuple(canonical_strength(p) for p in _split(text))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("strengths: ")) from None
+    if len(set(out)) != len(out):
+        raise argparse.ArgumentTypeError(f"expected distinct strength levels, got {text!r}")
+    return out
+
+
+def _detection_field(text: str) -> tuple[str, object]:
+    """``FIELD=VALUE`` of ``resilient.detection.DetectionConfig``, VALUE parsed as the field's type."""
+    import dataclasses
+
+    from ..detection import DetectionConfig
+
+    field, sep, value = text.partition("=")
+    field = field.strip()
+    fields = {f.name: f for f in dataclasses.fields(DetectionConfig)}
+    if not sep or field not in fields:
+        raise argparse.ArgumentTypeError(
+            f"expected FIELD=VALUE with FIELD among {', '.join(fields)}, got {text!r}"
+        )
+    kind = type(fields[field].default)
+    try:
+        if kind is bool:
+            if value not in ("true", "false", "1", "0"):
+                raise ValueError
+            return field, value in ("true", "1")
+        return field, kind(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {field}= a {kind.__name__}, got {value!r}") from None
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``sweep`` and ``replay`` subcommands to ``subparsers``."""
     p = subparsers.add_parser(
@@ -133,6 +169,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="attack kinds among deception,dos,hybrid (default all)")
     p.add_argument("--defences", type=_choices(DEFENCES, "defence"), default=DEFENCES, metavar="D,D,...",
                    help="defences among none,wmsr,switching (default all)")
+    p.add_argument("--strengths", type=_strengths, default=None, metavar="S,S,...",
+                   help="attack-strength levels: default, mu<p> (DoS stale probability, e.g. mu0.95, mu1 = jammed), "
+                        "mag<low>-<high> (deception bias, m, e.g. mag0.8-1.2), mu<p>+mag<low>-<high>; "
+                        "each attack runs the levels that change it (default: default)")
+    p.add_argument("--detection", type=_detection_field, action="append", default=[], metavar="FIELD=VALUE",
+                   help="override a resilient.detection.DetectionConfig field for every run (repeatable; "
+                        "recorded in config.json; e.g. --detection cusum_threshold=40)")
     p.add_argument("--runs", type=_int(1, "runs per cell"), default=1000, help="runs per cell (default 1000)")
     p.add_argument("--seed", type=_int(0, "the root seed"), default=0, help="root seed (default 0)")
     engine = p.add_mutually_exclusive_group()
@@ -210,16 +253,25 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         kwargs["max_duration_s"] = args.max_duration
     if args.attack_start is not None:
         kwargs["attack_start_s"] = args.attack_start
+    if args.strengths is not None:
+        kwargs["strengths"] = args.strengths
     try:
         config = sweep.SweepConfig(**kwargs)
     except (TypeError, ValueError) as exc:
         return _error("sweep", str(exc))
+    team = None
+    if args.detection:
+        try:
+            team = detection_team(dict(args.detection))
+        except (TypeError, ValueError) as exc:
+            return _error("sweep", f"--detection: {exc}")
     _check_out(args)
     runs_csv = args.out / "runs.csv"
     try:
         result = sweep.run_sweep(
             config,
             args.out,
+            team=team,
             resume=args.resume,
             workers=args.workers,
             dask=args.dask,
@@ -247,6 +299,22 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     for path in result.figures:
         print(path)
     return 0
+
+
+def detection_team(overrides: dict[str, object]):
+    """The default team configuration with the ``DetectionConfig`` fields ``overrides`` replaced.
+
+    Raises
+    ------
+    ValueError, TypeError
+        A value the detector configuration refuses (the field named).
+    """
+    import dataclasses
+
+    from ..team import TeamConfig
+
+    base = TeamConfig()
+    return dataclasses.replace(base, detection=dataclasses.replace(base.detection, **overrides))
 
 
 def _count_rows(runs_csv: Path) -> int:

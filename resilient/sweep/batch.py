@@ -38,18 +38,28 @@ def run_scenario(task: Task, seed: int) -> tuple[np.ndarray, Any, np.random.Gene
     x0 : numpy.ndarray, shape (N, 2)
         Initial positions (m), ``scenarios.random_initial_positions``.
     schedule : resilient.attacks.AttackSchedule
-        ``scenarios.random_schedule`` for the cell's fraction and attack.
+        ``scenarios.random_schedule`` for the cell's fraction, attack and
+        strength (the level's DoS ``mu`` and deception magnitudes; the
+        default level passes neither, so its draws are those of the paper's attack).
     rng : numpy.random.Generator
         The generator to hand to the simulation.
     """
     from .. import scenarios
+    from .strength import parse_strength
 
     gens = run_generators(seed)
+    level = parse_strength(task.cell.strength)
     x0 = scenarios.random_initial_positions(
         task.cell.n, gens["init"], connected=task.sweep.require_connected
     )
     schedule = scenarios.random_schedule(
-        task.cell.n, task.cell.fraction, task.cell.attack, gens["schedule"], start_range_s=task.sweep.attack_start_s
+        task.cell.n,
+        task.cell.fraction,
+        task.cell.attack,
+        gens["schedule"],
+        start_range_s=task.sweep.attack_start_s,
+        magnitude=level.magnitude,
+        mu=level.mu,
     )
     return x0, schedule, gens["simulation"]
 

@@ -101,6 +101,11 @@ def load_config(out: str | Path) -> tuple[SweepConfig, dict[str, Any]]:
 
 def _check_resume(path: Path, given: dict[str, Any]) -> None:
     saved = json.loads(path.read_text(encoding="utf-8"))
+    if isinstance(saved.get("sweep"), dict):
+        # A config.json written before a SweepConfig field existed (e.g. strengths) holds its default.
+        defaults = to_dict(SweepConfig())
+        saved["sweep"] = {**{k: v for k, v in json.loads(json.dumps(defaults)).items() if k not in saved["sweep"]},
+                          **saved["sweep"]}
     for part in ("sweep", "team"):
         diff = first_difference(saved.get(part), given[part], part)
         if diff is not None:

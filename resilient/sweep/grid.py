@@ -17,6 +17,7 @@ import numpy as np
 from .._validate import check_bool, check_choice, check_int, check_real
 from ..constants import DEFENCES, TIME_STEP
 from ..streams import child_generator
+from .strength import DEFAULT_STRENGTH, applies, canonical_strength
 
 __all__ = [
     "CONFIG_FORMAT",
@@ -68,6 +69,7 @@ SUMMARY_COLUMNS = (
     "n",
     "fraction",
     "attack",
+    "strength",
     "defence",
     "criterion",
     "runs",
@@ -144,6 +146,13 @@ class SweepConfig:
         ``False`` (the paper's condition): initial positions only need every
         robot within 0.8 m of another; whether the disk graph was connected is
         recorded (``connected_at_start``). ``True`` redraws until it is.
+    strengths : tuple of str
+        Attack-strength levels (:mod:`resilient.sweep.strength` tokens:
+        ``"default"``, ``"mu0.95"``, ``"mag0.8-1.2"``, ...), stored canonical.
+        Each attack is paired with the levels that change it
+        (:func:`resilient.sweep.strength.applies`); every level must change at
+        least one attack of the grid. ``("default",)`` is the grid without a
+        strength axis: same cells, keys, seeds and rows.
     """
 
     sizes: tuple[int, ...] = (8, 12, 16, 20, 24)
@@ -156,6 +165,7 @@ class SweepConfig:
     barrier: bool = False
     attack_start_s: tuple[float, float] = (2.0, 6.0)
     require_connected: bool = False
+    strengths: tuple[str, ...] = (DEFAULT_STRENGTH,)
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
@@ -179,6 +189,13 @@ class SweepConfig:
             )
         set_("attack_start_s", (low, high))
         set_("require_connected", check_bool("require_connected", self.require_connected))
+        set_("strengths", _tuple_of("strengths", self.strengths, lambda n, v: canonical_strength(v, n)))
+        for token in self.strengths:
+            if not any(applies(token, a) for a in self.attacks):
+                raise ValueError(
+                    f"strengths: the level {token!r} changes none of the attacks {', '.join(self.attacks)} "
+                    "(mu<p> changes dos and hybrid, mag<low>-<high> deception and hybrid)"
+                )
 
     @property
     def criterion(self) -> str:
@@ -198,26 +215,32 @@ class SweepConfig:
     @property
     def total_runs(self) -> int:
         """Number of runs of the whole grid."""
-        return len(self.sizes) * len(self.fractions) * len(self.attacks) * len(self.defences) * self.runs
+        return len(cells(self)) * self.runs
 
 
 @dataclasses.dataclass(frozen=True)
 class Cell:
-    """One setting of the grid: team size, compromised fraction, attack kind, defence."""
+    """One setting of the grid: team size, compromised fraction, attack kind, defence, attack strength."""
 
     n: int
     fraction: float
     attack: str
     defence: str
+    strength: str = DEFAULT_STRENGTH
 
 
 def cells(config: SweepConfig) -> list[Cell]:
-    """Return the cells of ``config`` in canonical order (sizes, fractions, attacks, defences)."""
+    """Return the cells of ``config`` in canonical order (sizes, fractions, attacks, strengths, defences).
+
+    An attack is paired only with the strength levels that change it.
+    """
     return [
-        Cell(n, f, a, d)
+        Cell(n, f, a, d, s)
         for n in config.sizes
         for f in config.fractions
         for a in config.attacks
+        for s in config.strengths
+        if applies(s, a)
         for d in config.defences
     ]
 
@@ -225,17 +248,26 @@ def cells(config: SweepConfig) -> list[Cell]:
 # --------------------------------------------------------------------------- keys and seeds
 
 
-def scenario_key(n: int, fraction: float, attack: str, run: int) -> str:
-    """Key of a run's scenario, shared by the defences: ``"n8_f0.25_dos_r17"``."""
-    return f"n{int(n)}_f{float(fraction)!r}_{attack}_r{int(run)}"
+def _strength_part(strength: str) -> str:
+    # The default level adds nothing, so keys (and seeds) of a grid without a strength axis stay as they were.
+    return "" if strength == DEFAULT_STRENGTH else f"_{strength}"
+
+
+def scenario_key(n: int, fraction: float, attack: str, run: int, strength: str = DEFAULT_STRENGTH) -> str:
+    """Key of a run's scenario, shared by the defences: ``"n8_f0.25_dos_r17"``, ``"n8_f0.25_dos_mu0.8_r17"``."""
+    return f"n{int(n)}_f{float(fraction)!r}_{attack}{_strength_part(strength)}_r{int(run)}"
 
 
 def run_key(cell: Cell, run: int) -> str:
-    """Key of one run, unique in a sweep: ``"n8_f0.25_dos_switching_r17"``."""
-    return f"n{cell.n}_f{float(cell.fraction)!r}_{cell.attack}_{cell.defence}_r{int(run)}"
+    """Key of one run, unique in a sweep: ``"n8_f0.25_dos_switching_r17"``, ``"n8_f0.25_dos_mu0.8_switching_r17"``."""
+    return (
+        f"n{cell.n}_f{float(cell.fraction)!r}_{cell.attack}{_strength_part(cell.strength)}_{cell.defence}"
+        f"_r{int(run)}"
+    )
 
 
-_KEY_RE = re.compile(r"^n(\d+)_f([^_]+)_([a-z]+)_([a-z]+)_r(\d+)$")
+# A strength token always holds a digit, so it never parses as the defence.
+_KEY_RE = re.compile(r"^n(\d+)_f([^_]+)_([a-z]+)_(?:([^_]*\d[^_]*)_)?([a-z]+)_r(\d+)$")
 
 
 def parse_key(key: str) -> tuple[Cell, int]:
@@ -253,19 +285,27 @@ def parse_key(key: str) -> tuple[Cell, int]:
         fraction = float(m.group(2))
     except ValueError:
         raise ValueError(f"key: the fraction {m.group(2)!r} of {key!r} is not a number") from None
-    return Cell(int(m.group(1)), fraction, m.group(3), m.group(4)), int(m.group(5))
+    strength = DEFAULT_STRENGTH
+    if m.group(4) is not None:
+        strength = canonical_strength(m.group(4), "key")
+        if strength != m.group(4):
+            raise ValueError(f"key: the strength {m.group(4)!r} of {key!r} is not canonical (expected {strength!r})")
+    return Cell(int(m.group(1)), fraction, m.group(3), m.group(5), strength), int(m.group(6))
 
 
-def run_seed(root_seed: int, n: int, fraction: float, attack: str, run: int) -> int:
+def run_seed(
+    root_seed: int, n: int, fraction: float, attack: str, run: int, strength: str = DEFAULT_STRENGTH
+) -> int:
     """Return the 128-bit seed of one run: ``np.random.default_rng(seed)`` replays it.
 
     The seed is drawn by :class:`numpy.random.SeedSequence` from the root seed
     and a SHA-256 digest of the scenario key, so it depends on nothing but
-    (root seed, N, fraction, attack, run index); the defence is left out on
-    purpose (common random numbers across defences).
+    (root seed, N, fraction, attack, run index, and a non-default strength
+    level); the defence is left out on purpose (common random numbers across
+    defences).
     """
     root_seed = check_int("root_seed", root_seed, low=0)
-    digest = hashlib.sha256(scenario_key(n, fraction, attack, run).encode("utf-8")).digest()
+    digest = hashlib.sha256(scenario_key(n, fraction, attack, run, strength).encode("utf-8")).digest()
     words = [int.from_bytes(digest[i : i + 4], "little") for i in range(0, 16, 4)]
     state = np.random.SeedSequence(entropy=[root_seed, *words]).generate_state(4, np.uint32)
     return sum(int(w) << (32 * i) for i, w in enumerate(state))
@@ -363,6 +403,6 @@ def plan_tasks(
         size = batch_size or default_batch_size(cell.n, config.runs)
         for i in range(0, len(todo), size):
             chunk = tuple(todo[i : i + size])
-            seeds = tuple(run_seed(config.seed, cell.n, cell.fraction, cell.attack, r) for r in chunk)
+            seeds = tuple(run_seed(config.seed, cell.n, cell.fraction, cell.attack, r, cell.strength) for r in chunk)
             tasks.append(Task(config, team, cell, chunk, seeds))
     return tasks

@@ -92,7 +92,7 @@ def replay(directory: str | Path, key: str, *, out: str | Path | None = None) ->
     if cell not in cells(config) or run >= config.runs:
         raise ValueError(f"key: {key!r} is not a run of the sweep in {directory} (see its runs.csv)")
     base = from_dict(team_mod.TeamConfig, team_doc)
-    seed = run_seed(config.seed, cell.n, cell.fraction, cell.attack, run)
+    seed = run_seed(config.seed, cell.n, cell.fraction, cell.attack, run, cell.strength)
     task = Task(config, base, cell, (run,), (seed,))
     result = simulate_batch(task, record_traces=True)
     full = Job(lambda t: result_rows(t, result))(task)[0]

@@ -39,6 +39,8 @@ def _median(values: list[float]) -> float:
 def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[dict[str, Any]]:
     """One summary row per cell of ``config`` that has runs in ``rows``.
 
+    The cell (and its ``strength`` level) is read from each row's run key.
+
     Columns (:data:`SUMMARY_COLUMNS`): ``consensus_rate`` with its 95 %
     Wilson interval (``resilient.metrics.wilson_interval``); the median time
     to consensus over the runs that reached it; the median detection delay
@@ -53,10 +55,10 @@ def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[di
     by_cell: dict[tuple, list[Mapping[str, Any]]] = {}
     for row in rows:
         cell, _ = parse_key(str(row["key"]))
-        by_cell.setdefault((cell.n, float(cell.fraction), cell.attack, cell.defence), []).append(row)
+        by_cell.setdefault((cell.n, float(cell.fraction), cell.attack, cell.strength, cell.defence), []).append(row)
     out = []
     for cell in cells(config):
-        group = by_cell.get((cell.n, float(cell.fraction), cell.attack, cell.defence))
+        group = by_cell.get((cell.n, float(cell.fraction), cell.attack, cell.strength, cell.defence))
         if not group:
             continue
         k = sum(int(r["consensus"]) for r in group)
@@ -72,6 +74,7 @@ def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[di
                 "n": cell.n,
                 "fraction": float(cell.fraction),
                 "attack": cell.attack,
+                "strength": cell.strength,
                 "defence": cell.defence,
                 "criterion": config.criterion,
                 "runs": n,

@@ -1,0 +1,118 @@
+"""The attack-strength axis of a sweep: levels, their text tokens, and which attacks they change.
+
+Part of :mod:`resilient.sweep`. A strength level is written as a token:
+
+``default``
+    The paper's attack: DoS stale probability ``mu = 0.5``
+    (:class:`resilient.attacks.DoS`), deception bias magnitude uniform in
+    0.3-0.6 m (:class:`resilient.attacks.Deception`). Run keys and seeds of
+    the default level are those of a sweep without the strength axis.
+``mu<p>``
+    DoS stale probability ``p`` in (0, 1], e.g. ``mu0.95``; ``mu1.0`` jams the
+    link from the onset on (every sample and every command stale).
+``mag<low>-<high>``
+    Deception bias magnitude uniform in ``[low, high]`` m, e.g. ``mag0.8-1.2``.
+``mu<p>+mag<low>-<high>``
+    Both (a hybrid attack strengthened in both of its kinds).
+
+A level changes the attacks it names a parameter of: ``mu`` the DoS and
+hybrid attacks, ``mag`` the deception and hybrid ones (a hybrid robot draws
+deception or DoS, and each uses its kind's parameter). The grid pairs an
+attack only with the levels that change it (and ``default``), so a DoS
+level never duplicates the default deception cells.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+
+__all__ = ["DEFAULT_STRENGTH", "Strength", "parse_strength", "canonical_strength", "applies"]
+
+#: Token of the paper's attack strength (the level of a sweep without a strength axis).
+DEFAULT_STRENGTH = "default"
+
+_MU_RE = re.compile(r"^mu([0-9.eE+-]+)$")
+_MAG_RE = re.compile(r"^mag([0-9.eE]+)-([0-9.eE]+)$")
+
+
+@dataclasses.dataclass(frozen=True)
+class Strength:
+    """One attack-strength level.
+
+    Attributes
+    ----------
+    mu : float or None
+        DoS stale probability in (0, 1]; ``None``: the default (0.5).
+    magnitude : (float, float) or None
+        Deception bias magnitude bounds (m); ``None``: the default (0.3, 0.6).
+    """
+
+    mu: float | None = None
+    magnitude: tuple[float, float] | None = None
+
+    @property
+    def token(self) -> str:
+        """Canonical token (``"default"``, ``"mu0.8"``, ``"mag0.8-1.2"``, ``"mu0.8+mag0.8-1.2"``)."""
+        parts = []
+        if self.mu is not None:
+            parts.append(f"mu{self.mu!r}")
+        if self.magnitude is not None:
+            parts.append(f"mag{self.magnitude[0]!r}-{self.magnitude[1]!r}")
+        return "+".join(parts) if parts else DEFAULT_STRENGTH
+
+
+def _number(name: str, text: str, token: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"{name}: expected a number in the strength {token!r}, got {text!r}") from None
+    if value != value or value in (float("inf"), float("-inf")):
+        raise ValueError(f"{name}: expected a finite number in the strength {token!r}, got {text!r}")
+    return value
+
+
+def parse_strength(token: str, name: str = "strengths") -> Strength:
+    """Parse a strength token (module docstring); raise ValueError naming ``name`` if it is not one."""
+    if not isinstance(token, str):
+        raise TypeError(f"{name}: expected a strength token such as 'mu0.8' or 'mag0.8-1.2', got {token!r}")
+    if token == DEFAULT_STRENGTH:
+        return Strength()
+    mu: float | None = None
+    magnitude: tuple[float, float] | None = None
+    for part in token.split("+"):
+        m_mu, m_mag = _MU_RE.match(part), _MAG_RE.match(part)
+        if m_mu and mu is None:
+            mu = _number(name, m_mu.group(1), token)
+            if not 0.0 < mu <= 1.0:
+                raise ValueError(f"{name}: expected the DoS stale probability of {token!r} in (0, 1], got {mu}")
+        elif m_mag and magnitude is None:
+            low, high = _number(name, m_mag.group(1), token), _number(name, m_mag.group(2), token)
+            if not 0.0 <= low <= high <= 10.0:
+                raise ValueError(
+                    f"{name}: expected the deception magnitudes of {token!r} as 0 <= low <= high <= 10 m, "
+                    f"got {low}-{high}"
+                )
+            magnitude = (low, high)
+        else:
+            raise ValueError(
+                f"{name}: expected 'default', 'mu<p>', 'mag<low>-<high>' or 'mu<p>+mag<low>-<high>', got {token!r}"
+            )
+    return Strength(mu, magnitude)
+
+
+def canonical_strength(token: str, name: str = "strengths") -> str:
+    """Return the canonical form of a strength token (``"mu1"`` -> ``"mu1.0"``)."""
+    return parse_strength(token, name).token
+
+
+def applies(token: str, attack: str) -> bool:
+    """Whether the level ``token`` changes ``attack`` (``default`` pairs with every attack)."""
+    s = parse_strength(token)
+    if s.mu is None and s.magnitude is None:
+        return True
+    if attack == "hybrid":
+        return True
+    if attack == "dos":
+        return s.mu is not None
+    return s.magnitude is not None
