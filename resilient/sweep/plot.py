@@ -1,4 +1,4 @@
-"""Figures of a sweep: consensus rate against team size, with 95 % Wilson intervals.
+"""Figures of a sweep: consensus rate against team size and against attack strength, with 95 % Wilson intervals.
 
 Part of :mod:`resilient.sweep`. Uses matplotlib's object API
 (``Figure``, no pyplot), so drawing never touches global state or opens a window.
@@ -10,7 +10,15 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["plot_consensus_rates", "plot_replay_traces", "DEFENCE_STYLE"]
+from .strength import DEFAULT_STRENGTH, applies, parse_strength
+
+__all__ = [
+    "plot_consensus_rates",
+    "plot_consensus_vs_strength",
+    "strength_label",
+    "plot_replay_traces",
+    "DEFENCE_STYLE",
+]
 
 #: Label, colour and marker of each defence in every sweep figure.
 DEFENCE_STYLE = {
@@ -20,7 +28,9 @@ DEFENCE_STYLE = {
 }
 
 
-def _panel(ax: Any, summary: Sequence[Mapping[str, Any]], config: Any, fraction: float, attack: str) -> None:
+def _panel(
+    ax: Any, summary: Sequence[Mapping[str, Any]], config: Any, fraction: float, attack: str, strength: str
+) -> None:
     sizes = list(config.sizes)
     k = len(config.defences)
     # The defences of one N sit side by side over a third of the gap to the next N: close
@@ -35,6 +45,7 @@ def _panel(ax: Any, summary: Sequence[Mapping[str, Any]], config: Any, fraction:
                     r
                     for r in summary
                     if r["n"] == n and r["fraction"] == fraction and r["attack"] == attack and r["defence"] == defence
+                    and r.get("strength", DEFAULT_STRENGTH) == strength
                 ),
                 None,
             )
@@ -73,6 +84,9 @@ def plot_consensus_rates(summary: Sequence[Mapping[str, Any]], config: Any, dire
     one panel per attack kind, team size N on the x axis and the defences side
     by side with their 95 % Wilson intervals as error bars, plus all fractions
     in one grid (``consensus_rate``: rows = fractions). Each in PNG and PDF.
+    These figures show the ``default`` strength level (or, without it, each
+    attack's first level); with more than one level the figures of
+    :func:`plot_consensus_vs_strength` are drawn too.
 
     Returns
     -------
@@ -94,7 +108,7 @@ def plot_consensus_rates(summary: Sequence[Mapping[str, Any]], config: Any, dire
         for i, fraction in enumerate(rows_fractions):
             for j, attack in enumerate(attacks):
                 ax = axes[i][j]
-                _panel(ax, summary, config, fraction, attack)
+                _panel(ax, summary, config, fraction, attack, _base_level(config, attack))
                 ax.set_title(f"{attack}, {fraction * 100:g} % compromised", fontsize=12)
                 if j == 0:
                     ax.set_ylabel("consensus rate\n(fraction of runs)", fontsize=11)
@@ -114,6 +128,99 @@ def plot_consensus_rates(summary: Sequence[Mapping[str, Any]], config: Any, dire
         draw([fraction], f"consensus_rate_f{fraction:g}")
     if len(fractions) > 1:
         draw(fractions, "consensus_rate")
+    if len(config.strengths) > 1:
+        paths.extend(plot_consensus_vs_strength(summary, config, directory))
+    return paths
+
+
+def _base_level(config: Any, attack: str) -> str:
+    levels = [s for s in config.strengths if applies(s, attack)]
+    return DEFAULT_STRENGTH if DEFAULT_STRENGTH in levels else levels[0]
+
+
+def _level_order(token: str) -> tuple[float, float]:
+    s = parse_strength(token)
+    mu = 0.5 if s.mu is None else s.mu  # the default DoS and deception levels (resilient.attacks)
+    mag = 0.45 if s.magnitude is None else (s.magnitude[0] + s.magnitude[1]) / 2
+    return mu, mag
+
+
+def strength_label(token: str, attack: str) -> str:
+    """Axis label of a strength level for ``attack``, e.g. ``"mu 0.95"`` or ``"0.8-1.2 m"``."""
+    s = parse_strength(token)
+    mu = 0.5 if s.mu is None else s.mu
+    low, high = (0.3, 0.6) if s.magnitude is None else s.magnitude
+    parts = []
+    if attack in ("dos", "hybrid"):
+        parts.append(f"mu {mu:g}")
+    if attack in ("deception", "hybrid"):
+        parts.append(f"{low:g}-{high:g} m")
+    text = ", ".join(parts)
+    return f"{text}\n(default)" if token == DEFAULT_STRENGTH else text
+
+
+def plot_consensus_vs_strength(summary: Sequence[Mapping[str, Any]], config: Any, directory: Path) -> list[Path]:
+    """Draw consensus rate against attack strength, one figure per compromised fraction.
+
+    ``consensus_vs_strength_f<fraction>``: a row of panels per attack kind,
+    a column per team size N; the x axis holds the attack's strength levels
+    from weakest to strongest (DoS: stale probability mu; deception: bias
+    magnitude range), the defences as lines with 95 % Wilson intervals.
+    PNG and PDF. Callable from a script on a ``summary.csv`` read back
+    (:func:`resilient.sweep.io.read_table`, numbers converted) or on
+    :func:`resilient.sweep.summarise` rows.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from matplotlib.figure import Figure
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    attacks = [a for a in config.attacks if sum(applies(s, a) for s in config.strengths) > 1] or list(config.attacks)
+    sizes, k = list(config.sizes), len(config.defences)
+    paths: list[Path] = []
+    for fraction in config.fractions:
+        fig = Figure(figsize=(3.3 * len(sizes) + 0.6, 2.9 * len(attacks) + 0.9), layout="constrained")
+        axes = fig.subplots(len(attacks), len(sizes), squeeze=False, sharey=True)
+        for i, attack in enumerate(attacks):
+            levels = sorted((s for s in config.strengths if applies(s, attack)), key=_level_order)
+            for j, n in enumerate(sizes):
+                ax = axes[i][j]
+                for d, defence in enumerate(config.defences):
+                    label, colour, marker = DEFENCE_STYLE[defence]
+                    xs, ys, lo, hi = [], [], [], []
+                    for x, level in enumerate(levels):
+                        row = next((r for r in summary if r["n"] == n and r["fraction"] == fraction
+                                    and r["attack"] == attack and r["defence"] == defence
+                                    and r.get("strength", DEFAULT_STRENGTH) == level), None)
+                        if row is None:
+                            continue
+                        xs.append(x + (d - (k - 1) / 2) * 0.12)  # side by side, intervals apart
+                        ys.append(row["consensus_rate"])
+                        lo.append(max(0.0, row["consensus_rate"] - row["ci_low"]))
+                        hi.append(max(0.0, row["ci_high"] - row["consensus_rate"]))
+                    if xs:
+                        ax.errorbar(xs, ys, yerr=[lo, hi], fmt=marker, color=colour, label=label, capsize=3,
+                                    markersize=5, elinewidth=1.2, linewidth=1.0, linestyle="-", alpha=0.9)
+                ax.set_xticks(range(len(levels)), [strength_label(s, attack) for s in levels], fontsize=8)
+                ax.set_ylim(-0.04, 1.04)
+                ax.grid(True, axis="y", alpha=0.3)
+                ax.set_title(f"{attack}, N = {n}", fontsize=11)
+                if j == 0:
+                    ax.set_ylabel("consensus rate", fontsize=10)
+        handles, labels = axes[0][0].get_legend_handles_labels()
+        if handles:
+            fig.legend(handles, labels, loc="outside lower center", ncol=len(handles), frameon=False, fontsize=11)
+        runs = max((int(r["runs"]) for r in summary), default=0)
+        fig.suptitle(
+            f"Consensus rate against attack strength, {fraction * 100:g} % compromised, "
+            f"{runs} runs per point, 95 % Wilson intervals",
+            fontsize=11,
+        )
+        paths.extend(_save(fig, directory / f"consensus_vs_strength_f{fraction:g}"))
     return paths
 
 
