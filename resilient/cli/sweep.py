@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 from ..constants import DEFENCES
 from ._errors import (
@@ -138,7 +139,7 @@ def _detection_field(text: str) -> tuple[str, object]:
         raise argparse.ArgumentTypeError(
             f"expected FIELD=VALUE with FIELD among {', '.join(fields)}, got {text!r}"
         )
-    kind = type(fields[field].default)
+    kind: Any = type(fields[field].default)
     try:
         if kind is bool:
             if value not in ("true", "false", "1", "0"):
@@ -301,7 +302,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def detection_team(overrides: dict[str, object]):
+def detection_team(overrides: Mapping[str, Any]) -> Any:
     """The default team configuration with the ``DetectionConfig`` fields ``overrides`` replaced.
 
     Raises
@@ -314,7 +315,8 @@ def detection_team(overrides: dict[str, object]):
     from ..team import TeamConfig
 
     base = TeamConfig()
-    return dataclasses.replace(base, detection=dataclasses.replace(base.detection, **overrides))
+    detection: Any = dataclasses.replace(base.detection, **dict(overrides))
+    return dataclasses.replace(base, detection=detection)
 
 
 def _count_rows(runs_csv: Path) -> int:
