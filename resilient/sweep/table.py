@@ -17,7 +17,7 @@ from .io import (
     rewrite_table,
 )
 
-__all__ = ["read_runs", "summarise", "write_summary"]
+__all__ = ["read_runs", "summarise", "write_summary", "strength_table"]
 
 # --------------------------------------------------------------------------- reading and summarising
 
@@ -96,3 +96,35 @@ def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[di
 def write_summary(summary: Sequence[Mapping[str, Any]], path: str | Path) -> None:
     """Write summary rows as CSV (:data:`SUMMARY_COLUMNS`), atomically."""
     rewrite_table(path, SUMMARY_COLUMNS, summary)
+
+
+def strength_table(
+    summary: Sequence[Mapping[str, Any]], defences: Sequence[str] = ("none", "wmsr", "switching")
+) -> str:
+    """Markdown table of consensus rates by cell and strength level, the defences side by side.
+
+    One line per (N, fraction, attack, strength) in the order of ``summary``;
+    each defence's rate with its 95 % Wilson interval, then the median time
+    to consensus of each defence (s).
+    """
+    names = {"none": "none", "wmsr": "W-MSR", "switching": "ours"}
+    head = ["N", "compromised", "attack", "strength"] + [names.get(d, d) for d in defences]
+    head += [f"{names.get(d, d)}: median t (s)" for d in defences]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    by_key: dict[tuple, dict[str, Mapping[str, Any]]] = {}
+    for r in summary:
+        key = (int(r["n"]), float(r["fraction"]), str(r["attack"]), str(r.get("strength", "default")))
+        by_key.setdefault(key, {})[str(r["defence"])] = r
+    for (n, fraction, attack, strength), rows in by_key.items():
+        rates, times = [], []
+        for d in defences:
+            r = rows.get(d)
+            if r is None:
+                rates.append("-")
+                times.append("-")
+                continue
+            rates.append(f"{float(r['consensus_rate']):.2f} [{float(r['ci_low']):.2f}, {float(r['ci_high']):.2f}]")
+            t = _float(str(r["time_to_consensus_median_s"]))
+            times.append("-" if math.isnan(t) else f"{t:.1f}")
+        lines.append(f"| {n} | {round(100 * fraction)} % | {attack} | {strength} | " + " | ".join(rates + times) + " |")
+    return "\n".join(lines) + "\n"
