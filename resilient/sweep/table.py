@@ -118,13 +118,15 @@ def strength_table(
     for (n, fraction, attack, strength), rows in by_key.items():
         rates, times = [], []
         for d in defences:
-            r = rows.get(d)
-            if r is None:
+            cell = rows.get(d)
+            if cell is None:
                 rates.append("-")
                 times.append("-")
                 continue
-            rates.append(f"{float(r['consensus_rate']):.2f} [{float(r['ci_low']):.2f}, {float(r['ci_high']):.2f}]")
-            t = _float(str(r["time_to_consensus_median_s"]))
+            rates.append(
+                f"{float(cell['consensus_rate']):.2f} [{float(cell['ci_low']):.2f}, {float(cell['ci_high']):.2f}]"
+            )
+            t = _float(str(cell["time_to_consensus_median_s"]))
             times.append("-" if math.isnan(t) else f"{t:.1f}")
         lines.append(f"| {n} | {round(100 * fraction)} % | {attack} | {strength} | " + " | ".join(rates + times) + " |")
     return "\n".join(lines) + "\n"
