@@ -198,3 +198,27 @@ def test_detection_override_enters_config_json_but_not_keys(tmp_path):
     assert sweep.driver.config_document(SMALL, TeamConfig())["team"]["detection"]["cusum_threshold"] == 25.0
     tasks = sweep.plan_tasks(SMALL, team)
     assert [t.seeds for t in tasks] == [t.seeds for t in sweep.plan_tasks(SMALL, TeamConfig())]
+
+
+def test_strength_figures_and_table(tmp_path):
+    config = dataclasses.replace(SMALL, strengths=LEVELS, defences=("none", "switching"))
+    result = sweep.run_sweep(config, tmp_path / "s", team=ToyTeam(), runner=toy_runner, workers=1, progress=False)
+    names = {p.name for p in result.figures}
+    assert {"consensus_vs_strength_f0.5.png", "consensus_vs_strength_f0.5.pdf", "consensus_rate_f0.5.png"} <= names
+    summary = sweep.summarise(sweep.read_runs(tmp_path / "s"), config)
+    table = sweep.table.strength_table(summary, ("none", "switching"))
+    lines = table.splitlines()
+    assert len(lines) == 2 + 2 * 5  # header, rule, (N, attack, level) lines
+    assert "| 4 | 50 % | dos | mu1.0 |" in table and "| 6 | 50 % | deception | mag0.8-1.2 |" in table
+    # Without a second level no strength figure is drawn.
+    plain = sweep.run_sweep(SMALL, tmp_path / "p", team=ToyTeam(), runner=toy_runner, workers=1, progress=False)
+    assert not any("strength" in p.name for p in plain.figures)
+
+
+def test_strength_labels_order_levels_weakest_first():
+    from resilient.sweep.plot import _level_order, strength_label
+
+    assert sorted(["mu1.0", "default", "mu0.8"], key=_level_order) == ["default", "mu0.8", "mu1.0"]
+    assert sorted(["mag0.8-1.2", "default", "mag0.1-0.2"], key=_level_order) == ["mag0.1-0.2", "default", "mag0.8-1.2"]
+    assert strength_label("mu0.95", "dos") == "mu 0.95"
+    assert strength_label("default", "deception").startswith("0.3-0.6 m")
