@@ -66,7 +66,9 @@ class Detector:
 DETECTORS: dict[str, Detector] = {
     "cusum": Detector("cusum_threshold", "deception", (10.0, 15.0, 25.0, 40.0, 60.0), "residual CUSUM on z (tau)"),
     "glr": Detector("glr_threshold", "deception", (14.0, 20.0, 26.0, 35.0, 50.0), "bias GLR (h_glr)"),
-    "doa": Detector("doa_threshold", "deception", (10.0, 20.0, 30.0, 45.0, 70.0), "DoA CUSUM (tau_doa)"),
+    "doa": Detector(
+        "doa_threshold", "deception", (10.0, 20.0, 30.0, 45.0, 70.0, 100.0, 150.0, 250.0), "DoA CUSUM (tau_doa)"
+    ),
     "bernoulli": Detector("bernoulli_threshold", "dos", (4.0, 6.0, 10.0, 15.0, 25.0), "Bernoulli CUSUM (h)"),
 }
 
@@ -179,7 +181,7 @@ def plot_curves(rows: list[dict[str, Any]], detectors: dict[str, Detector], stem
 
     names = list(dict.fromkeys(r["detector"] for r in rows))
     fig = Figure(figsize=(4.2 * len(names) + 0.4, 3.8), layout="constrained")
-    axes = fig.subplots(1, len(names), squeeze=False)[0]
+    axes = fig.subplots(1, len(names), squeeze=False, sharey=True)[0]
     colours = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd")
     sizes = sorted({r["n"] for r in rows})
     for ax, name in zip(axes, names, strict=True):
@@ -195,6 +197,7 @@ def plot_curves(rows: list[dict[str, Any]], detectors: dict[str, Detector], stem
                     ax.plot([x], [y], "*", color=c, markersize=14, markeredgecolor="k")
         ax.axhline(1 / 15, color="k", linestyle="--", linewidth=0.8)
         ax.set_yscale("log")
+        ax.set_ylim(5e-4, 10.0)
         ax.set_title(f"{detectors[name].label}\n({detectors[name].attack})", fontsize=10)
         ax.set_xlabel("median detection delay (s)")
         ax.grid(True, alpha=0.3)
