@@ -54,12 +54,18 @@ class Detector:
         Thresholds to sweep (the default is added if missing).
     label : str
         Name in the table and figure.
+    keep : tuple of str
+        Other detectors (keys of :data:`DETECTORS`) left at their defaults
+        instead of disabled, e.g. the Bernoulli CUSUM beside the DoA test
+        under DoS, where the DoS flags come from the former and the false
+        alarms from the latter.
     """
 
     field: str
     attack: str
     values: tuple[float, ...]
     label: str
+    keep: tuple[str, ...] = ()
 
 
 #: The detectors, by short name. Edit here after a detector's threshold field changes.
@@ -70,6 +76,12 @@ DETECTORS: dict[str, Detector] = {
         "doa_threshold", "deception", (10.0, 20.0, 30.0, 45.0, 70.0, 100.0, 150.0, 250.0), "DoA CUSUM (tau_doa)"
     ),
     "bernoulli": Detector("bernoulli_threshold", "dos", (4.0, 6.0, 10.0, 15.0, 25.0), "Bernoulli CUSUM (h)"),
+    # The DoA test's false alarms beside DoS'd robots (the grid's largest source): DoS flags come from the
+    # Bernoulli CUSUM at its default, so the delay axis is the Bernoulli's and the threshold moves the false alarms.
+    "doa_dos": Detector(
+        "doa_threshold", "dos", (30.0, 70.0, 150.0, 250.0, 400.0), "DoA CUSUM under DoS (Bernoulli on)",
+        keep=("bernoulli",),
+    ),
 }
 
 COLUMNS = (
@@ -89,8 +101,9 @@ COLUMNS = (
 
 def detection_overrides(detectors: dict[str, Detector], name: str, value: float) -> dict[str, float]:
     """``DetectionConfig`` fields of one point: ``name`` at ``value``, every other detector disabled."""
-    out = {d.field: DISABLED for key, d in detectors.items() if key != name}
-    out[detectors[name].field] = float(value)
+    det = detectors[name]
+    out = {d.field: DISABLED for key, d in detectors.items() if d.field != det.field and key not in det.keep}
+    out[det.field] = float(value)
     return out
 
 

@@ -33,9 +33,11 @@ def test_detector_fields_exist_and_defaults_are_swept(oc):
 def test_overrides_isolate_one_detector(oc):
     over = oc.detection_overrides(oc.DETECTORS, "glr", 20.0)
     assert over["glr_threshold"] == 20.0
-    others = [d.field for k, d in oc.DETECTORS.items() if k != "glr"]
-    assert all(over[f] == oc.DISABLED for f in others) and len(over) == len(oc.DETECTORS)
+    others = {d.field for d in oc.DETECTORS.values()} - {"glr_threshold"}
+    assert all(over[f] == oc.DISABLED for f in others) and set(over) == others | {"glr_threshold"}
     DetectionConfig(**over)  # the detector configuration accepts the disabled thresholds
+    kept = oc.detection_overrides(oc.DETECTORS, "doa_dos", 70.0)
+    assert kept["doa_threshold"] == 70.0 and "bernoulli_threshold" not in kept
 
 
 def test_one_point_runs_through_the_sweep_and_records_the_override(oc, tmp_path):
