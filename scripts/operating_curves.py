@@ -201,7 +201,8 @@ def plot_curves(rows: list[dict[str, Any]], detectors: dict[str, Detector], stem
         for c, n in zip(colours, sizes, strict=False):
             pts = sorted((r for r in rows if r["detector"] == name and r["n"] == n), key=lambda r: r["threshold"])
             # A point with no false alarm sits at the plot's floor so it stays visible on the log axis.
-            xs = [r["detection_delay_median_s"] for r in pts]
+            # Beside a kept detector the delay is that detector's: the threshold is the informative axis.
+            xs = [r["threshold"] if detectors[name].keep else r["detection_delay_median_s"] for r in pts]
             ys = [max(r["false_alarms_per_robot_min"], 1e-3) for r in pts]
             ax.plot(xs, ys, "o-", color=c, label=f"N = {n}", markersize=4)
             for r, x, y in zip(pts, xs, ys, strict=True):
@@ -212,7 +213,7 @@ def plot_curves(rows: list[dict[str, Any]], detectors: dict[str, Detector], stem
         ax.set_yscale("log")
         ax.set_ylim(5e-4, 10.0)
         ax.set_title(f"{detectors[name].label}\n({detectors[name].attack})", fontsize=10)
-        ax.set_xlabel("median detection delay (s)")
+        ax.set_xlabel("threshold" if detectors[name].keep else "median detection delay (s)")
         ax.grid(True, alpha=0.3)
     axes[0].set_ylabel("false alarms per robot-minute\n(dashed: 1 per 15 min; floor 1e-3 = none)")
     axes[0].legend(fontsize=8)
