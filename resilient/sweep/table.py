@@ -103,30 +103,40 @@ def strength_table(
 ) -> str:
     """Markdown table of consensus rates by cell and strength level, the defences side by side.
 
-    One line per (N, fraction, attack, strength) in the order of ``summary``;
-    each defence's rate with its 95 % Wilson interval, then the median time
-    to consensus of each defence (s).
+    One line per (N, fraction, attack, strength) in the order of ``summary``:
+    each defence's rate with its 95 % Wilson interval; the defences' rates
+    over the runs whose disk graph was connected at t = 0, with the share of
+    such runs; the last defence's median time to consensus (s).
     """
     names = {"none": "none", "wmsr": "W-MSR", "switching": "ours"}
-    head = ["N", "compromised", "attack", "strength"] + [names.get(d, d) for d in defences]
-    head += [f"{names.get(d, d)}: median t (s)" for d in defences]
+    label = [names.get(d, d) for d in defences]
+    head = ["N", "compromised", "attack", "strength", *label]
+    head += [f"connected starts: {' / '.join(label)} (share)", f"{label[-1]}: median time to consensus (s)"]
     lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     by_key: dict[tuple, dict[str, Mapping[str, Any]]] = {}
     for r in summary:
         key = (int(r["n"]), float(r["fraction"]), str(r["attack"]), str(r.get("strength", "default")))
         by_key.setdefault(key, {})[str(r["defence"])] = r
     for (n, fraction, attack, strength), rows in by_key.items():
-        rates, times = [], []
+        rates, connected = [], []
         for d in defences:
             cell = rows.get(d)
             if cell is None:
                 rates.append("-")
-                times.append("-")
+                connected.append("-")
                 continue
             rates.append(
                 f"{float(cell['consensus_rate']):.2f} [{float(cell['ci_low']):.2f}, {float(cell['ci_high']):.2f}]"
             )
-            t = _float(str(cell["time_to_consensus_median_s"]))
-            times.append("-" if math.isnan(t) else f"{t:.1f}")
-        lines.append(f"| {n} | {round(100 * fraction)} % | {attack} | {strength} | " + " | ".join(rates + times) + " |")
+            connected.append(_fixed(cell["consensus_rate_connected"], ".2f"))
+        last = rows.get(defences[-1])
+        share = "-" if last is None else _fixed(last["connected_at_start_rate"], ".2f")
+        t = "-" if last is None else _fixed(last["time_to_consensus_median_s"], ".1f")
+        extra = [f"{' / '.join(connected)} ({share})", t]
+        lines.append(f"| {n} | {round(100 * fraction)} % | {attack} | {strength} | " + " | ".join(rates + extra) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _fixed(value: Any, fmt: str) -> str:
+    number = _float(str(value))
+    return "-" if math.isnan(number) else format(number, fmt)
