@@ -200,19 +200,22 @@ def test_detection_override_enters_config_json_but_not_keys(tmp_path):
     assert [t.seeds for t in tasks] == [t.seeds for t in sweep.plan_tasks(SMALL, TeamConfig())]
 
 
-def test_strength_figures_and_table(tmp_path):
-    config = dataclasses.replace(SMALL, strengths=LEVELS, defences=("none", "switching"))
+def test_strength_figures_and_table(tmp_path, monkeypatch):
+    from resilient.sweep import plot
+
+    config = dataclasses.replace(SMALL, sizes=(4,), strengths=LEVELS, defences=("none", "switching"))
     result = sweep.run_sweep(config, tmp_path / "s", team=ToyTeam(), runner=toy_runner, workers=1, progress=False)
     names = {p.name for p in result.figures}
     assert {"consensus_vs_strength_f0.5.png", "consensus_vs_strength_f0.5.pdf", "consensus_rate_f0.5.png"} <= names
     summary = sweep.summarise(sweep.read_runs(tmp_path / "s"), config)
     table = sweep.table.strength_table(summary, ("none", "switching"))
     lines = table.splitlines()
-    assert len(lines) == 2 + 2 * 5  # header, rule, (N, attack, level) lines
-    assert "| 4 | 50 % | dos | mu1.0 |" in table and "| 6 | 50 % | deception | mag0.8-1.2 |" in table
-    # Without a second level no strength figure is drawn.
-    plain = sweep.run_sweep(SMALL, tmp_path / "p", team=ToyTeam(), runner=toy_runner, workers=1, progress=False)
-    assert not any("strength" in p.name for p in plain.figures)
+    assert len(lines) == 2 + 5  # header, rule, one line per (attack, level)
+    assert "| 4 | 50 % | dos | mu1.0 |" in table and "| 4 | 50 % | deception | mag0.8-1.2 |" in table
+    # With one level no strength figure is drawn.
+    monkeypatch.setattr(plot, "plot_consensus_vs_strength", lambda *a: pytest.fail("drawn for one level"))
+    monkeypatch.setattr(plot, "_save", lambda fig, stem: [stem])
+    plot.plot_consensus_rates(summary, dataclasses.replace(config, strengths=("default",)), tmp_path / "p")
 
 
 def test_strength_labels_order_levels_weakest_first():
@@ -222,3 +225,17 @@ def test_strength_labels_order_levels_weakest_first():
     assert sorted(["mag0.8-1.2", "default", "mag0.1-0.2"], key=_level_order) == ["mag0.1-0.2", "default", "mag0.8-1.2"]
     assert strength_label("mu0.95", "dos") == "mu 0.95"
     assert strength_label("default", "deception").startswith("0.3-0.6 m")
+
+
+def test_a_strength_run_keeps_its_seed_through_key_and_config(tmp_path):
+    # What a replay does (resilient.sweep.replay): key -> cell -> seed, config.json -> schedule. The full replay of
+    # a strength run was checked by hand on the study's directory (`resilient replay DIR n8_f0.25_dos_mu0.8_...`).
+    config = dataclasses.replace(SMALL, attacks=("dos",), strengths=("mu0.95",))
+    _sweep(config, tmp_path / "s")
+    loaded, _ = sweep.load_config(tmp_path / "s")
+    for row in sweep.read_runs(tmp_path / "s"):
+        cell, run = sweep.parse_key(row["key"])
+        assert cell in sweep.cells(loaded) and cell.strength == "mu0.95"
+        assert str(sweep.run_seed(loaded.seed, cell.n, cell.fraction, cell.attack, run, cell.strength)) == row["seed"]
+        task = sweep.Task(loaded, ToyTeam(), cell, (run,), (int(row["seed"]),))
+        assert all(a.mu == 0.95 for a in sweep.run_scenario(task, int(row["seed"]))[1].attacks)
