@@ -239,3 +239,24 @@ def test_a_strength_run_keeps_its_seed_through_key_and_config(tmp_path):
         assert str(sweep.run_seed(loaded.seed, cell.n, cell.fraction, cell.attack, run, cell.strength)) == row["seed"]
         task = sweep.Task(loaded, ToyTeam(), cell, (run,), (int(row["seed"]),))
         assert all(a.mu == 0.95 for a in sweep.run_scenario(task, int(row["seed"]))[1].attacks)
+
+
+def test_strength_study_script_merges_sweeps_of_other_sizes(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / "strength_study.py"
+    spec = importlib.util.spec_from_file_location("strength_study", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    grid = dataclasses.replace(SMALL, strengths=LEVELS, defences=("none",))
+    _sweep(dataclasses.replace(grid, sizes=(6,)), tmp_path / "b")
+    _sweep(dataclasses.replace(grid, sizes=(4,)), tmp_path / "a")
+    config, summary = module.merge([tmp_path / "b", tmp_path / "a"])
+    assert config.sizes == (4, 6) and [r["n"] for r in summary] == [4] * 5 + [6] * 5
+    _sweep(dataclasses.replace(grid, sizes=(8,), runs=2), tmp_path / "c")
+    with pytest.raises(ValueError, match="more than its sizes"):
+        module.merge([tmp_path / "a", tmp_path / "c"])
+    assert module.main([str(tmp_path / "a"), "--out", str(tmp_path / "m")]) == 0
+    assert (tmp_path / "m" / "table.md").read_text().count("\n") == 2 + 5
+    assert (tmp_path / "m" / "consensus_vs_strength_f0.5.png").is_file()
