@@ -36,9 +36,7 @@ ALLOWED_PRIVATE: dict[tuple[str, str], str] = {
 }
 
 #: Modules allowed over the limit for now, with the reason.
-ALLOWED_LONG: dict[str, str] = {
-    "resilient/attacks.py": "being split",
-}
+ALLOWED_LONG: dict[str, str] = {}
 
 
 def _modules() -> list[Path]:

@@ -17,7 +17,7 @@ from .io import (
     rewrite_table,
 )
 
-__all__ = ["read_runs", "summarise", "write_summary"]
+__all__ = ["read_runs", "summarise", "write_summary", "strength_table"]
 
 # --------------------------------------------------------------------------- reading and summarising
 
@@ -39,6 +39,8 @@ def _median(values: list[float]) -> float:
 def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[dict[str, Any]]:
     """One summary row per cell of ``config`` that has runs in ``rows``.
 
+    The cell (and its ``strength`` level) is read from each row's run key.
+
     Columns (:data:`SUMMARY_COLUMNS`): ``consensus_rate`` with its 95 %
     Wilson interval (``resilient.metrics.wilson_interval``); the median time
     to consensus over the runs that reached it; the median detection delay
@@ -53,10 +55,10 @@ def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[di
     by_cell: dict[tuple, list[Mapping[str, Any]]] = {}
     for row in rows:
         cell, _ = parse_key(str(row["key"]))
-        by_cell.setdefault((cell.n, float(cell.fraction), cell.attack, cell.defence), []).append(row)
+        by_cell.setdefault((cell.n, float(cell.fraction), cell.attack, cell.strength, cell.defence), []).append(row)
     out = []
     for cell in cells(config):
-        group = by_cell.get((cell.n, float(cell.fraction), cell.attack, cell.defence))
+        group = by_cell.get((cell.n, float(cell.fraction), cell.attack, cell.strength, cell.defence))
         if not group:
             continue
         k = sum(int(r["consensus"]) for r in group)
@@ -72,6 +74,7 @@ def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[di
                 "n": cell.n,
                 "fraction": float(cell.fraction),
                 "attack": cell.attack,
+                "strength": cell.strength,
                 "defence": cell.defence,
                 "criterion": config.criterion,
                 "runs": n,
@@ -93,3 +96,47 @@ def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[di
 def write_summary(summary: Sequence[Mapping[str, Any]], path: str | Path) -> None:
     """Write summary rows as CSV (:data:`SUMMARY_COLUMNS`), atomically."""
     rewrite_table(path, SUMMARY_COLUMNS, summary)
+
+
+def strength_table(
+    summary: Sequence[Mapping[str, Any]], defences: Sequence[str] = ("none", "wmsr", "switching")
+) -> str:
+    """Markdown table of consensus rates by cell and strength level, the defences side by side.
+
+    One line per (N, fraction, attack, strength) in the order of ``summary``:
+    each defence's rate with its 95 % Wilson interval; the defences' rates
+    over the runs whose disk graph was connected at t = 0, with the share of
+    such runs; the last defence's median time to consensus (s).
+    """
+    names = {"none": "none", "wmsr": "W-MSR", "switching": "ours"}
+    label = [names.get(d, d) for d in defences]
+    head = ["N", "compromised", "attack", "strength", *label]
+    head += [f"connected starts: {' / '.join(label)} (share)", f"{label[-1]}: median time to consensus (s)"]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    by_key: dict[tuple, dict[str, Mapping[str, Any]]] = {}
+    for r in summary:
+        key = (int(r["n"]), float(r["fraction"]), str(r["attack"]), str(r.get("strength", "default")))
+        by_key.setdefault(key, {})[str(r["defence"])] = r
+    for (n, fraction, attack, strength), rows in by_key.items():
+        rates, connected = [], []
+        for d in defences:
+            cell = rows.get(d)
+            if cell is None:
+                rates.append("-")
+                connected.append("-")
+                continue
+            rates.append(
+                f"{float(cell['consensus_rate']):.2f} [{float(cell['ci_low']):.2f}, {float(cell['ci_high']):.2f}]"
+            )
+            connected.append(_fixed(cell["consensus_rate_connected"], ".2f"))
+        last = rows.get(defences[-1])
+        share = "-" if last is None else _fixed(last["connected_at_start_rate"], ".2f")
+        t = "-" if last is None else _fixed(last["time_to_consensus_median_s"], ".1f")
+        extra = [f"{' / '.join(connected)} ({share})", t]
+        lines.append(f"| {n} | {round(100 * fraction)} % | {attack} | {strength} | " + " | ".join(rates + extra) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _fixed(value: Any, fmt: str) -> str:
+    number = _float(str(value))
+    return "-" if math.isnan(number) else format(number, fmt)
