@@ -1,7 +1,7 @@
 """The per-script Team gives the logs it gave before the speed work (golden arrays of seeded runs).
 
 ``data/team_golden.npz`` holds the logs of three seeded 8-robot runs of
-:func:`resilient.script_loop.run_model_loop` (150 steps each), captured at
+:func:`resilient.plant.run_model_loop` (150 steps each), captured at
 commit 1e9333c, before ``Team.step`` and ``KalmanBank`` were made faster.
 A change that moves any number by more than 1e-12 fails here.
 """
@@ -15,7 +15,7 @@ import pytest
 
 from resilient import scenarios, team
 from resilient.constants import TIME_STEP
-from resilient.script_loop import run_model_loop
+from resilient.plant import run_model_loop
 
 GOLDEN = Path(__file__).parent / "data" / "team_golden.npz"
 KEYS = ("x_hat", "residual", "u", "cusum", "bernoulli", "doa", "glr", "flag", "mode", "alarm_deception", "alarm_dos")
