@@ -102,9 +102,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ._validate import as_float_array, check_bool, check_int, check_real
+from ._validate import as_float_array, check_bool, check_choice, check_int, check_real
 from .constants import FLAG_DECEPTION, FLAG_DOS, FLAG_NONE, TIME_STEP
-from .doa import doa_evidence
+from .doa import ClaimVariance, claim_variance, doa_evidence
 from .glr import BiasSignature, bias_signature, glr_update
 from .model import LTIModel
 from .sensing import ChannelConfig, range_from_power
@@ -125,7 +125,13 @@ __all__ = [
     "glr_update",
     "bernoulli_increments",
     "doa_evidence",
+    "ClaimVariance",
+    "claim_variance",
+    "DOA_MODELS",
 ]
+
+#: Uncertainty models of the DoA check (``DetectionConfig.doa_model``; :mod:`resilient.doa`).
+DOA_MODELS = ("isolation", "legacy")
 
 _FAR = np.iinfo(np.int64).max // 4
 
@@ -162,8 +168,10 @@ class DetectionConfig:
     doa_sigma_rad : float
         DoA noise assumed by the consistency check (rad); the channel's 0.1.
     claim_sigma_m : float
-        Standard deviation per axis of a broadcast estimate (m); ``sqrt(P_post)``
-        of the default model is 0.031.
+        Standard deviation per axis of a broadcast estimate (m) where its
+        filter's covariance is not known (``doa_model="legacy"``, or
+        :func:`doa_evidence` called without ``claim_var``); ``sqrt(P_post)`` of
+        the default model is 0.031.
     doa_cap : float
         ``c``: offsets beyond ``c`` sigmas count as one inconsistent neighbour.
     doa_margin : float
@@ -185,6 +193,14 @@ class DetectionConfig:
         fix: in the Monte Carlo grid 0.1 m cuts the false alarms under DoS at
         N >= 16 3-4x but raises them under deception at N = 12-16 and costs
         N = 8 deception runs 1 % of consensus (docs/detection.md, "Limits").
+    doa_model : {"isolation", "legacy"}
+        Uncertainty model of the DoA check (:mod:`resilient.doa`).
+        ``"isolation"`` (default): each claim carries its filter's variance
+        (growing while its samples are stale), a pair's offset its distance
+        times the bearing noise, and the own claim's error enters once, as the
+        honest hypothesis' prior. ``"legacy"``: the check before 2026-12-17
+        (``2 claim_sigma_m^2`` per pair, honesty at zero shift), kept for
+        comparisons on the same seeds.
     use_range : bool
         When :func:`detect` gets the received power, add the range it implies
         to the consistency check (bearings see a claim error across the line of
@@ -208,6 +224,7 @@ class DetectionConfig:
     doa_threshold: float = 30.0
     doa_iterations: int = 2
     doa_min_separation_m: float = 0.0
+    doa_model: str = "isolation"
     use_range: bool = True
     hold_s: float = 1.0
 
@@ -229,6 +246,7 @@ class DetectionConfig:
         check_real("doa_threshold", self.doa_threshold, low=0.0, low_open=True)
         check_int("doa_iterations", self.doa_iterations, low=0, high=20)
         check_real("doa_min_separation_m", self.doa_min_separation_m, low=0.0)
+        check_choice("doa_model", self.doa_model, DOA_MODELS)
         check_bool("use_range", self.use_range)
         check_real("hold_s", self.hold_s, low=0.0, low_open=True)
 
@@ -261,6 +279,10 @@ class DetectorState(NamedTuple):
         candidate, indexed by its age ``k - k0`` in fresh samples.
     signature : BiasSignature
         The filter's bias signature the GLR is matched to (not batched).
+    stale_run : ndarray of int64
+        Consecutive stale samples up to the last step (0 after a fresh one).
+    claim_variance : ClaimVariance
+        Variance of a claim after ``stale_run`` stale samples (not batched).
     """
 
     cusum: np.ndarray
@@ -272,6 +294,8 @@ class DetectorState(NamedTuple):
     hold_steps: int
     glr_sums: np.ndarray
     signature: BiasSignature
+    stale_run: np.ndarray
+    claim_variance: ClaimVariance
 
 
 class Detection(NamedTuple):
@@ -380,6 +404,8 @@ def init_detector_state(
         hold_steps=max(1, int(round(config.hold_s / dt))),
         glr_sums=np.zeros(lead + (sig.window, model.m)),
         signature=sig,
+        stale_run=np.zeros(lead, np.int64),
+        claim_variance=claim_variance(model),
     )
 
 
@@ -542,8 +568,14 @@ def detect(
     # reference for the others: its claim is known to be suspect.
     flagged = state.since_deception < state.hold_steps
     references = adjacency & ~flagged[..., None, :]
+    # Each message also carries its sender's claim variance (its filter's covariance after
+    # its current run of stale samples): what a DoS'd claim is worth.
+    stale_run = np.where(stale, np.minimum(state.stale_run + 1, _FAR), 0)
+    claim_var = state.claim_variance.of(stale_run)
     if ranges is None:
-        g, shift = doa_evidence(config, bearings, claimed, references, state.shift, directions=directions)
+        g, shift = doa_evidence(
+            config, bearings, claimed, references, state.shift, directions=directions, claim_var=claim_var
+        )
     else:
         g, shift = doa_evidence(
             config,
@@ -555,6 +587,7 @@ def detect(
             range_log_sigma=_channel_of(channel).log_range_sigma,
             range_floor_m=_channel_of(channel).range_floor_m,
             directions=directions,
+            claim_var=claim_var,
         )
     doa, alarm_doa = cusum_update(state.doa, g - config.doa_bias, config.doa_threshold)
 
@@ -573,6 +606,8 @@ def detect(
         hold_steps=hold,
         glr_sums=glr_sums,
         signature=sig,
+        stale_run=stale_run,
+        claim_variance=state.claim_variance,
     )
     det = Detection(
         z=z,

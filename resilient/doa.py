@@ -9,17 +9,63 @@ best explains them.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 if TYPE_CHECKING:
     from .detection import DetectionConfig
+    from .model import LTIModel
 
-__all__ = ["doa_evidence", "DOA_BLOCK_ELEMENTS"]
+__all__ = ["doa_evidence", "ClaimVariance", "claim_variance", "DOA_BLOCK_ELEMENTS"]
 
 #: Pairwise entries per block of rows (256 KiB of float64 per array: L2-sized).
 DOA_BLOCK_ELEMENTS = 32768
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ClaimVariance:
+    """Variance per axis of a broadcast estimate after ``s`` consecutive stale samples (m^2).
+
+    The filter skips its update on a stale sample, so its covariance after
+    ``s`` of them is ``P_s = A P_{s-1} A' + Q`` from ``P_0 = P_post`` (the
+    steady-state posterior); :meth:`of` returns its largest eigenvalue (an
+    isotropic bound: one number per claim keeps the pairwise work at one
+    addition). Made by :func:`claim_variance`; not batched.
+
+    Attributes
+    ----------
+    table : ndarray, shape (L,)
+        ``lambda_max(P_s)`` for ``s = 0 .. L - 1`` (m^2).
+    slope : float
+        Growth per stale step beyond the table (m^2), ``table[-1] - table[-2]``.
+    """
+
+    table: np.ndarray
+    slope: float
+
+    def of(self, stale_run: np.ndarray) -> np.ndarray:
+        """Variances ``(...)`` for consecutive-stale counts ``stale_run (...)`` (int, >= 0)."""
+        last = self.table.size - 1
+        s = np.minimum(stale_run, last)
+        v = self.table[s]
+        if self.slope > 0.0:
+            v = v + np.maximum(stale_run - last, 0) * self.slope
+        return v
+
+
+def claim_variance(model: LTIModel, length: int = 1024) -> ClaimVariance:
+    """The :class:`ClaimVariance` of a model's steady-state filter (``length`` tabled stale counts)."""
+    steady = model.steady_state()
+    A, Q = np.asarray(model.A, float), np.asarray(model.Q, float)
+    P = np.asarray(steady.P_post, float)
+    out = np.empty(length)
+    for s in range(length):
+        out[s] = float(np.linalg.eigvalsh(0.5 * (P + P.T))[-1])
+        P = A @ P @ A.T + Q
+    slope = float(out[-1] - out[-2]) if length >= 2 else 0.0
+    return ClaimVariance(table=out, slope=max(slope, 0.0))
 
 
 def _solve2(M00, M01, M11, v0, v1):
@@ -38,6 +84,7 @@ def doa_evidence(
     range_log_sigma: float = 0.307,
     range_floor_m: float = 0.02,
     directions: tuple[np.ndarray, np.ndarray] | None = None,
+    claim_var: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per-step DoA evidence ``g`` that each robot's own claim is off (module docstring).
 
@@ -65,6 +112,10 @@ def doa_evidence(
     directions : (ndarray, ndarray), each shape (..., N, N), optional
         ``cos(bearings)`` and ``sin(bearings)`` when the caller has them
         (``PhysicalMeasurements.cos``, ``.sin``): saves two trigonometric passes.
+    claim_var : ndarray, shape (..., N), optional
+        Variance per axis of each robot's claim (m^2; what its message
+        carries: :meth:`ClaimVariance.of` its stale count). Default
+        ``claim_sigma_m^2`` for every claim. Ignored by ``doa_model="legacy"``.
 
     Returns
     -------
@@ -91,6 +142,13 @@ def doa_evidence(
         tx, ty = (np.asarray(v).reshape(-1, n) for v in directions)
     if shift_prev is not None:
         sp = np.asarray(shift_prev).reshape(-1, 2)
+    legacy = config.doa_model == "legacy"
+    if legacy:
+        vi = vj = None
+    else:
+        cv = np.full(lead, config.claim_sigma_m**2) if claim_var is None else np.asarray(claim_var, float)
+        vi = cv.reshape(-1)  # own claim, row by row
+        vj = np.broadcast_to(cv[..., None, :], lead + (n,)).reshape(-1, n)  # [i, j]: neighbour j's claim
     rows_total = adj.shape[0]
     g = np.empty(rows_total)
     shift = np.empty((rows_total, 2))
@@ -100,14 +158,19 @@ def doa_evidence(
         g[sl], shift[sl] = _doa_rows(
             config, dx[sl], dy[sl], tx[sl], ty[sl], adj[sl], None if shift_prev is None else sp[sl],
             None if rr is None else rr[sl], range_log_sigma, range_floor_m,
+            None if vi is None else vi[sl], None if vj is None else vj[sl],
         )
     return g.reshape(lead), shift.reshape(lead + (2,))
 
 
 
 
-def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, range_floor_m):
-    """:func:`doa_evidence` over rows ``(R, N)``: evidence ``(R,)`` and shift ``(R, 2)``."""
+def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, range_floor_m, vi=None, vj=None):
+    """:func:`doa_evidence` over rows ``(R, N)``: evidence ``(R,)`` and shift ``(R, 2)``.
+
+    ``vi (R,)``, ``vj (R, N)``: own and neighbours' claim variances (``"isolation"``);
+    ``None`` for the legacy model.
+    """
     c2 = config.doa_cap**2
     # n_ij = (-ty, tx): offset across the bearing and claimed range along it, at a = 0.
     eps = tx * dy
@@ -118,7 +181,9 @@ def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, rang
     rho2 += dy * dy
     if config.doa_min_separation_m > 0.0:
         adj = adj & (rho2 >= config.doa_min_separation_m**2)
-    claim_var = 2.0 * config.claim_sigma_m**2
+    # Isolation: a pair's offset carries the neighbour's claim only (the own error is the
+    # shift a, with its prior under honesty); legacy: both claims, at a common sigma.
+    claim_var = 2.0 * config.claim_sigma_m**2 if vj is None else vj
     rho2 *= config.doa_sigma_rad**2
     rho2 += claim_var
     w = np.divide(adj, rho2)  # 0 off the references, so every cost below is 0 there too
@@ -178,7 +243,10 @@ def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, rang
             better = j2 < best_j
             best_j = np.where(better, j2, best_j)
             sx, sy = np.where(better, x2, sx), np.where(better, y2, sy)
-        gs = np.maximum(0.0, j0s - best_j - config.doa_margin * c2)
+        if vi is None:
+            gs = np.maximum(0.0, j0s - best_j - config.doa_margin * c2)
+        else:
+            gs = _honest_gap(sub, j0s, q0s, wr0s, best_j, (sx, sy), vi[live], config.doa_margin * c2, c2, iters)
         pos = gs > 0.0
         g[live] = gs
         bx[live] = np.where(pos, sx, 0.0)
@@ -219,7 +287,8 @@ class _DoaRows:
         for f in self._FIELDS + (self._RANGE_FIELDS if self.ranged else ()):
             setattr(new, f, getattr(self, f)[idx])
         if self.ranged:
-            new.s2, new.claim_var, new.floor = self.s2, self.claim_var, self.floor
+            cv = self.claim_var
+            new.s2, new.claim_var, new.floor = self.s2, cv[idx] if isinstance(cv, np.ndarray) else cv, self.floor
             new._derive_range()
         return new
 
@@ -259,10 +328,14 @@ class _DoaRows:
             q += al
         return (np.minimum(q, c2).sum(-1) if total else None), q, wr
 
-    def fit(self, mask, wr):
-        """Weighted least-squares shift over the neighbours in ``mask``; radial weights ``wr`` (IRLS)."""
+    def fit(self, mask, wr, ridge=None):
+        """Weighted least-squares shift over the neighbours in ``mask``; radial weights ``wr`` (IRLS).
+
+        ``ridge (R,)``: a prior ``|a|^2 ridge`` on the shift (1/m^2); default the tiny ``_RIDGE``.
+        """
         m = mask.astype(float)
-        ridge = self._RIDGE
+        if ridge is None:
+            ridge = self._RIDGE
         a00, a01, a11, e0, e1, *er = self._normal_terms()
         M00 = (a00 * m).sum(-1) + ridge
         M01 = -(a01 * m).sum(-1)
@@ -279,6 +352,37 @@ class _DoaRows:
             v0 = v0 - (wre * self.tx).sum(-1)
             v1 = v1 - (wre * self.ty).sum(-1)
         return _solve2(M00, M01, M11, v0, v1)
+
+
+def _honest_gap(rows, j0, q0, wr0, j1, a1, v_own, margin, c2, iters):
+    """``max(0, J_honest - J1 - margin)`` per row, ``J_honest = min_a J(a) + |a|^2 / v_own``.
+
+    ``J_honest <= J(0) = j0``, so only the rows with ``j0 - j1 > margin`` can have evidence
+    and only they pay for the honest search: trimmed least squares with the prior as
+    ridge, ``iters + 1`` fits from ``a = 0`` and as many from the own-fault shift ``a1``
+    (``(x, y)`` arrays; from there the inliers of a claim whose error is large but within
+    its prior are found, which ``a = 0`` alone misses when every neighbour is an outlier
+    at zero shift). The smallest cost seen is kept: each is an upper bound of the minimum.
+    """
+    g = np.zeros_like(j0)
+    cand = np.nonzero(j0 - j1 > margin)[0]
+    if cand.size == 0:
+        return g
+    part = rows.take(cand) if cand.size < j0.size else rows
+    prior = 1.0 / v_own[cand]
+    best = j0[cand].copy()
+    starts = [(q0[cand], None if wr0 is None else wr0[cand])]
+    ax1, ay1 = a1[0][cand], a1[1][cand]
+    _, q1, wr1 = part.cost(ax1, ay1, c2, total=False)
+    starts.append((q1, wr1))
+    for q, wr in starts:
+        for _ in range(iters + 1):
+            ax, ay = part.fit(q < c2, wr, ridge=prior)
+            jt, q, wr = part.cost(ax, ay, c2)
+            jt += prior * (ax * ax + ay * ay)
+            np.minimum(best, jt, out=best)
+    g[cand] = np.maximum(0.0, best - j1[cand] - margin)
+    return g
 
 
 def _cost_from(rows, ax, ay, c2, q0, wr0):

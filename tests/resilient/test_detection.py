@@ -85,9 +85,12 @@ def test_doa_evidence_points_at_the_liar_not_its_neighbours():
     np.testing.assert_allclose(shift[2], [0.3, 0.1], atol=1e-3)
 
 
-def test_doa_liars_accused_honest_rarely():
+@pytest.mark.parametrize("model", ["isolation", "legacy"])
+def test_doa_liars_accused_honest_rarely(model):
     # 3 of 8 robots lie with independent 0.3 m biases; every honest robot sees all 3 liars and 4 honest
-    # robots.  Per step, over 200 random draws, measured: liars 90 % accused, honest robots 1.6 %.
+    # robots.  Per step, over 200 random draws, measured: liars 84 % accused, honest robots 0.8 %
+    # (legacy: 90 % and 1.6 %).
+    cfg = dn.DetectionConfig(doa_model=model)
     acc_liar = acc_honest = 0
     for seed in range(200):
         rng = np.random.default_rng(seed)
@@ -99,11 +102,11 @@ def test_doa_liars_accused_honest_rarely():
         claimed = x + rng.normal(0, 0.031, (8, 2))
         th = rng.uniform(0, 2 * np.pi, 3)
         claimed[liars] += 0.3 * np.stack([np.cos(th), np.sin(th)], -1)
-        g, _ = dn.doa_evidence(CFG, beta, claimed, ~np.eye(8, dtype=bool))
+        g, _ = dn.doa_evidence(cfg, beta, claimed, ~np.eye(8, dtype=bool))
         acc_liar += int((g[liars] > 0).sum())
         acc_honest += int((np.delete(g, liars) > 0).sum())
-    assert acc_liar / 600 > 0.85
-    assert acc_honest / 1000 < 0.04
+    assert acc_liar / 600 > 0.8
+    assert acc_honest / 1000 < (0.02 if model == "isolation" else 0.04)
 
 
 def test_single_neighbour_is_never_evidence():
@@ -496,3 +499,115 @@ def test_doa_evidence_is_blocked_by_rows_without_changing_a_number(monkeypatch):
     few = adj & (np.arange(n) < 2)[None, None, :]
     g0, s0 = dn.doa_evidence(CFG, pm.bearings, claimed, few, prev, **kw)
     assert (g0 == 0).all() and (s0 == 0).all()
+
+
+# -- the uncertainty-aware check (doa_model="isolation", the default) --
+
+
+def test_claim_variance_starts_at_the_posterior_and_grows_with_staleness():
+    m = LTIModel.robotarium()
+    cv = dn.claim_variance(m, length=50)
+    p_post = m.steady_state().P_post[0, 0]
+    q = m.Q[0, 0]
+    s = np.array([0, 1, 10, 49, 50, 400])
+    np.testing.assert_allclose(cv.of(s), p_post + s * q, rtol=1e-9)  # A = I: P_s = P_post + s Q
+    assert np.all(np.diff(cv.of(np.arange(200))) > 0)
+    # the detector counts a robot's consecutive stale samples
+    st_ = dn.init_detector_state(CFG, (), 2)
+    x, beta, adj = _geometry(2)
+    for k, stale in enumerate([True, True, False, True]):
+        st_, _ = dn.detect(CFG, st_, np.zeros((2, 2)), m.steady_state().S_inv, np.array([stale, False]), beta, x, adj)
+        assert st_.stale_run[0] == [1, 2, 0, 1][k] and st_.stale_run[1] == 0
+
+
+def _dense_cluster(rng, n=16, spread=0.03, sigma=0.031):
+    x = rng.uniform(-spread, spread, (n, 2))
+    d = x[None] - x[:, None]
+    beta = np.arctan2(d[..., 1], d[..., 0]) + rng.normal(0, 0.1, (n, n))
+    return x, beta, x + rng.normal(0, sigma, (n, 2))
+
+
+@pytest.mark.parametrize("model", ["isolation", "legacy"])
+def test_an_honest_dense_cluster_is_not_accused(model):
+    # The sweep's false alarms (docs/detection.md, "Limits"): 16 honest robots within a few cm, each claim
+    # off by its filter's error. Legacy counts the own error once per neighbour (k/2 on average in J(0) -
+    # min J), so large clusters accuse themselves; isolation counts it once, as the honest prior.
+    cfg = dn.DetectionConfig(doa_model=model)
+    acc = 0
+    for seed in range(100):
+        rng = np.random.default_rng(seed)
+        _, beta, claimed = _dense_cluster(rng)
+        g, _ = dn.doa_evidence(cfg, beta, claimed, ~np.eye(16, dtype=bool))
+        acc += int((g > 0).sum())
+    if model == "isolation":
+        assert acc <= 2  # measured 0 of 1600
+    else:
+        assert acc >= 20  # measured: the mechanism is real
+
+
+def test_honest_robot_beside_a_stale_neighbour_is_not_accused():
+    # Robot 0 is honest; its close neighbour 1 has been stale for 100 steps and its dead-reckoned claim has
+    # drifted by 2 of its (grown) standard deviations. With the variance in the message robot 0 does not
+    # blame itself, and the stale robot's larger prior keeps it unaccused too.
+    m = LTIModel.robotarium()
+    cv = dn.claim_variance(m)
+    runs = np.zeros(8, np.int64)
+    runs[1] = 100
+    var = cv.of(runs)
+    acc = np.zeros(8)
+    for seed in range(100):
+        rng = np.random.default_rng(seed)
+        x, beta, claimed = _dense_cluster(rng, n=8, spread=0.05)
+        claimed = x + rng.normal(0, 1.0, (8, 2)) * np.sqrt(var)[:, None]
+        th = rng.uniform(0, 2 * np.pi)
+        claimed[1] = x[1] + 2.0 * np.sqrt(var[1]) * np.array([np.cos(th), np.sin(th)])
+        g, _ = dn.doa_evidence(CFG, beta, claimed, ~np.eye(8, dtype=bool), claim_var=var)
+        acc += g > 0
+    assert acc.sum() <= 2
+
+
+def test_a_liar_is_isolated_among_honest_neighbours():
+    # One liar (0.25 m) among 7 honest robots spread over 0.6 m, some of them stale: the liar is accused
+    # at nearly every step, no honest robot is.
+    cv = dn.claim_variance(LTIModel.robotarium())
+    liar = acc_liar = acc_honest = 0
+    for seed in range(100):
+        rng = np.random.default_rng(seed)
+        x = rng.uniform(-0.3, 0.3, (8, 2))
+        d = x[None] - x[:, None]
+        beta = np.arctan2(d[..., 1], d[..., 0]) + rng.normal(0, 0.1, (8, 8))
+        var = cv.of(rng.integers(0, 5, 8))
+        claimed = x + rng.normal(0, 1.0, (8, 2)) * np.sqrt(var)[:, None]
+        liar = int(rng.integers(8))
+        th = rng.uniform(0, 2 * np.pi)
+        claimed[liar] += 0.25 * np.array([np.cos(th), np.sin(th)])
+        g, shift = dn.doa_evidence(CFG, beta, claimed, ~np.eye(8, dtype=bool), claim_var=var)
+        acc_liar += g[liar] > 0
+        acc_honest += int((np.delete(g, liar) > 0).sum())
+        if g[liar] > 0:  # the shift found points the way of the lie (bearings are blind along lines of sight)
+            assert shift[liar] @ np.array([np.cos(th), np.sin(th)]) > 0.7 * np.linalg.norm(shift[liar])
+    assert acc_liar >= 75 and acc_honest <= 3  # measured 83 % and 0 (margin 2; legacy: 95 %, 1.9 % of honest)
+
+
+def test_isolation_blocks_and_variances_do_not_change_a_number(monkeypatch):
+    from resilient import doa, sensing
+    from resilient.streams import Streams
+
+    rng = np.random.default_rng(6)
+    B, n = 5, 8
+    x = rng.uniform(-0.5, 0.5, (B, n, 2))
+    pm = sensing.physical_measurements(x, Streams([np.random.default_rng(s) for s in range(B)]))
+    var = dn.claim_variance(LTIModel.robotarium()).of(rng.integers(0, 30, (B, n)))
+    claimed = x + rng.normal(0, 1.0, x.shape) * np.sqrt(var)[..., None]
+    claimed[:, 0] += 0.3
+    adj = np.broadcast_to(~np.eye(n, dtype=bool), (B, n, n)).copy()
+    kw = dict(ranges=sensing.range_from_power(pm.power), directions=(pm.cos, pm.sin), claim_var=var)
+    g, shift = dn.doa_evidence(CFG, pm.bearings, claimed, adj, **kw)
+    assert (g[:, 0] > 0).mean() >= 0.6
+    monkeypatch.setattr(doa, "DOA_BLOCK_ELEMENTS", 3 * n)
+    g2, s2 = dn.doa_evidence(CFG, pm.bearings, claimed, adj, **kw)
+    assert np.array_equal(g2, g) and np.array_equal(s2, shift)
+    # a larger own variance never adds evidence (the honest prior only widens)
+    g3, _ = dn.doa_evidence(CFG, pm.bearings, claimed, adj, **{**kw, "claim_var": var * np.where(
+        np.arange(n) == 0, 4.0, 1.0)})
+    assert np.all(g3[:, 0] <= g[:, 0] + 1e-9)
