@@ -164,13 +164,15 @@ def test_readme_table_script_reads_the_summary(reference):
         module.read_summary(out / "missing")
 
 
-def test_doa_min_separation_cuts_the_dense_dos_false_alarms():
-    """``DetectionConfig.doa_min_separation_m`` on real sweep runs (N = 20, 25 % DoS, 16 runs).
+def test_claim_uncertainty_removes_the_dense_dos_false_alarms():
+    """The DoA check's uncertainty model on real sweep runs (N = 20, 25 % DoS, 16 runs, same seeds).
 
-    Collapsed single integrators put honest robots centimetres from dead-reckoning DoS'd ones,
-    the source of the grid's false alarms at N >= 20 (docs/detection.md, "Limits"). Leaving
-    neighbours claimed within 0.1 m out of the DoA rows removes most of them (measured: 137 -> 26)
-    and changes neither consensus nor any detection.
+    Collapsed single integrators put honest robots centimetres from each other and from DoS'd
+    ones, the source of the grid's false alarms at N >= 20 (docs/detection.md, "Limits"). The
+    legacy check counted a robot's own claim error once per neighbour; ``doa_model="isolation"``
+    (the default) counts it once, as the honest hypothesis' prior, and weighs each claim by its
+    filter's variance. Measured: false alarms 84 (legacy), 19 (legacy, ``doa_min_separation_m =
+    0.1``), 0 (isolation); consensus and every detection unchanged.
     """
     import dataclasses
 
@@ -179,11 +181,14 @@ def test_doa_min_separation_cuts_the_dense_dos_false_alarms():
     base = team.TeamConfig()
     cfg = sweep.SweepConfig(sizes=(20,), fractions=(0.25,), attacks=("dos",), defences=("switching",), runs=16, seed=3)
     results = {}
-    for sep in (0.0, 0.1):
-        tc = dataclasses.replace(base, detection=dataclasses.replace(base.detection, doa_min_separation_m=sep))
-        results[sep] = sweep.simulate_batch(sweep.plan_tasks(cfg, tc)[0])
-    default, separated = results[0.0], results[0.1]
-    assert separated.false_alarms.sum() * 3 <= default.false_alarms.sum()
-    np.testing.assert_array_equal(separated.consensus, default.consensus)
-    np.testing.assert_array_equal(separated.n_detected, default.n_detected)
+    for name, kw in (("legacy", {"doa_model": "legacy"}), ("sep", {"doa_model": "legacy", "doa_min_separation_m": 0.1}),
+                     ("isolation", {})):
+        tc = dataclasses.replace(base, detection=dataclasses.replace(base.detection, **kw))
+        results[name] = sweep.simulate_batch(sweep.plan_tasks(cfg, tc)[0])
+    legacy, separated, default = results["legacy"], results["sep"], results["isolation"]
+    assert separated.false_alarms.sum() * 3 <= legacy.false_alarms.sum()
+    assert default.false_alarms.sum() * 10 <= legacy.false_alarms.sum()
+    np.testing.assert_array_equal(default.consensus, legacy.consensus)
+    np.testing.assert_array_equal(default.n_detected, legacy.n_detected)
     assert default.n_detected.sum() == default.n_attacked.sum()  # every DoS'd robot flagged
+    assert default.wrong_type.sum() <= legacy.wrong_type.sum()
