@@ -199,8 +199,25 @@ def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, rang
     # Exact early exit: the evidence j0 - min_a J(a) - margin c^2 is 0 wherever j0 itself
     # is at most margin c^2 (J >= 0), whatever the search would find.
     live = np.nonzero(j0 > config.doa_margin * c2)[0]
+    pre = None
+    if vi is not None and live.size:
+        # Isolation: the honest cost J_h <= J(a) + |a|^2 / v_i for any a, so the first honest
+        # fit already clears (exactly) every robot whose honest explanation costs at most the
+        # margin: most honest robots, before the own-fault search.
+        pre = rows.take(live) if live.size < g.size else rows
+        prior = 1.0 / vi[live]
+        ax, ay = pre.fit(q0[live] < c2, None if wr0 is None else wr0[live], ridge=prior)
+        jh, qh, wrh = pre.cost(ax, ay, c2)
+        jh += prior * (ax * ax + ay * ay)
+        np.minimum(jh, j0[live], out=jh)
+        keep = np.nonzero(jh > config.doa_margin * c2)[0]
+        live = live[keep]
+        h_start = (jh[keep], qh[keep], None if wrh is None else wrh[keep])
     if live.size:
-        sub = rows.take(live) if live.size < g.size else rows
+        if pre is None:
+            sub = rows.take(live) if live.size < g.size else rows
+        else:
+            sub = pre.take(keep) if keep.size < pre.w.shape[0] else pre
         q0s, wr0s = (q0[live], None if wr0 is None else wr0[live]) if sub is not rows else (q0, wr0)
         j0s = j0[live]
         iters = config.doa_iterations
@@ -246,7 +263,7 @@ def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, rang
         if vi is None:
             gs = np.maximum(0.0, j0s - best_j - config.doa_margin * c2)
         else:
-            gs = _honest_gap(sub, j0s, q0s, wr0s, best_j, (sx, sy), vi[live], config.doa_margin * c2, c2, iters)
+            gs = _honest_gap(sub, h_start, best_j, (sx, sy), vi[live], config.doa_margin * c2, c2, iters)
         pos = gs > 0.0
         g[live] = gs
         bx[live] = np.where(pos, sx, 0.0)
@@ -354,29 +371,30 @@ class _DoaRows:
         return _solve2(M00, M01, M11, v0, v1)
 
 
-def _honest_gap(rows, j0, q0, wr0, j1, a1, v_own, margin, c2, iters):
+def _honest_gap(rows, h_start, j1, a1, v_own, margin, c2, iters):
     """``max(0, J_honest - J1 - margin)`` per row, ``J_honest = min_a J(a) + |a|^2 / v_own``.
 
-    ``J_honest <= J(0) = j0``, so only the rows with ``j0 - j1 > margin`` can have evidence
-    and only they pay for the honest search: trimmed least squares with the prior as
-    ridge, ``iters + 1`` fits from ``a = 0`` and as many from the own-fault shift ``a1``
-    (``(x, y)`` arrays; from there the inliers of a claim whose error is large but within
-    its prior are found, which ``a = 0`` alone misses when every neighbour is an outlier
-    at zero shift). The smallest cost seen is kept: each is an upper bound of the minimum.
+    ``h_start = (J_h, q, wr)``: the honest cost after the first fit from ``a = 0`` (at most
+    ``J(0)``) and that fit's terms. Only the rows with ``J_h - J1 > margin`` can have
+    evidence, and only they pay for the rest of the honest search: trimmed least squares
+    with the prior as ridge, ``iters`` more fits from there and ``iters + 1`` from the
+    own-fault shift ``a1`` (``(x, y)`` arrays; from there the inliers of a claim whose error
+    is large but within its prior are found, which ``a = 0`` alone misses when every
+    neighbour is an outlier at zero shift). The smallest cost seen is kept: each is an
+    upper bound of the minimum.
     """
-    g = np.zeros_like(j0)
-    cand = np.nonzero(j0 - j1 > margin)[0]
+    jh, qh, wrh = h_start
+    g = np.zeros_like(jh)
+    cand = np.nonzero(jh - j1 > margin)[0]
     if cand.size == 0:
         return g
-    part = rows.take(cand) if cand.size < j0.size else rows
+    part = rows.take(cand) if cand.size < jh.size else rows
     prior = 1.0 / v_own[cand]
-    best = j0[cand].copy()
-    starts = [(q0[cand], None if wr0 is None else wr0[cand])]
+    best = jh[cand].copy()
     ax1, ay1 = a1[0][cand], a1[1][cand]
     _, q1, wr1 = part.cost(ax1, ay1, c2, total=False)
-    starts.append((q1, wr1))
-    for q, wr in starts:
-        for _ in range(iters + 1):
+    for (q, wr), fits in (((qh[cand], None if wrh is None else wrh[cand]), iters), ((q1, wr1), iters + 1)):
+        for _ in range(fits):
             ax, ay = part.fit(q < c2, wr, ridge=prior)
             jt, q, wr = part.cost(ax, ay, c2)
             jt += prior * (ax * ax + ay * ay)
