@@ -30,35 +30,36 @@ its known shape, so a 0.3 m bias (total noncentrality ``||alpha||^2 / (S (1 -
 (1-K)^2)) = 45``) is found at 99.5 % within 2 s where the CUSUM on ``z``
 finds 14 %. It freezes on stale samples (exact for ``A = I``).
 
-**Type 1, DoA consistency** (persistent deception evidence). Robot ``i``
-measures the bearing ``beta_ij`` to each neighbour ``j`` (physical layer:
-true bearing plus noise) and receives ``j``'s claimed position ``c_j``. If
-``i``'s own claim ``c_i`` were wrong by ``a``, the measured bearing line from
-``c_j`` would miss ``c_i - a`` by the perpendicular offset
-``e_ij(a) = n_ij . (c_j - c_i + a)`` (``n_ij`` the unit normal of the
-bearing), with standard deviation ``sigma_ij^2 = (doa_sigma rho_ij)^2 +
-2 claim_sigma^2``. With the capped cost
-``J(a) = sum_j min(e_ij(a)^2 / sigma_ij^2, c^2)`` (a neighbour whose
-offset exceeds ``c`` sigmas costs ``c^2`` whatever it claims: one liar), robot
-``i`` compares two explanations of what it sees:
+**Type 1, DoA consistency** (persistent deception evidence; :mod:`resilient.doa`).
+Robot ``i`` measures the bearing to each neighbour ``j`` (physical layer:
+true bearing plus noise; unit vector ``t_ij``, normal ``n_ij``) and receives
+``j``'s claimed position ``c_j`` with its variance ``v_j`` (m^2 per axis: the
+sender's filter covariance, ``P_post`` after a fresh sample and
+``A P A' + Q`` more per consecutive stale one, :class:`ClaimVariance`). If
+``i``'s own claim were off by ``a``, the bearing line from ``c_j`` would miss
+it by ``e_ij(a) = n_ij . (c_j - c_i + a)``, standard deviation
+``sigma_ij^2 = (d_ij doa_sigma)^2 + v_j`` (bearing noise across the line of
+sight at distance ``d_ij``, plus the neighbour's claim). Each neighbour is
+either consistent (cost ``e^2 / sigma^2``) or declared faulty at cost
+``c^2``, and robot ``i`` compares the best two explanations::
 
-* "I am honest": ``J(0)`` - every inconsistent neighbour is a liar;
-* "my own position is off by a": ``min_a J(a) + c^2`` - I am the liar (one
-  more ``c^2``), plus the neighbours the shift does not explain.
+    honest:     J_H = min_a sum_j min(e_ij(a)^2 / sigma_ij^2, c^2) + |a|^2 / v_i   (own error ~ N(0, v_i))
+    own fault:  J_F = min_a sum_j min(e_ij(a)^2 / sigma_ij^2, c^2)
+    g_i = max(0, J_H - J_F - margin c^2)
 
-The per-step evidence ``g_i = max(0, J(0) - min_a J(a) - margin c^2)`` is
-positive only when the shift explains the bearings with ``margin`` liars
-fewer than honesty does (parsimony with a margin; ties go to "honest").
-``margin = 2`` by default because a bearing is blind to a shift along the
-line of sight: a shift costs nothing on honest neighbours lying in its
-direction, so bare parsimony (margin 1) accuses honest robots that see
-several liars. ``min_a`` is found by
-trimmed least squares (``doa_iterations`` passes from the least-squares fit
-and from the previous step's shift). A compromised robot with two or more
-honest neighbours in different directions gets ``g ~ (k_honest - 1) c^2``
-per step; an honest robot gets ``g = 0`` as long as its honest neighbours
-outnumber the liars a single shift can explain. This is local evidence and
-cannot be perfect: an honest robot most of whose neighbours lie can be
+(fault isolation by penalised likelihood; ties go to "honest"). Without
+faults ``J_H - J_F`` is chi-square with 2 dof whatever the number of
+neighbours. ``margin = 2``: the own fault, plus one because a bearing is
+blind to a shift along the line of sight (a free shift also absorbs honest
+neighbours in its direction). Both minima are found by trimmed, reweighted
+least squares (``doa_iterations`` passes per start). ``doa_model="legacy"``
+is the check before 2026-12-17 (``sigma_ij^2 = (d_ij doa_sigma)^2 + 2
+claim_sigma^2``, honesty at ``a = 0``): it counted the own claim's error once
+per neighbour, so its null grew with the number of neighbours (the
+sweep's false alarms in dense clusters, ``docs/detection.md``). A
+compromised robot with two or more honest neighbours in different
+directions gets ``g ~ (k_honest - 1) c^2`` per step. This is local evidence
+and cannot be perfect: an honest robot most of whose neighbours lie can be
 accused (the rates are measured in ``docs/detection.md``).
 
 Neighbours whose own deception flag was live at the previous step (flags

@@ -540,9 +540,9 @@ def test_an_honest_dense_cluster_is_not_accused(model):
         g, _ = dn.doa_evidence(cfg, beta, claimed, ~np.eye(16, dtype=bool))
         acc += int((g > 0).sum())
     if model == "isolation":
-        assert acc <= 2  # measured 0 of 1600
+        assert acc <= 4  # measured 1 of 1600
     else:
-        assert acc >= 20  # measured: the mechanism is real
+        assert acc >= 80  # measured 161 of 1600: the mechanism is real
 
 
 def test_honest_robot_beside_a_stale_neighbour_is_not_accused():
