@@ -30,35 +30,36 @@ its known shape, so a 0.3 m bias (total noncentrality ``||alpha||^2 / (S (1 -
 (1-K)^2)) = 45``) is found at 99.5 % within 2 s where the CUSUM on ``z``
 finds 14 %. It freezes on stale samples (exact for ``A = I``).
 
-**Type 1, DoA consistency** (persistent deception evidence). Robot ``i``
-measures the bearing ``beta_ij`` to each neighbour ``j`` (physical layer:
-true bearing plus noise) and receives ``j``'s claimed position ``c_j``. If
-``i``'s own claim ``c_i`` were wrong by ``a``, the measured bearing line from
-``c_j`` would miss ``c_i - a`` by the perpendicular offset
-``e_ij(a) = n_ij . (c_j - c_i + a)`` (``n_ij`` the unit normal of the
-bearing), with standard deviation ``sigma_ij^2 = (doa_sigma rho_ij)^2 +
-2 claim_sigma^2``. With the capped cost
-``J(a) = sum_j min(e_ij(a)^2 / sigma_ij^2, c^2)`` (a neighbour whose
-offset exceeds ``c`` sigmas costs ``c^2`` whatever it claims: one liar), robot
-``i`` compares two explanations of what it sees:
+**Type 1, DoA consistency** (persistent deception evidence; :mod:`resilient.doa`).
+Robot ``i`` measures the bearing to each neighbour ``j`` (physical layer:
+true bearing plus noise; unit vector ``t_ij``, normal ``n_ij``) and receives
+``j``'s claimed position ``c_j`` with its variance ``v_j`` (m^2 per axis: the
+sender's filter covariance, ``P_post`` after a fresh sample and
+``A P A' + Q`` more per consecutive stale one, :class:`ClaimVariance`). If
+``i``'s own claim were off by ``a``, the bearing line from ``c_j`` would miss
+it by ``e_ij(a) = n_ij . (c_j - c_i + a)``, standard deviation
+``sigma_ij^2 = (d_ij doa_sigma)^2 + v_j`` (bearing noise across the line of
+sight at distance ``d_ij``, plus the neighbour's claim). Each neighbour is
+either consistent (cost ``e^2 / sigma^2``) or declared faulty at cost
+``c^2``, and robot ``i`` compares the best two explanations::
 
-* "I am honest": ``J(0)`` - every inconsistent neighbour is a liar;
-* "my own position is off by a": ``min_a J(a) + c^2`` - I am the liar (one
-  more ``c^2``), plus the neighbours the shift does not explain.
+    honest:     J_H = min_a sum_j min(e_ij(a)^2 / sigma_ij^2, c^2) + |a|^2 / v_i   (own error ~ N(0, v_i))
+    own fault:  J_F = min_a sum_j min(e_ij(a)^2 / sigma_ij^2, c^2)
+    g_i = max(0, J_H - J_F - margin c^2)
 
-The per-step evidence ``g_i = max(0, J(0) - min_a J(a) - margin c^2)`` is
-positive only when the shift explains the bearings with ``margin`` liars
-fewer than honesty does (parsimony with a margin; ties go to "honest").
-``margin = 2`` by default because a bearing is blind to a shift along the
-line of sight: a shift costs nothing on honest neighbours lying in its
-direction, so bare parsimony (margin 1) accuses honest robots that see
-several liars. ``min_a`` is found by
-trimmed least squares (``doa_iterations`` passes from the least-squares fit
-and from the previous step's shift). A compromised robot with two or more
-honest neighbours in different directions gets ``g ~ (k_honest - 1) c^2``
-per step; an honest robot gets ``g = 0`` as long as its honest neighbours
-outnumber the liars a single shift can explain. This is local evidence and
-cannot be perfect: an honest robot most of whose neighbours lie can be
+(fault isolation by penalised likelihood; ties go to "honest"). Without
+faults ``J_H - J_F`` is chi-square with 2 dof whatever the number of
+neighbours. ``margin = 2``: the own fault, plus one because a bearing is
+blind to a shift along the line of sight (a free shift also absorbs honest
+neighbours in its direction). Both minima are found by trimmed, reweighted
+least squares (``doa_iterations`` passes per start). ``doa_model="legacy"``
+is the check before 2026-12-17 (``sigma_ij^2 = (d_ij doa_sigma)^2 + 2
+claim_sigma^2``, honesty at ``a = 0``): it counted the own claim's error once
+per neighbour, so its null grew with the number of neighbours (the
+sweep's false alarms in dense clusters, ``docs/detection.md``). A
+compromised robot with two or more honest neighbours in different
+directions gets ``g ~ (k_honest - 1) c^2`` per step. This is local evidence
+and cannot be perfect: an honest robot most of whose neighbours lie can be
 accused (the rates are measured in ``docs/detection.md``).
 
 Neighbours whose own deception flag was live at the previous step (flags
@@ -102,9 +103,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ._validate import as_float_array, check_bool, check_int, check_real
+from ._validate import as_float_array, check_bool, check_choice, check_int, check_real
 from .constants import FLAG_DECEPTION, FLAG_DOS, FLAG_NONE, TIME_STEP
-from .doa import doa_evidence
+from .doa import ClaimVariance, claim_variance, doa_evidence
 from .glr import BiasSignature, bias_signature, glr_update
 from .model import LTIModel
 from .sensing import ChannelConfig, range_from_power
@@ -125,7 +126,13 @@ __all__ = [
     "glr_update",
     "bernoulli_increments",
     "doa_evidence",
+    "ClaimVariance",
+    "claim_variance",
+    "DOA_MODELS",
 ]
+
+#: Uncertainty models of the DoA check (``DetectionConfig.doa_model``; :mod:`resilient.doa`).
+DOA_MODELS = ("isolation", "legacy")
 
 _FAR = np.iinfo(np.int64).max // 4
 
@@ -162,8 +169,10 @@ class DetectionConfig:
     doa_sigma_rad : float
         DoA noise assumed by the consistency check (rad); the channel's 0.1.
     claim_sigma_m : float
-        Standard deviation per axis of a broadcast estimate (m); ``sqrt(P_post)``
-        of the default model is 0.031.
+        Standard deviation per axis of a broadcast estimate (m) where its
+        filter's covariance is not known (``doa_model="legacy"``, or
+        :func:`doa_evidence` called without ``claim_var``); ``sqrt(P_post)`` of
+        the default model is 0.031.
     doa_cap : float
         ``c``: offsets beyond ``c`` sigmas count as one inconsistent neighbour.
     doa_margin : float
@@ -185,6 +194,14 @@ class DetectionConfig:
         fix: in the Monte Carlo grid 0.1 m cuts the false alarms under DoS at
         N >= 16 3-4x but raises them under deception at N = 12-16 and costs
         N = 8 deception runs 1 % of consensus (docs/detection.md, "Limits").
+    doa_model : {"isolation", "legacy"}
+        Uncertainty model of the DoA check (:mod:`resilient.doa`).
+        ``"isolation"`` (default): each claim carries its filter's variance
+        (growing while its samples are stale), a pair's offset its distance
+        times the bearing noise, and the own claim's error enters once, as the
+        honest hypothesis' prior. ``"legacy"``: the check before 2026-12-17
+        (``2 claim_sigma_m^2`` per pair, honesty at zero shift), kept for
+        comparisons on the same seeds.
     use_range : bool
         When :func:`detect` gets the received power, add the range it implies
         to the consistency check (bearings see a claim error across the line of
@@ -208,6 +225,7 @@ class DetectionConfig:
     doa_threshold: float = 30.0
     doa_iterations: int = 2
     doa_min_separation_m: float = 0.0
+    doa_model: str = "isolation"
     use_range: bool = True
     hold_s: float = 1.0
 
@@ -229,6 +247,7 @@ class DetectionConfig:
         check_real("doa_threshold", self.doa_threshold, low=0.0, low_open=True)
         check_int("doa_iterations", self.doa_iterations, low=0, high=20)
         check_real("doa_min_separation_m", self.doa_min_separation_m, low=0.0)
+        check_choice("doa_model", self.doa_model, DOA_MODELS)
         check_bool("use_range", self.use_range)
         check_real("hold_s", self.hold_s, low=0.0, low_open=True)
 
@@ -261,6 +280,10 @@ class DetectorState(NamedTuple):
         candidate, indexed by its age ``k - k0`` in fresh samples.
     signature : BiasSignature
         The filter's bias signature the GLR is matched to (not batched).
+    stale_run : ndarray of int64
+        Consecutive stale samples up to the last step (0 after a fresh one).
+    claim_variance : ClaimVariance
+        Variance of a claim after ``stale_run`` stale samples (not batched).
     """
 
     cusum: np.ndarray
@@ -272,6 +295,8 @@ class DetectorState(NamedTuple):
     hold_steps: int
     glr_sums: np.ndarray
     signature: BiasSignature
+    stale_run: np.ndarray
+    claim_variance: ClaimVariance
 
 
 class Detection(NamedTuple):
@@ -380,6 +405,8 @@ def init_detector_state(
         hold_steps=max(1, int(round(config.hold_s / dt))),
         glr_sums=np.zeros(lead + (sig.window, model.m)),
         signature=sig,
+        stale_run=np.zeros(lead, np.int64),
+        claim_variance=claim_variance(model),
     )
 
 
@@ -542,8 +569,14 @@ def detect(
     # reference for the others: its claim is known to be suspect.
     flagged = state.since_deception < state.hold_steps
     references = adjacency & ~flagged[..., None, :]
+    # Each message also carries its sender's claim variance (its filter's covariance after
+    # its current run of stale samples): what a DoS'd claim is worth.
+    stale_run = np.where(stale, np.minimum(state.stale_run + 1, _FAR), 0)
+    claim_var = state.claim_variance.of(stale_run)
     if ranges is None:
-        g, shift = doa_evidence(config, bearings, claimed, references, state.shift, directions=directions)
+        g, shift = doa_evidence(
+            config, bearings, claimed, references, state.shift, directions=directions, claim_var=claim_var
+        )
     else:
         g, shift = doa_evidence(
             config,
@@ -555,6 +588,7 @@ def detect(
             range_log_sigma=_channel_of(channel).log_range_sigma,
             range_floor_m=_channel_of(channel).range_floor_m,
             directions=directions,
+            claim_var=claim_var,
         )
     doa, alarm_doa = cusum_update(state.doa, g - config.doa_bias, config.doa_threshold)
 
@@ -573,6 +607,8 @@ def detect(
         hold_steps=hold,
         glr_sums=glr_sums,
         signature=sig,
+        stale_run=stale_run,
+        claim_variance=state.claim_variance,
     )
     det = Detection(
         z=z,
