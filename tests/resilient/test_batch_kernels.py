@@ -106,7 +106,7 @@ def test_unicycle_plant_equals_the_certificate_run_by_run(N):
     x0 = rng.uniform(-1.0, 1.0, (B, N, 2)) * np.array([1.2, 0.7])
     plant = _Unicycle(x0, dt)
     si_to_uni, _ = create_si_to_uni_mapping(projection_distance=plant.d)
-    barrier = create_uni_barrier_certificate_with_boundary()
+    barriers = [create_uni_barrier_certificate_with_boundary() for _ in range(B)]  # one per run, as the plant
     R, L, wheel = plant._R, plant._L, plant._WHEEL
     poses = plant.poses.copy()
     for _ in range(15):
@@ -114,7 +114,7 @@ def test_unicycle_plant_equals_the_certificate_run_by_run(N):
         plant.advance(u)
         for b in range(B):  # the plain per-run formula
             pose = poses[b].T
-            v, w = barrier(si_to_uni(u[b].T, pose), pose)
+            v, w = barriers[b](si_to_uni(u[b].T, pose), pose)
             wr = np.clip((2 * v + L * w) / (2 * R), -wheel, wheel)
             wl = np.clip((2 * v - L * w) / (2 * R), -wheel, wheel)
             v, w = R * (wr + wl) / 2, R * (wr - wl) / L
