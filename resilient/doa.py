@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from .detection import DetectionConfig
+    from .detection_config import DetectionConfig
     from .model import LTIModel
 
 __all__ = ["doa_evidence", "ClaimVariance", "claim_variance", "DOA_BLOCK_ELEMENTS"]
