@@ -1,16 +1,20 @@
 """Per-cell comparison of two sweeps on the same seeds, and the targets of issue 13.
 
-    python bench/doa_grid_compare.py NEW/runs.csv [BASE/runs.csv ...]
+    python bench/doa_grid_compare.py NEW/runs.csv [BASE/runs.csv ...] [--published SUMMARY.csv]
 
 Prints one markdown row per cell of NEW: ``before -> after`` where a BASE file
 holds the same cell with the same seeds, and which targets NEW misses: false
 alarms <= 0.067 per robot-minute, detected >= 99.9 %, wrong type <= 1 %,
 median delay <= 0.5 s (deception) / 1 s (DoS, hybrid), consensus among
 connected starts not below the lower end of BASE's 95 % Wilson interval.
+With ``--published`` (a sweep's summary.csv, e.g. docs/results/sweep-1000-summary.csv,
+same root seed and runs), the consensus target is also checked against that
+summary's ``switching`` rows and their rate among connected starts is shown.
 """
 
 from __future__ import annotations
 
+import argparse
 import csv
 import math
 import statistics
@@ -57,14 +61,34 @@ def cells(paths: list[str]) -> dict[tuple, dict]:
     return out
 
 
+def published(path: str, defence: str = "switching") -> dict[tuple, tuple[int, int, float]]:
+    """``(n, fraction, attack) -> (consensus among connected starts k, connected starts n, rate)`` of a summary.csv."""
+    out = {}
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            if r["defence"] != defence:
+                continue
+            ncon = round(float(r["connected_at_start_rate"]) * int(r["runs"]))
+            rate = float(r["consensus_rate_connected"])
+            out[(int(r["n"]), float(r["fraction"]), r["attack"])] = (round(rate * ncon), ncon, rate)
+    return out
+
+
 def main(argv: list[str]) -> int:
-    new = cells(argv[:1])
-    base = cells(argv[1:]) if len(argv) > 1 else {}
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("new", help="runs.csv of the sweep to judge")
+    ap.add_argument("base", nargs="*", help="runs.csv files of the same cells and seeds (before -> after)")
+    ap.add_argument("--published", help="summary.csv of a published sweep (consensus among connected starts)")
+    args = ap.parse_args(argv)
+    new = cells([args.new])
+    base = cells(args.base) if args.base else {}
+    pub = published(args.published) if args.published else {}
+    extra = " consensus, connected starts (published) |" if pub else ""
     print(
         "| N | compromised | attack | runs | false alarms / robot-min | detected | wrong type | median delay (s) "
-        "| consensus | consensus, connected starts | targets |"
+        "| consensus | consensus, connected starts |" + extra + " targets |"
     )
-    print("| --- " * 11 + "|")
+    print("| --- " * (12 if pub else 11) + "|")
     miss = 0
     for k in sorted(new):
         x, y = new[k], base.get(k)
@@ -83,14 +107,16 @@ def main(argv: list[str]) -> int:
             bad.append("wrong type")
         if not x["delay"] <= (0.5 if k[2] == "deception" else 1.0):
             bad.append("delay")
-        if y and x["cc"] < wilson(y["kc"], y["ncon"])[0]:
+        p = pub.get(k)
+        if (y and x["cc"] < wilson(y["kc"], y["ncon"])[0]) or (p and x["cc"] < wilson(p[0], p[1])[0]):
             bad.append("consensus")
         miss += bool(bad)
         verdict = "all met" if not bad else "missed: " + ", ".join(bad)
         print(
             f"| {k[0]} | {k[1] * 100:.0f} % | {k[2]} | {x['runs']} | {f('fa', '{:.3f}')} | {f('det', '{:.4f}')} "
             f"| {f('wt', '{:.4f}')} | {f('delay', '{:.2f}')} | {f('cons', '{:.3f}')} | {f('cc', '{:.3f}')} "
-            f"| {verdict} |"
+            + (f"| {p[2]:.3f} " if p else ("| - " if pub else ""))
+            + f"| {verdict} |"
         )
     print(f"\ncells: {len(new)}, missing a target: {miss}")
     return 0
