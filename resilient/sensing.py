@@ -347,33 +347,15 @@ def _physical_pairs(x, doa_noise, rss_noise, channel, within) -> PhysicalMeasure
         th += noise
         beta = np.zeros(shape)
         beta.ravel()[idx] = wrap_angle(th)
-        apart = dist > 0.0
-        inv = np.divide(1.0, dist, out=np.zeros_like(dist), where=apart)
-        ux = dx * inv
-        ux += ~apart
-        uy = dy * inv
-        cn, sn = np.cos(noise), np.sin(noise)
-        cv = ux * cn
-        cv -= uy * sn
-        sv = uy * cn
-        sv += ux * sn
+        cv, sv = _bearing_units(dx, dy, dist, noise)
         c, s = np.ones(shape), np.zeros(shape)
         c.ravel()[idx] = cv
         s.ravel()[idx] = sv
     if rss_noise is not None:
-        dist *= channel.distance_scale
-        np.maximum(dist, 1.0, out=dist)
-        rss = np.log10(dist, out=dist)
-        rss *= -10.0 * channel.path_loss_exponent
-        rss += channel.c0_dbm
         shadow = np.ascontiguousarray(rss_noise).ravel().take(idx)
         shadow *= channel.shadowing_db
-        rss += shadow
-        rss *= np.log(10.0) / 10.0
-        np.exp(rss, out=rss)
-        rss *= 1e-3
         pw = np.zeros(shape)
-        pw.ravel()[idx] = rss
+        pw.ravel()[idx] = _received_power(dist, shadow, channel)
     return PhysicalMeasurements(bearings=cast(np.ndarray, beta), power=cast(np.ndarray, pw), cos=c, sin=s)
 
 
@@ -395,30 +377,47 @@ def _physical_block(x, doa_noise, rss_noise, channel, beta, c, s, pw) -> None:
         # Unit vector of the measured bearing: the true direction (dx, dy) / d rotated by
         # the noise (small angles: cheap cos/sin). Coincident robots point along +x, as
         # atan2(0, 0) = 0 does.
-        apart = dist > 0.0
-        inv = np.divide(1.0, dist, out=np.zeros_like(dist), where=apart)
-        ux = dx * inv
-        ux += ~apart
-        uy = dy * inv
-        cn, sn = np.cos(noise), np.sin(noise)
-        np.multiply(ux, cn, out=c)
-        c -= uy * sn
-        np.multiply(uy, cn, out=s)
-        s += ux * sn
+        c[...], s[...] = _bearing_units(dx, dy, dist, noise)
         c[..., diag[0], diag[1]] = 1.0
         s[..., diag[0], diag[1]] = 0.0
     if pw is not None:
-        dist *= channel.distance_scale
-        np.maximum(dist, 1.0, out=dist)
-        rss = np.log10(dist, out=dist)
-        rss *= -10.0 * channel.path_loss_exponent
-        rss += channel.c0_dbm
-        rss += channel.shadowing_db * rss_noise
-        # P = 1e-3 10^(RSS / 10) W, through exp (several times cheaper than a power of 10).
-        rss *= np.log(10.0) / 10.0
-        np.exp(rss, out=pw)
-        pw *= 1e-3
+        _received_power(dist, channel.shadowing_db * rss_noise, channel, out=pw)
         pw[..., diag[0], diag[1]] = 0.0
+
+
+def _bearing_units(dx, dy, dist, noise):
+    """Unit vectors ``(cos, sin)`` of the measured bearings: the true direction rotated by the noise (rad).
+
+    The true direction is ``(dx, dy) / dist``, rotated with the noise's cos/sin
+    (cheaper than trigonometry of the noisy angle). Coincident robots point
+    along +x, as ``atan2(0, 0) = 0`` does. New arrays of the inputs' shape.
+    """
+    apart = dist > 0.0
+    inv = np.divide(1.0, dist, out=np.zeros_like(dist), where=apart)
+    ux = dx * inv
+    ux += ~apart
+    uy = dy * inv
+    cn, sn = np.cos(noise), np.sin(noise)
+    cv = ux * cn
+    cv -= uy * sn
+    sv = uy * cn
+    sv += ux * sn
+    return cv, sv
+
+
+def _received_power(dist, shadow_db, channel, out=None):
+    """Received power (W) at distances ``dist`` (m, overwritten) with shadowing ``shadow_db`` (dB)."""
+    dist *= channel.distance_scale
+    np.maximum(dist, 1.0, out=dist)
+    rss = np.log10(dist, out=dist)
+    rss *= -10.0 * channel.path_loss_exponent
+    rss += channel.c0_dbm
+    rss += shadow_db
+    # P = 1e-3 10^(RSS / 10) W, through exp (several times cheaper than a power of 10).
+    rss *= np.log(10.0) / 10.0
+    pw = np.exp(rss, out=rss if out is None else out)
+    pw *= 1e-3
+    return pw
 
 
 def range_from_power(power: np.ndarray, channel: ChannelConfig = ChannelConfig()) -> np.ndarray:
