@@ -32,8 +32,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rps.errors import ArgumentError
 
-__all__ = ["RobotFigure", "robot_colormap", "FIGURE_SIZE", "GTERNALPatchData", "gternal_patch", "GTERNALRobotPatch"]
+__all__ = [
+    "RobotFigure",
+    "robot_colormap",
+    "FIGURE_SIZE",
+    "GTERNALPatchData",
+    "gternal_patch",
+    "GTERNALRobotPatch",
+    "points_per_metre",
+]
 
 _PAD = 0.05  # m of margin around BOUNDARIES
 _SCALE = 2.5  # in per m of arena, as the official's figure
@@ -424,3 +433,23 @@ class RobotFigure:
             return None
         self.recorder.finish()
         return self.recorder.path
+
+
+def points_per_metre(robotarium_instance: Any, axis: str = "y") -> float:
+    """Typographic points per metre of the Robotarium axes (after the equal-aspect adjustment)."""
+    ax = getattr(robotarium_instance, "_axes_handle", None)
+    fig = getattr(robotarium_instance, "_fig", None)
+    if ax is None or fig is None:
+        raise ArgumentError(
+            f"robotarium_instance: expected a Robotarium with a figure (_fig, _axes_handle), got "
+            f"{type(robotarium_instance).__name__}"
+        )
+    ax.apply_aspect()
+    pos = ax.get_position()
+    if axis == "y":
+        lo, hi = ax.get_ylim()
+        length_pt = pos.height * fig.get_figheight() * 72.0
+    else:
+        lo, hi = ax.get_xlim()
+        length_pt = pos.width * fig.get_figwidth() * 72.0
+    return length_pt / abs(hi - lo)

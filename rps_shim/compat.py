@@ -209,13 +209,13 @@ def create_clf_unicycle_position_controller(linear_velocity_gain=0.8, angular_ve
     """
     warn_legacy("create_clf_unicycle_position_controller")
     from rps._checks import check_real
-    from rps.utilities.controllers import _states_and_goals
+    from rps.utilities._controller_kernels import states_and_goals
 
     kv = check_real("linear_velocity_gain", linear_velocity_gain, 0.0)
     kw = check_real("angular_velocity_gain", angular_velocity_gain, 0.0)
 
     def position_uni_clf_controller(states: np.ndarray, positions: np.ndarray) -> np.ndarray:
-        states, positions = _states_and_goals(states, (3,), positions, (2,), "positions")
+        states, positions = states_and_goals(states, (3,), positions, (2,), "positions")
         err = positions - states[:2]
         dist = np.hypot(err[0], err[1])
         a = np.arctan2(err[1], err[0]) - states[2]
@@ -227,9 +227,9 @@ def create_clf_unicycle_position_controller(linear_velocity_gain=0.8, angular_ve
 def create_clf_unicycle_pose_controller(approach_angle_gain=1, desired_angle_gain=2.7, rotation_error_gain=1):
     """V1 name of :func:`rps.utilities.controllers.create_pose_controller_clf` (no wheel limit, as in V1)."""
     warn_legacy("create_clf_unicycle_pose_controller")
-    from rps.utilities.controllers import _make_clf_pose
+    from rps.utilities._controller_kernels import make_clf_pose
 
-    return _make_clf_pose(approach_angle_gain, desired_angle_gain, rotation_error_gain, None, 0.016, 0.105)
+    return make_clf_pose(approach_angle_gain, desired_angle_gain, rotation_error_gain, None, 0.016, 0.105)
 
 
 def create_hybrid_unicycle_pose_controller(
@@ -247,9 +247,9 @@ def create_hybrid_unicycle_pose_controller(
     the rotation phase turns at ``angular_velocity_gain * heading_error``.
     """
     warn_legacy("create_hybrid_unicycle_pose_controller")
-    from rps.utilities.controllers import _make_hybrid
+    from rps.utilities._controller_kernels import make_hybrid
 
-    ctrl = _make_hybrid(
+    ctrl = make_hybrid(
         linear_velocity_gain,
         angular_velocity_limit,
         velocity_magnitude_limit,
@@ -303,9 +303,9 @@ def determine_marker_size(robotarium_instance: Any, marker_size_meters) -> float
     Removed in V2; measured from ``r._axes_handle`` and ``r._fig``.
     """
     warn_legacy("determine_marker_size")
-    from rps.utilities.misc import _points_per_metre
+    from rps._drawing import points_per_metre
 
-    return float((marker_size_meters * _points_per_metre(robotarium_instance, axis="x")) ** 2)
+    return float((marker_size_meters * points_per_metre(robotarium_instance, axis="x")) ** 2)
 
 
 # ------------------------------------------------------------ graph

@@ -25,15 +25,8 @@ PACKAGES = ("resilient", "rps_shim")
 _PROJECT = {"resilient": "resilient", "rps": "rps_shim"}
 MAX_MODULE_LINES = 600
 
-#: (module path, use as the checker describes it) -> why it is allowed. The rps helpers below are
-#: found, not allowed: their modules are being edited by others (to fix: make the shared argument checks
-#: public in ``rps._checks`` and the V1 controllers' helpers public, then drop these lines).
-_TO_FIX = "to fix: rps_shim is being edited by others"
-ALLOWED_PRIVATE: dict[tuple[str, str], str] = {
-    **{("rps_shim/compat.py", f"from rps.utilities.controllers import {n}"): _TO_FIX
-       for n in ("_states_and_goals", "_make_clf_pose", "_make_hybrid")},
-    ("rps_shim/compat.py", "from rps.utilities.misc import _points_per_metre"): _TO_FIX,
-}
+#: (module path, use as the checker describes it) -> why it is allowed (none today).
+ALLOWED_PRIVATE: dict[tuple[str, str], str] = {}
 
 #: Modules allowed over the limit for now, with the reason.
 ALLOWED_LONG: dict[str, str] = {}

@@ -322,26 +322,6 @@ def rotation_matrix(theta) -> np.ndarray:
     return out
 
 
-def _points_per_metre(robotarium_instance: Any, axis: str = "y") -> float:
-    """Typographic points per metre of the Robotarium axes (after the equal-aspect adjustment)."""
-    ax = getattr(robotarium_instance, "_axes_handle", None)
-    fig = getattr(robotarium_instance, "_fig", None)
-    if ax is None or fig is None:
-        raise ArgumentError(
-            f"robotarium_instance: expected a Robotarium with a figure (_fig, _axes_handle), got "
-            f"{type(robotarium_instance).__name__}"
-        )
-    ax.apply_aspect()
-    pos = ax.get_position()
-    if axis == "y":
-        lo, hi = ax.get_ylim()
-        length_pt = pos.height * fig.get_figheight() * 72.0
-    else:
-        lo, hi = ax.get_xlim()
-        length_pt = pos.width * fig.get_figwidth() * 72.0
-    return length_pt / abs(hi - lo)
-
-
 def determine_font_size(robotarium_instance, font_height_meters):
     """Font size for text ``font_height_meters`` high, by the official V2's formula.
 
