@@ -179,3 +179,18 @@ def run_script_loop(
                 warnings.warn(f"the partial log could not be saved: {exc}", RuntimeWarning, stacklevel=2)
         raise
     return _log(team, true_poses)
+
+
+def __getattr__(name: str) -> Any:
+    # Legacy path: ``run_model_loop`` lived here before the model plant moved to the tools
+    # side (resilient.plant). Loaded on access only, so a script's bundle never carries it.
+    if name == "run_model_loop":
+        import importlib
+
+        warnings.warn(
+            "resilient.script_loop.run_model_loop moved to resilient.plant.run_model_loop",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return importlib.import_module("resilient.plant").run_model_loop
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -93,3 +93,14 @@ def test_the_maps_are_applied_where_the_loop_meets_the_robots():
     # x holds the true points at the start of each step; u_applied is what the filter was told.
     moved = log["x"][1:] - log["x"][:-1]
     np.testing.assert_allclose(moved, 2.0 * config.dt * log["u"][:-1], rtol=0, atol=1e-12)
+
+
+def test_the_legacy_path_of_run_model_loop_warns_and_forwards():
+    import resilient.plant
+    import resilient.script_loop
+
+    with pytest.warns(DeprecationWarning, match="resilient.plant.run_model_loop"):
+        fn = resilient.script_loop.run_model_loop
+    assert fn is resilient.plant.run_model_loop
+    with pytest.raises(AttributeError, match="no_such_name"):
+        resilient.script_loop.no_such_name  # noqa: B018
