@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import NoReturn
 
 __all__ = [
+    "wall_clock_limit",
     "USAGE",
     "FAILURE",
     "INTERRUPTED",
@@ -79,6 +80,17 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def wall_clock_limit(text: str) -> float:
+    """The argparse type of ``--timeout``: a positive finite wall-clock limit (s)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a wall-clock limit in seconds, got {text!r}") from None
+    if not (0.0 < value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a positive finite wall-clock limit in seconds, got {text}")
+    return value
 
 
 def say(command: str, message: str, status: int) -> int:

@@ -6,19 +6,10 @@ import argparse
 import json
 from pathlib import Path
 
-from ._errors import guarded, input_file
+from ._errors import guarded, input_file, wall_clock_limit
 
 __all__ = ["register", "run"]
 
-
-def _timeout(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a wall-clock limit in seconds, got {text!r}") from None
-    if not (0.0 < value < float("inf")):
-        raise argparse.ArgumentTypeError(f"expected a positive finite wall-clock limit in seconds, got {text}")
-    return value
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -40,7 +31,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed passed to the script as RESILIENT_SEED")
     p.add_argument("--with", dest="travelling", action="append", default=[], metavar="MODULE",
                    help="a module uploaded with the script (repeatable; sibling files are found automatically)")
-    p.add_argument("--timeout", type=_timeout, default=600.0, metavar="S", help="wall-clock limit of the dry run (s)")
+    p.add_argument(
+        "--timeout", type=wall_clock_limit, default=600.0, metavar="S", help="wall-clock limit of the dry run (s)"
+    )
     p.set_defaults(func=run)
 
 

@@ -17,19 +17,11 @@ from ._errors import (
     input_file,
     output_folder,
     say,
+    wall_clock_limit,
 )
 
 __all__ = ["register", "run"]
 
-
-def _timeout(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a wall-clock limit in seconds, got {text!r}") from None
-    if not (0.0 < value < float("inf")):
-        raise argparse.ArgumentTypeError(f"expected a positive finite wall-clock limit in seconds, got {text}")
-    return value
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -50,7 +42,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--realtime", action="store_true", help="pace steps to TIME_STEP of wall time")
     p.add_argument("--show", action="store_true", help="show the figure window")
     p.add_argument("--video", type=Path, default=None, help="record a video to FILE")
-    p.add_argument("--timeout", type=_timeout, default=None, metavar="S", help="wall-clock limit of the run (s)")
+    p.add_argument(
+        "--timeout", type=wall_clock_limit, default=None, metavar="S", help="wall-clock limit of the run (s)"
+    )
     p.add_argument("--no-figures", action="store_true", help="do not draw the report figures")
     p.add_argument("--quiet", action="store_true", help="do not echo the script's output")
     p.set_defaults(func=run)
