@@ -24,16 +24,18 @@ runs each official V2 example headless on the official simulator (with
 ``--official-python``, the official's environment) and on ours, through the
 machinery of ``scripts/official_examples.py`` (same seeds, same headless
 switches, a fresh working folder per run), and prints both wall times, their
-ratio and whether the verdict is the same. ``--official-exclude ekf`` leaves
-out examples whose path contains ``ekf`` (the EKF example renders its figure
-every step and takes over 10 minutes on the official); ``--no-experiments``
-runs only the examples.
+ratio, both CPU times (user + system of each child) and their ratio, and
+whether the verdict is the same. Both sides run with one BLAS thread and
+with ``draw_idle`` made a no-op for the script's own figures (see that
+script's docstring). ``--official-exclude ekf`` leaves out examples whose
+path contains ``ekf``; ``--no-experiments`` runs only the examples.
 
 Run: ``python bench/dryrun.py [--quick] [--repeat N] [--no-reference] [--json PATH]
 [--official PATH [--official-python PY] [--official-only S ...] [--official-exclude S ...]]``;
 ``--json`` writes ``{"experiments": [{"script", "variant", "sim_time_s",
 "wall_time_s", "realtime_factor", ...}], "official_examples": [{"example",
-"official_wall_s", "ours_wall_s", "ratio", "same_verdict", ...}], "meta": {...}}``.
+"official_wall_s", "ours_wall_s", "ratio", "official_cpu_s", "ours_cpu_s", "cpu_ratio",
+"same_verdict", ...}], "meta": {...}}``.
 """
 
 from __future__ import annotations
@@ -137,6 +139,9 @@ def official_examples(path: Path, python: str, only: list[str] | None, exclude: 
             "official_wall_s": o.wall_s,
             "ours_wall_s": u.wall_s,
             "ratio": round(o.wall_s / u.wall_s, 2) if ok and u.wall_s > 0 else None,
+            "official_cpu_s": o.cpu_s,
+            "ours_cpu_s": u.cpu_s,
+            "cpu_ratio": round(o.cpu_s / u.cpu_s, 2) if ok and o.cpu_s and u.cpu_s else None,
             "same_verdict": ok and o.verdict is not None and o.verdict == u.verdict,
             "official_verdict": o.verdict,
             "ours_verdict": u.verdict,
@@ -156,6 +161,9 @@ def _print_official(rows: list[dict]) -> None:
             Column("official_wall_s", "official wall s", ".2f"),
             Column("ours_wall_s", "ours wall s", ".2f"),
             Column("ratio", "official/ours", ".1f"),
+            Column("official_cpu_s", "official CPU s", ".2f"),
+            Column("ours_cpu_s", "ours CPU s", ".2f"),
+            Column("cpu_ratio", "CPU official/ours", ".1f"),
             Column("official_verdict", "verdict official"),
             Column("ours_verdict", "verdict ours"),
             Column("same_verdict", "same verdict"),

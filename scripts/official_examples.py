@@ -26,12 +26,17 @@ canvas is simply not re-rendered every step, like our headless figure), and
 records ``r._errors`` and the step count when ``debug()`` runs, for the full
 tally (the official's debug text omits the actuator count when there are hard
 errors). For every child it seeds ``np.random`` and ``random`` (``--seed``)
-so the official and ours see the same random poses.
+so the official and ours see the same random poses. Ours gets the same
+``draw_idle``/``plt.show`` no-ops, so a script's own figures cost the same on
+both sides (the EKF example draws two of its own every step), and both sides
+run with one BLAS thread (``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS``,
+``MKL_NUM_THREADS`` = 1 unless set): spinning BLAS threads made the
+official's wall time swing 4x between runs on the shared 2-core machine.
 
 Recorded per run: steps (from ``Your simulation took approximately X real
 seconds``: X / 0.033), the tally printed by ``debug()`` (collisions,
-boundary, actuator) and the full tally, the verdict line, wall time, exit
-status; per example the first line where the two stdouts differ.
+boundary, actuator) and the full tally, the verdict line, wall and CPU time
+(the child's own, from ``wait4``), exit status; per example the first line where the two stdouts differ.
 
 The official side does not depend on our code: ``--reuse FILE`` takes the
 official records (stdout included) from an earlier ``--out FILE`` and runs
@@ -91,6 +96,7 @@ _WARN = re.compile(r"WARNING: (\d+) out of (\d+) \(~\d+%\) timesteps had velocit
 _CLOSE = re.compile(r"Simulation had (\d+) time steps where robots were too close")
 _OUT = re.compile(r"Simulation had (\d+) time steps where robots were outside boundaries")
 _NOT_RUN = "not run"
+_BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 _ERROR_KEYS = ("robots_too_close", "robots_outside_boundaries", "exceeded_actuator_limits")
 
 # Runs in each child before its script (our own code, generated into a temporary folder).
@@ -102,7 +108,8 @@ import random
 import numpy
 
 
-def _headless_official():
+def _quiet_canvases():
+    # Both sides: a script's own figures are not re-rendered at every draw_idle (savefig still renders).
     import matplotlib
 
     matplotlib.use("Agg")
@@ -111,6 +118,10 @@ def _headless_official():
 
     FigureCanvasBase.draw_idle = lambda self, *args, **kwargs: None
     plt.show = lambda *args, **kwargs: None
+
+
+def _headless_official():
+    _quiet_canvases()
     import rps.robotarium as rr
 
     init, debug = rr.Robotarium.__init__, rr.Robotarium.debug
@@ -133,6 +144,8 @@ def _headless_official():
 
 if os.environ.get("OFFICIAL_EXAMPLES_PATCH") == "1":
     _headless_official()
+elif os.environ.get("OFFICIAL_EXAMPLES_PATCH") == "canvases":
+    _quiet_canvases()
 _seed = os.environ.get("OFFICIAL_EXAMPLES_SEED", "")
 if _seed:
     numpy.random.seed(int(_seed))
@@ -159,6 +172,8 @@ class RunRecord:
         The verdict line as printed.
     wall_s : float
         Wall time of the run (s).
+    cpu_s : float
+        CPU time of the run (user + system, s): on a shared machine the steadier measure.
     exit_code : int or None
         Exit status (None when killed at the time limit).
     timed_out : bool
@@ -176,6 +191,7 @@ class RunRecord:
     verdict: str | None = None
     verdict_line: str | None = None
     wall_s: float = 0.0
+    cpu_s: float | None = None
     exit_code: int | None = None
     timed_out: bool = False
     error: str | None = None
@@ -236,25 +252,45 @@ def first_difference(a: list[str], b: list[str]) -> tuple[int, str | None, str |
     return None
 
 
-def _run(cmd: list[str], env: dict[str, str], cwd: Path, timeout_s: float) -> tuple[int | None, str, str, float, bool]:
+def _run(cmd: list[str], env: dict[str, str], cwd: Path,
+         timeout_s: float) -> tuple[int | None, str, str, float, bool, float]:
+    """Run ``cmd``: exit code (None when killed at the limit), stdout, stderr, wall s, timed out, CPU s.
+
+    The CPU time (user + system) is the child's own, from ``wait4``: threads running other
+    examples at the same time do not mix into it, as they would in ``RUSAGE_CHILDREN``.
+    """
     t0 = time.perf_counter()
-    try:
-        proc = subprocess.run(cmd, cwd=cwd, env=env, stdin=subprocess.DEVNULL, capture_output=True,
-                              timeout=timeout_s, check=False)
-        code: int | None = proc.returncode
-        out, err, timed_out = proc.stdout, proc.stderr, False
-    except subprocess.TimeoutExpired as exc:
-        code, timed_out = None, True
-        out = exc.stdout or b""
-        err = exc.stderr or b""
-    wall = time.perf_counter() - t0
-    return code, out.decode("utf-8", "replace"), err.decode("utf-8", "replace"), wall, timed_out
+    with tempfile.TemporaryFile() as out_f, tempfile.TemporaryFile() as err_f:
+        proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=out_f, stderr=err_f)
+        timed_out = False
+        while True:
+            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                break
+            if time.perf_counter() - t0 > timeout_s:
+                proc.kill()
+                _, status, usage = os.wait4(proc.pid, 0)
+                timed_out = True
+                break
+            time.sleep(0.01)
+        wall = time.perf_counter() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status)  # reaped here, so Popen must not wait again
+        code: int | None = None if timed_out else proc.returncode
+        out_f.seek(0)
+        err_f.seek(0)
+        out, err = out_f.read(), err_f.read()
+    cpu = usage.ru_utime + usage.ru_stime
+    return code, out.decode("utf-8", "replace"), err.decode("utf-8", "replace"), wall, timed_out, cpu
 
 
 def _base_env(site_dir: Path, seed: int) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("RPS_", "OFFICIAL_EXAMPLES_"))}
     env.pop("PYTHONPATH", None)
     env.update(MPLBACKEND="Agg", PYTHONUNBUFFERED="1", OFFICIAL_EXAMPLES_SEED=str(seed))
+    # One BLAS thread on both sides unless the caller chose: idle OpenBLAS threads spin, and on a
+    # shared 2-core machine they made the official's wall time swing 4x from one run to the next.
+    for var in _BLAS_THREAD_VARS:
+        env.setdefault(var, "1")
     env["PYTHONPATH"] = str(site_dir)
     return env
 
@@ -273,6 +309,7 @@ def run_one(script: Path, side: str, *, python: str, official_root: Path, site_d
             cmd = [python, str(script)]
         elif side in ("ours", "testbed"):
             env.update(RPS_HEADLESS="1", RPS_REALTIME="0", RPS_REPORT=str(cwd / "_report.json"))
+            env["OFFICIAL_EXAMPLES_PATCH"] = "canvases"
             if side == "testbed":
                 env["RPS_CERTIFICATE"] = "testbed"
             cmd = [python, str(script)]
@@ -282,8 +319,9 @@ def run_one(script: Path, side: str, *, python: str, official_root: Path, site_d
                    str(script), "--out", str(run_dir), "--quiet", "--no-figures", "--timeout", str(timeout_s)]
         else:
             raise ValueError(f"side: expected one of {', '.join(SIDES)}, got {side!r}")
-        code, out, err, wall, timed_out = _run(cmd, env, cwd, timeout_s + 30.0)
-        rec = RunRecord(wall_s=round(wall, 2), exit_code=code, timed_out=timed_out, stdout=out.splitlines(),
+        code, out, err, wall, timed_out, cpu = _run(cmd, env, cwd, timeout_s + 30.0)
+        rec = RunRecord(wall_s=round(wall, 2), cpu_s=round(cpu, 2), exit_code=code, timed_out=timed_out,
+                        stdout=out.splitlines(),
                         stderr_tail=[ln[:300] for ln in err.splitlines() if ln.strip()][-4:])
         if side == "resilient":
             try:
