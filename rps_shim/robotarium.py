@@ -37,6 +37,8 @@ from rps import _environment
 from rps._checks import check_bool, check_int, describe
 from rps.errors import ArgumentError, CallOrderError, RobotCountError
 from rps.robotarium_abc import ARobotarium
+from rps.utilities._range_sensors import as_obstacles
+from rps.utilities._range_sensors import measure as measure_range_sensors
 
 __all__ = [
     "Robotarium",
@@ -356,19 +358,21 @@ class Robotarium(ARobotarium):
             raise CallOrderError("step: called without get_poses() since the previous step; call get_poses() first")
         self._called_step_already = True
         self._checked_poses_already = False
+        # The wheel speeds of the command, read by the validation and then clipped by the threshold.
+        wheels = self._uni_to_diff(self._velocities)  # type: ignore[has-type]
         if not self.initializing:
             if self._first_step_t is None:
                 self._first_step_t = now
             elif self._last_step_end is not None:
                 self._compute_s.append(now - self._last_step_end)
             before = {k: self._errors.get(k, 0) for k in _ERROR_KEYS}
-            self._errors = self._validate(self._errors)
+            self._errors = self._validate(self._errors, wheels)
             for key in _ERROR_KEYS:
                 if self._first_error[key] is None and self._errors.get(key, 0) != before[key]:
                     self._first_error[key] = self._iteration - self._startup_steps
         self._iteration += 1
 
-        v: np.ndarray = self._threshold(self._velocities)  # type: ignore[has-type]
+        v: np.ndarray = self._threshold(self._velocities, wheels)  # type: ignore[has-type]
         self._velocities = v
         self._velocities_old = v.copy()
         p, dt = self._poses, self.TIME_STEP
@@ -379,20 +383,19 @@ class Robotarium(ARobotarium):
         p[2, :] = np.arctan2(np.sin(p[2, :]), np.cos(p[2, :]))
 
         if self._distance_sensors_enabled:
-            from rps.utilities.sensors import simulate_distance_sensors
-
-            self._distances = simulate_distance_sensors(
-                poses=self._poses,
-                obstacles=self.obstacles,
-                distance_sensors_orientation=np.array(self.DISTANCE_SENSORS_ORIENTATION),
-                robot_diameter=self.ROBOT_DIAMETER,
-                robot_center_offset=self.CENTER_OFFSET,
-                distance_sensor_range=self.DISTANCE_SENSOR_RANGE,
-                distance_sensor_error=self.DISTANCE_SENSOR_ERROR,
-                distance_sensor_dropout_prob=self.DISTANCE_SENSOR_DROPOUT_PROB,
-                distance_sensor_outlier_prob=self.DISTANCE_SENSOR_OUTLIER_PROB,
+            # simulate_distance_sensors without re-checking our own constants, and the end points
+            # (the official's _calculate_endpoints) from the same rays.
+            self._distances, self._distance_endpoints = measure_range_sensors(
+                self._poses,
+                as_obstacles(self.obstacles),
+                np.asarray(self.DISTANCE_SENSORS_ORIENTATION, dtype=float),
+                self.ROBOT_DIAMETER,
+                self.CENTER_OFFSET,
+                self.DISTANCE_SENSOR_RANGE,
+                self.DISTANCE_SENSOR_ERROR,
+                self.DISTANCE_SENSOR_DROPOUT_PROB,
+                self.DISTANCE_SENSOR_OUTLIER_PROB,
             )
-            self._distance_endpoints = self._calculate_endpoints(self._distances)
         self.simulate_encoder_readings()
         self.simulate_accelerations()
         self.simulate_gyros()

@@ -273,15 +273,20 @@ class ARobotarium(ABC):
         np.multiply(r / base, dxdd[1, :] - dxdd[0, :], out=out[1])
         return out
 
-    def _threshold(self, dxu: np.ndarray) -> np.ndarray:
-        """Clip each wheel to +-MAX_WHEEL_VELOCITY and convert back (the round trip rounds, as the official's)."""
-        dxdd = self._uni_to_diff(dxu)
+    def _threshold(self, dxu: np.ndarray, wheels: np.ndarray | None = None) -> np.ndarray:
+        """Clip each wheel to +-MAX_WHEEL_VELOCITY and convert back (the round trip rounds, as the official's).
+
+        ``wheels``: ``_uni_to_diff(dxu)`` when the caller has it (it is clipped in place).
+        """
+        dxdd = self._uni_to_diff(dxu) if wheels is None else wheels
         over = np.abs(dxdd) > self.MAX_WHEEL_VELOCITY
         dxdd[over] = self.MAX_WHEEL_VELOCITY * np.sign(dxdd[over])
         return self._diff_to_uni(dxdd)
 
-    def _validate(self, errors: dict) -> dict:
+    def _validate(self, errors: dict, wheels: np.ndarray | None = None) -> dict:
         """Add this step's counts to ``errors`` (nothing while initializing) and return it.
+
+        ``wheels``: ``_uni_to_diff`` of the current command when the caller has it (read only).
 
         Boundaries: once per step if any robot is outside. Collisions: once
         per pair whose collision centres (COLLISION_OFFSET ahead) are at most
@@ -304,7 +309,9 @@ class ARobotarium(ABC):
             close = int(np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= self.COLLISION_DIAMETER))
             if close:
                 errors["robots_too_close"] = errors.get("robots_too_close", 0) + close
-        if np.any(np.abs(self._uni_to_diff(self._velocities)) > self.MAX_WHEEL_VELOCITY):
+        if wheels is None:
+            wheels = self._uni_to_diff(self._velocities)
+        if np.any(np.abs(wheels) > self.MAX_WHEEL_VELOCITY):
             errors["exceeded_actuator_limits"] = errors.get("exceeded_actuator_limits", 0) + 1
         return errors
 

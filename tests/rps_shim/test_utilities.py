@@ -13,6 +13,7 @@ import random
 import numpy as np
 import pytest
 from rps.errors import ArgumentError
+from rps.utilities import _range_sensors as RS
 from rps.utilities import controllers as C
 from rps.utilities import graph as G
 from rps.utilities import misc as M
@@ -416,7 +417,7 @@ def test_distance_sensor_draw_order():
     walls = np.array([[[-1.6, -1.0], [1.6, -1.0]], [[1.6, -1.0], [1.6, 1.0]], [[1.6, 1.0], [-1.6, 1.0]]])
     args = (0.11, 0.01, 1.2, 0.03, 0.2, 0.3)
     true = S.simulate_distance_sensors(x, walls, ORIENT, *args[:3], 0.0, 0.0, 0.0)
-    exact = S._true_distances(x, walls, ORIENT, 1.2, (0.11, 0.01))
+    exact = RS.true_distances(x, walls, ORIENT, 1.2, (0.11, 0.01))
     np.random.seed(11)
     d = S.simulate_distance_sensors(x, walls, ORIENT, *args)
     after = np.random.rand()

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from rps.utilities import _range_sensors as RS
 from rps.utilities import controllers as C
 from rps.utilities import sensors as S
 from rps.utilities import transformations as T
@@ -128,9 +129,9 @@ def test_sensor_geometry_matches_reference(seed):
     n = 12
     x = np.vstack((g.uniform(-0.6, 0.6, n), g.uniform(-0.4, 0.4, n), g.uniform(-np.pi, np.pi, n)))
     segments = g.uniform(-1.2, 1.2, (5, 2, 2))
-    ours = S._true_distances(x, segments, ORIENT, 1.2, (0.11, 0.01))
+    ours = RS.true_distances(x, segments, ORIENT, 1.2, (0.11, 0.01))
     np.testing.assert_allclose(ours, ray_reference(x, segments, 0.11, 0.01, 1.2), atol=1e-9, rtol=0)
-    alone = S._true_distances(x, segments, ORIENT, 1.2, None)
+    alone = RS.true_distances(x, segments, ORIENT, 1.2, None)
     np.testing.assert_allclose(alone, ray_reference(x, segments, 0.0, 0.0, 1.2), atol=1e-9, rtol=0)
     # Zero-noise readings are the distances where something is hit, -1 elsewhere.
     readings = S.simulate_distance_sensors(x, segments, ORIENT, 0.11, 0.01, 1.2, 0.0, 0.0, 0.0)
