@@ -42,6 +42,7 @@ __all__ = [
     "gternal_patch",
     "GTERNALRobotPatch",
     "points_per_metre",
+    "drop_idle_redraws",
 ]
 
 _PAD = 0.05  # m of margin around BOUNDARIES
@@ -52,6 +53,38 @@ _MP4_DPI = 100
 _GIF_DPI = 60
 _GIF_STRIDE = 3
 _GIF_COLOURS = 64
+
+
+def drop_idle_redraws() -> bool:
+    """Headless mode: make ``draw_idle()`` of Agg canvases a no-op, if matplotlib is loaded on Agg.
+
+    On the non-interactive Agg backend ``canvas.draw_idle()`` renders the whole
+    figure at once, and nothing ever shows it; a script that asks for it every
+    step (the official EKF example does, for three figures) spends most of a
+    dry run in the renderer. ``savefig``, ``canvas.draw()`` and video frames
+    still render the current state. Only done when pyplot's backend is Agg
+    (no window can exist) and matplotlib is already imported (so a script that
+    never draws does not pay for the import). Returns whether it is in effect.
+    """
+    import sys
+
+    if "matplotlib" not in sys.modules:
+        return False
+    import matplotlib
+
+    if matplotlib.get_backend().lower() != "agg":
+        return False
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    if getattr(FigureCanvasAgg.draw_idle, "_rps_dropped", False):
+        return True
+
+    def draw_idle(self: Any, *args: Any, **kwargs: Any) -> None:
+        """Dropped in ``rps``'s headless mode: the figure renders when saved or drawn."""
+
+    draw_idle._rps_dropped = True  # type: ignore[attr-defined]
+    FigureCanvasAgg.draw_idle = draw_idle  # type: ignore[method-assign]
+    return True
 
 
 def robot_colormap():

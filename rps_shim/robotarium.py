@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 from rps import _environment
 from rps._checks import check_bool, check_int, describe
+from rps._drawing import drop_idle_redraws
 from rps.errors import ArgumentError, CallOrderError, RobotCountError
 from rps.robotarium_abc import ARobotarium
 from rps.utilities._range_sensors import as_obstacles
@@ -363,6 +364,8 @@ class Robotarium(ARobotarium):
         if not self.initializing:
             if self._first_step_t is None:
                 self._first_step_t = now
+                if self._settings.headless:
+                    drop_idle_redraws()
             elif self._last_step_end is not None:
                 self._compute_s.append(now - self._last_step_end)
             before = {k: self._errors.get(k, 0) for k in _ERROR_KEYS}

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from rps import _environment
 from rps._checks import check_obstacles, describe
-from rps._drawing import GTERNALRobotPatch, RobotFigure, gternal_patch, robot_colormap
+from rps._drawing import GTERNALRobotPatch, RobotFigure, drop_idle_redraws, gternal_patch, robot_colormap
 from rps.errors import ArgumentError, NonFiniteVelocityError, SensorsDisabledError
 
 # The official module's star import also gives its robot patch helpers.
@@ -125,6 +125,8 @@ class ARobotarium(ABC):
         self.obstacles = None if obstacles is None else self._obstacle_array
 
         self._figure: RobotFigure | None = None
+        if settings.headless:
+            drop_idle_redraws()  # again at the first experiment step, for figures made after this
         # A headless figure nobody looks at costs a matplotlib import and a figure (about 0.3 s):
         # build it when the script reaches for r._fig / r._axes_handle. A video needs it from the start.
         if self.show_figure and not (settings.draw_headless and settings.video is None):
