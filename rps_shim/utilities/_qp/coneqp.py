@@ -39,6 +39,12 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from cvxopt import base as _base
+from cvxopt import blas as _blas
+from cvxopt import lapack as _lapack
+from cvxopt import matrix as _matrix
+from cvxopt import solvers as _solvers
+from cvxopt import spmatrix as _spmatrix
 
 __all__ = ["MODELLED_OPTIONS", "qp", "solve", "modelled_settings"]
 
@@ -107,14 +113,12 @@ def qp(P: Any, q: Any, G: Any = None, h: Any = None, A: Any = None, b: Any = Non
         matrices), ``'status'``, ``'iterations'`` and the gap, cost,
         infeasibility and slack statistics.
     """
-    from cvxopt import solvers
-
     if A is None and b is None and set(kwargs) <= {"options"}:
-        options = kwargs.get("options", solvers.options)
+        options = kwargs.get("options", _solvers.options)
         sol = solve(P, q, G, h, options)
         if sol is not None:
             return sol
-    return solvers.qp(P, q, G, h, A, b, **kwargs)
+    return _solvers.qp(P, q, G, h, A, b, **kwargs)
 
 
 def _vec(m: Any) -> np.ndarray:
@@ -123,8 +127,7 @@ def _vec(m: Any) -> np.ndarray:
 
 
 def _shapes_ok(P: Any, q: Any, G: Any, h: Any) -> bool:
-    from cvxopt import matrix, spmatrix
-
+    matrix, spmatrix = _matrix, _spmatrix
     if type(q) is not matrix or q.typecode != "d" or q.size[1] != 1 or q.size[0] < 1:
         return False
     n = q.size[0]
@@ -163,11 +166,11 @@ def solve(P: Any, q: Any, G: Any, h: Any, options: Mapping[str, Any]) -> dict | 
         return None
     if not (np.isfinite(np.asarray(G)).all() and np.isfinite(_vec(q)).all() and np.isfinite(_vec(h)).all()):
         return None
-    if type(P).__name__ == "matrix" and not np.isfinite(np.asarray(P)).all():
+    if type(P) is _matrix and not np.isfinite(np.asarray(P)).all():
         return None
     try:
         sol = _interior_point(P, q, G, h, *settings)
-    except ArithmeticError:  # a factorisation that is not positive definite: cvxopt's own branches
+    except (ArithmeticError, ValueError):  # not positive definite, or pow's domain error: cvxopt's own branches
         return None
     if sol is None:
         return None
@@ -180,51 +183,56 @@ def solve(P: Any, q: Any, G: Any, h: Any, options: Mapping[str, Any]) -> dict | 
 class _Kkt:
     """The reduced KKT system of one scaling: ``S = P + G' W^-2 G`` factored, and its solve.
 
-    ``solve(x, z)`` overwrites ``x`` with ``dx`` and ``z`` with ``W dz`` for
-    the system ``P dx + G' dz = x``, ``G dx - W^2 dz = z`` (cvxopt's f3).
+    :meth:`solve` works in a stacked vector ``[x; z; ...]`` (a cvxopt
+    matrix, ``x`` first): it overwrites ``x`` with ``dx`` and ``z`` with
+    ``W dz`` for ``P dx + G' dz = x``, ``G dx - W^2 dz = z`` (cvxopt's f3).
     """
 
     def __init__(self, P: Any, G: Any) -> None:
-        from cvxopt import matrix
-
         m, n = G.size
+        self.n = n
         self.P, self.G = P, G
-        self.Gs = matrix(0.0, (m, n))
-        self.S = matrix(0.0, (n, n))
-        self.vG = np.asarray(G)
-        self.vGs = np.asarray(self.Gs)
+        self.Gs = _matrix(0.0, (m, n))
+        self.S = _matrix(0.0, (n, n))
+        self.vGT = np.asarray(G).T  # C-ordered (n, m) views: the row scaling broadcasts along the last axis
+        self.vGsT = np.asarray(self.Gs).T
+        self.vdi = np.ones(m)
 
-    def factor(self, di: np.ndarray) -> None:
-        """Scale the rows of ``G`` by ``di`` (= ``1 / d``), form ``S`` and factor it (ArithmeticError if singular)."""
-        from cvxopt import base, lapack
-
-        np.multiply(di[:, None], self.vG, out=self.vGs)
-        base.syrk(self.Gs, self.S, trans="T")
+    def factor(self, vdi: np.ndarray) -> None:
+        """Scale the rows of ``G`` by ``vdi`` (= ``1 / d``), form ``S`` and factor it (ArithmeticError if singular)."""
+        np.multiply(self.vGT, vdi, out=self.vGsT)
+        _base.syrk(self.Gs, self.S, "L", "T")
         self.S += self.P
-        lapack.potrf(self.S)
-        self.di = di
+        _lapack.potrf(self.S)
+        self.vdi = vdi
 
-    def solve(self, x: Any, z: Any, vz: np.ndarray) -> None:
-        from cvxopt import base, blas
+    def solve(self, u: Any, vz: np.ndarray) -> None:
+        """Solve in place on ``u = [x; z; ...]``; ``vz`` is the numpy view of its ``z`` part."""
+        vz *= self.vdi
+        m, n = self.Gs.size
+        _base.gemv(self.Gs, u, u, "T", 1.0, 1.0, m, n, 1, 1, 0, n, 0)
+        _blas.trsv(self.S, u)
+        _blas.trsv(self.S, u, "L", "T")
+        _base.gemv(self.Gs, u, u, "N", 1.0, -1.0, m, n, 1, 1, 0, 0, n)
 
-        vz *= self.di
-        base.gemv(self.Gs, z, x, trans="T", beta=1.0)
-        blas.trsv(self.S, x)
-        blas.trsv(self.S, x, trans="T")
-        base.gemv(self.Gs, x, z, beta=-1.0)
+
+class _Stack:
+    """A cvxopt vector ``[x (n); z (m); s (m)]`` with numpy views of its parts (Newton directions, corrections)."""
+
+    def __init__(self, n: int, m: int) -> None:
+        self.c = _matrix(0.0, (n + 2 * m, 1))
+        v = _vec(self.c)
+        self.v, self.x, self.z, self.s = v, v[:n], v[n:n + m], v[n + m:]
+        self.xz, self.zs = v[:n + m], v[n:]
 
 
 def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float, reltol: float, feastol: float,
                     refinement: int, correction: bool) -> dict | None:
     """The method itself (inputs checked by :func:`solve`); None where cvxopt would not return ``'optimal'``."""
-    from cvxopt import base, blas, matrix
-
     m, n = G.size
-    dot, axpy, gemv = blas.dot, blas.axpy, base.gemv
-
-    def new(size: int) -> tuple[Any, np.ndarray]:
-        c = matrix(0.0, (size, 1))
-        return c, _vec(c)
+    dot, axpy, gemv, symv, copy = _blas.dot, _blas.axpy, _base.gemv, _base.symv, _blas.copy
+    neg, mul, sqrt, amin = np.negative, np.multiply, np.sqrt, np.minimum.reduce
+    vq, vh = _vec(q), _vec(h)
 
     resx0 = max(1.0, math.sqrt(dot(q, q)))
     resz0 = max(1.0, math.sqrt(dot(h, h)))
@@ -232,49 +240,49 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
     kkt = _Kkt(P, G)
     kkt.factor(np.ones(m))
 
-    # Starting point: the least-squares x of the identity scaling, s and z shifted into the orthant.
-    x, vx = new(n)
-    vx[:] = _vec(q)
-    vx *= -1.0
-    z, vz = new(m)
-    vz[:] = _vec(h)
-    kkt.solve(x, z, vz)
-    s, vs = new(m)
-    np.negative(vz, out=vs)
+    # Starting point: x and z of the identity scaling, s = -z, then s and z shifted into the orthant.
+    u = _Stack(n, m)
+    neg(vq, out=u.x)
+    u.z[:] = vh
+    kkt.solve(u.c, u.z)
+    x = _matrix(u.x)
+    s = _matrix(-u.z)
+    z = _matrix(u.z)
+    vx, vs, vz = _vec(x), _vec(s), _vec(z)
     for c, v in ((s, vs), (z, vz)):
         norm = math.sqrt(dot(c, c))
-        t = -float(v.min())
+        t = -float(amin(v))
         if t >= -1e-8 * max(norm, 1.0):
             v += 1.0 + t
 
-    rx, vrx = new(n)
-    rz, vrz = new(m)
-    dx, vdx = new(n)
-    dz, vdz = new(m)
-    ds, vds = new(m)
-    lmbda, vl = new(m)
+    r = _matrix(0.0, (n + m, 1))  # residuals [rx; rz]
+    vr = _vec(r)
+    vrx, vrz = vr[:n], vr[n:]
+    lam = _matrix(0.0, (2 * m, 1))  # [lambda; lambda]: the scaled point, twice for the stacked [dz; ds]
+    vl2 = _vec(lam)
+    vl = vl2[:m]
     vlsq = np.empty(m)
     w3 = np.empty(m)  # ds o dz of the predictor (Mehrotra's correction)
-    d: Any = None
-    di: Any = None
-    vd = np.empty(m)
-    # Refinement: the right-hand sides kept before a solve, and the residual / correction vectors.
-    kept = (np.empty(n), np.empty(m), np.empty(m))
-    corr = (new(n), new(m), new(m))
+    d = _matrix(0.0, (m, 1))
+    di = _matrix(0.0, (m, 1))
+    vd, vdi = _vec(d), _vec(di)
+    kept = np.empty(n + 2 * m)  # refinement: the right-hand side before the solve
+    corr = _Stack(n, m) if refinement else u
     gap = dot(s, z)
+    vdz, vds, vdzs, vdxz, uc = u.z, u.s, u.zs, u.xz, u.c
+    Gs, trsv = kkt.Gs, _blas.trsv
 
     for iters in range(maxiters + 1):
-        vrx[:] = _vec(q)
-        base.symv(P, x, rx, beta=1.0)
-        f0 = 0.5 * (dot(x, rx) + dot(x, q))
-        gemv(G, z, rx, trans="T", beta=1.0)
-        resx = math.sqrt(dot(rx, rx))
-        vrz[:] = vs
-        vrz -= _vec(h)
-        gemv(G, x, rz, beta=1.0)
-        resz = math.sqrt(dot(rz, rz))
+        vrx[:] = vq
+        symv(P, x, r, "L", 1.0, 1.0)
+        f0 = 0.5 * (dot(x, r, n) + dot(x, q))
+        gemv(G, z, r, "T", 1.0, 1.0)
+        resx = math.sqrt(dot(r, r, n))
+        np.subtract(vs, vh, out=vrz)
+        gemv(G, x, r, "N", 1.0, 1.0, m, n, 1, 1, 0, 0, n)
+        resz = math.sqrt(dot(r, r, m, 1, 1, n, n))
         pcost = f0
-        dcost = f0 + 0.0 + dot(z, rz) - gap
+        dcost = f0 + 0.0 + dot(z, r, m, 1, 1, 0, n) - gap
         if pcost < 0.0:
             relgap: float | None = gap / -pcost
         elif dcost > 0.0:
@@ -290,13 +298,13 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
 
         if iters == 0:
             # Nesterov-Todd scaling of the orthant: d = sqrt(s / z), lambda = sqrt(s z).
-            d = matrix(np.sqrt(vs / vz))
-            vd = _vec(d)
-            di = d ** -1  # cvxopt's own elementwise power (libm pow), not 1 / d
-            np.sqrt(vs * vz, out=vl)
-        np.multiply(vl, vl, out=vlsq)
-        vdi = _vec(di)
+            sqrt(vs / vz, out=vd)
+            copy(d ** -1, di)  # cvxopt's own elementwise power (libm pow), not 1 / d
+            sqrt(vs * vz, out=vl)
+            vl2[m:] = vl
+        mul(vl, vl, out=vlsq)
         kkt.factor(vdi)
+        S = kkt.S
 
         mu = gap / m
         sigma = eta = 0.0
@@ -304,33 +312,34 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
         for i in (0, 1):
             # Complementarity right-hand side: -lambda o lambda (- predictor's ds o dz) + sigma mu.
             if correction and i == 1:
-                np.negative(w3, out=vds)
+                neg(w3, out=vds)
                 vds -= vlsq
             else:
-                np.negative(vlsq, out=vds)
+                neg(vlsq, out=vds)
             vds += sigma * mu
-            np.multiply(vrx, -1.0 + eta, out=vdx)
-            np.multiply(vrz, -1.0 + eta, out=vdz)
+            mul(vr, -1.0 + eta, out=vdxz)
             if refinement:
-                for keep, v in zip(kept, (vdx, vdz, vds)):
-                    keep[:] = v
-            _newton(kkt, vl, vd, dx, vdx, dz, vdz, vds)
-            for _ in range(refinement):
-                (cx, vcx), (cz, vcz), (_, vcs) = corr
-                vcx[:] = kept[0]
-                vcz[:] = kept[1]
-                vcs[:] = kept[2]
-                _residual(P, G, dx, vdz, vds, vl, vd, vdi, cx, cz, vcz, vcs)
-                _newton(kkt, vl, vd, cx, vcx, cz, vcz, vcs)
-                vdx += vcx
-                vdz += vcz
-                vds += vcs
-            dsdz = dot(ds, dz)
+                kept[:] = u.v
+                _newton(kkt, vl, vd, u)
+                for _ in range(refinement):
+                    corr.v[:] = kept
+                    _residual(P, G, u, corr, vl, vd, vdi)
+                    _newton(kkt, vl, vd, corr)
+                    u.v += corr.v
+            else:  # _newton inlined: this is the hot loop
+                vds /= vl
+                vdz -= vd * vds
+                vdz *= vdi
+                gemv(Gs, uc, uc, "T", 1.0, 1.0, m, n, 1, 1, 0, n, 0)
+                trsv(S, uc)
+                trsv(S, uc, "L", "T")
+                gemv(Gs, uc, uc, "N", 1.0, -1.0, m, n, 1, 1, 0, 0, n)
+                vds -= vdz
+            dsdz = dot(uc, uc, m, 1, 1, n + m, n)
             if correction and i == 0:
-                np.multiply(vds, vdz, out=w3)
-            vds /= vl
-            vdz /= vl
-            t = max([0.0, -float(vds.min()), -float(vdz.min())])
+                mul(vds, vdz, out=w3)
+            vdzs /= vl2
+            t = max(0.0, -float(amin(vdzs)))
             if t == 0:
                 step = 1.0
             elif i == 0:
@@ -341,59 +350,51 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
                 sigma = min(1.0, max(0.0, 1.0 - step + dsdz / gap * step**2)) ** _EXPON
                 eta = 0.0
 
-        axpy(dx, x, alpha=step)
+        axpy(uc, x, step, n)
         # The new iterates in the current scaling, then the scaling updated to them.
-        vds *= step
-        vdz *= step
-        vds += 1.0
-        vdz += 1.0
-        vds *= vl
-        vdz *= vl
-        np.sqrt(vds, out=vds)
-        np.sqrt(vdz, out=vdz)
+        vdzs *= step
+        vdzs += 1.0
+        vdzs *= vl2
+        sqrt(vdzs, out=vdzs)
         vd *= vds
         vd /= vdz
-        di = d ** -1
-        np.multiply(vds, vdz, out=vl)
-        np.multiply(vd, vl, out=vs)
-        np.multiply(_vec(di), vl, out=vz)
-        gap = dot(lmbda, lmbda)
+        copy(d ** -1, di)
+        mul(vds, vdz, out=vl)
+        vl2[m:] = vl
+        mul(vd, vl, out=vs)
+        mul(vdi, vl, out=vz)
+        gap = dot(lam, lam, m)
     return None  # not reached: the loop returns at iters == maxiters
 
 
-def _newton(kkt: _Kkt, vl: np.ndarray, vd: np.ndarray, x: Any, vx: np.ndarray, z: Any, vz: np.ndarray,
-            vs: np.ndarray) -> None:
-    """One Newton solve without refinement (cvxopt's f4_no_ir), in place on ``(x, z, s)``.
+def _newton(kkt: _Kkt, vl: np.ndarray, vd: np.ndarray, u: _Stack) -> None:
+    """One Newton solve without refinement (cvxopt's f4_no_ir), in place on ``u = [x; z; s]``.
 
     Solves ``P ux + G' W^-1 uz = bx``, ``G ux + W' us = bz``,
     ``lambda o (uz + us) = bs``: ``us = bs ./ lambda`` first, then the
     reduced system, then ``us -= uz``.
     """
-    vs /= vl
-    vz -= vd * vs
-    kkt.solve(x, z, vz)
-    vs -= vz
+    u.s /= vl
+    u.z -= vd * u.s
+    kkt.solve(u.c, u.z)
+    u.s -= u.z
 
 
-def _residual(P: Any, G: Any, ux: Any, vuz: np.ndarray, vus: np.ndarray, vl: np.ndarray, vd: np.ndarray,
-              vdi: np.ndarray, rx: Any, rz: Any, vrz: np.ndarray, vrs: np.ndarray) -> None:
-    """Subtract the Newton operator at ``(ux, uz, us)`` from the right-hand sides ``(rx, rz, rs)`` (refinement)."""
-    from cvxopt import base, matrix
-
-    base.symv(P, ux, rx, alpha=-1.0, beta=1.0)
-    base.gemv(G, matrix(vuz * vdi), rx, alpha=-1.0, beta=1.0, trans="T")
-    base.gemv(G, ux, rz, alpha=-1.0, beta=1.0)
-    vrz -= vus * vd
-    vrs -= vl * (vus + vuz)
+def _residual(P: Any, G: Any, u: _Stack, r: _Stack, vl: np.ndarray, vd: np.ndarray, vdi: np.ndarray) -> None:
+    """Subtract the Newton operator at ``u = [ux; uz; us]`` from the right-hand side ``r`` (refinement)."""
+    n = u.x.shape[0]
+    _base.symv(P, u.c, r.c, "L", -1.0, 1.0)
+    _base.gemv(G, _matrix(u.z * vdi), r.c, "T", -1.0, 1.0)
+    _base.gemv(G, u.c, r.c, "N", -1.0, 1.0, G.size[0], n, 1, 1, 0, 0, n)
+    r.z -= u.s * vd
+    r.s -= vl * (u.s + u.z)
 
 
 def _result(x: Any, s: Any, z: Any, gap: float, relgap: float | None, pcost: float, dcost: float, pres: float,
             dres: float, iters: int) -> dict:
     """cvxopt's result dictionary of an optimal solve."""
-    from cvxopt import matrix
-
     return {
-        "x": x, "y": matrix(0.0, (0, 1)), "s": s, "z": z, "status": "optimal",
+        "x": x, "y": _matrix(0.0, (0, 1)), "s": s, "z": z, "status": "optimal",
         "gap": gap, "relative gap": relgap, "primal objective": pcost, "dual objective": dcost,
         "primal infeasibility": pres, "dual infeasibility": dres,
         "primal slack": float(_vec(s).min()), "dual slack": float(_vec(z).min()), "iterations": iters,
