@@ -15,8 +15,14 @@ the same for a dry run (``resilient run`` sets them):
     Record one frame per step to a video (forces the figure on, headless).
 ``RPS_REPORT=path.json``
     ``debug()`` also writes the machine-readable report there (atomically).
+``RPS_QP=cvxopt``
+    Solve the testbed's cvxopt problems (the start-up drive, the
+    ``'testbed'`` certificates) with ``cvxopt.solvers.qp`` itself instead of
+    its clone :mod:`rps.utilities._qp.coneqp` (same answers, bit for bit;
+    the switch is the reference to check that against). Read by
+    :func:`qp_backend` at each such solve.
 
-The variables are read when a :class:`~rps.robotarium.Robotarium` is built,
+The other variables are read when a :class:`~rps.robotarium.Robotarium` is built,
 never at import. Booleans accept ``0/1``, ``true/false``, ``yes/no``,
 ``on/off`` (any case); an empty value means "not set". Anything else raises
 :class:`rps.errors.ArgumentError` naming the variable.
@@ -39,6 +45,9 @@ __all__ = [
     "ENV_REALTIME",
     "ENV_VIDEO",
     "ENV_REPORT",
+    "ENV_QP",
+    "QP_BACKENDS",
+    "qp_backend",
     "DryRunSettings",
     "read_settings",
 ]
@@ -48,6 +57,9 @@ ENV_SHOW_FIGURE = "RPS_SHOW_FIGURE"
 ENV_REALTIME = "RPS_REALTIME"
 ENV_VIDEO = "RPS_VIDEO"
 ENV_REPORT = "RPS_REPORT"
+ENV_QP = "RPS_QP"
+#: Values of ``RPS_QP``: ``'clone'`` (default, :mod:`rps.utilities._qp.coneqp`) or ``'cvxopt'``.
+QP_BACKENDS = ("clone", "cvxopt")
 
 _TRUE = {"1", "true", "yes", "on"}
 _FALSE = {"0", "false", "no", "off"}
@@ -141,6 +153,24 @@ def read_settings(environ: Mapping[str, str] | None = None) -> DryRunSettings:
         video=Path(video) if video else None,
         report=Path(report) if report else None,
     )
+
+
+def qp_backend(environ: Mapping[str, str] | None = None) -> str:
+    """The solver of the testbed's cvxopt problems: ``'clone'`` (``RPS_QP`` unset or empty) or ``'cvxopt'``.
+
+    Raises
+    ------
+    rps.errors.ArgumentError
+        ``RPS_QP`` holds another value (any case is accepted).
+    """
+    env = os.environ if environ is None else environ
+    raw = env.get(ENV_QP, "").strip()
+    if raw == "":
+        return "clone"
+    low = raw.lower()
+    if low not in QP_BACKENDS:
+        raise ArgumentError(f"{ENV_QP}: expected 'cvxopt' or 'clone' (or unset), got {raw!r}")
+    return low
 
 
 def write_report_file(path: Path, text: str) -> None:

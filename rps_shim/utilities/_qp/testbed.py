@@ -1,4 +1,4 @@
-"""The testbed's certificate problem, built as the official module builds it and solved by cvxopt.
+"""The testbed's certificate problem, built as the official module builds it and solved as cvxopt solves it.
 
 The ``'testbed'`` mode of :mod:`rps.utilities.barrier_certificates` uses
 this module: it states the same dense ``G u <= h`` (same rows, same order,
@@ -15,6 +15,10 @@ Bit-for-bit agreement needs the same operations in the same order:
   vector through BLAS, which fuses a multiply-add; elementwise formulas
   differ in the last bit).
 
+The solver is cvxopt's method, by its clone :mod:`.coneqp` (the same
+floating-point operations, so the same answers bit for bit, about twice as
+fast) unless ``RPS_QP=cvxopt`` asks for cvxopt itself.
+
 cvxopt's options are the module-level ``cvxopt.solvers.options``: the
 official module sets four of them when it is imported, and
 :func:`set_official_options` does the same here (see ``docs/barrier.md``).
@@ -26,6 +30,9 @@ import functools
 from typing import Any
 
 import numpy as np
+from rps._environment import qp_backend
+from rps.errors import ArgumentError
+from rps.utilities._qp import coneqp
 
 __all__ = [
     "OFFICIAL_OPTIONS",
@@ -54,8 +61,13 @@ def set_official_options() -> None:
     solvers.options.update(OFFICIAL_OPTIONS)
 
 
-def solve_qp(N: int, vhat: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-    """``min ||v - vhat||^2  s.t.  A v <= b`` by ``cvxopt.solvers.qp``, as the official ``_solve_qp``.
+def solve_qp(N: int, vhat: np.ndarray, A: np.ndarray, b: np.ndarray, *, backend: str | None = None
+             ) -> np.ndarray | None:
+    """``min ||v - vhat||^2  s.t.  A v <= b`` as ``cvxopt.solvers.qp`` solves it, as the official ``_solve_qp``.
+
+    The solver is :func:`rps.utilities._qp.coneqp.qp` (cvxopt's answers bit
+    for bit, itself calling cvxopt where it does not model the problem or the
+    options) or, with ``backend='cvxopt'`` or ``RPS_QP=cvxopt``, cvxopt itself.
 
     Parameters
     ----------
@@ -68,6 +80,8 @@ def solve_qp(N: int, vhat: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarr
         Constraint rows (float64).
     b : ndarray, shape (m,)
         Right-hand sides.
+    backend : {'clone', 'cvxopt'} or None, keyword-only
+        None reads ``RPS_QP`` (:func:`rps._environment.qp_backend`).
 
     Returns
     -------
@@ -77,8 +91,15 @@ def solve_qp(N: int, vhat: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarr
         (cvxopt's options as they stand in ``cvxopt.solvers.options``).
     """
     from cvxopt import matrix
-    from cvxopt.solvers import qp
 
+    if backend is None:
+        backend = qp_backend()
+    if backend == "cvxopt":
+        from cvxopt.solvers import qp
+    elif backend == "clone":
+        qp = coneqp.qp
+    else:
+        raise ArgumentError(f"backend: expected 'clone', 'cvxopt' or None, got {backend!r}")
     # Stated outside the try, as the official: a bad N or vhat raises, a solver failure returns None.
     P = _objective(2 * N)
     q = matrix(-2.0 * vhat.reshape(-1, order="F"))
