@@ -120,6 +120,62 @@ class _Deadlocks:
             self.timers[i] = step
             self.last[:, i] = x[:, i].copy()
 
+    def commands(self, x: np.ndarray, goals: np.ndarray, dxu: np.ndarray, step: int, controller: Any,
+                 active: np.ndarray) -> bool:
+        """:meth:`command` for every robot flagged in ``active`` (N,) at once; True if any called the controller.
+
+        The same branches, draws and controller answers as the one-by-one
+        loop. The one-robot controller calls of that loop share the
+        controller's one-robot approach flag, fresh (1) at the first call of
+        a step: here they are two batched calls, every called robot with
+        flag 1 and with flag 0, and a scan in robot order picks each robot's
+        answer from its predecessor's flag. Every number is computed per
+        robot as in a one-robot call (elementwise functions; the 1-D
+        ``norm`` is the square root of the sum of two squares), which
+        ``tests/rps_shim/test_coneqp.py`` checks against :meth:`command`.
+        """
+        d = self.last[:2] - x[:2]
+        moved = np.sqrt(d[0] * d[0] + d[1] * d[1])
+        far = moved > _DEADLOCK_EPSILON
+        late = step - self.timers > _DEADLOCK_STEPS
+        wp = active & self.waypointing
+        idle = active & ~self.waypointing
+        new_wp = idle & late & (moved < _DEADLOCK_EPSILON)
+        rest = idle & ~new_wp
+        calls = np.flatnonzero(wp | (rest & ~far))
+        reset = rest & far
+        if calls.size:
+            to_wp = wp[calls]
+            targets = np.where(to_wp, self.waypoints[:, calls], goals[:, calls])
+            states = x[:, calls]
+            k = calls.size
+            out1, flags1 = controller(states, targets, np.ones(k))
+            out0, flags0 = controller(states, targets, np.zeros(k))
+            out = np.empty((2, k))
+            flag = True
+            for j in range(k):
+                if flag:
+                    out[:, j] = out1[:, j]
+                    flag = bool(flags1[j])
+                else:
+                    out[:, j] = out0[:, j]
+                    flag = bool(flags0[j])
+            dxu[:, calls[to_wp]] = out[:, to_wp]
+            settled = np.sqrt(out[0] * out[0] + out[1] * out[1]) <= 0.1
+            reset[calls[~to_wp & settled]] = True
+        self.timers[reset] = step
+        self.last[:, reset] = x[:, reset]
+        self.waypointing[wp & far] = False
+        for i in np.flatnonzero((wp & ~far & late) | new_wp):
+            self.waypoints[:, i] = self._waypoint(x, i)
+            self.timers[i] = step
+        self.waypointing[new_wp] = True
+        return bool(calls.size)
+
+
+#: Vectorised deadlock logic (:meth:`_Deadlocks.commands`); False runs the one-by-one loop (tests compare).
+_VECTORISED = True
+
 
 def drive(r: Any, goals: np.ndarray, *, official: bool, cap: int) -> None:
     """Drive the robots of ``r`` to ``goals`` (3, N) with real steps, as the official start-up (prints two lines).
@@ -158,6 +214,12 @@ def drive(r: Any, goals: np.ndarray, *, official: bool, cap: int) -> None:
     deadlocks = _Deadlocks(x, r.BOUNDARIES)
     robots = np.arange(n)
 
+    vectorised = _VECTORISED and n > 1
+    # With one robot the team call and the one-robot calls share the controller's state: one by one.
+    team = np.ones(n)  # the team's approach flags, as the controller keeps them for team size n
+    called = False
+    active = np.ones(n, dtype=bool)
+
     r.step()
     # The loop condition looks at the poses read before the previous step, as the official's does:
     # the check of the poses of the previous iteration, kept from there (at_pose is pure).
@@ -167,15 +229,25 @@ def drive(r: Any, goals: np.ndarray, *, official: bool, cap: int) -> None:
             _place_stragglers(r, goals, at_pose, cap)
             break
         x = r.get_poses()
-        dxu = controller(x, goals)
+        if not vectorised:
+            dxu = controller(x, goals)
+        else:
+            if called:  # a one-robot call resized the controller's state: the team call starts afresh
+                team = np.ones(n)
+            dxu, team = controller(x, goals, team)
         done, mask = at_pose(x, goals)
         # The official tests membership of the robot ids in the boolean mask, i.e. in {0, 1}
         # as numbers: robots 0 and 1 are skipped when their values occur, all others always run.
         # Kept as is, since it decides every later pose and draw.
         present = set(mask.tolist())
-        for i in range(n):
-            if i > 1 or i not in present:
-                deadlocks.command(i, x, goals, dxu, step, controller)
+        if vectorised:
+            active[0] = 0 not in present
+            active[1] = 1 not in present
+            called = deadlocks.commands(x, goals, dxu, step, controller, active)
+        else:
+            for i in range(n):
+                if i > 1 or i not in present:
+                    deadlocks.command(i, x, goals, dxu, step, controller)
         step += 1
         r.set_velocities(robots, barrier(dxu, x))
         r.step()
