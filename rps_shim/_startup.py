@@ -166,7 +166,7 @@ class _Deadlocks:
         self.timers[reset] = step
         self.last[:, reset] = x[:, reset]
         self.waypointing[wp & far] = False
-        for i in np.flatnonzero((wp & ~far & late) | new_wp):
+        for i in np.flatnonzero((wp & ~far & late) | new_wp).tolist():
             self.waypoints[:, i] = self._waypoint(x, i)
             self.timers[i] = step
         self.waypointing[new_wp] = True

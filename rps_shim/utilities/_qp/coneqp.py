@@ -240,20 +240,9 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
     kkt = _Kkt(P, G)
     kkt.factor(np.ones(m))
 
-    # Starting point: x and z of the identity scaling, s = -z, then s and z shifted into the orthant.
     u = _Stack(n, m)
-    neg(vq, out=u.x)
-    u.z[:] = vh
-    kkt.solve(u.c, u.z)
-    x = _matrix(u.x)
-    s = _matrix(-u.z)
-    z = _matrix(u.z)
-    vx, vs, vz = _vec(x), _vec(s), _vec(z)
-    for c, v in ((s, vs), (z, vz)):
-        norm = math.sqrt(dot(c, c))
-        t = -float(amin(v))
-        if t >= -1e-8 * max(norm, 1.0):
-            v += 1.0 + t
+    x, s, z = _start(kkt, u, vq, vh)
+    vs, vz = _vec(s), _vec(z)
 
     r = _matrix(0.0, (n + m, 1))  # residuals [rx; rz]
     vr = _vec(r)
@@ -340,12 +329,7 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
                 mul(vds, vdz, out=w3)
             vdzs /= vl2
             t = max(0.0, -float(amin(vdzs)))
-            if t == 0:
-                step = 1.0
-            elif i == 0:
-                step = min(1.0, 1.0 / t)
-            else:
-                step = min(1.0, _STEP / t)
+            step = 1.0 if t == 0 else min(1.0, (1.0 if i == 0 else _STEP) / t)
             if i == 0:
                 sigma = min(1.0, max(0.0, 1.0 - step + dsdz / gap * step**2)) ** _EXPON
                 eta = 0.0
@@ -365,6 +349,23 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
         mul(vdi, vl, out=vz)
         gap = dot(lam, lam, m)
     return None  # not reached: the loop returns at iters == maxiters
+
+
+def _start(kkt: _Kkt, u: _Stack, vq: np.ndarray, vh: np.ndarray) -> tuple[Any, Any, Any]:
+    """cvxopt's starting point: ``(x, z)`` of the identity scaling, ``s = -z``, both shifted into the orthant."""
+    np.negative(vq, out=u.x)
+    u.z[:] = vh
+    kkt.solve(u.c, u.z)
+    x = _matrix(u.x)
+    s = _matrix(-u.z)
+    z = _matrix(u.z)
+    for c in (s, z):
+        v = _vec(c)
+        norm = math.sqrt(_blas.dot(c, c))
+        t = -float(np.minimum.reduce(v))
+        if t >= -1e-8 * max(norm, 1.0):
+            v += 1.0 + t
+    return x, s, z
 
 
 def _newton(kkt: _Kkt, vl: np.ndarray, vd: np.ndarray, u: _Stack) -> None:
