@@ -169,7 +169,8 @@ def solve(P: Any, q: Any, G: Any, h: Any, options: Mapping[str, Any]) -> dict | 
     if type(P) is _matrix and not np.isfinite(np.asarray(P)).all():
         return None
     try:
-        sol = _interior_point(P, q, G, h, *settings)
+        with np.errstate(all="ignore"):  # a non-finite value sends the problem to cvxopt (checked below)
+            sol = _interior_point(P, q, G, h, *settings)
     except (ArithmeticError, ValueError):  # not positive definite, or pow's domain error: cvxopt's own branches
         return None
     if sol is None:
@@ -339,6 +340,8 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
         vdzs *= step
         vdzs += 1.0
         vdzs *= vl2
+        if not amin(vdzs) > 0.0:
+            return None  # cvxopt's sqrt raises (domain error) or divides by zero next: its own branches
         sqrt(vdzs, out=vdzs)
         vd *= vds
         vd /= vdz
