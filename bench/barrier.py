@@ -26,7 +26,10 @@ reference/ours of the medians (wall and process CPU), each one's largest
 error (m/s, on the SI velocities) against the exact solution (quadprog,
 every row kept), the largest difference between our testbed mode and the
 reference's outputs, and the share of calls in which at least one pair row
-is active at the exact solution.
+is active at the exact solution. The testbed mode is timed twice in the same
+run: on the cvxopt clone (``rps.utilities._qp.coneqp``, the default) and with
+``RPS_QP=cvxopt`` (cvxopt itself); the CPU ratio of the two and the largest
+difference of their answers (0: bit for bit) close the row.
 
 ``--dryrun`` instead dry-runs a 24-robot, 60 s testbed-style script with
 ``resilient run`` (headless, start-up drive included) and reports the share
@@ -38,6 +41,7 @@ Run: ``python bench/barrier.py [--official PATH [--official-python PY]] [--quick
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -251,11 +255,28 @@ def run_official(official, python, series):
                 for name in series}, module
 
 
+@contextlib.contextmanager
+def _qp_backend(backend):
+    """``RPS_QP=backend`` for the duration (the testbed mode reads it at each solve)."""
+    old = os.environ.get("RPS_QP")
+    os.environ["RPS_QP"] = backend
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ["RPS_QP"]
+        else:
+            os.environ["RPS_QP"] = old
+
+
 def _bench_certificate(name, ours, testbed, reference, inputs, rows_of, to_si, label):
     """One row: ``reference`` is a callable (timed here) or ``(Timing, outputs)`` from the official."""
-    out_ours, out_tb = [], []
+    out_ours, out_tb, out_cvx = [], [], []
     t_ours = time_per_call(ours, inputs, collect=out_ours)
     t_tb = time_per_call(testbed, inputs, collect=out_tb)
+    with _qp_backend("cvxopt"):  # the testbed mode on cvxopt itself instead of its clone, same run
+        t_cvx = time_per_call(testbed, inputs, collect=out_cvx)
+    clone_diff = max(float(np.max(np.abs(a - c))) for a, c in zip(out_tb, out_cvx, strict=True))
     if callable(reference):
         out_ref: list = []
         t_ref = time_per_call(reference, inputs, collect=out_ref)
@@ -291,6 +312,10 @@ def _bench_certificate(name, ours, testbed, reference, inputs, rows_of, to_si, l
         "cpu_ratio": t_ref.cpu_median_ms / t_ours.cpu_median_ms,
         "testbed_ms": t_tb.median_ms,
         "testbed_cpu_ms": t_tb.cpu_median_ms,
+        "testbed_cvxopt_ms": t_cvx.median_ms,
+        "testbed_cvxopt_cpu_ms": t_cvx.cpu_median_ms,
+        "clone_cpu_ratio": t_cvx.cpu_median_ms / t_tb.cpu_median_ms,
+        "clone_vs_cvxopt": clone_diff,
         "ours_max_err": err_ours,
         "reference_max_err": err_ref,
         "testbed_vs_reference": tb_diff,
@@ -355,6 +380,9 @@ COLUMNS = [
     Column("reference_cpu_ms", "ref cpu ms", ".2f"),
     Column("cpu_ratio", "cpu ratio", ".1f"),
     Column("testbed_ms", "testbed ms", ".2f"),
+    Column("testbed_cvxopt_ms", "RPS_QP=cvxopt ms", ".2f"),
+    Column("clone_cpu_ratio", "clone cpu ratio", ".2f"),
+    Column("clone_vs_cvxopt", "clone - cvxopt", ".1e"),
     Column("ours_max_err", "ours err", ".1e"),
     Column("reference_max_err", "ref err", ".1e"),
     Column("testbed_vs_reference", "testbed - ref", ".1e"),
@@ -367,6 +395,7 @@ COLUMNS = [
 # boundary, the start-up drive's included (Robotarium builds its certificate
 # through the same factory, patched here before the Robotarium is made).
 _DRY_RUN_SCRIPT = """
+import contextlib
 import json
 import time
 
