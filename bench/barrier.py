@@ -31,6 +31,9 @@ run: on the cvxopt clone (``rps.utilities._qp.coneqp``, the default) and with
 ``RPS_QP=cvxopt`` (cvxopt itself); the CPU ratio of the two and the largest
 difference of their answers (0: bit for bit) close the row.
 
+``--clone`` instead times the testbed's cvxopt solve against its clone
+(``rps.utilities._qp.coneqp``) per solve, at N = 2, 8, 16 and 20.
+
 ``--dryrun`` instead dry-runs a 24-robot, 60 s testbed-style script with
 ``resilient run`` (headless, start-up drive included) and reports the share
 of its wall time spent in the unicycle certificate with boundary, for the
@@ -389,6 +392,59 @@ COLUMNS = [
 ]
 
 
+# ------------------------------------------------------------------ the cvxopt clone, per solve
+def clone_per_solve(ns=(2, 8, 16, 20), problems=50, rounds=6, seed=5):
+    """Per-solve CPU time of ``cvxopt.solvers.qp`` and its clone ``coneqp.qp``, alternating on the same problems.
+
+    The official problems (``testbed.si_problem``) at random poses: the
+    unicycle certificate without walls (the start-up drive's) and the SI
+    certificate with walls. Rows: median CPU ms of each, their ratio, median
+    iterations and how many answers were bit-identical.
+    """
+    from cvxopt import matrix, solvers
+    from rps.utilities._qp import coneqp, testbed
+
+    testbed.set_official_options()
+    rng = np.random.default_rng(seed)
+    rows = []
+    for kind in ("uni, no walls", "si, walls"):
+        for n in ns:
+            cases = []
+            for _ in range(problems):
+                x = np.vstack([rng.uniform(-1.4, 1.4, n), rng.uniform(-0.85, 0.85, n), rng.uniform(-np.pi, np.pi, n)])
+                if kind.startswith("uni"):
+                    A, b = testbed.si_problem(testbed.si_points(x, 0.05), 0.25, 100.0, 0.2, None)
+                else:
+                    A, b = testbed.si_problem(x, 0.17, 100.0, 0.2, [-1.6, 1.6, -1.0, 1.0])
+                cases.append((testbed._objective(2 * n), matrix(-2.0 * rng.normal(0, 0.15, 2 * n)), matrix(A),
+                              matrix(b)))
+            t_cvx, t_clone, iters, same = [], [], [], 0
+            for _ in range(rounds):
+                for case in cases:
+                    t0 = time.process_time()
+                    ref = solvers.qp(*case)
+                    t1 = time.process_time()
+                    ours = coneqp.qp(*case)
+                    t2 = time.process_time()
+                    t_cvx.append(t1 - t0)
+                    t_clone.append(t2 - t1)
+                    iters.append(ref["iterations"])
+                    same += bool(np.array_equal(np.array(ref["x"]), np.array(ours["x"])))
+            cvx, clone = float(np.median(t_cvx)), float(np.median(t_clone))
+            rows.append({"problem": kind, "N": n, "rows": cases[0][2].size[0], "iterations": float(np.median(iters)),
+                         "cvxopt_cpu_ms": 1e3 * cvx, "clone_cpu_ms": 1e3 * clone, "ratio": cvx / clone,
+                         "identical": f"{same}/{len(t_cvx)}"})
+    return rows
+
+
+CLONE_COLUMNS = [
+    Column("problem", "problem"), Column("N", "N", "d"), Column("rows", "rows", "d"),
+    Column("iterations", "iterations", ".0f"), Column("cvxopt_cpu_ms", "cvxopt cpu ms", ".3f"),
+    Column("clone_cpu_ms", "clone cpu ms", ".3f"), Column("ratio", "ratio", ".2f"),
+    Column("identical", "bit-identical x"),
+]
+
+
 # ------------------------------------------------------------------ dry run
 # A testbed-style script (only rps and numpy), timed from the inside: the loop's
 # wall time, and the time spent in every call of the unicycle certificate with
@@ -507,8 +563,17 @@ def main(argv=None) -> int:
                         help="folder holding the official rps package: time it (in a subprocess) as the reference")
     parser.add_argument("--official-python", metavar="PY", default=os.environ.get("RPS_OFFICIAL_PYTHON"),
                         help="interpreter of the official's environment (default $RPS_OFFICIAL_PYTHON, else this one)")
+    parser.add_argument("--clone", action="store_true",
+                        help="time the cvxopt clone against cvxopt per solve (N = 2, 8, 16, 20) instead")
     args = parser.parse_args(argv)
     warnings.simplefilter("error", category=RuntimeWarning)  # a failed certificate would spoil the numbers
+    if args.clone:
+        rows = clone_per_solve(problems=10 if args.quick else 50, rounds=2 if args.quick else 6, seed=args.seed or 5)
+        print_table(rows, CLONE_COLUMNS, title="cvxopt.solvers.qp and its clone rps.utilities._qp.coneqp, per solve "
+                                               "(process CPU, alternating in one process)")
+        if args.json:
+            write_json(args.json, rows)
+        return 0
     if args.dryrun:
         rows = [dry_run(seconds=15.0 if args.quick else 60.0, seed=args.seed, show_figure=fig, scenario=sc)
                 for sc in ("swap", "gather") for fig in (False, True)]
