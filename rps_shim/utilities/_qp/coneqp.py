@@ -201,7 +201,7 @@ class _Kkt:
 
     def factor(self, vdi: np.ndarray) -> None:
         """Scale the rows of ``G`` by ``vdi`` (= ``1 / d``), form ``S`` and factor it (ArithmeticError if singular)."""
-        np.multiply(self.vGT, vdi, out=self.vGsT)
+        np.multiply(self.vGT, vdi, self.vGsT)
         _base.syrk(self.Gs, self.S, "L", "T")
         self.S += self.P
         _lapack.potrf(self.S)
@@ -209,7 +209,7 @@ class _Kkt:
 
     def solve(self, u: Any, vz: np.ndarray) -> None:
         """Solve in place on ``u = [x; z; ...]``; ``vz`` is the numpy view of its ``z`` part."""
-        vz *= self.vdi
+        np.multiply(vz, self.vdi, vz)
         m, n = self.Gs.size
         _base.gemv(self.Gs, u, u, "T", 1.0, 1.0, m, n, 1, 1, 0, n, 0)
         _blas.trsv(self.S, u)
@@ -233,6 +233,7 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
     m, n = G.size
     dot, axpy, gemv, symv, copy = _blas.dot, _blas.axpy, _base.gemv, _base.symv, _blas.copy
     neg, mul, sqrt, amin = np.negative, np.multiply, np.sqrt, np.minimum.reduce
+    add, sub, div = np.add, np.subtract, np.divide
     vq, vh = _vec(q), _vec(h)
 
     resx0 = max(1.0, math.sqrt(dot(q, q)))
@@ -253,6 +254,7 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
     vl = vl2[:m]
     vlsq = np.empty(m)
     w3 = np.empty(m)  # ds o dz of the predictor (Mehrotra's correction)
+    tmp = np.empty(m)
     d = _matrix(0.0, (m, 1))
     di = _matrix(0.0, (m, 1))
     vd, vdi = _vec(d), _vec(di)
@@ -268,7 +270,7 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
         f0 = 0.5 * (dot(x, r, n) + dot(x, q))
         gemv(G, z, r, "T", 1.0, 1.0)
         resx = math.sqrt(dot(r, r, n))
-        np.subtract(vs, vh, out=vrz)
+        np.subtract(vs, vh, vrz)
         gemv(G, x, r, "N", 1.0, 1.0, m, n, 1, 1, 0, 0, n)
         resz = math.sqrt(dot(r, r, m, 1, 1, n, n))
         pcost = f0
@@ -288,11 +290,11 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
 
         if iters == 0:
             # Nesterov-Todd scaling of the orthant: d = sqrt(s / z), lambda = sqrt(s z).
-            sqrt(vs / vz, out=vd)
+            sqrt(vs / vz, vd)
             copy(d ** -1, di)  # cvxopt's own elementwise power (libm pow), not 1 / d
-            sqrt(vs * vz, out=vl)
+            sqrt(vs * vz, vl)
             vl2[m:] = vl
-        mul(vl, vl, out=vlsq)
+        mul(vl, vl, vlsq)
         kkt.factor(vdi)
         S = kkt.S
 
@@ -302,12 +304,12 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
         for i in (0, 1):
             # Complementarity right-hand side: -lambda o lambda (- predictor's ds o dz) + sigma mu.
             if correction and i == 1:
-                neg(w3, out=vds)
-                vds -= vlsq
+                neg(w3, vds)
+                sub(vds, vlsq, vds)
             else:
-                neg(vlsq, out=vds)
-            vds += sigma * mu
-            mul(vr, -1.0 + eta, out=vdxz)
+                neg(vlsq, vds)
+            add(vds, sigma * mu, vds)
+            mul(vr, -1.0 + eta, vdxz)
             if refinement:
                 kept[:] = u.v
                 _newton(kkt, vl, vd, u)
@@ -317,18 +319,18 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
                     _newton(kkt, vl, vd, corr)
                     u.v += corr.v
             else:  # _newton inlined: this is the hot loop
-                vds /= vl
-                vdz -= vd * vds
-                vdz *= vdi
+                div(vds, vl, vds)
+                sub(vdz, mul(vd, vds, tmp), vdz)
+                mul(vdz, vdi, vdz)
                 gemv(Gs, uc, uc, "T", 1.0, 1.0, m, n, 1, 1, 0, n, 0)
                 trsv(S, uc)
                 trsv(S, uc, "L", "T")
                 gemv(Gs, uc, uc, "N", 1.0, -1.0, m, n, 1, 1, 0, 0, n)
-                vds -= vdz
+                sub(vds, vdz, vds)
             dsdz = dot(uc, uc, m, 1, 1, n + m, n)
             if correction and i == 0:
-                mul(vds, vdz, out=w3)
-            vdzs /= vl2
+                mul(vds, vdz, w3)
+            div(vdzs, vl2, vdzs)
             t = max(0.0, -float(amin(vdzs)))
             step = 1.0 if t == 0 else min(1.0, (1.0 if i == 0 else _STEP) / t)
             if i == 0:
@@ -337,19 +339,19 @@ def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float
 
         axpy(uc, x, step, n)
         # The new iterates in the current scaling, then the scaling updated to them.
-        vdzs *= step
-        vdzs += 1.0
-        vdzs *= vl2
+        mul(vdzs, step, vdzs)
+        add(vdzs, 1.0, vdzs)
+        mul(vdzs, vl2, vdzs)
         if not amin(vdzs) > 0.0:
             return None  # cvxopt's sqrt raises (domain error) or divides by zero next: its own branches
-        sqrt(vdzs, out=vdzs)
-        vd *= vds
-        vd /= vdz
+        sqrt(vdzs, vdzs)
+        mul(vd, vds, vd)
+        div(vd, vdz, vd)
         copy(d ** -1, di)
-        mul(vds, vdz, out=vl)
+        mul(vds, vdz, vl)
         vl2[m:] = vl
-        mul(vd, vl, out=vs)
-        mul(vdi, vl, out=vz)
+        mul(vd, vl, vs)
+        mul(vdi, vl, vz)
         gap = dot(lam, lam, m)
     return None  # not reached: the loop returns at iters == maxiters
 
