@@ -34,6 +34,10 @@ difference of their answers (0: bit for bit) close the row.
 ``--clone`` instead times the testbed's cvxopt solve against its clone
 (``rps.utilities._qp.coneqp``) per solve, at N = 2, 8, 16 and 20.
 
+``--startup`` instead times start-up drives (the experiments',
+``go_to_pose_clf``'s and ``si_barriers``' initial conditions, three seeds)
+before (``RPS_QP=cvxopt``, the one-by-one deadlock loop) and after.
+
 ``--dryrun`` instead dry-runs a 24-robot, 60 s testbed-style script with
 ``resilient run`` (headless, start-up drive included) and reports the share
 of its wall time spent in the unicycle certificate with boundary, for the
@@ -437,6 +441,71 @@ def clone_per_solve(ns=(2, 8, 16, 20), problems=50, rounds=6, seed=5):
     return rows
 
 
+def startup_before_after(configs=("experiments", "go_to_pose_clf", "si_barriers"), seeds=(1, 2, 3)):
+    """Start-up drive CPU time before (``RPS_QP=cvxopt``, one-by-one deadlock loop) and after (the defaults).
+
+    Alternating in this process, after ``random.seed(s); np.random.seed(s)``:
+    the experiments' start-up (``experiments/_common.py``: N = 8 and its
+    initial conditions), ``go_to_pose_clf``'s (N = 6, goals from
+    ``generate_random_poses(6, spacing=0.5)``) and ``si_barriers``' (N = 10,
+    random goals). Each pair must end with the same steps, poses, random
+    states and prints (hashed).
+    """
+    import contextlib
+    import hashlib
+    import io
+    import random
+
+    import rps._startup as startup
+    import rps.robotarium as robotarium
+    from rps.utilities.misc import generate_random_poses
+
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "experiments"))
+    import _common
+
+    def once(config, seed, after):
+        startup._VECTORISED = after
+        random.seed(seed)
+        np.random.seed(seed)
+        if config == "experiments":
+            n, ic = _common.N_ROBOTS, _common.INITIAL_CONDITIONS
+        elif config == "go_to_pose_clf":
+            n, ic = 6, generate_random_poses(6, spacing=0.5)
+        else:
+            n, ic = 10, np.array([])
+        printed = io.StringIO()
+        with _qp_backend("clone" if after else "cvxopt"), contextlib.redirect_stdout(printed):
+            t0 = time.process_time()
+            r = robotarium.Robotarium(number_of_robots=n, show_figure=False, sim_in_real_time=False,
+                                      initial_conditions=ic)
+            cpu = time.process_time() - t0
+        state = np.random.get_state()
+        digest = hashlib.sha1(r._poses.tobytes() + state[1].tobytes() + repr(state[2:]).encode()
+                              + repr(random.getstate()).encode() + printed.getvalue().encode()).hexdigest()
+        return r._iteration, digest, cpu
+
+    rows = []
+    try:
+        for config in configs:
+            for seed in seeds:
+                steps_b, hash_b, cpu_b = once(config, seed, False)
+                steps_a, hash_a, cpu_a = once(config, seed, True)
+                rows.append({"start-up": config, "seed": seed, "steps": steps_b, "same": steps_a == steps_b and
+                             hash_a == hash_b, "before_s": cpu_b, "after_s": cpu_a, "ratio": cpu_b / cpu_a,
+                             "before_ms_step": 1e3 * cpu_b / steps_b, "after_ms_step": 1e3 * cpu_a / steps_a})
+    finally:
+        startup._VECTORISED = True
+    return rows
+
+
+STARTUP_COLUMNS = [
+    Column("start-up", "start-up"), Column("seed", "seed", "d"), Column("steps", "steps", "d"),
+    Column("same", "same"), Column("before_s", "before cpu s", ".2f"), Column("after_s", "after cpu s", ".2f"),
+    Column("ratio", "ratio", ".2f"), Column("before_ms_step", "before ms/step", ".2f"),
+    Column("after_ms_step", "after ms/step", ".2f"),
+]
+
+
 CLONE_COLUMNS = [
     Column("problem", "problem"), Column("N", "N", "d"), Column("rows", "rows", "d"),
     Column("iterations", "iterations", ".0f"), Column("cvxopt_cpu_ms", "cvxopt cpu ms", ".3f"),
@@ -565,8 +634,18 @@ def main(argv=None) -> int:
                         help="interpreter of the official's environment (default $RPS_OFFICIAL_PYTHON, else this one)")
     parser.add_argument("--clone", action="store_true",
                         help="time the cvxopt clone against cvxopt per solve (N = 2, 8, 16, 20) instead")
+    parser.add_argument("--startup", action="store_true",
+                        help="time start-up drives before (RPS_QP=cvxopt, one-by-one loop) and after instead")
     args = parser.parse_args(argv)
     warnings.simplefilter("error", category=RuntimeWarning)  # a failed certificate would spoil the numbers
+    if args.startup:
+        os.environ.setdefault("RPS_HEADLESS", "1")
+        rows = startup_before_after(seeds=(1,) if args.quick else (1, 2, 3))
+        print_table(rows, STARTUP_COLUMNS, title="Start-up drive, process CPU: before = RPS_QP=cvxopt with the "
+                                                 "one-by-one deadlock loop, after = the defaults")
+        if args.json:
+            write_json(args.json, rows)
+        return 0
     if args.clone:
         rows = clone_per_solve(problems=10 if args.quick else 50, rounds=2 if args.quick else 6, seed=args.seed or 5)
         print_table(rows, CLONE_COLUMNS, title="cvxopt.solvers.qp and its clone rps.utilities._qp.coneqp, per solve "
