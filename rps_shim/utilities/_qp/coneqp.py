@@ -21,7 +21,7 @@ triangular solves) go through cvxopt's own BLAS and LAPACK, on cvxopt
 matrices, and the elementwise work (``sqrt``, products, quotients, sums,
 all correctly rounded in IEEE arithmetic) through numpy views of the same
 buffers. The answer, the status and the iteration count are then cvxopt's
-bit for bit, at about a fifth of its time (the Python around cvxopt's BLAS
+bit for bit, in about half of its time (the Python around cvxopt's BLAS
 calls is most of its cost on problems of this size).
 
 Where the method here is not known to retrace cvxopt's, :func:`qp` calls

@@ -148,11 +148,13 @@ def _template(n: int, walls: bool, magnitude_limit: float) -> tuple[np.ndarray, 
     if not walls:
         bounds[0] = magnitude_limit
     b[first:] = np.tile(bounds, n)
-    for arr in (A, b, I, J):
-        arr.setflags(write=False)
+    # Flat positions in A of the pair rows' four entries (-2 dx, -2 dy at robot i; 2 dx, 2 dy at robot j).
     pr = np.arange(P)
-    pr.setflags(write=False)
-    return A, b, (I, J, pr)
+    cols = 2 * n
+    flat = np.concatenate((pr * cols + 2 * I, pr * cols + 2 * I + 1, pr * cols + 2 * J, pr * cols + 2 * J + 1))
+    for arr in (A, b, I, J, flat):
+        arr.setflags(write=False)
+    return A, b, (I, J, flat)
 
 
 def si_problem(x: np.ndarray, safety_radius: float, barrier_gain: float, magnitude_limit: float,
@@ -165,16 +167,14 @@ def si_problem(x: np.ndarray, safety_radius: float, barrier_gain: float, magnitu
     ``magnitude_limit cos(pi/8)`` with one (as the official).
     """
     n = x.shape[1]
-    template_A, template_b, (I, J, pr) = _template(n, boundary is not None, float(magnitude_limit))  # noqa: E741
+    template_A, template_b, (I, J, flat) = _template(n, boundary is not None, float(magnitude_limit))  # noqa: E741
     A = template_A.copy()
     b = template_b.copy()
     P = I.shape[0]
     diff = x[:2, I] - x[:2, J]
     h = diff[0] * diff[0] + diff[1] * diff[1] - safety_radius**2
-    A[pr, 2 * I] = -2 * diff[0]
-    A[pr, 2 * I + 1] = -2 * diff[1]
-    A[pr, 2 * J] = 2 * diff[0]
-    A[pr, 2 * J + 1] = 2 * diff[1]
+    # The same four products per pair as the official's row-by-row fill, written in one scatter.
+    A.reshape(-1)[flat] = np.concatenate((-2 * diff, 2 * diff), axis=None)
     b[:P] = barrier_gain * np.power(h, 3)
     if boundary is not None:
         bp = boundary
