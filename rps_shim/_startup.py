@@ -127,9 +127,9 @@ class _Deadlocks:
         The same branches, draws and controller answers as the one-by-one
         loop. The one-robot controller calls of that loop share the
         controller's one-robot approach flag, fresh (1) at the first call of
-        a step: here they are two batched calls, every called robot with
-        flag 1 and with flag 0, and a scan in robot order picks each robot's
-        answer from its predecessor's flag. Every number is computed per
+        a step: here they are one batched call with every called robot's
+        flag 1 and, once a call clears the flag, one with flag 0, and a scan
+        in robot order picks each robot's answer from its predecessor's flag. Every number is computed per
         robot as in a one-robot call (elementwise functions; the 1-D
         ``norm`` is the square root of the sum of two squares), which
         ``tests/rps_shim/test_coneqp.py`` checks against :meth:`command`.
@@ -149,17 +149,19 @@ class _Deadlocks:
             targets = np.where(to_wp, self.waypoints[:, calls], goals[:, calls])
             states = x[:, calls]
             k = calls.size
-            out1, flags1 = controller(states, targets, np.ones(k))
-            out0, flags0 = controller(states, targets, np.zeros(k))
-            out = np.empty((2, k))
-            flag = True
-            for j in range(k):
-                if flag:
-                    out[:, j] = out1[:, j]
-                    flag = bool(flags1[j])
-                else:
-                    out[:, j] = out0[:, j]
-                    flag = bool(flags0[j])
+            out, flags1 = controller(states, targets, np.ones(k))
+            # Calls up to the first one that clears the flag have flag 1; the answers with flag 0 are
+            # needed (a second batched call) only after that.
+            off = np.flatnonzero(flags1[:-1] == 0)
+            if off.size:
+                out0, flags0 = controller(states, targets, np.zeros(k))
+                flag = False
+                for j in range(int(off[0]) + 1, k):
+                    if flag:
+                        flag = bool(flags1[j])
+                    else:
+                        out[:, j] = out0[:, j]
+                        flag = bool(flags0[j])
             dxu[:, calls[to_wp]] = out[:, to_wp]
             settled = np.sqrt(out[0] * out[0] + out[1] * out[1]) <= 0.1
             reset[calls[~to_wp & settled]] = True

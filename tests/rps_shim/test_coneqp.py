@@ -299,6 +299,9 @@ def _deadlock_scene(seed: int, n: int):
     x = _random_team(rng, n, 1.2)
     goals = x + np.vstack([rng.normal(0, 0.05, (2, n)), rng.normal(0, 0.3, n)])
     goals[:, ::4] = _random_team(rng, n, 1.2)[:, ::4]
+    # Every third robot a few mm from its goal position, heading off: with the flag set it turns and clears it.
+    goals[:2, 1::3] = x[:2, 1::3] + rng.normal(0, 0.005, (2, len(range(1, n, 3))))
+    goals[2, 1::3] = x[2, 1::3] + 0.5
     d = _startup._Deadlocks(x, np.array([-1.6, 1.6, -1.0, 1.0]))
     d.last = x + np.vstack([rng.normal(0, 0.08, (2, n)), np.zeros(n)])
     d.timers = rng.integers(0, 400, n)
@@ -307,8 +310,15 @@ def _deadlock_scene(seed: int, n: int):
     return x, goals, d, active
 
 
-@pytest.mark.parametrize("seed", range(8))
-def test_vectorised_deadlocks_equal_one_by_one(seed):
+def test_vectorised_deadlocks_equal_one_by_one():
+    """Eight scenes; the batched call with flag 0 (after a call cleared the flag) is taken in some of them."""
+    cleared = 0
+    for seed in range(8):
+        cleared += _check_deadlock_scene(seed)
+    assert 0 < cleared < 8
+
+
+def _check_deadlock_scene(seed: int) -> bool:
     n = 12
     x, goals, d_ref, active = _deadlock_scene(seed, n)
     _, _, d_vec, _ = _deadlock_scene(seed, n)
@@ -325,10 +335,17 @@ def test_vectorised_deadlocks_equal_one_by_one(seed):
     state_ref = np.random.get_state()
     np.random.seed(seed)
     dxu_vec, _ = ctrl_vec(x, goals, np.ones(n))
-    called = d_vec.commands(x, goals, dxu_vec, step, ctrl_vec, active)
+    flags_given = []
+
+    def recorded(states, poses, in_approach_state):
+        flags_given.append(float(np.max(in_approach_state)))
+        return ctrl_vec(states, poses, in_approach_state)
+
+    called = d_vec.commands(x, goals, dxu_vec, step, recorded, active)
     assert called
     assert np.array_equal(dxu_vec, dxu_ref)
     for attr in ("timers", "last", "waypointing", "waypoints"):
         assert np.array_equal(getattr(d_vec, attr), getattr(d_ref, attr)), attr
     state_vec = np.random.get_state()
     assert np.array_equal(state_vec[1], state_ref[1]) and state_vec[2:] == state_ref[2:]
+    return 0.0 in flags_given
