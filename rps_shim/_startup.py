@@ -129,10 +129,11 @@ class _Deadlocks:
         controller's one-robot approach flag, fresh (1) at the first call of
         a step: here they are one batched call with every called robot's
         flag 1 and, once a call clears the flag, one with flag 0, and a scan
-        in robot order picks each robot's answer from its predecessor's flag. Every number is computed per
-        robot as in a one-robot call (elementwise functions; the 1-D
-        ``norm`` is the square root of the sum of two squares), which
-        ``tests/rps_shim/test_coneqp.py`` checks against :meth:`command`.
+        in robot order picks each robot's answer by its predecessor's flag.
+        Every number is computed per robot as in a one-robot call
+        (elementwise functions; the 1-D ``norm`` is the square root of the
+        sum of two squares), which ``tests/rps_shim/test_coneqp.py`` checks
+        against :meth:`command`. Waypoints are drawn in robot order.
         """
         d = self.last[:2] - x[:2]
         moved = np.sqrt(d[0] * d[0] + d[1] * d[1])
