@@ -26,7 +26,17 @@ reference/ours of the medians (wall and process CPU), each one's largest
 error (m/s, on the SI velocities) against the exact solution (quadprog,
 every row kept), the largest difference between our testbed mode and the
 reference's outputs, and the share of calls in which at least one pair row
-is active at the exact solution.
+is active at the exact solution. The testbed mode is timed twice in the same
+run: on the cvxopt clone (``rps.utilities._qp.coneqp``, the default) and with
+``RPS_QP=cvxopt`` (cvxopt itself); the CPU ratio of the two and the largest
+difference of their answers (0: bit for bit) close the row.
+
+``--clone`` instead times the testbed's cvxopt solve against its clone
+(``rps.utilities._qp.coneqp``) per solve, at N = 2, 8, 16 and 20.
+
+``--startup`` instead times start-up drives (the experiments',
+``go_to_pose_clf``'s and ``si_barriers``' initial conditions, three seeds)
+before (``RPS_QP=cvxopt``, the one-by-one deadlock loop) and after.
 
 ``--dryrun`` instead dry-runs a 24-robot, 60 s testbed-style script with
 ``resilient run`` (headless, start-up drive included) and reports the share
@@ -38,6 +48,7 @@ Run: ``python bench/barrier.py [--official PATH [--official-python PY]] [--quick
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -251,11 +262,28 @@ def run_official(official, python, series):
                 for name in series}, module
 
 
+@contextlib.contextmanager
+def _qp_backend(backend):
+    """``RPS_QP=backend`` for the duration (the testbed mode reads it at each solve)."""
+    old = os.environ.get("RPS_QP")
+    os.environ["RPS_QP"] = backend
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ["RPS_QP"]
+        else:
+            os.environ["RPS_QP"] = old
+
+
 def _bench_certificate(name, ours, testbed, reference, inputs, rows_of, to_si, label):
     """One row: ``reference`` is a callable (timed here) or ``(Timing, outputs)`` from the official."""
-    out_ours, out_tb = [], []
+    out_ours, out_tb, out_cvx = [], [], []
     t_ours = time_per_call(ours, inputs, collect=out_ours)
     t_tb = time_per_call(testbed, inputs, collect=out_tb)
+    with _qp_backend("cvxopt"):  # the testbed mode on cvxopt itself instead of its clone, same run
+        t_cvx = time_per_call(testbed, inputs, collect=out_cvx)
+    clone_diff = max(float(np.max(np.abs(a - c))) for a, c in zip(out_tb, out_cvx, strict=True))
     if callable(reference):
         out_ref: list = []
         t_ref = time_per_call(reference, inputs, collect=out_ref)
@@ -291,6 +319,10 @@ def _bench_certificate(name, ours, testbed, reference, inputs, rows_of, to_si, l
         "cpu_ratio": t_ref.cpu_median_ms / t_ours.cpu_median_ms,
         "testbed_ms": t_tb.median_ms,
         "testbed_cpu_ms": t_tb.cpu_median_ms,
+        "testbed_cvxopt_ms": t_cvx.median_ms,
+        "testbed_cvxopt_cpu_ms": t_cvx.cpu_median_ms,
+        "clone_cpu_ratio": t_cvx.cpu_median_ms / t_tb.cpu_median_ms,
+        "clone_vs_cvxopt": clone_diff,
         "ours_max_err": err_ours,
         "reference_max_err": err_ref,
         "testbed_vs_reference": tb_diff,
@@ -355,9 +387,130 @@ COLUMNS = [
     Column("reference_cpu_ms", "ref cpu ms", ".2f"),
     Column("cpu_ratio", "cpu ratio", ".1f"),
     Column("testbed_ms", "testbed ms", ".2f"),
+    Column("testbed_cvxopt_ms", "RPS_QP=cvxopt ms", ".2f"),
+    Column("clone_cpu_ratio", "clone cpu ratio", ".2f"),
+    Column("clone_vs_cvxopt", "clone - cvxopt", ".1e"),
     Column("ours_max_err", "ours err", ".1e"),
     Column("reference_max_err", "ref err", ".1e"),
     Column("testbed_vs_reference", "testbed - ref", ".1e"),
+]
+
+
+# ------------------------------------------------------------------ the cvxopt clone, per solve
+def clone_per_solve(ns=(2, 8, 16, 20), problems=50, rounds=6, seed=5):
+    """Per-solve CPU time of ``cvxopt.solvers.qp`` and its clone ``coneqp.qp``, alternating on the same problems.
+
+    The official problems (``testbed.si_problem``) at random poses: the
+    unicycle certificate without walls (the start-up drive's) and the SI
+    certificate with walls. Rows: median CPU ms of each, their ratio, median
+    iterations and how many answers were bit-identical.
+    """
+    from cvxopt import matrix, solvers
+    from rps.utilities._qp import coneqp, testbed
+
+    testbed.set_official_options()
+    rng = np.random.default_rng(seed)
+    rows = []
+    for kind in ("uni, no walls", "si, walls"):
+        for n in ns:
+            cases = []
+            for _ in range(problems):
+                x = np.vstack([rng.uniform(-1.4, 1.4, n), rng.uniform(-0.85, 0.85, n), rng.uniform(-np.pi, np.pi, n)])
+                if kind.startswith("uni"):
+                    A, b = testbed.si_problem(testbed.si_points(x, 0.05), 0.25, 100.0, 0.2, None)
+                else:
+                    A, b = testbed.si_problem(x, 0.17, 100.0, 0.2, [-1.6, 1.6, -1.0, 1.0])
+                cases.append((testbed._objective(2 * n), matrix(-2.0 * rng.normal(0, 0.15, 2 * n)), matrix(A),
+                              matrix(b)))
+            t_cvx, t_clone, iters, same = [], [], [], 0
+            for _ in range(rounds):
+                for case in cases:
+                    t0 = time.process_time()
+                    ref = solvers.qp(*case)
+                    t1 = time.process_time()
+                    ours = coneqp.qp(*case)
+                    t2 = time.process_time()
+                    t_cvx.append(t1 - t0)
+                    t_clone.append(t2 - t1)
+                    iters.append(ref["iterations"])
+                    same += bool(np.array_equal(np.array(ref["x"]), np.array(ours["x"])))
+            cvx, clone = float(np.median(t_cvx)), float(np.median(t_clone))
+            rows.append({"problem": kind, "N": n, "rows": cases[0][2].size[0], "iterations": float(np.median(iters)),
+                         "cvxopt_cpu_ms": 1e3 * cvx, "clone_cpu_ms": 1e3 * clone, "ratio": cvx / clone,
+                         "identical": f"{same}/{len(t_cvx)}"})
+    return rows
+
+
+def startup_before_after(configs=("experiments", "go_to_pose_clf", "si_barriers"), seeds=(1, 2, 3)):
+    """Start-up drive CPU time before (``RPS_QP=cvxopt``, one-by-one deadlock loop) and after (the defaults).
+
+    Alternating in this process, after ``random.seed(s); np.random.seed(s)``:
+    the experiments' start-up (``experiments/_common.py``: N = 8 and its
+    initial conditions), ``go_to_pose_clf``'s (N = 6, goals from
+    ``generate_random_poses(6, spacing=0.5)``) and ``si_barriers``' (N = 10,
+    random goals). Each pair must end with the same steps, poses, random
+    states and prints (hashed).
+    """
+    import contextlib
+    import hashlib
+    import io
+    import random
+
+    import rps._startup as startup
+    import rps.robotarium as robotarium
+    from rps.utilities.misc import generate_random_poses
+
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "experiments"))
+    import _common
+
+    def once(config, seed, after):
+        startup._VECTORISED = after
+        random.seed(seed)
+        np.random.seed(seed)
+        if config == "experiments":
+            n, ic = _common.N_ROBOTS, _common.INITIAL_CONDITIONS
+        elif config == "go_to_pose_clf":
+            n, ic = 6, generate_random_poses(6, spacing=0.5)
+        else:
+            n, ic = 10, np.array([])
+        printed = io.StringIO()
+        with _qp_backend("clone" if after else "cvxopt"), contextlib.redirect_stdout(printed):
+            t0 = time.process_time()
+            r = robotarium.Robotarium(number_of_robots=n, show_figure=False, sim_in_real_time=False,
+                                      initial_conditions=ic)
+            cpu = time.process_time() - t0
+        state = np.random.get_state()
+        digest = hashlib.sha1(r._poses.tobytes() + state[1].tobytes() + repr(state[2:]).encode()
+                              + repr(random.getstate()).encode() + printed.getvalue().encode()).hexdigest()
+        return r._iteration, digest, cpu
+
+    rows = []
+    try:
+        for config in configs:
+            for seed in seeds:
+                steps_b, hash_b, cpu_b = once(config, seed, False)
+                steps_a, hash_a, cpu_a = once(config, seed, True)
+                rows.append({"start-up": config, "seed": seed, "steps": steps_b, "same": steps_a == steps_b and
+                             hash_a == hash_b, "before_s": cpu_b, "after_s": cpu_a, "ratio": cpu_b / cpu_a,
+                             "before_ms_step": 1e3 * cpu_b / steps_b, "after_ms_step": 1e3 * cpu_a / steps_a})
+    finally:
+        startup._VECTORISED = True
+    return rows
+
+
+STARTUP_COLUMNS = [
+    Column("start-up", "start-up"), Column("seed", "seed", "d"), Column("steps", "steps", "d"),
+    Column("same", "same"), Column("before_s", "before cpu s", ".2f"), Column("after_s", "after cpu s", ".2f"),
+    Column("ratio", "ratio", ".2f"), Column("before_ms_step", "before ms/step", ".2f"),
+    Column("after_ms_step", "after ms/step", ".2f"),
+]
+
+
+CLONE_COLUMNS = [
+    Column("problem", "problem"), Column("N", "N", "d"), Column("rows", "rows", "d"),
+    Column("iterations", "iterations", ".0f"), Column("cvxopt_cpu_ms", "cvxopt cpu ms", ".3f"),
+    Column("clone_cpu_ms", "clone cpu ms", ".3f"), Column("ratio", "ratio", ".2f"),
+    Column("identical", "bit-identical x"),
 ]
 
 
@@ -367,6 +520,7 @@ COLUMNS = [
 # boundary, the start-up drive's included (Robotarium builds its certificate
 # through the same factory, patched here before the Robotarium is made).
 _DRY_RUN_SCRIPT = """
+import contextlib
 import json
 import time
 
@@ -478,8 +632,27 @@ def main(argv=None) -> int:
                         help="folder holding the official rps package: time it (in a subprocess) as the reference")
     parser.add_argument("--official-python", metavar="PY", default=os.environ.get("RPS_OFFICIAL_PYTHON"),
                         help="interpreter of the official's environment (default $RPS_OFFICIAL_PYTHON, else this one)")
+    parser.add_argument("--clone", action="store_true",
+                        help="time the cvxopt clone against cvxopt per solve (N = 2, 8, 16, 20) instead")
+    parser.add_argument("--startup", action="store_true",
+                        help="time start-up drives before (RPS_QP=cvxopt, one-by-one loop) and after instead")
     args = parser.parse_args(argv)
     warnings.simplefilter("error", category=RuntimeWarning)  # a failed certificate would spoil the numbers
+    if args.startup:
+        os.environ.setdefault("RPS_HEADLESS", "1")
+        rows = startup_before_after(seeds=(1,) if args.quick else (1, 2, 3))
+        print_table(rows, STARTUP_COLUMNS, title="Start-up drive, process CPU: before = RPS_QP=cvxopt with the "
+                                                 "one-by-one deadlock loop, after = the defaults")
+        if args.json:
+            write_json(args.json, rows)
+        return 0
+    if args.clone:
+        rows = clone_per_solve(problems=10 if args.quick else 50, rounds=2 if args.quick else 6, seed=args.seed or 5)
+        print_table(rows, CLONE_COLUMNS, title="cvxopt.solvers.qp and its clone rps.utilities._qp.coneqp, per solve "
+                                               "(process CPU, alternating in one process)")
+        if args.json:
+            write_json(args.json, rows)
+        return 0
     if args.dryrun:
         rows = [dry_run(seconds=15.0 if args.quick else 60.0, seed=args.seed, show_figure=fig, scenario=sc)
                 for sc in ("swap", "gather") for fig in (False, True)]
