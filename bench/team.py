@@ -10,7 +10,7 @@ steps, 910 = the sweep's 30 s) in batches of B, and reports
   (what one sweep worker gets from a core of its own; on a shared machine
   wall time also counts the other processes) and by wall time;
 * the share of that time spent in the part-1 functions the team step calls
-  (``detection.detect`` and ``sensing.physical_measurements``, timed by
+  (``detection.detect_kernel`` and ``sensing.physical_measurements_kernel``, timed by
   wrapping them) and the runs/s of the rest alone ("ours alone");
 * the references: the first ``--single`` of those runs simulated one at a
   time (B = 1, same engine, same numbers), its runs/s and the speed-up of
@@ -66,7 +66,7 @@ def make_runs(n: int, seeds: range, attack: str, fraction: float):
 class _Part1Timer:
     """Wraps the part-1 functions the team step calls and sums their wall time."""
 
-    names = ("detect", "physical_measurements")
+    names = ("detect_kernel", "physical_measurements_kernel")
 
     def __init__(self, clock=time.process_time) -> None:
         self.seconds = 0.0

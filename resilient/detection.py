@@ -107,7 +107,7 @@ from .detection_config import DOA_MODELS, DetectionConfig
 from .doa import ClaimVariance, claim_variance, doa_evidence
 from .glr import BiasSignature, bias_signature, glr_update
 from .model import LTIModel
-from .sensing import ChannelConfig, range_from_power
+from .sensing import ChannelConfig, range_from_power_kernel
 
 __all__ = [
     "DetectionConfig",
@@ -120,6 +120,7 @@ __all__ = [
     "FLAG_DOS",
     "init_detector_state",
     "detect",
+    "detect_kernel",
     "normalised_residual",
     "cusum_update",
     "glr_update",
@@ -414,7 +415,6 @@ def detect(
             as_float_array("directions[0]", directions[0], shape=bearings.shape),
             as_float_array("directions[1]", directions[1], shape=bearings.shape),
         )
-    ranges = None
     if power is not None and config.use_range:
         if channel is None:
             channel = ChannelConfig()
@@ -423,17 +423,52 @@ def detect(
         power = as_float_array("power", power)
         if power.shape != lead + (n,):
             raise ValueError(f"power: expected shape {lead + (n,)}, got {power.shape}")
-        ranges = range_from_power(power, channel)
-
-    fresh = ~stale
-    z = np.where(fresh, normalised_residual(r, S_inv), 0.0)
-    cusum, alarm_cusum = cusum_update(state.cusum, z - config.cusum_bias, config.cusum_threshold, fresh)
     sig = state.signature
     if sig.S_inv.shape != S_inv.shape or not np.allclose(sig.S_inv, S_inv, rtol=1e-9, atol=0.0):
         raise ValueError(
             "S_inv: differs from the innovation covariance of the model the detector state was built for "
             "(pass model= to init_detector_state)"
         )
+    return detect_kernel(
+        config, state, r, S_inv, stale, bearings, claimed, adjacency,
+        power=power, channel=channel, directions=directions,
+    )
+
+
+def detect_kernel(
+    config: DetectionConfig,
+    state: DetectorState,
+    r: np.ndarray,
+    S_inv: np.ndarray,
+    stale: np.ndarray,
+    bearings: np.ndarray,
+    claimed: np.ndarray,
+    adjacency: np.ndarray,
+    *,
+    power: np.ndarray | None = None,
+    channel: ChannelConfig | None = None,
+    directions: tuple[np.ndarray, np.ndarray] | None = None,
+    ranges: np.ndarray | None = None,
+) -> tuple[DetectorState, Detection]:
+    """:func:`detect` on checked arguments (the team step's form): no copies, no checks.
+
+    ``ranges``: ``range_from_power(power, channel)`` if the caller has it
+    (``PhysicalMeasurements.ranges``, the same numbers); computed here otherwise.
+
+    The caller guarantees what :func:`detect` checks: float64 arrays of the
+    documented shapes, a bool ``stale``, a bool ``adjacency`` without self
+    loops, ``S_inv`` the one of the model ``state`` was built for, and a
+    ``channel`` with ``power`` when ``config.use_range``.
+    """
+    if power is None or not config.use_range:
+        ranges = None
+    elif ranges is None:
+        ranges = range_from_power_kernel(power, _channel_of(channel))
+
+    fresh = ~stale
+    z = np.where(fresh, normalised_residual(r, S_inv), 0.0)
+    cusum, alarm_cusum = cusum_update(state.cusum, z - config.cusum_bias, config.cusum_threshold, fresh)
+    sig = state.signature
     glr_sums, glr, alarm_glr = glr_update(sig, state.glr_sums, r, config.glr_threshold, fresh)
     bern, alarm_dos = cusum_update(state.bernoulli, bernoulli_increments(config, stale), config.bernoulli_threshold)
     # A neighbour whose own deception flag was live last step (its message carries it) is no

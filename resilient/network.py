@@ -23,7 +23,9 @@ __all__ = [
     "DEFAULT_RADIUS_M",
     "pairwise_distances",
     "disk_adjacency",
+    "disk_adjacency_kernel",
     "deliver",
+    "deliver_kernel",
     "spread",
     "reachable_from",
     "is_connected",
@@ -77,6 +79,11 @@ def disk_adjacency(x_true: np.ndarray, radius: float = DEFAULT_RADIUS_M) -> np.n
     """
     x_true = as_float_array("x_true", x_true, min_ndim=2, trailing=(None, 2))
     radius = check_real("radius", radius, low=0.0, low_open=True)
+    return disk_adjacency_kernel(x_true, radius)
+
+
+def disk_adjacency_kernel(x_true: np.ndarray, radius: float) -> np.ndarray:
+    """:func:`disk_adjacency` on a checked float64 ``x_true`` and radius (the team step's form)."""
     # |x_i|^2 + |x_j|^2 - 2 x_i.x_j through one matmul: far cheaper than an (N, N, 2) difference
     # array; the rounding (~1e-15 m^2) only matters for a pair exactly at the range.
     sq = np.einsum("...ik,...ik->...i", x_true, x_true)
@@ -113,10 +120,18 @@ def deliver(adjacency: np.ndarray, streams: Streams | None = None, loss_prob: fl
     if not isinstance(streams, Streams):
         raise TypeError(f"streams: expected a Streams when loss_prob > 0, got {type(streams).__name__}")
     n = adjacency.shape[-1]
-    u = streams.uniform("packet_loss", (n, n))
-    if u.shape != adjacency.shape:
-        raise ValueError(f"streams: draws of shape {u.shape} do not match adjacency {adjacency.shape}")
-    return adjacency & (u >= loss_prob)
+    want = (n, n) if streams.batch is None else (streams.batch, n, n)
+    if want != adjacency.shape:
+        raise ValueError(f"streams: draws of shape {want} do not match adjacency {adjacency.shape}")
+    return deliver_kernel(adjacency, streams, loss_prob)
+
+
+def deliver_kernel(adjacency: np.ndarray, streams: Streams, loss_prob: float) -> np.ndarray:
+    """:func:`deliver` on checked arguments (the team step's form): a new array, never ``adjacency`` itself."""
+    if loss_prob == 0.0:
+        return adjacency.copy()
+    n = adjacency.shape[-1]
+    return adjacency & (streams.uniform("packet_loss", (n, n)) >= loss_prob)
 
 
 def spread(knowledge: np.ndarray, adjacency: np.ndarray) -> np.ndarray:

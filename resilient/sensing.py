@@ -46,6 +46,8 @@ __all__ = [
     "received_power",
     "physical_measurements",
     "range_from_power",
+    "range_from_power_kernel",
+    "physical_measurements_kernel",
     "wrap_angle",
 ]
 
@@ -111,12 +113,17 @@ class PhysicalMeasurements(NamedTuple):
         rotating the true direction by the DoA noise, which is cheaper than
         two trigonometric passes over arbitrary angles); diagonal 1 and 0.
         The DoA check and protocol P1 use them (``None`` when made by hand).
+    ranges : ndarray, shape (..., N, N), or None
+        ``range_from_power(power)`` (m), bit for bit, when the measured pairs
+        were given (``within``): inverted on those pairs while they are at
+        hand, instead of a second pass over every pair. ``None`` otherwise.
     """
 
     bearings: np.ndarray
     power: np.ndarray
     cos: np.ndarray | None = None
     sin: np.ndarray | None = None
+    ranges: np.ndarray | None = None
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
@@ -287,6 +294,26 @@ def physical_measurements(
             raise ValueError(
                 f"within: expected a bool array of shape {x.shape[:-1] + (n,)}, got {within.dtype} {within.shape}"
             )
+        within = within & ~np.eye(n, dtype=bool)  # a robot never measures itself
+    return physical_measurements_kernel(x, streams, channel, doa=doa, power=power, within=within)
+
+
+def physical_measurements_kernel(
+    x: np.ndarray,
+    streams: Streams,
+    channel: ChannelConfig,
+    *,
+    doa: bool = True,
+    power: bool = True,
+    within: np.ndarray | None = None,
+) -> PhysicalMeasurements:
+    """:func:`physical_measurements` on checked arguments (the team step's form).
+
+    ``x`` float64 ``(N, 2)`` or ``(B, N, 2)`` matching ``streams``; ``within``
+    a bool ``(..., N, N)`` without self pairs (a disk graph), or None. The
+    same draws and numbers.
+    """
+    n = x.shape[-2]
     # Draws first (whole batch, so the numbers do not depend on the blocks below).
     doa_noise = streams.normal("doa", (n, n)) if doa else None
     rss_noise = streams.normal("rss", (n, n)) if power else None
@@ -328,7 +355,7 @@ def _physical_pairs(x, doa_noise, rss_noise, channel, within) -> PhysicalMeasure
     """
     n = x.shape[-2]
     shape = x.shape[:-1] + (n,)
-    idx = np.flatnonzero(within & ~np.eye(n, dtype=bool))  # a robot never measures itself
+    idx = np.flatnonzero(within)  # no self pairs (the caller's contract)
     row = idx // n  # flat (run, i): the measuring robot
     col = row - row % n + idx % n  # flat (run, j): the robot measured
     px, py = np.ascontiguousarray(x[..., 0]).ravel(), np.ascontiguousarray(x[..., 1]).ravel()
@@ -351,12 +378,22 @@ def _physical_pairs(x, doa_noise, rss_noise, channel, within) -> PhysicalMeasure
         c, s = np.ones(shape), np.zeros(shape)
         c.ravel()[idx] = cv
         s.ravel()[idx] = sv
+    rho = None
     if rss_noise is not None:
         shadow = np.ascontiguousarray(rss_noise).ravel().take(idx)
         shadow *= channel.shadowing_db
         pw = np.zeros(shape)
-        pw.ravel()[idx] = _received_power(dist, shadow, channel)
-    return PhysicalMeasurements(bearings=cast(np.ndarray, beta), power=cast(np.ndarray, pw), cos=c, sin=s)
+        pw_heard = _received_power(dist, shadow, channel)
+        pw.ravel()[idx] = pw_heard
+        # The detector's ranges from these powers, on the same flat pairs. range_from_power
+        # inverts the entries > 0 W: every measured pair unless its power underflowed (then
+        # the full pass decides, as it would).
+        if (pw_heard > 0.0).all():
+            rho = np.zeros(shape)
+            rho.ravel()[idx] = _ranges_of(pw_heard, channel)
+        else:
+            rho = range_from_power_kernel(pw, channel)
+    return PhysicalMeasurements(bearings=cast(np.ndarray, beta), power=cast(np.ndarray, pw), cos=c, sin=s, ranges=rho)
 
 
 def _physical_block(x, doa_noise, rss_noise, channel, beta, c, s, pw) -> None:
@@ -444,15 +481,25 @@ def range_from_power(power: np.ndarray, channel: ChannelConfig = ChannelConfig()
     p = as_float_array("power", power, min_ndim=2)
     if p.shape[-1] != p.shape[-2]:
         raise ValueError(f"power: expected a pairwise array (..., N, N), got {p.shape}")
+    return range_from_power_kernel(p, channel)
+
+
+def range_from_power_kernel(p: np.ndarray, channel: ChannelConfig) -> np.ndarray:
+    """:func:`range_from_power` on a checked float64 pairwise ``p`` (the detector's form)."""
     # rho = 10^((C0 - 10 log10(P / 1 mW)) / (10 n)) / s, as exp(ln K - ln(P) / n): one log, one exp,
     # on the measured entries only (a sweep's pairs out of range hold 0 W).
+    idx = np.flatnonzero(p > 0.0)
+    rho = np.zeros(p.shape)
+    rho.ravel()[idx] = _ranges_of(np.ascontiguousarray(p).ravel().take(idx), channel)
+    return rho
+
+
+def _ranges_of(p_heard: np.ndarray, channel: ChannelConfig) -> np.ndarray:
+    """Ranges (m) of flat, contiguous powers ``> 0`` W: ``exp(ln K - ln(P) / n)``, into a new array."""
     n = channel.path_loss_exponent
     ln_k = (channel.c0_dbm - 30.0) * np.log(10.0) / (10.0 * n) - np.log(channel.distance_scale)
-    idx = np.flatnonzero(p > 0.0)
-    rho_heard = np.log(np.ascontiguousarray(p).ravel().take(idx))
+    rho_heard = np.log(p_heard)
     rho_heard *= -1.0 / n
     rho_heard += ln_k
     np.exp(rho_heard, out=rho_heard)
-    rho = np.zeros(p.shape)
-    rho.ravel()[idx] = rho_heard
-    return rho
+    return rho_heard

@@ -29,6 +29,7 @@ This module runs on the testbed: standard library, numpy and the part-1 modules.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -37,12 +38,12 @@ from . import network, protocols
 from . import supervisor as sv
 from ._validate import as_float_array, check_bool, check_choice, check_int, check_probability, check_real
 from .constants import DEFENCES, TIME_STEP
-from .detection import DetectionConfig, DetectorState, detect, init_detector_state
+from .detection import DetectionConfig, DetectorState, detect_kernel, init_detector_state
 from .estimation import Innovation, kalman_step
 from .metrics import hold_steps
-from .model import LTIModel
+from .model import LTIModel, SteadyState
 from .protocols import ProtocolConfig
-from .sensing import ChannelConfig, PhysicalMeasurements, physical_measurements
+from .sensing import ChannelConfig, PhysicalMeasurements, physical_measurements_kernel
 from .streams import Streams
 from .supervisor import SupervisorConfig, SupervisorState
 
@@ -167,6 +168,11 @@ class TeamConfig:
                 f"protocol: the follower gains were designed for dt = {self.protocol.follower.dt} s, "
                 f"the team runs at dt = {self.dt} s (re-run resilient.design.synthesise_gains)"
             )
+
+    @functools.cached_property
+    def steady(self) -> SteadyState:
+        """``model.steady_state()``, looked up once per configuration (the step reads it every step)."""
+        return self.model.steady_state()
 
     @property
     def hold_steps(self) -> int:
@@ -368,15 +374,15 @@ def team_step_kernel(
     innovation: Innovation | None,
 ) -> tuple[np.ndarray, TeamState, StepRecord]:
     model = config.model
-    steady = model.steady_state()
+    steady = config.steady
     inn = innovation if innovation is not None else kalman_step(steady, model, state.x_post, state.u_prev, y_a, stale)
     x_hat = inn.x_post
-    adjacency = network.disk_adjacency(x_true, config.radius)
-    received = network.deliver(adjacency, streams, config.packet_loss)
+    adjacency = network.disk_adjacency_kernel(x_true, config.radius)
+    received = network.deliver_kernel(adjacency, streams, config.packet_loss)
     # Only pairs in range are measured (every reader masks by the received links, a subset):
     # the same numbers on those pairs, the transcendental passes on them only.
-    phys = physical_measurements(x_true, streams, config.channel, within=adjacency)
-    det_state, det = detect(
+    phys = physical_measurements_kernel(x_true, streams, config.channel, within=adjacency)
+    det_state, det = detect_kernel(
         config.detection,
         state.detector,
         inn.r,
@@ -388,6 +394,7 @@ def team_step_kernel(
         power=phys.power,
         channel=config.channel,
         directions=None if phys.cos is None or phys.sin is None else (phys.cos, phys.sin),
+        ranges=phys.ranges,
     )
     if config.defence == "switching":
         sup_state, modes = sv.supervise_kernel(config.supervisor.dwell_steps, state.supervisor, det.flag, received)
@@ -400,7 +407,8 @@ def team_step_kernel(
         # Keep links of every position-based protocol; P1 (bearings) keeps its own
         # far-neighbour weighting and must not read exchanged positions.
         guarded = protocols.preserve_kernel(u, x_hat, received, config.radius - config.protocol.link_margin, config.dt)
-        u = np.where((modes == sv.P1)[..., None], u, guarded)
+        p1 = modes == sv.P1
+        u = np.where(p1[..., None], u, guarded) if p1.any() else guarded
     if follower is None:
         v_next = np.zeros_like(state.v_obs)
     else:
@@ -409,7 +417,7 @@ def team_step_kernel(
         v_next = protocols.follower_update_kernel(
             state.v_obs, u, x_hat @ m.C.T, received, follower, m.A, m.B, m.C, config.protocol.follower
         )
-    if not np.all(np.isfinite(u)):
+    if not np.isfinite(u).all():
         bad = np.argwhere(~np.isfinite(u))[0]
         where = f"run {bad[0]}, robot {bad[1]}" if u.ndim == 3 else f"robot {bad[0]}"
         raise FloatingPointError(f"u: non-finite velocity for {where} at step {state.k}")
