@@ -18,7 +18,14 @@ from ._validate import as_float_array, check_int
 from .attack_plan import AttackPlan
 from .streams import Streams
 
-__all__ = ["AttackState", "init_attack_state", "attack_measurements", "attack_commands"]
+__all__ = [
+    "AttackState",
+    "init_attack_state",
+    "attack_measurements",
+    "attack_commands",
+    "attack_measurements_kernel",
+    "attack_commands_kernel",
+]
 
 
 class AttackState(NamedTuple):
@@ -131,33 +138,50 @@ def attack_measurements(
     want = plan.batch_shape + (plan.n_robots, m)
     if y.shape != want:
         raise ValueError(f"y: expected shape {want} (plan and state), got {y.shape}")
+    return attack_measurements_kernel(plan, k, y, state, streams)
+
+
+def attack_measurements_kernel(
+    plan: AttackPlan, k: int, y: np.ndarray, state: AttackState, streams: Streams
+) -> tuple[np.ndarray, np.ndarray, AttackState]:
+    """:func:`attack_measurements` on checked arguments (the simulation's and the wrapper's form)."""
     n = plan.n_robots
     u_atk = streams.uniform("attack", (n, 2))
     u_dos = streams.uniform("dos", (n,))
 
     dec_on, dos_on = plan.active(k)
-    # Magnitude and direction of this step's draw; "bias"/"ramp" keep the one of their first active step.
-    mag = plan.dec_low + (plan.dec_high - plan.dec_low) * u_atk[..., 0]
-    ang = 2.0 * np.pi * u_atk[..., 1]
-    fresh = mag[..., None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
-    latch_now = dec_on & ~state.latched
-    alpha_latched = np.where(latch_now[..., None], fresh, state.alpha)
-    prof = plan.dec_profile
-    ramp = np.clip((k - plan.dec_start + 1) / plan.dec_ramp_steps, 0.0, 1.0)
-    alpha = np.where((prof == 3)[..., None], fresh, alpha_latched)
-    alpha = np.where((prof == 2)[..., None], alpha_latched * ramp[..., None], alpha)
-    alpha = np.where(dec_on[..., None], alpha, 0.0)
+    if dec_on.any():
+        # Magnitude and direction of this step's draw; "bias"/"ramp" keep the one of their first active step.
+        mag = plan.dec_low + (plan.dec_high - plan.dec_low) * u_atk[..., 0]
+        ang = 2.0 * np.pi * u_atk[..., 1]
+        fresh = mag[..., None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        latch_now = dec_on & ~state.latched
+        alpha_latched = np.where(latch_now[..., None], fresh, state.alpha)
+        latched = state.latched | latch_now
+        prof = plan.dec_profile
+        ramp = np.clip((k - plan.dec_start + 1) / plan.dec_ramp_steps, 0.0, 1.0)
+        alpha = np.where((prof == 3)[..., None], fresh, alpha_latched)
+        alpha = np.where((prof == 2)[..., None], alpha_latched * ramp[..., None], alpha)
+        alpha = np.where(dec_on[..., None], alpha, 0.0)
+    else:
+        # No deception anywhere this step (most steps): nothing latches and the bias is 0,
+        # as the selects above would give.
+        alpha_latched, latched = state.alpha, state.latched
+        alpha = np.zeros(state.alpha.shape)
 
     y_d = y.copy()
     y_d[..., :2] += alpha
-    p_stale = np.where(dos_on, 1.0 - (1.0 - plan.dos_mu) * (1.0 - plan.link_loss), plan.link_loss)
+    if dos_on.any():
+        p_stale = np.where(dos_on, 1.0 - (1.0 - plan.dos_mu) * (1.0 - plan.link_loss), plan.link_loss)
+    else:
+        p_stale = plan.link_loss
     stale = (u_dos < p_stale) & state.has_y
     y_a = np.where(stale[..., None], state.last_y, y_d)
     new = state._replace(
         last_y=y_a,
         has_y=np.ones_like(state.has_y),
         alpha=alpha_latched,
-        latched=state.latched | latch_now,
+        latched=latched,
     )
     return y_a, stale, new
 
@@ -197,6 +221,11 @@ def attack_commands(
     stale = np.asarray(stale)
     if stale.dtype != bool or stale.shape != want[:-1]:
         raise ValueError(f"stale: expected a bool array of shape {want[:-1]}, got {stale.dtype} {stale.shape}")
+    return attack_commands_kernel(u, state, stale)
+
+
+def attack_commands_kernel(u: np.ndarray, state: AttackState, stale: np.ndarray) -> tuple[np.ndarray, AttackState]:
+    """:func:`attack_commands` on checked arguments (the step ``k`` plays no part in it)."""
     hold = stale & state.has_u
     u_a = np.where(hold[..., None], state.last_u, u)
     return u_a, state._replace(last_u=u_a, has_u=np.ones_like(state.has_u))

@@ -41,7 +41,14 @@ This module runs on the testbed: standard library and numpy only.
 
 from __future__ import annotations
 
-from .attack_layer import AttackState, attack_commands, attack_measurements, init_attack_state
+from .attack_layer import (
+    AttackState,
+    attack_commands,
+    attack_commands_kernel,
+    attack_measurements,
+    attack_measurements_kernel,
+    init_attack_state,
+)
 from .attack_plan import NEVER, PROFILES, AttackPlan, window_step
 from .attack_schedule import AttackSchedule, Deception, DoS
 from .constants import KIND_DECEPTION, KIND_DOS, KIND_NONE
@@ -61,4 +68,6 @@ __all__ = [
     "init_attack_state",
     "attack_measurements",
     "attack_commands",
+    "attack_measurements_kernel",
+    "attack_commands_kernel",
 ]

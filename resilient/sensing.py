@@ -41,6 +41,8 @@ __all__ = [
     "ChannelConfig",
     "PhysicalMeasurements",
     "measure",
+    "measure_kernel",
+    "sensor_matrices",
     "true_bearings",
     "bearings",
     "received_power",
@@ -183,10 +185,18 @@ def measure(x: np.ndarray, model: LTIModel, streams: Streams) -> np.ndarray:
     streams = _check_streams(streams)
     x = as_float_array("x", x)
     _check_layout("x", x, streams, model.n)
-    n_robots = x.shape[-2]
-    z = streams.normal("measurement", (n_robots, model.m))
-    L = _chol(model.R)
-    return x @ model.C.T + z @ L.T
+    return measure_kernel(x, *sensor_matrices(model), streams)
+
+
+def sensor_matrices(model: LTIModel) -> tuple[np.ndarray, np.ndarray]:
+    """``(C', L')`` of the position sensor, ``L L' = R``: what :func:`measure_kernel` needs, built once per sensor."""
+    return model.C.T, _chol(model.R).T
+
+
+def measure_kernel(x: np.ndarray, c_t: np.ndarray, l_t: np.ndarray, streams: Streams) -> np.ndarray:
+    """:func:`measure` on a checked float64 ``x`` with :func:`sensor_matrices` (the simulation's form)."""
+    z = streams.normal("measurement", (x.shape[-2], c_t.shape[1]))
+    return x @ c_t + z @ l_t
 
 
 def _chol(R: np.ndarray) -> np.ndarray:

@@ -21,9 +21,10 @@ import numpy as np
 from . import network
 from . import supervisor as sv
 from ._validate import as_float_array, check_bool, check_choice, check_int
-from .attacks import AttackPlan, attack_commands, attack_measurements, init_attack_state
+from .attack_layer import attack_commands_kernel, attack_measurements_kernel
+from .attacks import AttackPlan, init_attack_state
 from .metrics import DetectionTally, consensus_error, consensus_held
-from .sensing import measure
+from .sensing import measure_kernel, sensor_matrices
 from .streams import Streams
 from .team_step import DYNAMICS, TeamConfig, check_team_config, init_team_state, team_step_kernel
 
@@ -247,11 +248,13 @@ def simulate(
     ids = np.arange(B)  # original run ids of the live batch
     pending = np.zeros(B, bool)  # ended, waiting for the next compaction
     n_pending = 0
+    sensor = sensor_matrices(config.model)
     for k in range(max_steps):
-        y = measure(x, config.model, streams)
-        y_a, stale, atk = attack_measurements(plan, k, y, atk, streams)
+        y = measure_kernel(x, *sensor, streams)
+        # The inputs were checked once above; the layers of a step run unchecked.
+        y_a, stale, atk = attack_measurements_kernel(plan, k, y, atk, streams)
         u, state, rec = team_step_kernel(config, state, y_a, stale, x, streams, None)
-        u_a, atk = attack_commands(plan, k, u, atk, stale)
+        u_a, atk = attack_commands_kernel(u, atk, stale)
         dec_on, dos_on = plan.active(k)
         # Runs that ended are read out when they end; what the tally adds to them later is never read.
         tally.update(rec.flag, plan.kind_at(k))

@@ -503,4 +503,7 @@ def team_step(
         raise ValueError(f"streams: expected batch {want} to match the state, got {streams.batch}")
     if innovation is not None and not isinstance(innovation, Innovation):
         raise TypeError(f"innovation: expected an Innovation, got {type(innovation).__name__}")
+    sig = state.detector.signature
+    if not np.allclose(sig.S_inv, config.steady.S_inv, rtol=1e-9, atol=0.0):
+        raise ValueError("state: its detectors were built for another model than config.model (init_team_state)")
     return team_step_kernel(config, state, y_a, stale, x_true, streams, innovation)

@@ -7,7 +7,8 @@ An experiment script builds ``r = robotarium.Robotarium(...)`` and wraps it::
 and then uses ``r`` exactly like the Robotarium object, on the testbed and in
 a dry run alike. The wrappers call the same pure functions as the batched
 path (:func:`resilient.sensing.measure`, :func:`resilient.attacks.attack_measurements`,
-:func:`resilient.attacks.attack_commands`), transposing at the ``3 x N``
+:func:`resilient.attacks.attack_commands`, in their unchecked kernel forms: the
+layers' plans, states and streams are their own), transposing at the ``3 x N``
 boundary.
 
 * :class:`RobotariumWrapper` forwards the Robotarium API explicitly:
@@ -52,10 +53,11 @@ from typing import Any
 import numpy as np
 
 from ._validate import as_float_array, check_generator
-from .attacks import AttackPlan, AttackSchedule, attack_commands, attack_measurements, init_attack_state
+from .attack_layer import attack_commands_kernel, attack_measurements_kernel
+from .attacks import AttackPlan, AttackSchedule, init_attack_state
 from .constants import TIME_STEP
 from .model import LTIModel
-from .sensing import measure
+from .sensing import measure_kernel, sensor_matrices
 from .streams import Streams
 
 __all__ = ["RobotariumWrapper", "SensorLayer", "AttackLayer", "ROBOTARIUM_CONSTANTS"]
@@ -208,10 +210,13 @@ class SensorLayer(RobotariumWrapper):
             raise ValueError(f"model: expected a planar position model (n = m = 2), got n = {model.n}, m = {model.m}")
         self.model = model
         self.streams = _streams("rng", rng)
+        self._sensor = sensor_matrices(model)
 
     def get_poses(self) -> np.ndarray:
         poses = np.array(super().get_poses(), dtype=float, copy=True)
-        poses[:2] = measure(poses[:2].T, self.model, self.streams).T
+        if poses.ndim != 2 or poses.shape[0] < 2:
+            raise ValueError(f"get_poses: expected 3 x N poses from the Robotarium, got shape {poses.shape}")
+        poses[:2] = measure_kernel(poses[:2].T, *self._sensor, self.streams).T
         return poses
 
 
@@ -327,7 +332,8 @@ class AttackLayer(RobotariumWrapper):
     def get_poses(self) -> np.ndarray:
         clean = np.array(super().get_poses(), dtype=float, copy=True)
         self._k += 1
-        y_a, stale, self._state = attack_measurements(self.plan, self._k, clean.T, self._state, self.streams)
+        # plan, state and streams are this layer's own and clean is a float (N, 3): no re-checks.
+        y_a, stale, self._state = attack_measurements_kernel(self.plan, self._k, clean.T, self._state, self.streams)
         self._stale = stale
         out = y_a.T
         self._tampered = bool(stale.any() or not np.array_equal(out, clean))
@@ -343,8 +349,7 @@ class AttackLayer(RobotariumWrapper):
             raise ValueError(f"velocities: expected shape (2, {idx.size}) for {idx.size} ids, got {vel.shape}")
         cmd = self._dxu.copy()
         cmd[:, idx] = vel
-        k = max(self._k, 0)
-        u_a, self._state = attack_commands(self.plan, k, cmd.T, self._state, self._stale)
+        u_a, self._state = attack_commands_kernel(cmd.T, self._state, self._stale)
         dxu = u_a.T
         if self.commands == "nominal":
             # The layer owns the certificate: once, last, on what the robots execute.
