@@ -131,7 +131,12 @@ class PhysicalMeasurements(NamedTuple):
 def wrap_angle(a: np.ndarray) -> np.ndarray:
     """Wrap angles (rad) to (-pi, pi]."""
     a = np.asarray(a, dtype=float)
-    if a.size and np.all(np.abs(a) < 3.0 * np.pi):
+    top = np.abs(a).max() if a.size else 0.0  # NaN propagates: the modulo below handles it
+    if top < np.pi:
+        # Already inside (the usual case for a handful of bearings): the passes below would
+        # leave every entry as it is.
+        return a.copy()
+    if top < 3.0 * np.pi:
         # One turn at most (a bearing plus noise): two compare-and-shift passes, several
         # times cheaper than the modulo, and exact for angles already inside.
         out = np.where(a > np.pi, a - 2.0 * np.pi, a)
@@ -366,19 +371,18 @@ def _physical_pairs(x, doa_noise, rss_noise, channel, within) -> PhysicalMeasure
     n = x.shape[-2]
     shape = x.shape[:-1] + (n,)
     idx = np.flatnonzero(within)  # no self pairs (the caller's contract)
-    row = idx // n  # flat (run, i): the measuring robot
-    col = row - row % n + idx % n  # flat (run, j): the robot measured
-    px, py = np.ascontiguousarray(x[..., 0]).ravel(), np.ascontiguousarray(x[..., 1]).ravel()
-    dx = px.take(col)  # x_j - x_i
-    dx -= px.take(row)
-    dy = py.take(col)
-    dy -= py.take(row)
+    row, j = np.divmod(idx, n)  # row: flat (run, i), the measuring robot
+    col = j if x.ndim == 2 else row - row % n + j  # flat (run, j): the robot measured
+    xy = x.reshape(-1, 2)
+    d = xy.take(col, axis=0)  # x_j - x_i
+    d -= xy.take(row, axis=0)
+    dx, dy = d.T.copy()  # contiguous rows: every pass below runs on contiguous arrays, as before
     dist = dx * dx
     dist += dy * dy
     np.sqrt(dist, out=dist)
     beta = c = s = pw = None
     if doa_noise is not None:
-        noise = np.ascontiguousarray(doa_noise).ravel().take(idx)
+        noise = doa_noise.take(idx)  # take on the flattened (C-order) draws
         noise *= channel.doa_sigma_rad
         th = np.arctan2(dy, dx)
         th += noise
@@ -390,7 +394,7 @@ def _physical_pairs(x, doa_noise, rss_noise, channel, within) -> PhysicalMeasure
         s.ravel()[idx] = sv
     rho = None
     if rss_noise is not None:
-        shadow = np.ascontiguousarray(rss_noise).ravel().take(idx)
+        shadow = rss_noise.take(idx)
         shadow *= channel.shadowing_db
         pw = np.zeros(shape)
         pw_heard = _received_power(dist, shadow, channel)
@@ -440,7 +444,8 @@ def _bearing_units(dx, dy, dist, noise):
     along +x, as ``atan2(0, 0) = 0`` does. New arrays of the inputs' shape.
     """
     apart = dist > 0.0
-    inv = np.divide(1.0, dist, out=np.zeros_like(dist), where=apart)
+    # No coincident pair (the usual case): the plain quotient, the same numbers as the masked one.
+    inv = 1.0 / dist if apart.all() else np.divide(1.0, dist, out=np.zeros_like(dist), where=apart)
     ux = dx * inv
     ux += ~apart
     uy = dy * inv
