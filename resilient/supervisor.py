@@ -57,6 +57,7 @@ MODE_NAMES = {P0: "P0", P1: "P1", P2_LEADER: "P2-leader", P2_FOLLOWER: "P2-follo
 
 # Ages saturate here (int32 steps), far beyond any dwell, so they never overflow.
 _AGE_CAP = np.int32(1 << 30)
+_FLAG_TYPES = np.array([FLAG_DECEPTION, FLAG_DOS], dtype=np.int8)  # the two flag types, in table order
 
 
 @dataclass(frozen=True)
@@ -159,8 +160,8 @@ def supervise(
 
 def supervise_kernel(dwell: int, state: SupervisorState, flags: np.ndarray, adjacency: np.ndarray):
     """Unchecked :func:`supervise` with the dwell in steps (the production path's form): ``(state, modes)``."""
-    raised = np.stack((flags == FLAG_DECEPTION, flags == FLAG_DOS), axis=-1)
-    own = np.where(raised, 0, np.minimum(state.own_age + 1, _AGE_CAP)).astype(np.int32)
+    raised = flags[..., None] == _FLAG_TYPES  # (..., N, 2): own deception / DoS flag raised now
+    own = np.where(raised, 0, np.minimum(state.own_age + 1, _AGE_CAP)).astype(np.int32, copy=False)
     prev = state.known_age
     aged = np.minimum(prev + 1, _AGE_CAP)
     if not raised.any() and not (prev <= dwell).any():
@@ -177,7 +178,12 @@ def supervise_kernel(dwell: int, state: SupervisorState, flags: np.ndarray, adja
         small = np.int16 if 2 * cap < np.iinfo(np.int16).max else np.int64
         penalty = (~adjacency).astype(small) * small(cap)  # [i, j]: cap if i did not hear j
         vals = np.minimum(prev, cap).astype(small)  # (..., N, 2)
-        heard = np.stack([(penalty + vals[..., None, :, t]).min(axis=-1) for t in (0, 1)], axis=-1)
+        if adjacency.ndim == 2:
+            # One run: both flag types in one (N, N, 2) pass (half the calls; on a batch this
+            # strided reduction is ten times slower than the two contiguous ones below).
+            heard = (penalty[..., None] + vals[None, :, :]).min(axis=-2)
+        else:
+            heard = np.stack([(penalty + vals[..., None, :, t]).min(axis=-1) for t in (0, 1)], axis=-1)
         heard = np.minimum(heard, cap).astype(np.int32)
         known = np.minimum(np.minimum(own, aged), heard + 1)
     live_known = known <= dwell
