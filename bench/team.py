@@ -19,7 +19,10 @@ steps, 910 = the sweep's 30 s) in batches of B, and reports
   functions, the single-integrator plant), for as many steps as the batch
   ran it, its runs/s and CPU ms per step (the team step with the sensor and
   attack layers and the plant around it) and of ``Team.step`` alone (target
-  0.3 ms at N = 8, issue 14);
+  0.3 ms at N = 8, issue 14), the share of it in the DoA evidence
+  (``resilient/doa.py``), and the numpy calls per ``Team.step``, all and
+  in the DoA evidence (functions and array methods; ufuncs and operators
+  are invisible to the profiler hook that counts them);
 * the peak traced memory (tracemalloc) of the first 40 steps of a batch
   (the batch is largest at the start; finished runs are dropped later).
 
@@ -42,7 +45,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _timing import Column, benchmark_parser, environment, print_table, write_json  # noqa: E402
 
-from resilient import attacks, scenarios, team, team_step  # noqa: E402
+from resilient import attacks, detection, scenarios, team, team_step  # noqa: E402
 from resilient.constants import TIME_STEP  # noqa: E402
 from resilient.plant import run_model_loop  # noqa: E402
 
@@ -66,7 +69,10 @@ def make_runs(n: int, seeds: range, attack: str, fraction: float):
 class _Part1Timer:
     """Wraps the part-1 functions the team step calls and sums their wall time."""
 
+    # The kernels the step calls (the checked names of older versions, so a checkout before
+    # the kernels were split can be measured with this script too).
     names = ("detect_kernel", "physical_measurements_kernel")
+    fallback = {"detect_kernel": "detect", "physical_measurements_kernel": "physical_measurements"}
 
     def __init__(self, clock=time.process_time) -> None:
         self.seconds = 0.0
@@ -75,6 +81,8 @@ class _Part1Timer:
 
     def __enter__(self) -> _Part1Timer:
         for name in self.names:
+            if not hasattr(team_step, name):
+                name = self.fallback[name]
             fn = getattr(team_step, name)
             self._orig[name] = fn
 
@@ -96,6 +104,43 @@ class _Part1Timer:
 def script_loop(config, x0: np.ndarray, plan, rng: np.random.Generator, steps: int) -> None:
     """One run through the loop of the experiment scripts on the SI plant (:func:`resilient.plant.run_model_loop`)."""
     run_model_loop(config, x0, plan, rng, steps)
+
+
+def count_numpy_calls(config, x0: np.ndarray, plan, rng: np.random.Generator, steps: int) -> tuple[float, float]:
+    """numpy calls per ``Team.step`` of the script loop: all of them, and those made in ``resilient/doa.py``.
+
+    Counted with a profiler hook, which sees numpy's functions and array methods
+    (``np.where``, ``a.sum()``, ``np.zeros`` ...) but not ufunc calls or operators
+    (``np.add``, ``a + b``): a lower bound, comparable between versions.
+    """
+    state = {"depth": 0, "steps": 0, "all": 0, "doa": 0}
+    real_step = team.Team.step
+
+    def hook(frame, event, arg) -> None:
+        if event != "c_call" or not state["depth"]:
+            return
+        owner = getattr(arg, "__self__", None)
+        if "numpy" in str(getattr(arg, "__module__", None) or "") or isinstance(owner, (np.ndarray, np.generic)):
+            state["all"] += 1
+            state["doa"] += frame.f_code.co_filename.endswith("doa.py")
+
+    def counted(self, *a, **kw):
+        state["depth"] += 1
+        state["steps"] += 1
+        try:
+            return real_step(self, *a, **kw)
+        finally:
+            state["depth"] -= 1
+
+    setattr(team.Team, "step", counted)  # noqa: B010 - a counting wrapper, removed below
+    sys.setprofile(hook)
+    try:
+        script_loop(config, x0, plan, rng, steps)
+    finally:
+        sys.setprofile(None)
+        setattr(team.Team, "step", real_step)  # noqa: B010
+    k = max(state["steps"], 1)
+    return state["all"] / k, state["doa"] / k
 
 
 def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, fraction: float, single: int) -> dict:
@@ -127,7 +172,9 @@ def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, 
 
     x0, plans, rngs = make_runs(n, range(1), attack, fraction)
     team_step_s = [0.0]
+    doa_s = [0.0]
     real_step = team.Team.step
+    real_doa = detection.doa_evidence
 
     def timed_step(self, *a, **kw):
         t0 = time.process_time()
@@ -136,13 +183,24 @@ def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, 
         finally:
             team_step_s[0] += time.process_time() - t0
 
+    def timed_doa(*a, **kw):
+        t0 = time.process_time()
+        try:
+            return real_doa(*a, **kw)
+        finally:
+            doa_s[0] += time.process_time() - t0
+
     setattr(team.Team, "step", timed_step)  # noqa: B010 - a timing wrapper, removed below
+    detection.doa_evidence = timed_doa
     try:
         c0 = time.process_time()
         script_loop(config, x0[0], plans.run(0), rngs[0], int(first_steps))
         c_script = time.process_time() - c0
     finally:
         setattr(team.Team, "step", real_step)  # noqa: B010
+        detection.doa_evidence = real_doa
+    x0, plans, rngs = make_runs(n, range(1), attack, fraction)
+    calls, calls_doa = count_numpy_calls(config, x0[0], plans.run(0), rngs[0], min(int(first_steps), 200))
 
     # Peak memory of a full batch (first 40 steps: the batch only shrinks later).
     x0, plans, rngs = make_runs(n, range(batch), attack, fraction)
@@ -169,6 +227,9 @@ def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, 
         "script_runs_per_s": 1.0 / c_script,
         "script_step_ms": 1e3 * c_script / max(int(first_steps), 1),
         "team_step_ms": 1e3 * team_step_s[0] / max(int(first_steps), 1),
+        "team_step_doa_ms": 1e3 * doa_s[0] / max(int(first_steps), 1),
+        "numpy_calls_per_step": calls,
+        "numpy_calls_doa_per_step": calls_doa,
         "script_speedup": rate * c_script,
         "single_matches": same,
         "peak_mb": peak / 2**20,
@@ -225,6 +286,9 @@ _COLUMNS = [
     Column("script_runs_per_s", "script-loop runs/s", ".2f"),
     Column("script_step_ms", "script-loop ms/step", ".3f"),
     Column("team_step_ms", "Team.step ms", ".3f"),
+    Column("team_step_doa_ms", "of which DoA ms", ".3f"),
+    Column("numpy_calls_per_step", "np calls/step", ".0f"),
+    Column("numpy_calls_doa_per_step", "of which DoA", ".0f"),
     Column("script_speedup", "speed-up vs script", ".0f"),
     Column("peak_mb", "peak MB", ".0f"),
 ]
