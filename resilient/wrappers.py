@@ -336,7 +336,8 @@ class AttackLayer(RobotariumWrapper):
         y_a, stale, self._state = attack_measurements_kernel(self.plan, self._k, clean.T, self._state, self.streams)
         self._stale = stale
         out = y_a.T
-        self._tampered = bool(stale.any() or not np.array_equal(out, clean))
+        # Same shapes: an elementwise compare is array_equal without its argument handling.
+        self._tampered = bool(stale.any() or (out != clean).any())
         if not self._tampered:
             return clean
         return out.copy()  # theta is untouched (deception) or an earlier delivered one (stale)
@@ -359,7 +360,7 @@ class AttackLayer(RobotariumWrapper):
                 raise RuntimeError("safety: commands='nominal' needs a safety certificate")
             self._executed = np.asarray(safety(dxu.copy(), self.physical_poses), dtype=float)
             return self.env.set_velocities(np.arange(n), self._executed.copy())
-        changed = not np.array_equal(dxu, cmd)
+        changed = bool((dxu != cmd).any())
         if (changed or self._tampered) and self.safety is not None:
             # The certificate sees the true poses and the command the robots will actually execute.
             dxu = np.asarray(self.safety(dxu.copy(), self.physical_poses), dtype=float)
