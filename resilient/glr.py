@@ -169,7 +169,7 @@ def glr_update(
         new = np.einsum("jab,...b->...ja", H, r)
         new[..., 1:, :] += sums[..., :-1, :]
         stat = np.einsum("...ja,jab,...jb->...j", new, M_inv, new).max(axis=-1)
-    if active is not None and not np.all(active):
+    if active is not None and not active.all():
         idle = ~active
         new[idle] = sums[idle]
         stat = np.where(active, stat, 0.0)
