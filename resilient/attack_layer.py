@@ -151,17 +151,24 @@ def attack_measurements_kernel(
 
     dec_on, dos_on = plan.active(k)
     if dec_on.any():
-        # Magnitude and direction of this step's draw; "bias"/"ramp" keep the one of their first active step.
-        mag = plan.dec_low + (plan.dec_high - plan.dec_low) * u_atk[..., 0]
-        ang = 2.0 * np.pi * u_atk[..., 1]
-        fresh = mag[..., None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        # Each select below is skipped when it would select nothing (the values are the same).
         latch_now = dec_on & ~state.latched
-        alpha_latched = np.where(latch_now[..., None], fresh, state.alpha)
-        latched = state.latched | latch_now
+        latching = bool(latch_now.any())
         prof = plan.dec_profile
-        ramp = np.clip((k - plan.dec_start + 1) / plan.dec_ramp_steps, 0.0, 1.0)
-        alpha = np.where((prof == 3)[..., None], fresh, alpha_latched)
-        alpha = np.where((prof == 2)[..., None], alpha_latched * ramp[..., None], alpha)
+        redraw = prof == 3  # "random": a fresh bias every step
+        redrawing = bool(redraw.any())
+        if latching or redrawing:
+            # Magnitude and direction of this step's draw; "bias"/"ramp" keep the one of their first active step.
+            mag = plan.dec_low + (plan.dec_high - plan.dec_low) * u_atk[..., 0]
+            ang = 2.0 * np.pi * u_atk[..., 1]
+            fresh = mag[..., None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        alpha_latched = np.where(latch_now[..., None], fresh, state.alpha) if latching else state.alpha
+        latched = state.latched | latch_now if latching else state.latched
+        alpha = np.where(redraw[..., None], fresh, alpha_latched) if redrawing else alpha_latched
+        ramped = prof == 2
+        if ramped.any():
+            ramp = np.clip((k - plan.dec_start + 1) / plan.dec_ramp_steps, 0.0, 1.0)
+            alpha = np.where(ramped[..., None], alpha_latched * ramp[..., None], alpha)
         alpha = np.where(dec_on[..., None], alpha, 0.0)
     else:
         # No deception anywhere this step (most steps): nothing latches and the bias is 0,

@@ -171,3 +171,55 @@ def test_network_kernels_equal_the_checked_forms():
     assert np.array_equal(a, b)
     lossless = network.deliver_kernel(adj, Streams(rngs2), 0.0)
     assert np.array_equal(lossless, adj) and lossless is not adj
+
+
+def _reference_alpha(plan, k, u_atk, state):
+    """The deception bias as computed before the selects were skipped: every select, every step."""
+    dec_on, _ = plan.active(k)
+    mag = plan.dec_low + (plan.dec_high - plan.dec_low) * u_atk[..., 0]
+    ang = 2.0 * np.pi * u_atk[..., 1]
+    fresh = mag[..., None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+    latch_now = dec_on & ~state.latched
+    alpha_latched = np.where(latch_now[..., None], fresh, state.alpha)
+    ramp = np.clip((k - plan.dec_start + 1) / plan.dec_ramp_steps, 0.0, 1.0)
+    alpha = np.where((plan.dec_profile == 3)[..., None], fresh, alpha_latched)
+    alpha = np.where((plan.dec_profile == 2)[..., None], alpha_latched * ramp[..., None], alpha)
+    return np.where(dec_on[..., None], alpha, 0.0), alpha_latched, state.latched | latch_now
+
+
+@pytest.mark.parametrize("batch", [None, 2])
+def test_attack_kernel_matches_the_every_select_reference_for_every_profile(batch):
+    n, steps = 6, 160
+    schedule = attacks.AttackSchedule(
+        (
+            attacks.Deception((0,), start_s=0.5, end_s=2.0, profile="bias"),
+            attacks.Deception((1, 2), start_s=1.0, end_s=3.5, profile="ramp", ramp_s=1.0),
+            attacks.Deception((3,), start_s=2.0, end_s=4.0, profile="random"),
+            attacks.DoS((4,), start_s=1.5, end_s=3.0, mu=0.7),
+        )
+    )
+    single = schedule.compile(n, TIME_STEP)
+    plan = single if batch is None else attacks.AttackPlan.stack([single] * batch)
+
+    def generators():
+        return np.random.default_rng(11) if batch is None else [np.random.default_rng(11 + b) for b in range(batch)]
+
+    streams, mirror = Streams(generators()), Streams(generators())
+    state = attacks.init_attack_state(plan)
+    lead = () if batch is None else (batch,)
+    y = np.random.default_rng(0).normal(size=lead + (n, 2))
+    for k in range(steps):
+        before = state
+        y_a, stale, state = attacks.attack_measurements_kernel(plan, k, y, state, streams)
+        u_atk = mirror.uniform("attack", (n, 2))
+        u_dos = mirror.uniform("dos", (n,))
+        alpha, alpha_latched, latched = _reference_alpha(plan, k, u_atk, before)
+        y_d = y.copy()
+        y_d[..., :2] += alpha
+        _, dos_on = plan.active(k)
+        p_stale = np.where(dos_on, 1.0 - (1.0 - plan.dos_mu) * (1.0 - plan.link_loss), plan.link_loss)
+        want_stale = (u_dos < p_stale) & before.has_y
+        assert np.array_equal(stale, want_stale)
+        assert np.array_equal(y_a, np.where(want_stale[..., None], before.last_y, y_d))
+        assert np.array_equal(state.alpha, alpha_latched) and np.array_equal(state.latched, latched)
+    assert state.latched.any()
