@@ -87,7 +87,7 @@ def as_float_array(
         if arr.ndim < t or any(s is not None and s != a for s, a in zip(trailing, arr.shape[-t:], strict=False)):
             want = "(..., " + ", ".join("any" if s is None else str(s) for s in trailing) + ")"
             raise ValueError(f"{name}: expected shape {want}, got {arr.shape}")
-    if finite and not np.all(np.isfinite(arr)):
+    if finite and not np.isfinite(arr).all():  # the method: np.all's dispatch costs more than the test
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise ValueError(f"{name}: expected finite values, got {arr[tuple(bad)]} at index {tuple(int(i) for i in bad)}")
     return arr
