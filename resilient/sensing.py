@@ -41,11 +41,15 @@ __all__ = [
     "ChannelConfig",
     "PhysicalMeasurements",
     "measure",
+    "measure_kernel",
+    "sensor_matrices",
     "true_bearings",
     "bearings",
     "received_power",
     "physical_measurements",
     "range_from_power",
+    "range_from_power_kernel",
+    "physical_measurements_kernel",
     "wrap_angle",
 ]
 
@@ -111,18 +115,28 @@ class PhysicalMeasurements(NamedTuple):
         rotating the true direction by the DoA noise, which is cheaper than
         two trigonometric passes over arbitrary angles); diagonal 1 and 0.
         The DoA check and protocol P1 use them (``None`` when made by hand).
+    ranges : ndarray, shape (..., N, N), or None
+        ``range_from_power(power)`` (m), bit for bit, when the measured pairs
+        were given (``within``): inverted on those pairs while they are at
+        hand, instead of a second pass over every pair. ``None`` otherwise.
     """
 
     bearings: np.ndarray
     power: np.ndarray
     cos: np.ndarray | None = None
     sin: np.ndarray | None = None
+    ranges: np.ndarray | None = None
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
     """Wrap angles (rad) to (-pi, pi]."""
     a = np.asarray(a, dtype=float)
-    if a.size and np.all(np.abs(a) < 3.0 * np.pi):
+    top = np.abs(a).max() if a.size else 0.0  # NaN propagates: the modulo below handles it
+    if top < np.pi:
+        # Already inside (the usual case for a handful of bearings): the passes below would
+        # leave every entry as it is.
+        return a.copy()
+    if top < 3.0 * np.pi:
         # One turn at most (a bearing plus noise): two compare-and-shift passes, several
         # times cheaper than the modulo, and exact for angles already inside.
         out = np.where(a > np.pi, a - 2.0 * np.pi, a)
@@ -176,10 +190,18 @@ def measure(x: np.ndarray, model: LTIModel, streams: Streams) -> np.ndarray:
     streams = _check_streams(streams)
     x = as_float_array("x", x)
     _check_layout("x", x, streams, model.n)
-    n_robots = x.shape[-2]
-    z = streams.normal("measurement", (n_robots, model.m))
-    L = _chol(model.R)
-    return x @ model.C.T + z @ L.T
+    return measure_kernel(x, *sensor_matrices(model), streams)
+
+
+def sensor_matrices(model: LTIModel) -> tuple[np.ndarray, np.ndarray]:
+    """``(C', L')`` of the position sensor, ``L L' = R``: what :func:`measure_kernel` needs, built once per sensor."""
+    return model.C.T, _chol(model.R).T
+
+
+def measure_kernel(x: np.ndarray, c_t: np.ndarray, l_t: np.ndarray, streams: Streams) -> np.ndarray:
+    """:func:`measure` on a checked float64 ``x`` with :func:`sensor_matrices` (the simulation's form)."""
+    z = streams.normal("measurement", (x.shape[-2], c_t.shape[1]))
+    return x @ c_t + z @ l_t
 
 
 def _chol(R: np.ndarray) -> np.ndarray:
@@ -287,6 +309,26 @@ def physical_measurements(
             raise ValueError(
                 f"within: expected a bool array of shape {x.shape[:-1] + (n,)}, got {within.dtype} {within.shape}"
             )
+        within = within & ~np.eye(n, dtype=bool)  # a robot never measures itself
+    return physical_measurements_kernel(x, streams, channel, doa=doa, power=power, within=within)
+
+
+def physical_measurements_kernel(
+    x: np.ndarray,
+    streams: Streams,
+    channel: ChannelConfig,
+    *,
+    doa: bool = True,
+    power: bool = True,
+    within: np.ndarray | None = None,
+) -> PhysicalMeasurements:
+    """:func:`physical_measurements` on checked arguments (the team step's form).
+
+    ``x`` float64 ``(N, 2)`` or ``(B, N, 2)`` matching ``streams``; ``within``
+    a bool ``(..., N, N)`` without self pairs (a disk graph), or None. The
+    same draws and numbers.
+    """
+    n = x.shape[-2]
     # Draws first (whole batch, so the numbers do not depend on the blocks below).
     doa_noise = streams.normal("doa", (n, n)) if doa else None
     rss_noise = streams.normal("rss", (n, n)) if power else None
@@ -328,20 +370,19 @@ def _physical_pairs(x, doa_noise, rss_noise, channel, within) -> PhysicalMeasure
     """
     n = x.shape[-2]
     shape = x.shape[:-1] + (n,)
-    idx = np.flatnonzero(within & ~np.eye(n, dtype=bool))  # a robot never measures itself
-    row = idx // n  # flat (run, i): the measuring robot
-    col = row - row % n + idx % n  # flat (run, j): the robot measured
-    px, py = np.ascontiguousarray(x[..., 0]).ravel(), np.ascontiguousarray(x[..., 1]).ravel()
-    dx = px.take(col)  # x_j - x_i
-    dx -= px.take(row)
-    dy = py.take(col)
-    dy -= py.take(row)
+    idx = np.flatnonzero(within)  # no self pairs (the caller's contract)
+    row, j = np.divmod(idx, n)  # row: flat (run, i), the measuring robot
+    col = j if x.ndim == 2 else row - row % n + j  # flat (run, j): the robot measured
+    xy = x.reshape(-1, 2)
+    d = xy.take(col, axis=0)  # x_j - x_i
+    d -= xy.take(row, axis=0)
+    dx, dy = d.T.copy()  # contiguous rows: every pass below runs on contiguous arrays, as before
     dist = dx * dx
     dist += dy * dy
     np.sqrt(dist, out=dist)
     beta = c = s = pw = None
     if doa_noise is not None:
-        noise = np.ascontiguousarray(doa_noise).ravel().take(idx)
+        noise = doa_noise.take(idx)  # take on the flattened (C-order) draws
         noise *= channel.doa_sigma_rad
         th = np.arctan2(dy, dx)
         th += noise
@@ -351,12 +392,22 @@ def _physical_pairs(x, doa_noise, rss_noise, channel, within) -> PhysicalMeasure
         c, s = np.ones(shape), np.zeros(shape)
         c.ravel()[idx] = cv
         s.ravel()[idx] = sv
+    rho = None
     if rss_noise is not None:
-        shadow = np.ascontiguousarray(rss_noise).ravel().take(idx)
+        shadow = rss_noise.take(idx)
         shadow *= channel.shadowing_db
         pw = np.zeros(shape)
-        pw.ravel()[idx] = _received_power(dist, shadow, channel)
-    return PhysicalMeasurements(bearings=cast(np.ndarray, beta), power=cast(np.ndarray, pw), cos=c, sin=s)
+        pw_heard = _received_power(dist, shadow, channel)
+        pw.ravel()[idx] = pw_heard
+        # The detector's ranges from these powers, on the same flat pairs. range_from_power
+        # inverts the entries > 0 W: every measured pair unless its power underflowed (then
+        # the full pass decides, as it would).
+        if (pw_heard > 0.0).all():
+            rho = np.zeros(shape)
+            rho.ravel()[idx] = _ranges_of(pw_heard, channel)
+        else:
+            rho = range_from_power_kernel(pw, channel)
+    return PhysicalMeasurements(bearings=cast(np.ndarray, beta), power=cast(np.ndarray, pw), cos=c, sin=s, ranges=rho)
 
 
 def _physical_block(x, doa_noise, rss_noise, channel, beta, c, s, pw) -> None:
@@ -393,7 +444,8 @@ def _bearing_units(dx, dy, dist, noise):
     along +x, as ``atan2(0, 0) = 0`` does. New arrays of the inputs' shape.
     """
     apart = dist > 0.0
-    inv = np.divide(1.0, dist, out=np.zeros_like(dist), where=apart)
+    # No coincident pair (the usual case): the plain quotient, the same numbers as the masked one.
+    inv = 1.0 / dist if apart.all() else np.divide(1.0, dist, out=np.zeros_like(dist), where=apart)
     ux = dx * inv
     ux += ~apart
     uy = dy * inv
@@ -444,15 +496,25 @@ def range_from_power(power: np.ndarray, channel: ChannelConfig = ChannelConfig()
     p = as_float_array("power", power, min_ndim=2)
     if p.shape[-1] != p.shape[-2]:
         raise ValueError(f"power: expected a pairwise array (..., N, N), got {p.shape}")
+    return range_from_power_kernel(p, channel)
+
+
+def range_from_power_kernel(p: np.ndarray, channel: ChannelConfig) -> np.ndarray:
+    """:func:`range_from_power` on a checked float64 pairwise ``p`` (the detector's form)."""
     # rho = 10^((C0 - 10 log10(P / 1 mW)) / (10 n)) / s, as exp(ln K - ln(P) / n): one log, one exp,
     # on the measured entries only (a sweep's pairs out of range hold 0 W).
+    idx = np.flatnonzero(p > 0.0)
+    rho = np.zeros(p.shape)
+    rho.ravel()[idx] = _ranges_of(np.ascontiguousarray(p).ravel().take(idx), channel)
+    return rho
+
+
+def _ranges_of(p_heard: np.ndarray, channel: ChannelConfig) -> np.ndarray:
+    """Ranges (m) of flat, contiguous powers ``> 0`` W: ``exp(ln K - ln(P) / n)``, into a new array."""
     n = channel.path_loss_exponent
     ln_k = (channel.c0_dbm - 30.0) * np.log(10.0) / (10.0 * n) - np.log(channel.distance_scale)
-    idx = np.flatnonzero(p > 0.0)
-    rho_heard = np.log(np.ascontiguousarray(p).ravel().take(idx))
+    rho_heard = np.log(p_heard)
     rho_heard *= -1.0 / n
     rho_heard += ln_k
     np.exp(rho_heard, out=rho_heard)
-    rho = np.zeros(p.shape)
-    rho.ravel()[idx] = rho_heard
-    return rho
+    return rho_heard
