@@ -62,7 +62,10 @@ KERNELS = ("numpy", "numba", "auto")
 
 
 def _numba_available() -> bool:
-    return importlib.util.find_spec("numba") is not None
+    try:
+        return importlib.util.find_spec("numba") is not None
+    except (ImportError, ValueError):  # a module set to None in sys.modules (blocked)
+        return False
 
 
 def doa_kernel() -> str:
