@@ -7,7 +7,7 @@ Every number is the numpy path's, operation by operation: the same IEEE double o
 the same order (no fastmath, no contraction into fused multiply-adds), numpy's ``minimum`` /
 ``maximum`` (the second argument on ties, NaN propagated), and numpy's sum over a contiguous
 row (:func:`row_sum`: pairwise with eight accumulators, as ``np.add.reduce`` does for float64).
-The search is the subset search of :func:`resilient.doa._search_subsets` row by row, with its
+The search is the subset search of :func:`resilient.doa._doa_rows_subsets` row by row, with its
 exact shortcuts.
 """
 
@@ -195,7 +195,7 @@ def _fit(mask_q, c2, all_in, wr, ridge, ranged, nrm, tx, ty, P, tmp, out):
 
 @njit(cache=True, nogil=True)
 def _row_pairs(dx, dy, tx, ty, adj, ranged, rr, s2, cv, s2rad, minsep2, P, nrm):
-    # The pairs' pieces of one robot (numpy path: _DoaRows.__init__ and _normal_terms).
+    # The pairs' pieces of one robot (numpy path: _SubsetRows and its _normal_terms).
     n = tx.shape[0]
     for j in range(n):
         e = tx[j] * dy[j]

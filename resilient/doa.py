@@ -101,7 +101,7 @@ def _doa_compiled(config, dx, dy, tx, ty, adj, sp, rr, range_log_sigma, range_fl
         vi is not None, np.zeros(1) if vi is None else f64(vi, float), f64(vj, float),
         float(c2), float(config.doa_margin * c2), float(config.doa_sigma_rad**2),
         float(config.doa_min_separation_m**2) if config.doa_min_separation_m > 0.0 else 0.0,
-        int(config.doa_iterations), float(_DoaRows._RIDGE),
+        int(config.doa_iterations), float(_StackedRows._RIDGE),
     )
     return g.reshape(lead), shift.reshape(lead + (2,))
 
@@ -223,10 +223,10 @@ def doa_evidence(
     return g.reshape(lead), shift.reshape(lead + (2,))
 
 
-#: Up to this many pairwise entries of the robots that need the search (cost at zero shift above
-#: the margin), the search runs on all of them at once with its starts stacked (fewest numpy
-#: calls: a script's step); beyond, on the shrinking row subsets (fewest operations: a batch).
-DOA_STACKED_ELEMENTS = 256
+#: Blocks of up to this many pairwise entries (a script's team: N = 8 is 64) run the stacked search
+#: (:func:`_search_stacked`: the fewest numpy calls, what a small step pays for); larger blocks
+#: (batches) run the subset search (:func:`_doa_rows_subsets`: the fewest operations and bytes).
+DOA_STACKED_ELEMENTS = 2048
 
 
 def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, range_floor_m, vi=None, vj=None):
@@ -235,8 +235,10 @@ def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, rang
     ``vi (R,)``, ``vj (R, N)``: own and neighbours' claim variances (``"isolation"``);
     ``None`` for the legacy model.
     """
+    if adj.size > DOA_STACKED_ELEMENTS:
+        return _doa_rows_subsets(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, range_floor_m, vi, vj)
     c2 = config.doa_cap**2
-    rows = _DoaRows(config, dx, dy, tx, ty, adj, rr, range_log_sigma, range_floor_m, vj)
+    rows = _StackedRows(config, dx, dy, tx, ty, adj, rr, range_log_sigma, range_floor_m, vj)
     j0, q0, wr0 = rows.cost_at_zero(c2)
     # Exact early exit: the evidence j0 - min_a J(a) - margin c^2 is 0 wherever j0 itself
     # is at most margin c^2 (J >= 0), whatever the search would find.
@@ -245,8 +247,7 @@ def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, rang
     g, shift = np.zeros(nrows), np.zeros((nrows, 2))
     if live.size == 0:
         return g, shift
-    if live.size * adj.shape[1] > DOA_STACKED_ELEMENTS:
-        return _search_subsets(config, rows, shift_prev, vi, c2, j0, q0, wr0)
+    rows.complete()
     if live.size < nrows:
         rows = rows.take(live)
         j0, q0, wr0 = j0[live], q0[live], None if wr0 is None else wr0[live]
@@ -256,8 +257,8 @@ def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, rang
     return g, shift
 
 
-class _DoaRows:
-    """The per-pair arrays of the DoA check over rows ``(R, N)`` (one row per robot), with row subsets.
+class _StackedRows:
+    """The per-pair arrays of the DoA check over rows ``(R, N)`` (one row per robot) for the stacked search.
 
     Every per-pair array is a slice of one buffer ``(F, R, N)`` so that a row subset is one
     gather. A shift is ``(K, 2, R)``: ``K`` starts (chains of fits) over the same rows at once.
@@ -272,14 +273,8 @@ class _DoaRows:
         # (ranged) the radial pieces; the fit's terms are appended on first use (_normal).
         nf = 16 if self.ranged else 4
         pb = np.empty((nf, r, n))
-        np.negative(ty, out=pb[0])
-        pb[1] = tx
-        if self.ranged:
-            pb[2] = tx
-            pb[3] = ty
-            ne = 2
-        else:
-            ne = 1
+        ne = 2 if self.ranged else 1
+        self._dirs = (tx, ty)  # the shift's slots are filled by complete(): the cost at 0 needs none
         ea = pb[2 * ne : 3 * ne]
         # n_ij = (-ty, tx): offset across the bearing and claimed range along it, at a = 0.
         np.multiply(tx, dy, out=ea[0])
@@ -309,8 +304,21 @@ class _DoaRows:
             np.multiply(rhat, range_log_sigma**2, out=pb[10])
             pb[11] = claim_var
             pb[12] = use_r
-            np.subtract(ea[1], rhat, out=pb[14])
         self._set(pb, ne)
+
+    def complete(self):
+        """Fill the slots the shifted cost and the fit need (before any :meth:`take`)."""
+        if self._dirs is None:
+            return
+        tx, ty = self._dirs
+        pb = self.pb
+        np.negative(ty, out=pb[0])
+        pb[1] = tx
+        if self.ranged:
+            pb[2] = tx
+            pb[3] = ty
+            np.subtract(pb[5], pb[13], out=pb[14])  # along - rhat
+        self._dirs = None
 
     def _set(self, pb, ne):
         self.pb, self.ne = pb, ne
@@ -326,8 +334,10 @@ class _DoaRows:
 
     def take(self, idx):
         """The same arrays for the rows ``idx`` only."""
-        new = _DoaRows.__new__(_DoaRows)
+        self.complete()
+        new = _StackedRows.__new__(_StackedRows)
         new.ranged = self.ranged
+        new._dirs = None
         new._set(self.pb[:, idx], self.ne)
         return new
 
@@ -416,35 +426,40 @@ class _DoaRows:
     def fit(self, mask, wr, ridge):
         """Weighted least-squares shifts ``(K, 2, R)`` over the neighbours in ``mask (K, R, N)``; radial weights ``wr``.
 
-        ``ridge``: a prior ``|a|^2 ridge`` on the shift (1/m^2), a number or ``(K, R)``.
+        ``ridge``: :func:`_ridge_terms` of the prior ``|a|^2 ridge`` on the shift (1/m^2).
         """
         nrm = self._normal_terms()
-        k = mask.shape[0]
-        r, n = self.w.shape
         m = mask.astype(float)  # float x float passes are several times faster than float x bool
+        # (M00, M01, M11, v0, v1) = the sums with the signs (+, -, +, +, -), plus the ridge (-0.0
+        # adds nothing, not even to a zero's sign), then the radial sums with (+, +, +, -, -).
+        s = np.multiply(nrm[:5], m[:, None]).sum(-1)
+        s *= _NORMAL_SIGNS
+        s += ridge
         if self.ranged:
-            buf = np.empty((k, 10, r, n))
-            np.multiply(nrm[:5], m[:, None], out=buf[:, :5])
-            wr = wr * m
-            np.multiply(nrm[5:10], wr[:, None], out=buf[:, 5:])
-            buf[:, 5:] *= nrm[10:15]
-        else:
-            buf = np.multiply(nrm, m[:, None])
-        s = buf.sum(-1)  # (K, 5 or 10, R)
-        s[:, 0:3:2] += ridge if np.ndim(ridge) == 0 else ridge[:, None]
-        np.negative(s[:, 1:5:3], out=s[:, 1:5:3])
-        if self.ranged:
-            s[:, :3] += s[:, 5:8]
-            s[:, 3:5] -= s[:, 8:10]
-        # M00 M11 - M01 M01, M11 v0 - M01 v1, M00 v1 - M01 v0
-        pr = s[:, _SOLVE_INDEX].reshape(k, 2, 6, r)
-        pr = pr[:, 0] * pr[:, 1]
-        d = pr[:, 0::2] - pr[:, 1::2]
+            z = np.multiply(nrm[5:10], (wr * m)[:, None])
+            z *= nrm[10:15]
+            z = z.sum(-1)
+            z *= _RADIAL_SIGNS
+            s += z
+        # (M00 M11, M11 v0, M00 v1) - (M01 M01, M01 v1, M01 v0): det and the numerators of x, y.
+        pr = s[:, _SOLVE_INDEX]
+        d = pr[:, :6] * pr[:, 6:]
+        d = d[:, :3] - d[:, 3:]
         return d[:, 1:] / d[:, :1]
 
 
-# s = (M00, M01, M11, v0, v1): the factors of (det, x numerator, y numerator) in _DoaRows.fit.
-_SOLVE_INDEX = np.array([0, 1, 2, 1, 0, 1, 2, 1, 3, 4, 4, 3])
+# s = (M00, M01, M11, v0, v1) in _StackedRows.fit: the factors of its six products, left then right.
+_SOLVE_INDEX = np.array([0, 2, 0, 1, 1, 1, 2, 3, 4, 1, 4, 3])
+_NORMAL_SIGNS = np.array([1.0, -1.0, 1.0, 1.0, -1.0])[:, None]
+_RADIAL_SIGNS = np.array([1.0, 1.0, 1.0, -1.0, -1.0])[:, None]
+
+
+def _ridge_terms(ridge):
+    """What the fit adds to its five sums for a ridge ``(K, R)``: ``(K, 5, R)``, the ridge on M00 and M11."""
+    out = np.full((ridge.shape[0], 5, ridge.shape[1]), -0.0)
+    out[:, 0] = ridge
+    out[:, 2] = ridge
+    return out
 
 
 def _prior_cost(j, a, prior):
@@ -457,45 +472,44 @@ def _prior_cost(j, a, prior):
 
 
 def _search_stacked(config, rows, shift_prev, vi, c2, j0, q0, wr0):
-    """The search on every row, the starts stacked as chains (exactly :func:`_search_subsets`'s numbers).
+    """The search on rows that all need it, the starts stacked as chains (:func:`_doa_rows_subsets`'s numbers).
 
-    Chains: the honest fit from ``a = 0`` (isolation), start 1, start 2 (from ``shift_prev``);
-    every row runs every chain and the gates of the subset search are applied at the end.
+    ``j0 (R,)`` (every one above the margin), ``q0``, ``wr0``: the cost at zero shift. Chains:
+    the honest fit from ``a = 0`` (isolation), start 1 and start 2 (from ``shift_prev``) run on
+    every row at once, their fits and costs one pass each per level; the gates of the subset
+    search (honest cost within the margin, no candidate) are applied to the results, exactly.
     """
-    r = rows.w.shape[0]
+    r, n = q0.shape
     margin = config.doa_margin * c2
     iters = config.doa_iterations
     iso = vi is not None
-    live = j0 > margin
-    g, shift = np.zeros(r), np.zeros((r, 2))
-    if shift_prev is not None:
-        # Start 2's first cost: at the previous shift (where that is 0 the cost at 0, the same numbers).
-        a = shift_prev.T[None]
-        if (shift_prev != 0.0).any():
-            jp, qp, wrp = rows.cost(a, c2)
-            jp, qp, wrp = jp[0], qp[0], None if wrp is None else wrp[0]
-        else:
-            jp, qp, wrp = j0, q0, wr0
-        q = np.stack([q0, qp])
-        wr = None if wr0 is None else np.stack([wr0, wrp])
-        j = (j0, jp)
-    else:
-        q, wr = q0[None], None if wr0 is None else wr0[None]
+    ranged = wr0 is not None
     # Slots: [honest (isolation)], start 1, [start 2]; start 2 is last (it has one fit fewer).
-    h = 0 if iso else None
-    s1 = 1 if iso else 0
-    s2 = s1 + 1 if shift_prev is not None and iters >= 1 else None
-    src = [0] * (s1 + 1) + ([1] if s2 is not None else [])
-    mask = q[src] < c2
-    mask[s1] = rows.w >= 0.0
-    wrs = None if wr is None else wr[src]
-    ridge = np.full((len(src), r), _DoaRows._RIDGE)
+    h = 0 if iso else -1
+    s1 = h + 1
+    s2 = s1 + 1 if shift_prev is not None and iters >= 1 else -1
+    k = s1 + 1 + (s2 >= 0)
+    mask = np.empty((k, r, n), bool)
+    wrs = np.empty((k, r, n)) if ranged else None
+    if iso:
+        np.less(q0, c2, out=mask[h])
+    np.greater_equal(rows.w, 0.0, out=mask[s1])
+    if ranged:
+        wrs[: s1 + 1] = wr0
+    j2 = None
+    if shift_prev is not None:
+        a2 = shift_prev.T
+        jp, qp, wrp = _cost_at_prev(rows, shift_prev, c2, j0, q0, wr0)
+        if s2 < 0:  # no fits: start 2 stays at the previous shift
+            j2, q2, wr2 = jp, qp, wrp
+        else:
+            _put_start(mask, wrs, s2, qp, wrp, c2)
+    ridge = np.empty((k, r))
+    ridge.fill(_StackedRows._RIDGE)
     if iso:
         prior = 1.0 / vi
         ridge[h] = prior
-    j2 = q2 = wr2 = a2 = None
-    if shift_prev is not None and s2 is None:  # no fits: start 2 stays at the previous shift
-        j2, q2, wr2, a2 = j[1], q[1], None if wr is None else wr[1], a[0]
+    ridge = _ridge_terms(ridge)
     for step in range(iters + 1):
         a = rows.fit(mask, wrs, ridge)
         j, q, wr = rows.cost(a, c2)
@@ -503,17 +517,15 @@ def _search_stacked(config, rows, shift_prev, vi, c2, j0, q0, wr0):
             jt = _prior_cost(j[h], a[h], prior)
             if step == 0:
                 np.minimum(jt, j0, out=jt)
-                jh = best = jt
-                keep = live & (jh > margin)
-                if not keep.any():
-                    return g, shift
+                jh = jt
+                if not (jh > margin).any():
+                    return np.zeros(r), np.zeros((r, 2))
                 best = jh.copy()
             else:
                 np.minimum(best, jt, out=best)
-        if s2 is not None and step == iters - 1:
+        if s2 >= 0 and step == iters - 1:
             j2, q2, wr2, a2 = j[s2], q[s2], None if wr is None else wr[s2], a[s2]
-            k = s2
-            ridge, j, q, wr, a = ridge[:k], j[:k], q[:k], None if wr is None else wr[:k], a[:k]
+            ridge, j, q, wr, a = ridge[:s2], j[:s2], q[:s2], None if wr is None else wr[:s2], a[:s2]
         mask = q < c2
         wrs = wr
     j1, a1 = j[s1], a[s1]
@@ -523,34 +535,81 @@ def _search_stacked(config, rows, shift_prev, vi, c2, j0, q0, wr0):
         a1 = np.where(better, a2, a1)
     if not iso:
         gs = np.maximum(0.0, j0 - j1 - margin)
-        gs = np.where(live, gs, 0.0)
     else:
-        cand = keep & (jh - j1 > margin)
-        gs = g
-        if cand.any():
-            q1, wr1 = q[s1], None if wr is None else wr[s1]
-            if j2 is not None:
-                q1 = np.where(better[:, None], q2, q1)
-                wr1 = None if wr1 is None else np.where(better[:, None], wr2, wr1)
-            mask, wrs, pr = (q1 < c2)[None], None if wr1 is None else wr1[None], prior[None]
-            for _ in range(iters + 1):
-                a = rows.fit(mask, wrs, pr)
-                j, q, wr = rows.cost(a, c2)
-                np.minimum(best, _prior_cost(j[0], a[0], prior), out=best)
-                mask, wrs = q < c2, wr
-            gs = np.maximum(0.0, best - j1 - margin)
-            gs = np.where(cand, gs, 0.0)
+        cand = (jh > margin) & (jh - j1 > margin)
+        if not cand.any():
+            return np.zeros(r), np.zeros((r, 2))
+        q1, wr1 = q[s1], None if wr is None else wr[s1]
+        if j2 is not None:
+            q1 = np.where(better[:, None], q2, q1)
+            wr1 = None if wr1 is None else np.where(better[:, None], wr2, wr1)
+        _honest_from(rows, q1, wr1, best, prior, c2, iters + 1)
+        gs = np.maximum(0.0, best - j1 - margin)
+        gs = np.where(cand, gs, 0.0)
     pos = gs > 0.0
     return gs, np.where(pos[:, None], a1.T, 0.0)
 
 
-def _search_subsets(config, rows, shift_prev, vi, c2, j0, q0, wr0):
-    """The search on the rows that can still have evidence, subset by subset (large blocks).
+def _put_start(mask, wrs, slot, q, wr, c2):
+    """A chain's first fit inputs: its trim ``q < c2`` and radial weights into ``slot``."""
+    np.less(q, c2, out=mask[slot])
+    if wrs is not None:
+        wrs[slot] = wr
 
-    ``j0 (R,)``, ``q0 (R, N)``, ``wr0``: the cost at zero shift.
+
+def _cost_at_prev(rows, shift_prev, c2, j0, q0, wr0):
+    """Start 2's first cost, at the previous shift ``(R, 2)`` (all 0: the cost at 0, the same numbers)."""
+    if not (shift_prev != 0.0).any():
+        return j0, q0, wr0
+    jp, qp, wrp = rows.cost(shift_prev.T[None], c2)
+    return jp[0], qp[0], None if wrp is None else wrp[0]
+
+
+def _honest_from(rows, q, wr, best, prior, c2, fits):
+    """``fits`` honest fits (ridge ``prior``) from the cost terms ``q``, ``wr``; ``best`` min'ed in place."""
+    mask, wrs, pr = (q < c2)[None], None if wr is None else wr[None], _ridge_terms(prior[None])
+    for _ in range(fits):
+        a = rows.fit(mask, wrs, pr)
+        j, q3, wr3 = rows.cost(a, c2)
+        np.minimum(best, _prior_cost(j[0], a[0], prior), out=best)
+        mask, wrs = q3 < c2, wr3
+
+
+def _solve2(M00, M01, M11, v0, v1):
+    det = M00 * M11 - M01 * M01
+    return (M11 * v0 - M01 * v1) / det, (M00 * v1 - M01 * v0) / det
+
+
+def _doa_rows_subsets(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, range_floor_m, vi=None, vj=None):
+    """:func:`doa_evidence` over rows ``(R, N)`` on shrinking row subsets: evidence ``(R,)`` and shift ``(R, 2)``.
+
+    ``vi (R,)``, ``vj (R, N)``: own and neighbours' claim variances (``"isolation"``);
+    ``None`` for the legacy model.
     """
-    nrows = j0.shape[0]
-    g = np.zeros(nrows)
+    c2 = config.doa_cap**2
+    # n_ij = (-ty, tx): offset across the bearing and claimed range along it, at a = 0.
+    eps = tx * dy
+    eps -= ty * dx
+    along = tx * dx
+    along += ty * dy
+    rho2 = dx * dx
+    rho2 += dy * dy
+    if config.doa_min_separation_m > 0.0:
+        adj = adj & (rho2 >= config.doa_min_separation_m**2)
+    # Isolation: a pair's offset carries the neighbour's claim only (the own error is the
+    # shift a, with its prior under honesty); legacy: both claims, at a common sigma.
+    claim_var = 2.0 * config.claim_sigma_m**2 if vj is None else vj
+    rho2 *= config.doa_sigma_rad**2
+    rho2 += claim_var
+    w = np.divide(adj, rho2)  # 0 off the references, so every cost below is 0 there too
+    rows = _SubsetRows(tx=tx, ty=ty, eps=eps, w=w)
+    if rr is not None:
+        use_r = adj & (rr > 0.0)
+        rhat = np.where(use_r, rr, 1.0)
+        rows.add_range(use_r, rhat, along, range_log_sigma**2, claim_var, range_floor_m)
+    zero = np.zeros(adj.shape[0])
+    j0, q0, wr0 = rows.cost(zero, zero, c2)
+    g = np.zeros(adj.shape[0])
     bx, by = np.zeros_like(g), np.zeros_like(g)
     # Exact early exit: the evidence j0 - min_a J(a) - margin c^2 is 0 wherever j0 itself
     # is at most margin c^2 (J >= 0), whatever the search would find.
@@ -562,13 +621,13 @@ def _search_subsets(config, rows, shift_prev, vi, c2, j0, q0, wr0):
         # margin: most honest robots, before the own-fault search.
         pre = rows.take(live) if live.size < g.size else rows
         prior = 1.0 / vi[live]
-        a = pre.fit((q0[live] < c2)[None], None if wr0 is None else wr0[live][None], prior[None])
-        jh, qh, wrh = pre.cost(a, c2)
-        jh = _prior_cost(jh[0], a[0], prior)
+        ax, ay = pre.fit(q0[live] < c2, None if wr0 is None else wr0[live], ridge=prior)
+        jh, qh, wrh = pre.cost(ax, ay, c2)
+        jh += prior * (ax * ax + ay * ay)
         np.minimum(jh, j0[live], out=jh)
         keep = np.nonzero(jh > config.doa_margin * c2)[0]
         live = live[keep]
-        h_start = (jh[keep], qh[0][keep], None if wrh is None else wrh[0][keep])
+        h_start = (jh[keep], qh[keep], None if wrh is None else wrh[keep])
     if live.size:
         if pre is None:
             sub = rows.take(live) if live.size < g.size else rows
@@ -577,56 +636,154 @@ def _search_subsets(config, rows, shift_prev, vi, c2, j0, q0, wr0):
         q0s, wr0s = (q0[live], None if wr0 is None else wr0[live]) if sub is not rows else (q0, wr0)
         j0s = j0[live]
         iters = config.doa_iterations
-        ridge = _DoaRows._RIDGE
         # Start 1: the least-squares fit over every reference, then the trimmed passes.
-        a = sub.fit((sub.w >= 0.0)[None], None if wr0s is None else wr0s[None], ridge)
+        ax, ay = sub.fit(sub.w >= 0.0, wr0s)
         for it in range(iters):
-            j_last, q, wr = sub.cost(a, c2, total=it == iters - 1)
+            j_last, q, wr = sub.cost(ax, ay, c2, total=it == iters - 1)
             if it == iters - 1:
-                pre_j, pre_a = j_last[0], a[0]
-            a = sub.fit(q < c2, wr, ridge)
-        best_j, _, _ = sub.cost(a, c2)
-        best_j, s = best_j[0], a[0]
+                pre_j, pre_x, pre_y = j_last, ax, ay
+            ax, ay = sub.fit(q < c2, wr)
+        best_j, _, _ = sub.cost(ax, ay, c2)
+        sx, sy = ax, ay
         if shift_prev is not None:
             # Start 2: from the previous shift. Where that is 0 and no reference is an
             # outlier at a = 0, its first trimmed fit *is* start 1's first fit, so its
             # passes are start 1's minus the last one: its result is known (exactly) and
             # only the other robots run it.
-            p = shift_prev[live].T
-            j2, s2 = best_j.copy(), s.copy()
+            px, py = shift_prev[live, 0], shift_prev[live, 1]
+            j2, x2, y2 = best_j.copy(), sx.copy(), sy.copy()
             if iters >= 1:
-                same = (p[0] == 0.0) & (p[1] == 0.0) & (q0s < c2).all(axis=-1)
-                j2[same], s2[:, same] = pre_j[same], pre_a[:, same]
+                same = (px == 0.0) & (py == 0.0) & (q0s < c2).all(axis=-1)
+                j2[same], x2[same], y2[same] = pre_j[same], pre_x[same], pre_y[same]
                 todo = np.nonzero(~same)[0]
             else:
-                todo = np.arange(p.shape[1])
+                todo = np.arange(px.size)
             if todo.size:
-                part = sub.take(todo) if todo.size < p.shape[1] else sub
-                a = p[:, todo][None]
+                part = sub.take(todo) if todo.size < px.size else sub
+                ax, ay = px[todo], py[todo]
                 q0t = q0s[todo]
                 wr0t = None if wr0s is None else wr0s[todo]
                 for it in range(iters):
                     if it == 0:
                         # Where the previous shift is 0 the first cost is the one at a = 0.
-                        q, wr = _cost_from(part, a, c2, q0t, wr0t)
+                        q, wr = _cost_from(part, ax, ay, c2, q0t, wr0t)
                     else:
-                        _, q, wr = part.cost(a, c2, total=False)  # the trim needs the terms only
-                    a = part.fit(q < c2, wr, ridge)
-                jt, _, _ = part.cost(a, c2)
-                j2[todo] = jt[0]
-                s2[:, todo] = a[0]
+                        _, q, wr = part.cost(ax, ay, c2, total=False)  # the trim needs the terms only
+                    ax, ay = part.fit(q < c2, wr)
+                j2[todo], _, _ = part.cost(ax, ay, c2)
+                x2[todo], y2[todo] = ax, ay
             better = j2 < best_j
             best_j = np.where(better, j2, best_j)
-            s = np.where(better, s2, s)
+            sx, sy = np.where(better, x2, sx), np.where(better, y2, sy)
         if vi is None:
             gs = np.maximum(0.0, j0s - best_j - config.doa_margin * c2)
         else:
-            gs = _honest_gap(sub, h_start, best_j, s, vi[live], config.doa_margin * c2, c2, iters)
+            gs = _honest_gap(sub, h_start, best_j, (sx, sy), vi[live], config.doa_margin * c2, c2, iters)
         pos = gs > 0.0
         g[live] = gs
-        bx[live] = np.where(pos, s[0], 0.0)
-        by[live] = np.where(pos, s[1], 0.0)
+        bx[live] = np.where(pos, sx, 0.0)
+        by[live] = np.where(pos, sy, 0.0)
     return g, np.stack([bx, by], axis=-1)
+
+
+class _SubsetRows:
+    """The per-pair arrays of the DoA check over rows ``(R, N)`` (one per robot), with row subsets (large blocks)."""
+
+    _RIDGE = 1.0  # 1/m^2, tiny against one neighbour's ~200/m^2: keeps a single line or none solvable
+
+    def __init__(self, tx, ty, eps, w):
+        self.tx, self.ty, self.eps, self.w = tx, ty, eps, w
+        self.ranged = False
+        self._normal = None
+
+    # Gathered by take(); everything else is derived from them on the subset.
+    _FIELDS = ("tx", "ty", "eps", "w")
+    _RANGE_FIELDS = ("use_r", "rhat", "along")
+
+    def add_range(self, use_r, rhat, along, s2, claim_var, floor):
+        self.ranged = True
+        self.use_r = use_r.astype(float)
+        self.rhat, self.along = rhat, along
+        self.s2, self.claim_var, self.floor = s2, claim_var, floor
+        self._derive_range()
+
+    def _derive_range(self):
+        self.s2rhat = self.s2 * self.rhat
+        self.rquarter = 0.25 * self.rhat
+
+    def take(self, idx):
+        """The same arrays for the rows ``idx`` only."""
+        new = _SubsetRows.__new__(_SubsetRows)
+        new.ranged = self.ranged
+        new._normal = None
+        for f in self._FIELDS + (self._RANGE_FIELDS if self.ranged else ()):
+            setattr(new, f, getattr(self, f)[idx])
+        if self.ranged:
+            cv = self.claim_var
+            new.s2, new.claim_var, new.floor = self.s2, cv[idx] if isinstance(cv, np.ndarray) else cv, self.floor
+            new._derive_range()
+        return new
+
+    def _normal_terms(self):
+        # Shift-independent pieces of the normal equations (n = (-ty, tx)), made on first use.
+        if self._normal is None:
+            wt = self.w * self.ty
+            we = self.w * self.eps
+            wx = self.w * self.tx
+            terms = [wt * self.ty, wt * self.tx, wx * self.tx, we * self.ty, we * self.tx]
+            if self.ranged:
+                terms.append(self.along - self.rhat)
+            self._normal = terms
+        return self._normal
+
+    def cost(self, ax, ay, c2, total=True):
+        """Capped cost ``J(a)`` per row (``None`` unless ``total``), uncapped terms ``q``, radial weights at ``a``."""
+        ax, ay = ax[:, None], ay[:, None]
+        e = self.ty * ax
+        np.subtract(self.eps, e, out=e)
+        e += self.tx * ay
+        q = self.w * e
+        q *= e
+        wr = None
+        if self.ranged:
+            al = self.tx * ax
+            np.add(self.along, al, out=al)
+            al += self.ty * ay
+            den = np.maximum(al, self.rquarter)
+            den *= self.s2rhat
+            den += self.claim_var
+            wr = np.divide(self.use_r, den, out=den)
+            np.maximum(al, self.floor, out=al)
+            al -= self.rhat
+            al *= al
+            al *= wr
+            q += al
+        return (np.minimum(q, c2).sum(-1) if total else None), q, wr
+
+    def fit(self, mask, wr, ridge=None):
+        """Weighted least-squares shift over the neighbours in ``mask``; radial weights ``wr`` (IRLS).
+
+        ``ridge (R,)``: a prior ``|a|^2 ridge`` on the shift (1/m^2); default the tiny ``_RIDGE``.
+        """
+        m = mask.astype(float)
+        if ridge is None:
+            ridge = self._RIDGE
+        a00, a01, a11, e0, e1, *er = self._normal_terms()
+        M00 = (a00 * m).sum(-1) + ridge
+        M01 = -(a01 * m).sum(-1)
+        M11 = (a11 * m).sum(-1) + ridge
+        v0 = (e0 * m).sum(-1)
+        v1 = -(e1 * m).sum(-1)
+        if self.ranged:
+            wrm = wr * m
+            p = wrm * self.tx
+            M00 = M00 + (p * self.tx).sum(-1)
+            M01 = M01 + (p * self.ty).sum(-1)
+            M11 = M11 + ((wrm * self.ty) * self.ty).sum(-1)
+            wre = wrm * er[0]
+            v0 = v0 - (wre * self.tx).sum(-1)
+            v1 = v1 - (wre * self.ty).sum(-1)
+        return _solve2(M00, M01, M11, v0, v1)
 
 
 def _honest_gap(rows, h_start, j1, a1, v_own, margin, c2, iters):
@@ -636,7 +793,7 @@ def _honest_gap(rows, h_start, j1, a1, v_own, margin, c2, iters):
     ``J(0)``) and that fit's terms. Only the rows with ``J_h - J1 > margin`` can have
     evidence, and only they pay for the rest of the honest search: trimmed least squares
     with the prior as ridge, ``iters`` more fits from there and ``iters + 1`` from the
-    own-fault shift ``a1`` (``(2, R)``; from there the inliers of a claim whose error
+    own-fault shift ``a1`` (``(x, y)`` arrays; from there the inliers of a claim whose error
     is large but within its prior are found, which ``a = 0`` alone misses when every
     neighbour is an outlier at zero shift). The smallest cost seen is kept: each is an
     upper bound of the minimum.
@@ -649,29 +806,30 @@ def _honest_gap(rows, h_start, j1, a1, v_own, margin, c2, iters):
     part = rows.take(cand) if cand.size < jh.size else rows
     prior = 1.0 / v_own[cand]
     best = jh[cand].copy()
-    _, q1, wr1 = part.cost(a1[:, cand][None], c2, total=False)
-    starts = (((qh[cand])[None], None if wrh is None else wrh[cand][None]), iters), ((q1, wr1), iters + 1)
-    for (q, wr), fits in starts:
+    ax1, ay1 = a1[0][cand], a1[1][cand]
+    _, q1, wr1 = part.cost(ax1, ay1, c2, total=False)
+    for (q, wr), fits in (((qh[cand], None if wrh is None else wrh[cand]), iters), ((q1, wr1), iters + 1)):
         for _ in range(fits):
-            a = part.fit(q < c2, wr, prior[None])
-            jt, q, wr = part.cost(a, c2)
-            np.minimum(best, _prior_cost(jt[0], a[0], prior), out=best)
+            ax, ay = part.fit(q < c2, wr, ridge=prior)
+            jt, q, wr = part.cost(ax, ay, c2)
+            jt += prior * (ax * ax + ay * ay)
+            np.minimum(best, jt, out=best)
     g[cand] = np.maximum(0.0, best - j1[cand] - margin)
     return g
 
 
-def _cost_from(rows, a, c2, q0, wr0):
-    """``cost`` terms at ``a (1, 2, R)``, reusing those at ``a = 0`` for the rows whose ``a`` is 0 (exact)."""
-    nz = np.nonzero((a[0, 0] != 0.0) | (a[0, 1] != 0.0))[0]
+def _cost_from(rows, ax, ay, c2, q0, wr0):
+    """``cost`` at ``a``, reusing the terms at ``a = 0`` for the rows whose ``a`` is 0 (exact)."""
+    nz = np.nonzero((ax != 0.0) | (ay != 0.0))[0]
     if nz.size == 0:
-        return q0[None], None if wr0 is None else wr0[None]
-    if nz.size == a.shape[2]:
-        return rows.cost(a, c2, total=False)[1:]
-    _, qn, wrn = rows.take(nz).cost(a[:, :, nz], c2, total=False)
+        return q0, wr0
+    if nz.size == ax.size:
+        return rows.cost(ax, ay, c2, total=False)[1:]
+    _, qn, wrn = rows.take(nz).cost(ax[nz], ay[nz], c2, total=False)
     q = q0.copy()
-    q[nz] = qn[0]
+    q[nz] = qn
     wr = None
     if wr0 is not None:
         wr = wr0.copy()
-        wr[nz] = wrn[0]
-    return q[None], None if wr is None else wr[None]
+        wr[nz] = wrn
+    return q, wr
