@@ -109,21 +109,18 @@ def row_sum(a):
 
 @njit(cache=True, nogil=True)
 def _min(x, y):
-    # np.minimum: NaN if either is NaN, else the second argument unless the first is smaller.
-    if x != x:
-        return x
-    if y != y:
-        return y
-    return x if x < y else y
+    # np.minimum: NaN if either is NaN, else the second argument unless the first is smaller
+    # (selects, not branches: the pair loops stay vectorisable).
+    r = x if x < y else y
+    r = y if y != y else r
+    return x if x != x else r
 
 
 @njit(cache=True, nogil=True)
 def _max(x, y):
-    if x != x:
-        return x
-    if y != y:
-        return y
-    return x if x > y else y
+    r = x if x > y else y
+    r = y if y != y else r
+    return x if x != x else r
 
 
 # Rows of the per-pair array P (9, N) of one robot: its pairs' pieces, as the numpy path names them.

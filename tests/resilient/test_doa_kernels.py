@@ -113,6 +113,23 @@ def test_numba_matches_numpy_on_random_steps(n):
         assert _same(got, want)
 
 
+@needs_numba
+def test_numba_matches_numpy_with_non_finite_inputs():
+    # numpy's minimum / maximum propagate NaN: a NaN direction or an infinite range on a few pairs
+    # gives the same numbers (NaN where numpy has NaN) from both kernels.
+    for k, (args, kw, _) in enumerate(_recorded()):
+        rng = np.random.default_rng(k)
+        cos, sin = (np.array(v) for v in kw["directions"])
+        rr = np.array(kw["ranges"])
+        cos.reshape(-1)[rng.integers(0, cos.size, 3)] = np.nan
+        rr.reshape(-1)[rng.integers(0, rr.size, 3)] = np.inf
+        kw2 = dict(kw, directions=(cos, sin), ranges=rr)
+        with np.errstate(all="ignore"):
+            x = doa.doa_evidence(CFG, *args, **kw2, kernel="numpy")
+            y = doa.doa_evidence(CFG, *args, **kw2, kernel="numba")
+        assert np.array_equal(x[0], y[0], equal_nan=True) and np.array_equal(x[1], y[1], equal_nan=True)
+
+
 def _numpy_sum_model(row):
     # numpy's float64 add.reduce over a contiguous row, as measured: +0.0 plus the pairwise sum
     # (one running sum from -0.0 below 8 terms, 8 accumulators up to 128, halves beyond).
