@@ -10,6 +10,7 @@ best explains them.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib.util
 import os
 from typing import TYPE_CHECKING
@@ -61,7 +62,9 @@ class ClaimVariance:
 KERNELS = ("numpy", "numba", "auto")
 
 
+@functools.cache
 def _numba_available() -> bool:
+    # Looked up once per process: find_spec costs ~0.1 ms, more than a small batch's whole DoA step.
     try:
         return importlib.util.find_spec("numba") is not None
     except (ImportError, ValueError):  # a module set to None in sys.modules (blocked)
