@@ -7,7 +7,7 @@ Every number is the numpy path's, operation by operation: the same IEEE double o
 the same order (no fastmath, no contraction into fused multiply-adds), numpy's ``minimum`` /
 ``maximum`` (the second argument on ties, NaN propagated), and numpy's sum over a contiguous
 row (:func:`row_sum`: pairwise with eight accumulators, as ``np.add.reduce`` does for float64).
-The search is the subset search of :func:`resilient.doa._doa_rows_subsets` row by row, with its
+The search is the subset search of :func:`resilient._doa_subsets.doa_rows_subsets` row by row, with its
 exact shortcuts.
 """
 
@@ -192,7 +192,7 @@ def _fit(mask_q, c2, all_in, wr, ridge, ranged, nrm, tx, ty, P, tmp, out):
 
 @njit(cache=True, nogil=True)
 def _row_pairs(dx, dy, tx, ty, adj, ranged, rr, s2, cv, s2rad, minsep2, P, nrm):
-    # The pairs' pieces of one robot (numpy path: _SubsetRows and its _normal_terms).
+    # The pairs' pieces of one robot (numpy path: _doa_subsets.SubsetRows and its _normal_terms).
     n = tx.shape[0]
     for j in range(n):
         e = tx[j] * dy[j]
@@ -275,7 +275,7 @@ def doa_rows_compiled(
     dx, dy, tx, ty, adj, has_prev, shift_prev, ranged, rr, s2, fl, iso, vi, vj,
     c2, margin, s2rad, minsep2, iters, ridge0,
 ):
-    """Evidence ``g (R,)`` and shift ``(R, 2)`` of rows ``(R, N)``: :func:`resilient.doa._doa_rows` compiled.
+    """Evidence ``g (R,)`` and shift ``(R, 2)`` of rows ``(R, N)``: the subset search (``doa_rows_subsets``) compiled.
 
     ``vj (R, N)``: the pair variance of each neighbour's claim (legacy: ``2 claim_sigma^2`` everywhere);
     ``shift_prev``, ``rr`` and ``vi`` are read only when ``has_prev``, ``ranged``, ``iso``.
