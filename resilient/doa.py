@@ -10,15 +10,21 @@ best explains them.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import importlib.util
+import os
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from ._doa_stacked import StackedRows, search_stacked
+from ._doa_subsets import FIT_RIDGE, doa_rows_subsets
 
 if TYPE_CHECKING:
     from .detection_config import DetectionConfig
     from .model import LTIModel
 
-__all__ = ["doa_evidence", "ClaimVariance", "claim_variance", "DOA_BLOCK_ELEMENTS"]
+__all__ = ["doa_evidence", "ClaimVariance", "claim_variance", "DOA_BLOCK_ELEMENTS", "KERNELS", "doa_kernel"]
 
 #: Pairwise entries per block of rows (256 KiB of float64 per array: L2-sized).
 DOA_BLOCK_ELEMENTS = 32768
@@ -55,6 +61,57 @@ class ClaimVariance:
         return v
 
 
+#: Implementations of :func:`doa_evidence` (``kernel=``, ``RESILIENT_KERNEL``).
+KERNELS = ("numpy", "numba", "auto")
+
+
+@functools.cache
+def _numba_available() -> bool:
+    # Looked up once per process: find_spec costs ~0.1 ms, more than a small batch's whole DoA step.
+    try:
+        return importlib.util.find_spec("numba") is not None
+    except (ImportError, ValueError):  # a module set to None in sys.modules (blocked)
+        return False
+
+
+def doa_kernel() -> str:
+    """The batched DoA kernel chosen by ``RESILIENT_KERNEL`` (numpy, numba or auto; default auto).
+
+    ``auto`` is numba when it is installed (the ``fast`` extra), else numpy; ``numba`` without
+    numba installed is an error. Scripts' single-team steps always use numpy.
+    """
+    choice = os.environ.get("RESILIENT_KERNEL", "auto").strip().lower() or "auto"
+    if choice not in KERNELS:
+        raise ValueError(f"RESILIENT_KERNEL: expected one of {KERNELS}, got {choice!r}")
+    if choice == "auto":
+        return "numba" if _numba_available() else "numpy"
+    if choice == "numba" and not _numba_available():
+        raise ValueError("RESILIENT_KERNEL: numba is not installed (pip install 'resilient-robotarium[fast]')")
+    return choice
+
+
+def _doa_compiled(config, dx, dy, tx, ty, adj, sp, rr, range_log_sigma, range_floor_m, vi, vj, lead):
+    """:func:`doa_evidence` through the compiled rows (:mod:`resilient._doa_numba`)."""
+    from ._doa_numba import doa_rows_compiled  # optional dependency: imported on first use only
+
+    c2 = config.doa_cap**2
+    rows_total, n = adj.shape
+    f64 = np.ascontiguousarray
+    if vj is None:
+        vj = np.full((rows_total, n), 2.0 * config.claim_sigma_m**2)
+    dummy = np.zeros((1, 2))
+    g, shift = doa_rows_compiled(
+        f64(dx, float), f64(dy, float), f64(tx, float), f64(ty, float), np.ascontiguousarray(adj),
+        sp is not None, dummy if sp is None else f64(sp, float),
+        rr is not None, dummy if rr is None else f64(rr, float), float(range_log_sigma**2), float(range_floor_m),
+        vi is not None, np.zeros(1) if vi is None else f64(vi, float), f64(vj, float),
+        float(c2), float(config.doa_margin * c2), float(config.doa_sigma_rad**2),
+        float(config.doa_min_separation_m**2) if config.doa_min_separation_m > 0.0 else 0.0,
+        int(config.doa_iterations), float(FIT_RIDGE),
+    )
+    return g.reshape(lead), shift.reshape(lead + (2,))
+
+
 def claim_variance(model: LTIModel, length: int = 1024) -> ClaimVariance:
     """The :class:`ClaimVariance` of a model's steady-state filter (``length`` tabled stale counts)."""
     steady = model.steady_state()
@@ -66,11 +123,6 @@ def claim_variance(model: LTIModel, length: int = 1024) -> ClaimVariance:
         P = A @ P @ A.T + Q
     slope = float(out[-1] - out[-2]) if length >= 2 else 0.0
     return ClaimVariance(table=out, slope=max(slope, 0.0))
-
-
-def _solve2(M00, M01, M11, v0, v1):
-    det = M00 * M11 - M01 * M01
-    return (M11 * v0 - M01 * v1) / det, (M00 * v1 - M01 * v0) / det
 
 
 def doa_evidence(
@@ -85,6 +137,7 @@ def doa_evidence(
     range_floor_m: float = 0.02,
     directions: tuple[np.ndarray, np.ndarray] | None = None,
     claim_var: np.ndarray | None = None,
+    kernel: str | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per-step DoA evidence ``g`` that each robot's own claim is off (module docstring).
 
@@ -116,6 +169,10 @@ def doa_evidence(
         Variance per axis of each robot's claim (m^2; what its message
         carries: :meth:`ClaimVariance.of` its stale count). Default
         ``claim_sigma_m^2`` for every claim. Ignored by ``doa_model="legacy"``.
+    kernel : {"numpy", "numba", "auto"}, optional
+        Implementation (:data:`KERNELS`; the same numbers from each, bit for bit). Default:
+        numpy for one team (``claimed`` of shape ``(N, 2)``: a script's step never imports
+        numba), :func:`doa_kernel` (environment variable ``RESILIENT_KERNEL``) for batches.
 
     Returns
     -------
@@ -126,6 +183,12 @@ def doa_evidence(
     """
     lead = claimed.shape[:-1]  # (..., N)
     n = claimed.shape[-2]
+    if kernel is None:
+        kernel = "numpy" if claimed.ndim == 2 else doa_kernel()
+    elif kernel not in KERNELS:
+        raise ValueError(f"kernel: expected one of {KERNELS}, got {kernel!r}")
+    elif kernel == "auto":
+        kernel = "numba" if _numba_available() else "numpy"
     # Every robot's evidence depends on its own row [i, :] only, so the work runs on
     # rows (R = batch x N, N), in blocks of rows whose arrays stay in cache (measured
     # 1.5-2x faster than whole batches at N = 24), and robots that cannot have evidence
@@ -148,8 +211,11 @@ def doa_evidence(
     else:
         cv = np.full(lead, config.claim_sigma_m**2) if claim_var is None else np.asarray(claim_var, float)
         vi = cv.reshape(-1)  # own claim, row by row
-        vj = np.broadcast_to(cv[..., None, :], lead + (n,)).reshape(-1, n)  # [i, j]: neighbour j's claim
+        vj = np.repeat(cv[..., None, :], n, axis=-2).reshape(-1, n)  # [i, j]: neighbour j's claim
     rows_total = adj.shape[0]
+    if kernel == "numba" and adj.dtype == bool:
+        return _doa_compiled(config, dx, dy, tx, ty, adj, sp if shift_prev is not None else None, rr,
+                             range_log_sigma, range_floor_m, vi, vj, lead)
     g = np.empty(rows_total)
     shift = np.empty((rows_total, 2))
     block = max(1, DOA_BLOCK_ELEMENTS // n)
@@ -163,6 +229,10 @@ def doa_evidence(
     return g.reshape(lead), shift.reshape(lead + (2,))
 
 
+#: Blocks of up to this many pairwise entries (a script's team: N = 8 is 64) run the stacked search
+#: (:mod:`resilient._doa_stacked`: the fewest numpy calls, what a small step pays for); larger blocks
+#: (batches) run the subset search (:mod:`resilient._doa_subsets`: the fewest operations and bytes).
+DOA_STACKED_ELEMENTS = 2048
 
 
 def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, range_floor_m, vi=None, vj=None):
@@ -171,250 +241,23 @@ def _doa_rows(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, rang
     ``vi (R,)``, ``vj (R, N)``: own and neighbours' claim variances (``"isolation"``);
     ``None`` for the legacy model.
     """
+    if adj.size > DOA_STACKED_ELEMENTS:
+        return doa_rows_subsets(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, range_floor_m, vi, vj)
     c2 = config.doa_cap**2
-    # n_ij = (-ty, tx): offset across the bearing and claimed range along it, at a = 0.
-    eps = tx * dy
-    eps -= ty * dx
-    along = tx * dx
-    along += ty * dy
-    rho2 = dx * dx
-    rho2 += dy * dy
-    if config.doa_min_separation_m > 0.0:
-        adj = adj & (rho2 >= config.doa_min_separation_m**2)
-    # Isolation: a pair's offset carries the neighbour's claim only (the own error is the
-    # shift a, with its prior under honesty); legacy: both claims, at a common sigma.
-    claim_var = 2.0 * config.claim_sigma_m**2 if vj is None else vj
-    rho2 *= config.doa_sigma_rad**2
-    rho2 += claim_var
-    w = np.divide(adj, rho2)  # 0 off the references, so every cost below is 0 there too
-    rows = _DoaRows(tx=tx, ty=ty, eps=eps, w=w)
-    if rr is not None:
-        use_r = adj & (rr > 0.0)
-        rhat = np.where(use_r, rr, 1.0)
-        rows.add_range(use_r, rhat, along, range_log_sigma**2, claim_var, range_floor_m)
-    zero = np.zeros(adj.shape[0])
-    j0, q0, wr0 = rows.cost(zero, zero, c2)
-    g = np.zeros(adj.shape[0])
-    bx, by = np.zeros_like(g), np.zeros_like(g)
+    rows = StackedRows(config, dx, dy, tx, ty, adj, rr, range_log_sigma, range_floor_m, vj)
+    j0, q0, wr0 = rows.cost_at_zero(c2)
     # Exact early exit: the evidence j0 - min_a J(a) - margin c^2 is 0 wherever j0 itself
     # is at most margin c^2 (J >= 0), whatever the search would find.
     live = np.nonzero(j0 > config.doa_margin * c2)[0]
-    pre = None
-    if vi is not None and live.size:
-        # Isolation: the honest cost J_h <= J(a) + |a|^2 / v_i for any a, so the first honest
-        # fit already clears (exactly) every robot whose honest explanation costs at most the
-        # margin: most honest robots, before the own-fault search.
-        pre = rows.take(live) if live.size < g.size else rows
-        prior = 1.0 / vi[live]
-        ax, ay = pre.fit(q0[live] < c2, None if wr0 is None else wr0[live], ridge=prior)
-        jh, qh, wrh = pre.cost(ax, ay, c2)
-        jh += prior * (ax * ax + ay * ay)
-        np.minimum(jh, j0[live], out=jh)
-        keep = np.nonzero(jh > config.doa_margin * c2)[0]
-        live = live[keep]
-        h_start = (jh[keep], qh[keep], None if wrh is None else wrh[keep])
-    if live.size:
-        if pre is None:
-            sub = rows.take(live) if live.size < g.size else rows
-        else:
-            sub = pre.take(keep) if keep.size < pre.w.shape[0] else pre
-        q0s, wr0s = (q0[live], None if wr0 is None else wr0[live]) if sub is not rows else (q0, wr0)
-        j0s = j0[live]
-        iters = config.doa_iterations
-        # Start 1: the least-squares fit over every reference, then the trimmed passes.
-        ax, ay = sub.fit(sub.w >= 0.0, wr0s)
-        for it in range(iters):
-            j_last, q, wr = sub.cost(ax, ay, c2, total=it == iters - 1)
-            if it == iters - 1:
-                pre_j, pre_x, pre_y = j_last, ax, ay
-            ax, ay = sub.fit(q < c2, wr)
-        best_j, _, _ = sub.cost(ax, ay, c2)
-        sx, sy = ax, ay
-        if shift_prev is not None:
-            # Start 2: from the previous shift. Where that is 0 and no reference is an
-            # outlier at a = 0, its first trimmed fit *is* start 1's first fit, so its
-            # passes are start 1's minus the last one: its result is known (exactly) and
-            # only the other robots run it.
-            px, py = shift_prev[live, 0], shift_prev[live, 1]
-            j2, x2, y2 = best_j.copy(), sx.copy(), sy.copy()
-            if iters >= 1:
-                same = (px == 0.0) & (py == 0.0) & (q0s < c2).all(axis=-1)
-                j2[same], x2[same], y2[same] = pre_j[same], pre_x[same], pre_y[same]
-                todo = np.nonzero(~same)[0]
-            else:
-                todo = np.arange(px.size)
-            if todo.size:
-                part = sub.take(todo) if todo.size < px.size else sub
-                ax, ay = px[todo], py[todo]
-                q0t = q0s[todo]
-                wr0t = None if wr0s is None else wr0s[todo]
-                for it in range(iters):
-                    if it == 0:
-                        # Where the previous shift is 0 the first cost is the one at a = 0.
-                        q, wr = _cost_from(part, ax, ay, c2, q0t, wr0t)
-                    else:
-                        _, q, wr = part.cost(ax, ay, c2, total=False)  # the trim needs the terms only
-                    ax, ay = part.fit(q < c2, wr)
-                j2[todo], _, _ = part.cost(ax, ay, c2)
-                x2[todo], y2[todo] = ax, ay
-            better = j2 < best_j
-            best_j = np.where(better, j2, best_j)
-            sx, sy = np.where(better, x2, sx), np.where(better, y2, sy)
-        if vi is None:
-            gs = np.maximum(0.0, j0s - best_j - config.doa_margin * c2)
-        else:
-            gs = _honest_gap(sub, h_start, best_j, (sx, sy), vi[live], config.doa_margin * c2, c2, iters)
-        pos = gs > 0.0
-        g[live] = gs
-        bx[live] = np.where(pos, sx, 0.0)
-        by[live] = np.where(pos, sy, 0.0)
-    return g, np.stack([bx, by], axis=-1)
-
-
-class _DoaRows:
-    """The per-pair arrays of the DoA check over rows ``(R, N)`` (one row per robot), with row subsets."""
-
-    _RIDGE = 1.0  # 1/m^2, tiny against one neighbour's ~200/m^2: keeps a single line or none solvable
-
-    def __init__(self, tx, ty, eps, w):
-        self.tx, self.ty, self.eps, self.w = tx, ty, eps, w
-        self.ranged = False
-        self._normal = None
-
-    # Gathered by take(); everything else is derived from them on the subset.
-    _FIELDS = ("tx", "ty", "eps", "w")
-    _RANGE_FIELDS = ("use_r", "rhat", "along")
-
-    def add_range(self, use_r, rhat, along, s2, claim_var, floor):
-        self.ranged = True
-        self.use_r = use_r.astype(float)
-        self.rhat, self.along = rhat, along
-        self.s2, self.claim_var, self.floor = s2, claim_var, floor
-        self._derive_range()
-
-    def _derive_range(self):
-        self.s2rhat = self.s2 * self.rhat
-        self.rquarter = 0.25 * self.rhat
-
-    def take(self, idx):
-        """The same arrays for the rows ``idx`` only."""
-        new = _DoaRows.__new__(_DoaRows)
-        new.ranged = self.ranged
-        new._normal = None
-        for f in self._FIELDS + (self._RANGE_FIELDS if self.ranged else ()):
-            setattr(new, f, getattr(self, f)[idx])
-        if self.ranged:
-            cv = self.claim_var
-            new.s2, new.claim_var, new.floor = self.s2, cv[idx] if isinstance(cv, np.ndarray) else cv, self.floor
-            new._derive_range()
-        return new
-
-    def _normal_terms(self):
-        # Shift-independent pieces of the normal equations (n = (-ty, tx)), made on first use.
-        if self._normal is None:
-            wt = self.w * self.ty
-            we = self.w * self.eps
-            wx = self.w * self.tx
-            terms = [wt * self.ty, wt * self.tx, wx * self.tx, we * self.ty, we * self.tx]
-            if self.ranged:
-                terms.append(self.along - self.rhat)
-            self._normal = terms
-        return self._normal
-
-    def cost(self, ax, ay, c2, total=True):
-        """Capped cost ``J(a)`` per row (``None`` unless ``total``), uncapped terms ``q``, radial weights at ``a``."""
-        ax, ay = ax[:, None], ay[:, None]
-        e = self.ty * ax
-        np.subtract(self.eps, e, out=e)
-        e += self.tx * ay
-        q = self.w * e
-        q *= e
-        wr = None
-        if self.ranged:
-            al = self.tx * ax
-            np.add(self.along, al, out=al)
-            al += self.ty * ay
-            den = np.maximum(al, self.rquarter)
-            den *= self.s2rhat
-            den += self.claim_var
-            wr = np.divide(self.use_r, den, out=den)
-            np.maximum(al, self.floor, out=al)
-            al -= self.rhat
-            al *= al
-            al *= wr
-            q += al
-        return (np.minimum(q, c2).sum(-1) if total else None), q, wr
-
-    def fit(self, mask, wr, ridge=None):
-        """Weighted least-squares shift over the neighbours in ``mask``; radial weights ``wr`` (IRLS).
-
-        ``ridge (R,)``: a prior ``|a|^2 ridge`` on the shift (1/m^2); default the tiny ``_RIDGE``.
-        """
-        m = mask.astype(float)
-        if ridge is None:
-            ridge = self._RIDGE
-        a00, a01, a11, e0, e1, *er = self._normal_terms()
-        M00 = (a00 * m).sum(-1) + ridge
-        M01 = -(a01 * m).sum(-1)
-        M11 = (a11 * m).sum(-1) + ridge
-        v0 = (e0 * m).sum(-1)
-        v1 = -(e1 * m).sum(-1)
-        if self.ranged:
-            wrm = wr * m
-            p = wrm * self.tx
-            M00 = M00 + (p * self.tx).sum(-1)
-            M01 = M01 + (p * self.ty).sum(-1)
-            M11 = M11 + ((wrm * self.ty) * self.ty).sum(-1)
-            wre = wrm * er[0]
-            v0 = v0 - (wre * self.tx).sum(-1)
-            v1 = v1 - (wre * self.ty).sum(-1)
-        return _solve2(M00, M01, M11, v0, v1)
-
-
-def _honest_gap(rows, h_start, j1, a1, v_own, margin, c2, iters):
-    """``max(0, J_honest - J1 - margin)`` per row, ``J_honest = min_a J(a) + |a|^2 / v_own``.
-
-    ``h_start = (J_h, q, wr)``: the honest cost after the first fit from ``a = 0`` (at most
-    ``J(0)``) and that fit's terms. Only the rows with ``J_h - J1 > margin`` can have
-    evidence, and only they pay for the rest of the honest search: trimmed least squares
-    with the prior as ridge, ``iters`` more fits from there and ``iters + 1`` from the
-    own-fault shift ``a1`` (``(x, y)`` arrays; from there the inliers of a claim whose error
-    is large but within its prior are found, which ``a = 0`` alone misses when every
-    neighbour is an outlier at zero shift). The smallest cost seen is kept: each is an
-    upper bound of the minimum.
-    """
-    jh, qh, wrh = h_start
-    g = np.zeros_like(jh)
-    cand = np.nonzero(jh - j1 > margin)[0]
-    if cand.size == 0:
-        return g
-    part = rows.take(cand) if cand.size < jh.size else rows
-    prior = 1.0 / v_own[cand]
-    best = jh[cand].copy()
-    ax1, ay1 = a1[0][cand], a1[1][cand]
-    _, q1, wr1 = part.cost(ax1, ay1, c2, total=False)
-    for (q, wr), fits in (((qh[cand], None if wrh is None else wrh[cand]), iters), ((q1, wr1), iters + 1)):
-        for _ in range(fits):
-            ax, ay = part.fit(q < c2, wr, ridge=prior)
-            jt, q, wr = part.cost(ax, ay, c2)
-            jt += prior * (ax * ax + ay * ay)
-            np.minimum(best, jt, out=best)
-    g[cand] = np.maximum(0.0, best - j1[cand] - margin)
-    return g
-
-
-def _cost_from(rows, ax, ay, c2, q0, wr0):
-    """``cost`` at ``a``, reusing the terms at ``a = 0`` for the rows whose ``a`` is 0 (exact)."""
-    nz = np.nonzero((ax != 0.0) | (ay != 0.0))[0]
-    if nz.size == 0:
-        return q0, wr0
-    if nz.size == ax.size:
-        return rows.cost(ax, ay, c2, total=False)[1:]
-    _, qn, wrn = rows.take(nz).cost(ax[nz], ay[nz], c2, total=False)
-    q = q0.copy()
-    q[nz] = qn
-    wr = None
-    if wr0 is not None:
-        wr = wr0.copy()
-        wr[nz] = wrn
-    return q, wr
+    nrows = adj.shape[0]
+    g, shift = np.zeros(nrows), np.zeros((nrows, 2))
+    if live.size == 0:
+        return g, shift
+    rows.complete()
+    if live.size < nrows:
+        rows = rows.take(live)
+        j0, q0, wr0 = j0[live], q0[live], None if wr0 is None else wr0[live]
+        shift_prev = None if shift_prev is None else shift_prev[live]
+        vi = None if vi is None else vi[live]
+    g[live], shift[live] = search_stacked(config, rows, shift_prev, vi, c2, j0, q0, wr0)
+    return g, shift
