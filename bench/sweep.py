@@ -18,7 +18,8 @@ What it measures, on this machine, for one defence (default: ours):
 4. Peak memory (RSS) of a worker running one default-size batch of the
    largest team.
 
-Targets (issue 7): full grid for one defence <= 600 s; >= 50x faster per run
+Targets (issue 7): full grid for one defence <= 600 s (issue 14: <= 300 s, and <= 40 us of CPU per
+run-step at N = 24); >= 50x faster per run
 than one at a time; memory below 4 GB. Prints a table; ``--json FILE``
 writes the numbers (keys ``full_grid_runs``, ``estimated_full_grid_s``,
 ``runs_per_s``, ``speedup_vs_one_at_a_time``, ...).
@@ -51,6 +52,9 @@ from resilient.plant import run_model_loop
 __all__ = ["main"]
 
 TARGET_FULL_GRID_S = 600.0
+# Issue 14's tighter targets: the grid for one defence in 5 minutes, 40 us of CPU per run-step at N = 24.
+TARGET_FULL_GRID_S_14 = 300.0
+TARGET_US_PER_RUN_STEP_14 = {"24": 40.0}
 TARGET_SPEEDUP = 50.0
 TARGET_MEMORY_MB = 4096.0
 
@@ -267,6 +271,8 @@ def bench(args: argparse.Namespace) -> dict:
         "default_batch_probe": {"n": n_max, "batch": probe_batch},
         "targets": {
             "full_grid_s": TARGET_FULL_GRID_S,
+            "full_grid_s_issue_14": TARGET_FULL_GRID_S_14,
+            "cpu_us_per_run_step_issue_14": TARGET_US_PER_RUN_STEP_14,
             "speedup": TARGET_SPEEDUP,
             "memory_mb": TARGET_MEMORY_MB,
         },
@@ -292,6 +298,13 @@ def _table(res: dict) -> str:
     lines += [
         f"full grid ({res['full_grid_runs']} runs) on {res['workers']} idle cores: estimated {est:.0f} s "
         f"(target <= {TARGET_FULL_GRID_S:.0f} s: {ok(est <= TARGET_FULL_GRID_S)})",
+        f"issue 14: full grid <= {TARGET_FULL_GRID_S_14:.0f} s: {ok(est <= TARGET_FULL_GRID_S_14)}; "
+        + "; ".join(
+            f"N = {n}: {res['cpu_us_per_run_step'][n]:.0f} us/run-step (target <= {t:.0f}: "
+            f"{ok(res['cpu_us_per_run_step'][n] <= t)})"
+            for n, t in TARGET_US_PER_RUN_STEP_14.items()
+            if n in res["cpu_us_per_run_step"]
+        ),
         f"speedup vs one at a time (grid-weighted, per core): {sp:.1f}x (target >= {TARGET_SPEEDUP:.0f}x: "
         f"{ok(sp >= TARGET_SPEEDUP)})",
         f"slice through the engine: {res['slice_runs']} runs in {res['slice_engine_s']:.1f} s wall, "
