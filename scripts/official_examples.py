@@ -108,16 +108,41 @@ import random
 import numpy
 
 
-def _quiet_canvases():
-    # Both sides: a script's own figures are not re-rendered at every draw_idle (savefig still renders).
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def _quiet(plt):
     from matplotlib.backend_bases import FigureCanvasBase
 
     FigureCanvasBase.draw_idle = lambda self, *args, **kwargs: None
     plt.show = lambda *args, **kwargs: None
+
+
+def _quiet_canvases():
+    # Both sides: a script's own figures are not re-rendered at every draw_idle (savefig still
+    # renders). Patched when pyplot is first imported, not before: importing it here would
+    # charge a script that never plots (and a simulator that never imports it) for pyplot.
+    import importlib.abc
+    import importlib.util
+    import sys
+
+    if "matplotlib.pyplot" in sys.modules:
+        _quiet(sys.modules["matplotlib.pyplot"])
+        return
+
+    class _OnPyplot(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path=None, target=None):
+            if name != "matplotlib.pyplot":
+                return None
+            sys.meta_path.remove(self)
+            spec = importlib.util.find_spec(name)
+            run = spec.loader.exec_module
+
+            def exec_module(module):
+                run(module)
+                _quiet(module)
+
+            spec.loader.exec_module = exec_module
+            return spec
+
+    sys.meta_path.insert(0, _OnPyplot())
 
 
 def _headless_official():

@@ -278,3 +278,28 @@ def test_first_difference():
     assert first(["a", "b"], ["a", "b"]) is None
     assert first(["a", "b"], ["a", "c"]) == (2, "b", "c")
     assert first(["a"], ["a", "x"]) == (2, None, "x")
+
+
+def test_sitecustomize_quiets_pyplot_only_when_a_script_imports_it(tmp_path):
+    # The harness must not charge a script that never plots for pyplot's import (ours needs none
+    # headless), and a script that does plot gets the no-op draw_idle / show on both sides.
+    import subprocess
+    from pathlib import Path
+
+    (tmp_path / "sitecustomize.py").write_text(_side_by_side()._SITECUSTOMIZE, encoding="utf-8")
+    probe = (
+        "import sys\n"
+        "print('matplotlib.pyplot' in sys.modules)\n"
+        "import matplotlib.pyplot as plt\n"
+        "from matplotlib.backend_bases import FigureCanvasBase\n"
+        "fig = plt.figure()\n"
+        "print(plt.show.__name__, type(fig.canvas).draw_idle.__name__, FigureCanvasBase.draw_idle.__name__)\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "MPLBACKEND": "Agg", "OFFICIAL_EXAMPLES_PATCH": "canvases"}
+    out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True,
+                         cwd=Path(tmp_path))
+    assert out.stdout.split() == ["False", "<lambda>", "<lambda>", "<lambda>"], out.stderr
+    env["OFFICIAL_EXAMPLES_PATCH"] = ""  # negative control: matplotlib's own methods
+    out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True,
+                         cwd=Path(tmp_path))
+    assert out.stdout.split() == ["False", "show", "draw_idle", "draw_idle"], out.stderr

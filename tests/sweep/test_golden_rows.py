@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from resilient import sweep
+from resilient import doa, sweep
 from resilient import team as team_mod
 from resilient.sweep.driver import Job
 from resilient.sweep.io import format_value
@@ -50,7 +50,16 @@ def golden_text() -> str:
 
 
 @pytest.mark.skipif(not GOLDEN.exists(), reason="no golden rows committed")
-def test_rows_match_the_golden_rows():
+@pytest.mark.parametrize(
+    "kernel",
+    [
+        "numpy",
+        pytest.param("numba", marks=pytest.mark.skipif(not doa._numba_available(), reason="no numba (the fast extra)")),
+    ],
+)
+def test_rows_match_the_golden_rows(kernel, monkeypatch):
+    # The same rows with and without the compiled DoA rows (issue 14: a compiled kernel must not change a number).
+    monkeypatch.setenv("RESILIENT_KERNEL", kernel)
     want = GOLDEN.read_text().splitlines()
     got = golden_text().splitlines()
     assert got[0] == want[0], "columns changed"
