@@ -8,6 +8,11 @@ for 44 rows where ``numpy.linalg.solve`` takes ~21 us, ``dpotrf`` 4 us where
 
 from __future__ import annotations
 
+import importlib.machinery
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -16,7 +21,7 @@ __all__ = ["lapack", "load_lapack", "tri", "cho_solve", "cholesky_lower"]
 
 
 class _Lapack:
-    """LAPACK/BLAS kernels from ``scipy.linalg`` (~1 s to import cold), loaded on first use."""
+    """LAPACK/BLAS kernels of ``scipy.linalg`` (:func:`_scipy_kernels`), loaded on first use."""
 
     _NAMES = ("dsyrk", "dgemm", "dpotrf", "dpotrs", "dtrtrs")
 
@@ -24,11 +29,49 @@ class _Lapack:
         self.loaded = False
 
     def load(self) -> None:
-        from scipy.linalg.blas import dgemm, dsyrk
-        from scipy.linalg.lapack import dpotrf, dpotrs, dtrtrs
-
-        self.dsyrk, self.dgemm, self.dpotrf, self.dpotrs, self.dtrtrs = dsyrk, dgemm, dpotrf, dpotrs, dtrtrs
+        fblas, flapack = _scipy_kernels()
+        self.dsyrk, self.dgemm = fblas.dsyrk, fblas.dgemm
+        self.dpotrf, self.dpotrs, self.dtrtrs = flapack.dpotrf, flapack.dpotrs, flapack.dtrtrs
         self.loaded = True
+
+
+def _scipy_kernels() -> tuple[Any, Any]:
+    """scipy.linalg's compiled BLAS and LAPACK modules (``_fblas``, ``_flapack``).
+
+    Loaded as the extension modules they are, under their own names, without
+    running ``scipy/linalg/__init__.py``: that package import costs ~0.3 s
+    (its array-API layer pulls in numpy.testing and f2py), more than a short
+    example's whole loop, where the two modules load in ~15 ms. They are the
+    same objects a later ``import scipy.linalg`` finds in ``sys.modules``. Any
+    surprise in the layout falls back to the package import.
+    """
+    names = ("scipy.linalg._fblas", "scipy.linalg._flapack")
+    try:
+        return tuple(sys.modules.get(name) or _load_extension(name) for name in names)  # type: ignore[return-value]
+    except Exception:  # noqa: BLE001 - any layout we do not know: the ordinary import
+        from scipy.linalg import _fblas, _flapack
+
+        return _fblas, _flapack
+
+
+def _load_extension(name: str) -> ModuleType:
+    """Load the compiled module ``name`` from its file, without importing its parent packages."""
+    top = importlib.util.find_spec(name.split(".")[0])  # finds scipy without importing it
+    if top is None or top.submodule_search_locations is None:
+        raise ImportError(name)
+    folder = Path(next(iter(top.submodule_search_locations)), *name.split(".")[1:-1])
+    leaf = name.rsplit(".", 1)[1]
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        path = folder / (leaf + suffix)
+        if path.is_file():
+            spec = importlib.util.spec_from_file_location(name, path)
+            if spec is None or spec.loader is None:
+                break
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            sys.modules[name] = module
+            return module
+    raise ImportError(name)
 
     def __getattr__(self, name: str) -> Any:
         # Only reached before load(): the kernels are plain attributes afterwards.
