@@ -8,7 +8,7 @@ points it draws. The model is described in ``rps.utilities.sensors``.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from rps._checks import describe
@@ -16,8 +16,9 @@ from rps.errors import ArgumentError
 
 __all__ = [
     "NO_READING",
+    "Rays",
     "as_obstacles",
-    "rays",
+    "headings",
     "segment_hits",
     "circle_hits",
     "true_distances",
@@ -44,40 +45,61 @@ def as_obstacles(value: Any) -> np.ndarray:
     return value.astype(np.float64)
 
 
-def rays(poses: np.ndarray, orientation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Sensor positions and unit ray directions, each ``2 x K x N`` (sensor k of robot i at ``[:, k, i]``)."""
+class Rays(NamedTuple):
+    """Every sensor ray of a team, each field ``K x N`` (sensor k of robot i at ``[k, i]``).
+
+    ``x, y``: the sensor's position (m); ``dx, dy``: the ray's unit direction.
+    Kept as separate components: the geometry below is a few passes over
+    tiny arrays, where stacking them costs as much as the arithmetic.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    dx: np.ndarray
+    dy: np.ndarray
+
+
+def headings(poses: np.ndarray, orientation: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(c, s, dx, dy)``: cos/sin of the robots' headings (``N``) and their rays' unit directions (``K x N``)."""
     c, s = np.cos(poses[2]), np.sin(poses[2])
-    sx, sy = orientation[0][:, None], orientation[1][:, None]
-    origin = np.stack((c * sx - s * sy + poses[0], s * sx + c * sy + poses[1]))
     heading = poses[2][None, :] + orientation[2][:, None]
-    return origin, np.stack((np.cos(heading), np.sin(heading)))
+    return c, s, np.cos(heading), np.sin(heading)
 
 
-def segment_hits(start: np.ndarray, ray: np.ndarray, segments: np.ndarray, limit: np.ndarray) -> np.ndarray:
-    """Nearest of ``limit`` and the distances to the segments hit by each ray (``ray`` is end minus start)."""
+def _origins(
+    px: np.ndarray, py: np.ndarray, c: np.ndarray, s: np.ndarray, orientation: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sensor positions ``K x N`` of robots at ``(px, py)`` with heading cosines/sines ``c, s``."""
+    sx, sy = orientation[0][:, None], orientation[1][:, None]
+    return c * sx - s * sy + px, s * sx + c * sy + py
+
+
+def segment_hits(start: tuple, ray: tuple, segments: np.ndarray, limit: np.ndarray) -> np.ndarray:
+    """Nearest of ``limit`` and the distances to the segments hit by each ray.
+
+    ``start`` and ``ray`` (end minus start) are ``(x, y)`` pairs of ``K x N`` arrays; ``segments`` ``(M, 2, 2)``.
+    """
     if segments.shape[0] == 0:
         return limit
-    p = start[..., None]  # 2 x K x N x 1
-    r = ray[..., None]
-    a = segments[:, 0, :].T[:, None, None, :]  # 2 x 1 x 1 x M
-    e = (segments[:, 1, :] - segments[:, 0, :]).T[:, None, None, :]
-    cross = r[0] * e[1] - r[1] * e[0]
-    w = a - p
+    p0, p1 = start[0][..., None], start[1][..., None]  # K x N x 1
+    r0, r1 = ray[0][..., None], ray[1][..., None]
+    a0, a1 = segments[:, 0, 0], segments[:, 0, 1]  # M: broadcast along the last axis
+    e0, e1 = segments[:, 1, 0] - a0, segments[:, 1, 1] - a1
+    cross = r0 * e1 - r1 * e0
+    w0, w1 = a0 - p0, a1 - p1
     parallel = np.abs(cross) < _PARALLEL
     safe = np.where(parallel, 1.0, cross)
-    t = (w[0] * e[1] - w[1] * e[0]) / safe
-    u = (w[0] * r[1] - w[1] * r[0]) / safe
+    t = (w0 * e1 - w1 * e0) / safe
+    u = (w0 * r1 - w1 * r0) / safe
     hit = ~parallel & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
     # The distance from the start to start + t ray, as the official measures it.
-    hx, hy = (p[0] + t * r[0]) - p[0], (p[1] + t * r[1]) - p[1]
+    hx, hy = (p0 + t * r0) - p0, (p1 + t * r1) - p1
     dist = np.where(hit, np.sqrt(hx * hx + hy * hy), np.inf)
     return np.minimum(limit, dist.min(axis=-1))
 
 
-def circle_hits(
-    start: np.ndarray, ray: np.ndarray, centres: np.ndarray, radius: float, limit: np.ndarray
-) -> np.ndarray:
-    """Nearest of ``limit`` and the distances to the other robots' circles hit by each ray."""
+def circle_hits(start: tuple, ray: tuple, centres: np.ndarray, radius: float, limit: np.ndarray) -> np.ndarray:
+    """Nearest of ``limit`` and the distances to the other robots' circles hit by each ray (pairs as above)."""
     n = centres.shape[1]
     if n < 2:
         return limit
@@ -106,16 +128,22 @@ def true_distances(
     robots: tuple[float, float] | None,
 ) -> np.ndarray:
     """Noise-free distance of each ray, ``K x N`` (``rng_range`` where it hits nothing nearer)."""
+    return _distances(poses, *headings(poses, orientation), obstacles, orientation, rng_range, robots)
+
+
+def _distances(poses, c, s, dx, dy, obstacles, orientation, rng_range, robots) -> np.ndarray:
+    """:func:`true_distances` from the headings' ``c, s`` and the rays' directions ``dx, dy``."""
+    px, py = poses[0], poses[1]
     if robots is not None:
+        # The robots' circles are centred ahead of their poses, and so are their sensors.
         diameter, offset = robots
-        poses = poses.copy()
-        poses[:2] += offset * np.array([np.cos(poses[2]), np.sin(poses[2])])
-    start, direction = rays(poses, orientation)
-    ray = (start + rng_range * direction) - start
-    d = np.full(start.shape[1:], rng_range)
-    d = segment_hits(start, ray, obstacles, d)
+        px, py = px + offset * c, py + offset * s
+    x, y = _origins(px, py, c, s, orientation)
+    ray = ((x + rng_range * dx) - x, (y + rng_range * dy) - y)
+    d = np.full(x.shape, rng_range)
+    d = segment_hits((x, y), ray, obstacles, d)
     if robots is not None:
-        d = circle_hits(start, ray, poses[:2], diameter / 2, d)
+        d = circle_hits((x, y), ray, np.stack((px, py)), diameter / 2, d)
     return d
 
 
@@ -136,11 +164,13 @@ def noisy_readings(d: np.ndarray, rng_range: float, error: float, dropout: float
     return out
 
 
-def endpoints(poses: np.ndarray, orientation: np.ndarray, readings: np.ndarray) -> np.ndarray:
-    """World end points of the readings from the (unmoved) poses, ``2 x K x N``; NaN where no reading."""
-    origin, direction = rays(poses, orientation)
+def endpoints(ray: Rays, readings: np.ndarray) -> np.ndarray:
+    """World end points of the readings along ``ray`` (the unmoved poses' rays), ``2 x K x N``; NaN where none."""
     valid = readings >= 0
-    return np.where(valid[None], origin + readings[None] * direction, np.nan)
+    out = np.full((2,) + readings.shape, np.nan)
+    np.add(ray.x, readings * ray.dx, out=out[0], where=valid)
+    np.add(ray.y, readings * ray.dy, out=out[1], where=valid)
+    return out
 
 
 def measure(
@@ -167,6 +197,9 @@ def measure(
         Robotarium computes them for drawing.
     """
     robots = (robot_diameter, robot_center_offset) if with_robots else None
-    d = true_distances(poses, obstacles, orientation, rng_range, robots)
+    # One trigonometric pass serves both: the readings' rays start ahead of the poses (the
+    # robots' centres), the drawn end points from the poses themselves, along the same directions.
+    c, s, dx, dy = headings(poses, orientation)
+    d = _distances(poses, c, s, dx, dy, obstacles, orientation, rng_range, robots)
     readings = noisy_readings(d, rng_range, error, dropout, outlier)
-    return readings, endpoints(poses, orientation, readings)
+    return readings, endpoints(Rays(*_origins(poses[0], poses[1], c, s, orientation), dx, dy), readings)
