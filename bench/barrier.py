@@ -638,21 +638,22 @@ def main(argv=None) -> int:
                         help="time start-up drives before (RPS_QP=cvxopt, one-by-one loop) and after instead")
     args = parser.parse_args(argv)
     warnings.simplefilter("error", category=RuntimeWarning)  # a failed certificate would spoil the numbers
+    def report(rows: list[dict], columns, title: str) -> int:
+        print_table(rows, columns, title=title)
+        if args.json:
+            write_json(args.json, rows)
+        return 0
+
     if args.startup:
         os.environ.setdefault("RPS_HEADLESS", "1")
-        rows = startup_before_after(seeds=(1,) if args.quick else (1, 2, 3))
-        print_table(rows, STARTUP_COLUMNS, title="Start-up drive, process CPU: before = RPS_QP=cvxopt with the "
-                                                 "one-by-one deadlock loop, after = the defaults")
-        if args.json:
-            write_json(args.json, rows)
-        return 0
+        return report(startup_before_after(seeds=(1,) if args.quick else (1, 2, 3)), STARTUP_COLUMNS,
+                      "Start-up drive, process CPU: before = RPS_QP=cvxopt with the one-by-one deadlock loop, "
+                      "after = the defaults")
     if args.clone:
-        rows = clone_per_solve(problems=10 if args.quick else 50, rounds=2 if args.quick else 6, seed=args.seed or 5)
-        print_table(rows, CLONE_COLUMNS, title="cvxopt.solvers.qp and its clone rps.utilities._qp.coneqp, per solve "
-                                               "(process CPU, alternating in one process)")
-        if args.json:
-            write_json(args.json, rows)
-        return 0
+        return report(clone_per_solve(problems=10 if args.quick else 50, rounds=2 if args.quick else 6,
+                                      seed=args.seed or 5), CLONE_COLUMNS,
+                      "cvxopt.solvers.qp and its clone rps.utilities._qp.coneqp, per solve "
+                      "(process CPU, alternating in one process)")
     if args.dryrun:
         rows = [dry_run(seconds=15.0 if args.quick else 60.0, seed=args.seed, show_figure=fig, scenario=sc)
                 for sc in ("swap", "gather") for fig in (False, True)]
