@@ -189,6 +189,8 @@ def doa_evidence(
         raise ValueError(f"kernel: expected one of {KERNELS}, got {kernel!r}")
     elif kernel == "auto":
         kernel = "numba" if _numba_available() else "numpy"
+    elif kernel == "numba" and not _numba_available():
+        raise ValueError("kernel: 'numba' needs numba installed (pip install 'resilient-robotarium[fast]')")
     # Every robot's evidence depends on its own row [i, :] only, so the work runs on
     # rows (R = batch x N, N), in blocks of rows whose arrays stay in cache (measured
     # 1.5-2x faster than whole batches at N = 24), and robots that cannot have evidence

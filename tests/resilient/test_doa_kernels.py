@@ -244,6 +244,15 @@ def test_kernel_choice(monkeypatch):
             doa.doa_kernel()
 
 
+def test_asking_for_numba_without_it_names_the_argument(monkeypatch):
+    monkeypatch.setattr(doa, "_numba_available", lambda: False)
+    args, kw, _ = next(iter(_recorded()))
+    with pytest.raises(ValueError, match="kernel: 'numba' needs numba"):
+        doa.doa_evidence(CFG, *args, **kw, kernel="numba")
+    g, shift = doa.doa_evidence(CFG, *args, **kw, kernel="auto")  # auto falls back to numpy
+    assert np.array_equal(g, doa.doa_evidence(CFG, *args, **kw, kernel="numpy")[0])
+
+
 def test_a_single_team_never_imports_numba():
     # A script's step (one team, claimed (N, 2)) stays on numpy even when numba is asked for.
     code = (
