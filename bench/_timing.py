@@ -216,7 +216,7 @@ def environment() -> dict[str, Any]:
 
 def write_json(path: str, rows: Sequence[dict], *, meta: dict | None = None) -> None:
     """Write ``rows`` as JSON to ``path`` (atomically): a list, or ``{"meta": ..., "rows": [...]}`` with ``meta``."""
-    from resilient.config import atomic_write_text
+    from resilient.method.config_io import atomic_write_text
 
     payload: Any = list(rows) if meta is None else {"meta": meta, "rows": list(rows)}
     atomic_write_text(path, json.dumps(payload, indent=2, allow_nan=False, default=float) + "\n")

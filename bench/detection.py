@@ -18,13 +18,13 @@ Two parts.
    * residual CUSUM on ``z`` (the SPEC's type-1 CUSUM) on the same residuals;
    * Bernoulli CUSUM on Bernoulli(mu0) stale indicators.
 
-2. Closed-loop rows (the issue's targets): ``resilient.team.simulate``, the
+2. Closed-loop rows (the issue's targets): ``resilient.simulation.batched.simulate``, the
    8-robot single-integrator team with the default switching defence (P0
    consensus running until a flag switches the protocol), random connected
    starts (``scenarios.random_initial_positions``), 2 of 8 robots attacked
    with onsets U(2, 6) s (``scenarios.random_schedule``), each run observed
    for 10 s after the last onset. Detection = the attacked robot's own flag
-   naming the attack, up in its window (``resilient.metrics.DetectionTally``);
+   naming the attack, up in its window (``resilient.method.metrics.DetectionTally``);
    delay = that flag's step minus onset; wrong type = the first flag in the
    window names another type. False alarms: flag raisings
    (``SimResult.false_alarms``; until 2026-12-17 detector threshold
@@ -53,11 +53,16 @@ import time
 
 import numpy as np
 
-from resilient import attacks, scenarios, team
-from resilient import detection as dn
-from resilient.constants import TIME_STEP
-from resilient.metrics import wilson_interval
-from resilient.model import LTIModel
+from resilient.method import scenarios, team_step
+from resilient.method.attacks import plan as attack_plan
+from resilient.method.attacks.schedule import AttackSchedule
+from resilient.method.constants import TIME_STEP
+from resilient.method.detection import config as detection_config
+from resilient.method.detection import detectors as dn
+from resilient.method.detection import glr
+from resilient.method.metrics import wilson_interval
+from resilient.method.model import LTIModel
+from resilient.simulation import batched
 
 STEPS_27K = 27000
 DT = TIME_STEP
@@ -88,8 +93,8 @@ def _null_residuals(model, rng, runs, steps, process_noise, burn_in=200):
 def glr_table(thresholds, runs, seed=300, biases=(0.2, 0.3, 0.45, 0.6), horizon_s=2.0):
     """False alarms of the bias GLR per 27k steps (two plants) and onset-transient detection per bias."""
     model = LTIModel.robotarium()
-    cfg = dn.DetectionConfig()
-    sig = dn.bias_signature(model, cfg.glr_window)
+    cfg = detection_config.DetectionConfig()
+    sig = glr.bias_signature(model, cfg.glr_window)
     h = np.asarray(thresholds, float)[:, None]
     out = {float(t): {"h_glr": float(t)} for t in thresholds}
     for label, pn in (("fa_model_plant", True), ("fa_si_plant", False)):
@@ -97,7 +102,7 @@ def glr_table(thresholds, runs, seed=300, biases=(0.2, 0.3, 0.45, 0.6), horizon_
         sums = np.zeros((h.shape[0], runs, sig.window, model.m))
         alarms = np.zeros(h.shape[0], np.int64)
         for r in _null_residuals(model, rng, runs, STEPS_27K, pn):
-            sums, _, a = dn.glr_update(sig, sums, np.broadcast_to(r, (h.shape[0],) + r.shape), h)
+            sums, _, a = glr.glr_update(sig, sums, np.broadcast_to(r, (h.shape[0],) + r.shape), h)
             alarms += a.sum(axis=1)
         for t, n_a in zip(thresholds, alarms, strict=False):
             out[float(t)][label] = n_a / runs
@@ -107,12 +112,12 @@ def glr_table(thresholds, runs, seed=300, biases=(0.2, 0.3, 0.45, 0.6), horizon_
         th = rng.uniform(0.0, 2 * math.pi, runs)
         alpha = a_m * np.stack([np.cos(th), np.sin(th)], -1)
         # Residuals of the noise-free plant (as in simulate) plus the bias response G_j alpha.
-        response = dn.bias_signature(model, horizon).G  # the bias's residual response beyond W too
+        response = glr.bias_signature(model, horizon).G  # the bias's residual response beyond W too
         sums = np.zeros((h.shape[0], runs, sig.window, model.m))
         first = np.full((h.shape[0], runs), -1)
         for j, r in enumerate(_null_residuals(model, rng, runs, horizon, False)):
             r = r + alpha @ response[j].T
-            sums, _, a = dn.glr_update(sig, sums, np.broadcast_to(r, (h.shape[0],) + r.shape), h)
+            sums, _, a = glr.glr_update(sig, sums, np.broadcast_to(r, (h.shape[0],) + r.shape), h)
             first = np.where((first < 0) & a, j, first)
         for i, t in enumerate(thresholds):
             hit = first[i] >= 0
@@ -126,7 +131,7 @@ def cusum_table(pairs, runs, seed=200, biases=(0.2, 0.3, 0.45, 0.6), horizon_s=2
     """Residual CUSUM on z: false alarms per 27k steps (noise-free SI plant) and onset-transient detection."""
     model = LTIModel.robotarium()
     st = model.steady_state()
-    sig = dn.bias_signature(model, 200)
+    sig = glr.bias_signature(model, 200)
     b = np.array([p[0] for p in pairs])[:, None]
     tau = np.array([p[1] for p in pairs])[:, None]
     rows = [{"b": float(p[0]), "tau": float(p[1])} for p in pairs]
@@ -159,7 +164,7 @@ def bernoulli_table(hs, runs, seed=100):
     """Bernoulli CUSUM: false alarms per 27k steps at mu0 and delays at mu = 0.5, 0.8."""
     rows = []
     for h in hs:
-        cfg = dn.DetectionConfig(bernoulli_threshold=h)
+        cfg = detection_config.DetectionConfig(bernoulli_threshold=h)
         rng = np.random.default_rng([seed, int(h * 10)])
         g = np.zeros(runs)
         alarms = 0
@@ -190,35 +195,35 @@ def _batch(row_seed, runs, schedule_fn, link_loss=0.0):
         x0.append(scenarios.random_initial_positions(N_ROBOTS, rng))
         plans.append(schedule_fn(rng).compile(N_ROBOTS, DT, link_loss=link_loss))
         rngs.append(rng)
-    return np.array(x0), attacks.AttackPlan.stack(plans), rngs
+    return np.array(x0), attack_plan.AttackPlan.stack(plans), rngs
 
 
 def _config(detection=None):
     # A tolerance no run can meet and no stall rule: every run lasts its full horizon
     # (a fixed observation window; the sums below still count only the steps simulated).
     kw = {} if detection is None else {"detection": detection}
-    if "stall_s" in {f.name for f in dataclasses.fields(team.TeamConfig)}:
+    if "stall_s" in {f.name for f in dataclasses.fields(team_step.TeamConfig)}:
         kw["stall_s"] = 0.0
-    return team.TeamConfig(consensus_tol_m=1e-9, **kw)
+    return team_step.TeamConfig(consensus_tol_m=1e-9, **kw)
 
 
 def _simulate_chunks(config, x0, plans, rngs, steps, chunk, traces=False):
     results = []
     for lo in range(0, x0.shape[0], chunk):
         hi = min(lo + chunk, x0.shape[0])
-        results.append(team.simulate(config, x0[lo:hi], plans.take(np.arange(lo, hi)), rngs[lo:hi], steps,
+        results.append(batched.simulate(config, x0[lo:hi], plans.take(np.arange(lo, hi)), rngs[lo:hi], steps,
                                      record_traces=traces))
     return results
 
 
 def null_row(runs, steps, chunk, detection=None, seed=41, dynamics="si", link_loss=0.0):
-    x0, plans, rngs = _batch(seed, runs, lambda rng: attacks.AttackSchedule(()), link_loss)
+    x0, plans, rngs = _batch(seed, runs, lambda rng: AttackSchedule(()), link_loss)
     alarms = 0
     robot_steps = 0
     cfg = _config(detection)
     for lo in range(0, runs, chunk):
         hi = min(lo + chunk, runs)
-        res = team.simulate(cfg, x0[lo:hi], plans.take(np.arange(lo, hi)), rngs[lo:hi], steps, dynamics=dynamics)
+        res = batched.simulate(cfg, x0[lo:hi], plans.take(np.arange(lo, hi)), rngs[lo:hi], steps, dynamics=dynamics)
         alarms += int(res.false_alarms.sum())
         robot_steps += int(res.end_step.sum()) * N_ROBOTS
     rate = alarms / robot_steps * STEPS_27K
@@ -364,7 +369,7 @@ def main(argv=None):
         out["hard_case_4_of_8"] = hard
         _print_rows("Hard case: 4 of 8 deceived (0.3 m)", [hard])
     if "loss" in parts:
-        mu0 = dn.DetectionConfig().mu0
+        mu0 = detection_config.DetectionConfig().mu0
         nl = null_row(args.runs, args.null_steps, args.chunk, seed=42, link_loss=mu0)
         out["null_link_loss"] = nl
         _print_rows(f"No attack, nominal link loss {mu0} (stale samples at the Bernoulli CUSUM's mu0)", [nl])

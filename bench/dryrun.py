@@ -48,8 +48,8 @@ from pathlib import Path
 
 from _timing import Column, benchmark_parser, environment, print_table
 
-from resilient import runner
-from resilient.config import atomic_write_text
+from resilient.method.config_io import atomic_write_text
+from resilient.run import dry_run as runner
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Ours at least this many times faster than the official on every example (issue 14).

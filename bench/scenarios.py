@@ -24,9 +24,11 @@ import time
 
 import numpy as np
 
-from resilient import attacks, scenarios, team
-from resilient.constants import DEFENCES, TIME_STEP
-from resilient.metrics import wilson_interval
+from resilient.method import scenarios, team_step
+from resilient.method.attacks import plan as attack_plan
+from resilient.method.constants import DEFENCES, TIME_STEP
+from resilient.method.metrics import wilson_interval
+from resilient.simulation import batched
 
 SCENARIOS = ("deception", "dos", "hybrid")
 N_ROBOTS = 8
@@ -45,15 +47,15 @@ def run(runs: int, max_steps: int, batch: int, mus=(None,), scenario_names=SCENA
 
 
 def _row(name, mu, defence, plan, runs, max_steps, batch) -> dict:
-    config = team.TeamConfig(defence=defence)
+    config = team_step.TeamConfig(defence=defence)
     cons, ttc, delay, wall, ends, stalled = [], [], [], 0.0, [], []
     for start in range(0, runs, batch):
         seeds = range(start, min(runs, start + batch))
         x0 = np.stack([scenarios.random_initial_positions(N_ROBOTS, np.random.default_rng(s)) for s in seeds])
-        plans = attacks.AttackPlan.stack([plan] * len(seeds))
+        plans = attack_plan.AttackPlan.stack([plan] * len(seeds))
         rngs = [np.random.default_rng(10_000 + s) for s in seeds]
         t0 = time.perf_counter()
-        res = team.simulate(config, x0, plans, rngs, max_steps)
+        res = batched.simulate(config, x0, plans, rngs, max_steps)
         wall += time.perf_counter() - t0
         cons.append(res.consensus)
         ttc.append(res.time_to_consensus_s)

@@ -12,7 +12,7 @@ What it measures, on this machine, for one defence (default: ours):
 2. For each team size, the cell (50 % compromised, hybrid) of the slice
    again in this process, as one batch: runs per second per N on one core.
 3. ``--script-runs`` runs of each of those cells again, one at a time through the
-   per-script path (``resilient.team.Team`` stepping one run, as an
+   per-script path (``resilient.method.team.Team`` stepping one run, as an
    experiment script does), for as many steps as their batched run took:
    seconds per run-step, compared with the batched path's on one core.
 4. Peak memory (RSS) of a worker running one default-size batch of the
@@ -45,9 +45,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from resilient import sweep
-from resilient import team as team_mod
-from resilient.plant import run_model_loop
+from resilient.method import constants, team_step
+from resilient.simulation.plant import run_model_loop
+from resilient.sweep import batch, driver, engines, grid
 
 __all__ = ["main"]
 
@@ -58,31 +58,39 @@ TARGET_US_PER_RUN_STEP_14 = {"24": 40.0}
 TARGET_SPEEDUP = 50.0
 TARGET_MEMORY_MB = 4096.0
 
-_MEMORY_PROBE = """
+# The probes import both layouts: a --reference checkout may predate the layout of issue 22.
+_IMPORTS = """
+try:
+    from resilient.method.team_step import TeamConfig
+    from resilient.sweep import batch, grid
+except ImportError:  # a checkout before resilient.method
+    from resilient import sweep as grid, team
+    batch, TeamConfig = grid, team.TeamConfig
+"""
+
+_MEMORY_PROBE = _IMPORTS + """
 import resource, sys
-from resilient import sweep, team
 n = int(sys.argv[1])
-cfg = sweep.SweepConfig(sizes=(n,), fractions=(0.5,), attacks=("hybrid",), defences=(sys.argv[2],), runs=1000,
-                        max_duration_s=float(sys.argv[3]), attack_start_s=(0.5, 1.0))
-task = sweep.plan_tasks(cfg, team.TeamConfig())[0]
-sweep.run_task(task)
+cfg = grid.SweepConfig(sizes=(n,), fractions=(0.5,), attacks=("hybrid",), defences=(sys.argv[2],), runs=1000,
+                       max_duration_s=float(sys.argv[3]), attack_start_s=(0.5, 1.0))
+task = grid.plan_tasks(cfg, TeamConfig())[0]
+batch.run_task(task)
 print(len(task.runs), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 """
 
 
 # One batch (50 % compromised, hybrid) of one N in a fresh process: the per-run-step CPU of the batched
 # step. Run under PYTHONPATH=<tree> it measures another checkout (``--reference``) the same way.
-_STEP_PROBE = """
+_STEP_PROBE = _IMPORTS + """
 import json, sys, time
-from resilient import sweep, team
 n, runs, barrier, defence, dur = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3] == "1", sys.argv[4], float(sys.argv[5])
-cfg = sweep.SweepConfig(sizes=(n,), fractions=(0.5,), attacks=("hybrid",), defences=(defence,), runs=runs,
-                        max_duration_s=dur, barrier=barrier, attack_start_s=(2.0, 6.0) if dur > 6.0 else (0.5, dur / 2))
-task = sweep.plan_tasks(cfg, team.TeamConfig(), batch_size=runs)[0]
+cfg = grid.SweepConfig(sizes=(n,), fractions=(0.5,), attacks=("hybrid",), defences=(defence,), runs=runs,
+                       max_duration_s=dur, barrier=barrier, attack_start_s=(2.0, 6.0) if dur > 6.0 else (0.5, dur / 2))
+task = grid.plan_tasks(cfg, TeamConfig(), batch_size=runs)[0]
 p0 = time.process_time()
-result = sweep.simulate_batch(task)
+result = batch.simulate_batch(task)
 cpu = time.process_time() - p0
-print(json.dumps({"module": sweep.__file__, "runs": result.batch, "steps": int(result.end_step.sum()), "cpu_s": cpu}))
+print(json.dumps({"module": batch.__file__, "runs": result.batch, "steps": int(result.end_step.sum()), "cpu_s": cpu}))
 """
 
 
@@ -150,17 +158,17 @@ def _children_cpu_s() -> float:
     return ru.ru_utime + ru.ru_stime
 
 
-def _slice(runs_per_cell: int, defence: str, max_duration_s: float) -> sweep.SweepConfig:
-    return sweep.SweepConfig(runs=runs_per_cell, defences=(defence,), max_duration_s=max_duration_s)
+def _slice(runs_per_cell: int, defence: str, max_duration_s: float) -> grid.SweepConfig:
+    return grid.SweepConfig(runs=runs_per_cell, defences=(defence,), max_duration_s=max_duration_s)
 
 
-def _engine_slice(cfg: sweep.SweepConfig, base: team_mod.TeamConfig, workers: int) -> tuple[float, float, float]:
+def _engine_slice(cfg: grid.SweepConfig, base: team_step.TeamConfig, workers: int) -> tuple[float, float, float]:
     """The slice through the engine, as `resilient sweep` runs it: wall s, CPU s, workers' peak RSS (MB)."""
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
         c0 = _children_cpu_s()
         p0 = time.process_time()
         t0 = time.perf_counter()
-        sweep.run_sweep(cfg, Path(tmp) / "slice", team=base, workers=workers, progress=False, figures=False)
+        driver.run_sweep(cfg, Path(tmp) / "slice", team=base, workers=workers, progress=False, figures=False)
         engine_s = time.perf_counter() - t0
         # CPU seconds of the workers (reaped at pool shutdown) and of the driver: on a
         # shared machine wall time depends on the others' load, CPU time much less.
@@ -168,17 +176,17 @@ def _engine_slice(cfg: sweep.SweepConfig, base: team_mod.TeamConfig, workers: in
     return engine_s, engine_cpu_s, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
 
 
-def _batched_per_n(args: argparse.Namespace, sizes, base: team_mod.TeamConfig) -> dict[int, dict]:
+def _batched_per_n(args: argparse.Namespace, sizes, base: team_step.TeamConfig) -> dict[int, dict]:
     """One cell per team size (50 % compromised, hybrid) in this process, one batch: one core's rate."""
     per_n: dict[int, dict] = {}
     probe_cfg = _slice(args.batch_runs, args.defence, args.max_duration)
     for n in sizes:
         task = next(
-            t for t in sweep.plan_tasks(probe_cfg, base, batch_size=args.batch_runs)
+            t for t in grid.plan_tasks(probe_cfg, base, batch_size=args.batch_runs)
             if (t.cell.n, t.cell.fraction, t.cell.attack) == (n, 0.5, "hybrid")
         )
         t0, p0 = time.perf_counter(), time.process_time()
-        result = sweep.simulate_batch(task)
+        result = batch.simulate_batch(task)
         elapsed, cpu = time.perf_counter() - t0, time.process_time() - p0
         per_n[n] = {
             "runs": result.batch,
@@ -190,13 +198,13 @@ def _batched_per_n(args: argparse.Namespace, sizes, base: team_mod.TeamConfig) -
     return per_n
 
 
-def _add_script_rates(row: dict, script_runs: int, base: team_mod.TeamConfig) -> None:
+def _add_script_rates(row: dict, script_runs: int, base: team_step.TeamConfig) -> None:
     """The same runs one at a time through the per-script path; their rates and ratios into ``row``."""
     task, result = row.pop("probe")
     script_s, script_cpu, script_steps = 0.0, 0.0, 0
     for i in range(min(script_runs, len(task.runs))):
-        x0, schedule, rng = sweep.run_scenario(task, task.seeds[i])
-        cfg_d = sweep.team_config_for(base, task.cell.defence)
+        x0, schedule, rng = batch.run_scenario(task, task.seeds[i])
+        cfg_d = batch.team_config_for(base, task.cell.defence)
         steps = int(result.end_step[i])
         t0, p0 = time.perf_counter(), time.process_time()
         run_model_loop(cfg_d, x0, schedule, rng, steps)
@@ -218,8 +226,8 @@ def _add_script_rates(row: dict, script_runs: int, base: team_mod.TeamConfig) ->
 def bench(args: argparse.Namespace) -> dict:
     """Run the benchmark; return its numbers."""
     cfg = _slice(args.runs_per_cell, args.defence, args.max_duration)
-    base = team_mod.TeamConfig()
-    full = sweep.SweepConfig(defences=(args.defence,), max_duration_s=args.max_duration)
+    base = team_step.TeamConfig()
+    full = grid.SweepConfig(defences=(args.defence,), max_duration_s=args.max_duration)
     engine_s, engine_cpu_s, workers_rss_mb = _engine_slice(cfg, base, args.workers)
     per_n = _batched_per_n(args, cfg.sizes, base)
     for row in per_n.values():
@@ -333,9 +341,9 @@ def main(argv: list[str] | None = None) -> int:
         help="runs of the per-N batch (default 160: the cost per run-step has levelled off by then)",
     )
     p.add_argument("--script-runs", type=int, default=2, help="one-at-a-time runs per N (default 2)")
-    p.add_argument("--workers", type=int, default=sweep.default_workers(), help="engine workers (default: cores)")
-    p.add_argument("--defence", default="switching", choices=sweep.DEFENCES)
-    p.add_argument("--max-duration", type=float, default=sweep.SweepConfig().max_duration_s)
+    p.add_argument("--workers", type=int, default=engines.default_workers(), help="engine workers (default: cores)")
+    p.add_argument("--defence", default="switching", choices=constants.DEFENCES)
+    p.add_argument("--max-duration", type=float, default=grid.SweepConfig().max_duration_s)
     p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the numbers as JSON")
     p.add_argument(
         "--reference", type=Path, default=None, metavar="TREE",

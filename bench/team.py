@@ -1,4 +1,4 @@
-"""Throughput of the batched team simulation (``resilient.team.simulate``) per N and batch size.
+"""Throughput of the batched team simulation (``resilient.simulation.batched.simulate``) per N and batch size.
 
 Each row simulates ``--runs`` sweep-like runs of one team size N (random
 initial positions with every robot in range of another, connected or not, as
@@ -20,7 +20,7 @@ steps, 910 = the sweep's 30 s) in batches of B, and reports
   ran it, its runs/s and CPU ms per step (the team step with the sensor and
   attack layers and the plant around it) and of ``Team.step`` alone (target
   0.3 ms at N = 8, issue 14), the share of it in the DoA evidence
-  (``resilient/doa.py``), and the numpy calls per ``Team.step``, all and
+  (``resilient/method/detection/doa.py``), and the numpy calls per ``Team.step``, all and
   in the DoA evidence (functions and array methods; ufuncs and operators
   are invisible to the profiler hook that counts them);
 * the peak traced memory (tracemalloc) of the first 40 steps of a batch
@@ -45,9 +45,12 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _timing import Column, benchmark_parser, environment, print_table, write_json  # noqa: E402
 
-from resilient import attacks, detection, scenarios, team, team_step  # noqa: E402
-from resilient.constants import TIME_STEP  # noqa: E402
-from resilient.plant import run_model_loop  # noqa: E402
+from resilient.method import constants, scenarios, team, team_step
+from resilient.method.attacks import plan as attack_plan
+from resilient.method.constants import TIME_STEP
+from resilient.method.detection import doa
+from resilient.simulation import batched
+from resilient.simulation.plant import run_model_loop
 
 KINDS = ("deception", "dos", "hybrid")
 FRACTIONS = (0.25, 0.5, 0.75)
@@ -63,7 +66,7 @@ def make_runs(n: int, seeds: range, attack: str, fraction: float):
         x0.append(scenarios.random_initial_positions(n, np.random.default_rng(s), connected=False))
         plans.append(scenarios.random_schedule(n, frac, kind, np.random.default_rng(s)).compile(n, DT))
         rngs.append(np.random.default_rng(10_000 + s))
-    return np.stack(x0), attacks.AttackPlan.stack(plans), rngs
+    return np.stack(x0), attack_plan.AttackPlan.stack(plans), rngs
 
 
 class _Part1Timer:
@@ -102,12 +105,12 @@ class _Part1Timer:
 
 
 def script_loop(config, x0: np.ndarray, plan, rng: np.random.Generator, steps: int) -> None:
-    """One run through the loop of the experiment scripts on the SI plant (:func:`resilient.plant.run_model_loop`)."""
+    """One run through the loop of the experiment scripts on the SI plant (``plant.run_model_loop``)."""
     run_model_loop(config, x0, plan, rng, steps)
 
 
 def count_numpy_calls(config, x0: np.ndarray, plan, rng: np.random.Generator, steps: int) -> tuple[float, float]:
-    """numpy calls per ``Team.step`` of the script loop: all of them, and those made in ``resilient/doa.py``.
+    """numpy calls per ``Team.step`` of the script loop: all of them, and those made in ``detection/doa.py``.
 
     Counted with a profiler hook, which sees numpy's functions and array methods
     (``np.where``, ``a.sum()``, ``np.zeros`` ...) but not ufunc calls or operators
@@ -151,7 +154,7 @@ def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, 
             # Drawing the scenarios is the sweep's work, not the simulation's: untimed.
             x0, plans, rngs = make_runs(n, range(start, min(runs, start + batch)), attack, fraction)
             c0, t0 = time.process_time(), time.perf_counter()
-            res = team.simulate(config, x0, plans, rngs, max_steps)
+            res = batched.simulate(config, x0, plans, rngs, max_steps)
             cpu += time.process_time() - c0
             wall += time.perf_counter() - t0
             steps += int(res.end_step.sum())
@@ -166,7 +169,7 @@ def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, 
     same = True
     for b in range(single):
         c0 = time.process_time()
-        r1 = team.simulate(config, x0[b : b + 1], plans.take([b]), [rngs[b]], max_steps)
+        r1 = batched.simulate(config, x0[b : b + 1], plans.take([b]), [rngs[b]], max_steps)
         c_single += time.process_time() - c0
         same &= bool(r1.consensus[0] == cons[b])
 
@@ -174,7 +177,7 @@ def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, 
     team_step_s = [0.0]
     doa_s = [0.0]
     real_step = team.Team.step
-    real_doa = detection.doa_evidence
+    real_doa = doa.doa_evidence
 
     def timed_step(self, *a, **kw):
         t0 = time.process_time()
@@ -191,21 +194,21 @@ def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, 
             doa_s[0] += time.process_time() - t0
 
     setattr(team.Team, "step", timed_step)  # noqa: B010 - a timing wrapper, removed below
-    detection.doa_evidence = timed_doa
+    doa.doa_evidence = timed_doa
     try:
         c0 = time.process_time()
         script_loop(config, x0[0], plans.run(0), rngs[0], int(first_steps))
         c_script = time.process_time() - c0
     finally:
         setattr(team.Team, "step", real_step)  # noqa: B010
-        detection.doa_evidence = real_doa
+        doa.doa_evidence = real_doa
     x0, plans, rngs = make_runs(n, range(1), attack, fraction)
     calls, calls_doa = count_numpy_calls(config, x0[0], plans.run(0), rngs[0], min(int(first_steps), 200))
 
     # Peak memory of a full batch (first 40 steps: the batch only shrinks later).
     x0, plans, rngs = make_runs(n, range(batch), attack, fraction)
     tracemalloc.start()
-    team.simulate(config, x0, plans, rngs, min(40, max_steps))
+    batched.simulate(config, x0, plans, rngs, min(40, max_steps))
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
 
@@ -244,12 +247,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-steps", type=int, default=910, help="longest run (910 steps = the sweep's 30 s)")
     ap.add_argument("--attack", default="mix", choices=("mix",) + KINDS)
     ap.add_argument("--fraction", type=float, default=0.5, help="compromised fraction (not with --attack mix)")
-    ap.add_argument("--defence", default="switching", choices=team.DEFENCES)
+    ap.add_argument("--defence", default="switching", choices=constants.DEFENCES)
     ap.add_argument("--single", type=int, default=3, help="runs simulated one at a time for the reference")
     a = ap.parse_args(argv)
     if a.quick:
         a.sizes, a.batch, a.single = a.sizes[:2], a.batch[:1], 1
-    config = team.TeamConfig(defence=a.defence)
+    config = team_step.TeamConfig(defence=a.defence)
     rows = []
     for n in a.sizes:
         for b in a.batch:

@@ -3,7 +3,7 @@
 Each script of ``experiments/`` creates its Robotarium (8 robots, fixed
 initial conditions), states its attack schedule and defence, calls
 :func:`run_experiment`, then ``r.debug()``. :func:`run_experiment` runs
-:func:`resilient.script_loop.run_script_loop` (the per-script loop: sensor and
+:func:`resilient.method.script_loop.run_script_loop` (the per-script loop: sensor and
 attack layers, the team, the attack layer's certified commands, ``step``) on
 the Robotarium with :func:`robotarium_maps`: the rps SI <-> unicycle
 transformations at a projection distance of 5 cm, and as the certificate of
@@ -11,7 +11,7 @@ every executed command the unicycle barrier certificate *with boundary* on
 the true poses followed by the wheel-speed scaling of
 :func:`limit_wheel_speeds` (once per step, on exactly what the robots
 execute: no attack bypasses the certificate, and no step pays for two). At
-the end it writes a log (:mod:`resilient.logs`, ``np.savez``) in the working
+the end it writes a log (:mod:`resilient.method.log_writer`, ``np.savez``) in the working
 directory, which on the testbed comes back as the experiment's data file.
 
 Run-time parameters, read from the environment so that the *same file* runs
@@ -40,10 +40,10 @@ import numpy as np
 from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
 from rps.utilities.transformations import create_si_to_uni_mapping, create_uni_to_si_mapping
 
-from resilient import logs
-from resilient.attacks import AttackSchedule
-from resilient.script_loop import PlantMaps, run_script_loop
-from resilient.team import TeamConfig
+from resilient.method import log_writer as logs
+from resilient.method.attacks.schedule import AttackSchedule
+from resilient.method.script_loop import PlantMaps, run_script_loop
+from resilient.method.team_step import TeamConfig
 
 __all__ = [
     "N_ROBOTS",
@@ -60,7 +60,7 @@ __all__ = [
 
 N_ROBOTS = 8
 # Initial poses of every experiment [x; y; theta] (m, m, rad): positions from
-# resilient.scenarios.experiment_initial_positions(seed=2021) (every robot within 0.8 m of
+# resilient.method.scenarios.experiment_initial_positions(seed=2021) (every robot within 0.8 m of
 # another, 0.3 m apart, 0.3 m inside the arena), headings towards their centroid.
 INITIAL_CONDITIONS = np.array(
     [

@@ -17,7 +17,7 @@ The initial conditions and the loop are in _common.py beside this file (shared b
 import _common
 import rps.robotarium as robotarium
 
-from resilient.attacks import AttackSchedule, Deception, DoS
+from resilient.method.attacks.schedule import AttackSchedule, Deception, DoS
 
 # Compromised robots, 0-based (the paper's 1-based ids: 1, 3, 6, 7).
 COMPROMISED = (0, 2, 5, 6)

@@ -16,7 +16,7 @@ The initial conditions and the loop are in _common.py beside this file (shared b
 import _common
 import rps.robotarium as robotarium
 
-from resilient.attacks import AttackSchedule
+from resilient.method.attacks.schedule import AttackSchedule
 
 SCHEDULE = AttackSchedule(())
 DEFENCE = "switching"

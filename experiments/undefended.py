@@ -16,7 +16,7 @@ The initial conditions and the loop are in _common.py beside this file (shared b
 import _common
 import rps.robotarium as robotarium
 
-from resilient.attacks import AttackSchedule, Deception
+from resilient.method.attacks.schedule import AttackSchedule, Deception
 
 # Compromised robots, 0-based (the paper's 1-based ids: 2, 4, 5, 8).
 COMPROMISED = (1, 3, 4, 7)

@@ -8,9 +8,11 @@ that holds
 2. the script's own leading docstring and ``from __future__`` imports, if
    any (Python requires them first);
 3. ``_RESILIENT_BUNDLE_MODULES``: a dict literal ``{module name: (is_package,
-   filename, source)}`` with the *source text* of every module the script
-   imports transitively from :mod:`resilient`, from companion modules beside
-   the script, and the parts of filterpy those use - plain string literals
+   filename, source)}`` with the *source text* of the method,
+   :mod:`resilient.method` - the whole subpackage, exactly, whenever the
+   script imports from it: the folder is the bundle's boundary -, of the
+   companion modules beside the script it imports, and of the parts of
+   filterpy those use - plain string literals
    (raw strings where the text allows, so the code reads as written), no
    base64, no pickle;
 4. a small import hook (:class:`importlib.abc.MetaPathFinder` + ``Loader``,
@@ -24,10 +26,13 @@ that holds
 Which modules are embedded (found by reading the sources, nothing executed):
 imports at module level are followed and must be satisfiable on the testbed
 (standard library, ``resilient/data/testbed_libraries.txt``, ``rps``, or
-embedded), otherwise :class:`BundleError` names the import chain; imports
-inside functions are followed when their target is testbed-loadable and
-skipped (listed in the header) otherwise, e.g. an offline design routine
-that needs cvxpy. Imports under ``if TYPE_CHECKING:`` are ignored.
+embedded), otherwise :class:`BundleError` names the import chain. The rest of
+:mod:`resilient` (the host's tools: run, check, report, sweep, simulation,
+design) never travels: a script that imports it at module level cannot be
+bundled. Imports inside functions are followed when their target is
+testbed-loadable and skipped (listed in the header) otherwise, e.g. an offline
+design routine that needs cvxpy. Imports under ``if TYPE_CHECKING:`` are
+ignored.
 
 filterpy (*vendored*) is cut down to what is imported by name: for
 ``from filterpy.kalman import KalmanFilter`` the module that defines
@@ -52,16 +57,19 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .testbed import (
+from resilient.check.testbed import (
     BUNDLE_MODULES_NAME,
     RPS_V2_MODULES,
+    SHIPPED,
     guarded_lines,
+    is_shipped,
     module_level_nodes,
     testbed_import_names,
     type_checking_lines,
 )
 
 __all__ = [
+    "shipped_modules",
     "BundleError",
     "BundleResult",
     "EmbeddedModule",
@@ -91,7 +99,7 @@ class EmbeddedModule:
     Attributes
     ----------
     name : str
-        Import name (``resilient.team``).
+        Import name (``resilient.method.team``).
     is_package : bool
         Whether it is a package (``__init__``).
     origin : str
@@ -224,7 +232,7 @@ class _Graph:
     def _kind(self, module: str) -> str:
         top = module.split(".")[0]
         if top in _INTERNAL:
-            return "internal"
+            return "internal" if is_shipped(module) else "host"
         if top in _VENDORED:
             return "vendored"
         if (self.folder / f"{top}.py").is_file() or (self.folder / top / "__init__.py").is_file():
@@ -271,6 +279,11 @@ class _Graph:
         self._walk(source, filename, package, chain, found)
         return found
 
+    def add_shipped(self, found: dict[str, EmbeddedModule]) -> None:
+        """Add every module of :data:`SHIPPED` (and what they import) to ``found``."""
+        for name in shipped_modules():
+            self._add_module(name, (SHIPPED,), found)
+
     def _add_module(self, name: str, chain: tuple[str, ...], found: dict[str, EmbeddedModule]) -> None:
         parts = name.split(".")
         for i in range(1, len(parts) + 1):
@@ -293,8 +306,10 @@ class _Graph:
             where = " <- ".join(reversed(chain)) or str(self.script)
             if kind == "available":
                 continue
-            if kind == "missing":
+            if kind in ("missing", "host"):
                 msg = f"{imp.module} (imported at {filename}:{imp.line}, reached from {where}) is not on the testbed"
+                if kind == "host":
+                    msg += f" (a host tool of resilient: only {SHIPPED} is shipped)"
                 if imp.strict:
                     raise BundleError(msg)
                 # Guarded or inside a function: the code runs without it unless that path is taken.
@@ -346,6 +361,21 @@ class _Graph:
                 mod = into.get(t) or self.modules.get(t)
                 if mod is not None and mod.is_package:
                     self._walk(mod.source, mod.origin, t, chain + (t,), into)
+
+
+def shipped_modules() -> list[str]:
+    """Names of the modules of :data:`SHIPPED`, its packages included, read from its folder (sorted)."""
+    spec = importlib.util.find_spec(SHIPPED)
+    if spec is None or not spec.submodule_search_locations:  # pragma: no cover - a broken install
+        raise BundleError(f"{SHIPPED}: cannot locate the package")
+    root = Path(next(iter(spec.submodule_search_locations)))
+    names = []
+    for path in sorted(root.rglob("*.py")):
+        parts = path.relative_to(root).with_suffix("").parts
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        names.append(".".join((SHIPPED, *parts)))
+    return sorted(names)
 
 
 def _parents(module: str) -> list[str]:
@@ -476,6 +506,8 @@ def bundle_text(
         raise BundleError(f"script: {path.name} does not parse (line {exc.lineno}: {exc.msg})") from None
     graph = _Graph(path, testbed_import_names(str(libraries_file) if libraries_file else None))
     found = graph.closure(source, str(path), "", ())
+    if any(name == SHIPPED or name.startswith(SHIPPED + ".") for name in found):
+        graph.add_shipped(found)
     # Vendored packages: the real __init__ where imported as modules, a trimmed one otherwise.
     modules: dict[str, EmbeddedModule] = {}
     for name, mod in found.items():
@@ -490,7 +522,7 @@ def bundle_text(
 
 
 def _compose(path: Path, modules: Sequence[EmbeddedModule], skipped: Sequence[str], head: str, rest: str) -> str:
-    from . import __version__
+    from resilient import __version__
 
     stamp = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     out = [
@@ -561,7 +593,7 @@ def bundle_script(
     target = out / (name or Path(script).name)
     if target.resolve() == Path(script).resolve():
         raise BundleError(f"out_dir: writing the bundle to {target} would overwrite the script")
-    from .config import atomic_write_text
+    from resilient.method.config_io import atomic_write_text
 
     atomic_write_text(target, text)
     return BundleResult(path=target, modules=modules, skipped=skipped)

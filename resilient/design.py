@@ -1,7 +1,7 @@
 """Offline synthesis of the P2 follower gains (LMIs with cvxpy).
 
 Not for the testbed: it imports cvxpy. Run it once per model; the result for
-the default model is stored as plain numbers in :mod:`resilient.gains`.
+the default model is stored as plain numbers in :mod:`resilient.method.gains`.
 
 How the paper's continuous-time design is mapped to our discrete model
 -----------------------------------------------------------------------
@@ -40,8 +40,8 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import as_float_array, check_int, check_real
-from .gains import FollowerGains
+from resilient.method.gains import FollowerGains
+from resilient.method.validation import as_float_array, check_int, check_real
 
 __all__ = [
     "continuous_from_discrete",

@@ -1,6 +1,6 @@
 """Operating curves of the detectors: false alarms per robot-minute against median detection delay.
 
-For each detector, the sweep engine (:func:`resilient.sweep.run_sweep`) runs
+For each detector, the sweep engine (:func:`resilient.sweep.driver.run_sweep`) runs
 the same seeded scenarios once per threshold value with that detector alone
 enabled (the other detectors' thresholds set to :data:`DISABLED`, a value no
 statistic reaches) and the defence ``switching``. Each point is one sweep
@@ -108,7 +108,7 @@ def detection_overrides(detectors: dict[str, Detector], name: str, value: float)
 
 
 def _default_threshold(field: str) -> float:
-    from resilient.detection import DetectionConfig
+    from resilient.method.detection.config import DetectionConfig
 
     return float(getattr(DetectionConfig(), field))
 
@@ -118,19 +118,20 @@ def run_point(
     out: Path, workers: int,
 ) -> list[dict[str, Any]]:
     """Run one threshold value of one detector through the sweep engine; one row of :data:`COLUMNS` per N."""
-    from resilient import sweep
     from resilient.cli.sweep import detection_team
+    from resilient.sweep import driver, grid
+    from resilient.sweep import table as sweep_table
 
     det = detectors[name]
-    config = sweep.SweepConfig(
+    config = grid.SweepConfig(
         sizes=sizes, fractions=(fraction,), attacks=(det.attack,), defences=("switching",), runs=runs
     )
     folder = out / name / f"{value:g}"
     team = detection_team(detection_overrides(detectors, name, value))
-    sweep.run_sweep(config, folder, team=team, resume=True, workers=workers, progress=False, figures=False)
-    summary = sweep.summarise(sweep.read_runs(folder), config)
+    driver.run_sweep(config, folder, team=team, resume=True, workers=workers, progress=False, figures=False)
+    summary = sweep_table.summarise(sweep_table.read_runs(folder), config)
     rows_by_n: dict[int, tuple[int, int]] = {}
-    for row in sweep.read_runs(folder):
+    for row in sweep_table.read_runs(folder):
         a, d = rows_by_n.get(int(row["n"]), (0, 0))
         rows_by_n[int(row["n"])] = (a + int(row["n_attacked"]), d + int(row["n_detected"]))
     rows = []

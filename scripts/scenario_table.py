@@ -26,8 +26,8 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from resilient import runner
-from resilient.config import atomic_write_text
+from resilient.method.config_io import atomic_write_text
+from resilient.run import dry_run as runner
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = (

@@ -23,6 +23,8 @@ from pathlib import Path
 from typing import Any
 
 from resilient import sweep
+from resilient.sweep import driver, grid
+from resilient.sweep import table as sweep_table
 from resilient.sweep.plot import plot_consensus_vs_strength
 
 __all__ = ["merge", "main"]
@@ -38,15 +40,15 @@ def merge(directories: list[Path]) -> tuple[Any, list[dict[str, Any]]]:
     """
     configs, summary = [], []
     for directory in directories:
-        config, _ = sweep.load_config(directory)
+        config, _ = driver.load_config(directory)
         configs.append(config)
-        summary += sweep.summarise(sweep.read_runs(directory), config)
+        summary += sweep_table.summarise(sweep_table.read_runs(directory), config)
     sizes = tuple(sorted({n for c in configs for n in c.sizes}))
     base = dataclasses.replace(configs[0], sizes=sizes)
     for directory, config in zip(directories, configs, strict=True):
         if dataclasses.replace(config, sizes=sizes) != base:
             raise ValueError(f"directories: {directory} differs from {directories[0]} in more than its sizes")
-    order = {(c.n, c.fraction, c.attack, c.strength, c.defence): i for i, c in enumerate(sweep.cells(base))}
+    order = {(c.n, c.fraction, c.attack, c.strength, c.defence): i for i, c in enumerate(grid.cells(base))}
     summary.sort(key=lambda r: order[(r["n"], r["fraction"], r["attack"], r["strength"], r["defence"])])
     return base, summary
 
@@ -58,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     config, summary = merge(args.directories)
     args.out.mkdir(parents=True, exist_ok=True)
-    sweep.write_summary(summary, args.out / "summary.csv")
+    sweep_table.write_summary(summary, args.out / "summary.csv")
     table = sweep.table.strength_table(summary, config.defences)
     (args.out / "table.md").write_text(table, encoding="utf-8")
     sys.stdout.write(table)

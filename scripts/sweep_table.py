@@ -18,7 +18,7 @@ import math
 import sys
 from pathlib import Path
 
-from resilient.constants import DEFENCES
+from resilient.method.constants import DEFENCES
 
 __all__ = ["read_summary", "markdown_table", "main"]
 

@@ -6,7 +6,7 @@ Read from the sources with :mod:`ast`; nothing is imported or run.
   Importing one from another module (``from .x import _name``), or reading
   one off a name an import bound (``x._name`` after ``import x`` or
   ``from . import x``, ``Robotarium._name`` after ``from ... import
-  Robotarium``), is a finding. Private *modules* (``resilient._validate``)
+  Robotarium``), is a finding. Private *modules* (``rps._checks``)
   are the package's own helpers: importing their public names is not.
 * A module of ``resilient/`` or ``rps_shim/`` longer than 600 lines is a
   finding.
@@ -140,3 +140,17 @@ def test_the_allow_lists_name_what_exists() -> None:
         assert (ROOT / rel).is_file(), rel
     for rel, use in ALLOWED_PRIVATE:
         assert use in {d for _, d in private_uses(ROOT / rel)}, f"{rel}: {use} is gone; drop it from ALLOWED_PRIVATE"
+
+
+def test_setup_cfg_installs_every_package() -> None:
+    # setup.cfg lists packages by hand: a subpackage missing there would be absent from a wheel.
+    import configparser
+
+    cfg = configparser.ConfigParser()
+    cfg.read(ROOT / "setup.cfg")
+    listed = set(cfg["options"]["packages"].split())
+    found = set()
+    for name, folder in _PROJECT.items():
+        for init in (ROOT / folder).rglob("__init__.py"):
+            found.add(".".join((name, *init.parent.relative_to(ROOT / folder).parts)))
+    assert found == listed

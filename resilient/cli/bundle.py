@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     for s in result.skipped:
         print(f"  not embedded: {s}")
     if args.check:
-        from resilient.check import check_script
+        from resilient.check.preflight import check_script
 
         report = check_script(result.path, dynamic=False)
         print(report.format_text())

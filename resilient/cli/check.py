@@ -40,7 +40,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 @guarded("check")
 def run(args: argparse.Namespace) -> int:
     """Execute ``resilient check``."""
-    from resilient.check import check_script
+    from resilient.check.preflight import check_script
 
     input_file(args.script, "a Python script to check")
     report = check_script(

@@ -36,8 +36,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 @guarded("report")
 def run(args: argparse.Namespace) -> int:
     """Execute ``resilient report``."""
-    from resilient.logs import LOG_DESCRIPTION, LogFormatError, find_logs
-    from resilient.report import report
+    from resilient.method.log_writer import LogFormatError
+    from resilient.report.figures import report
+    from resilient.report.log_reader import LOG_DESCRIPTION, find_logs
 
     src: Path = args.log
     if not src.exists():

@@ -6,7 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..summary_words import run_in_words, script_traceback
+from resilient.run.words import run_in_words, script_traceback
+
 from ._errors import (
     INTERRUPTED,
     TERMINATED,
@@ -53,7 +54,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 @guarded("run")
 def run(args: argparse.Namespace) -> int:
     """Execute ``resilient run``; exit 0 when the script ran and rps found no errors, 1 otherwise, 2 for bad usage."""
-    from resilient import runner
+    from resilient.run import dry_run as runner
 
     input_file(args.script, "a Python script to dry-run")
     if args.video is not None:

@@ -13,7 +13,8 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from ..constants import DEFENCES
+from resilient.method.constants import DEFENCES
+
 from ._errors import (
     FAILURE,
     INTERRUPTED,
@@ -115,7 +116,7 @@ def _window(text: str) -> tuple[float, float]:
 
 
 def _strengths(text: str) -> tuple[str, ...]:
-    from ..sweep.strength import canonical_strength
+    from resilient.sweep.strength import canonical_strength
 
     try:
         out = tuple(canonical_strength(p) for p in _split(text))
@@ -127,10 +128,10 @@ def _strengths(text: str) -> tuple[str, ...]:
 
 
 def _detection_field(text: str) -> tuple[str, object]:
-    """``FIELD=VALUE`` of ``resilient.detection.DetectionConfig``, VALUE parsed as the field's type."""
+    """``FIELD=VALUE`` of ``resilient.method.detection.config.DetectionConfig``, VALUE parsed as the field's type."""
     import dataclasses
 
-    from ..detection import DetectionConfig
+    from resilient.method.detection.config import DetectionConfig
 
     field, sep, value = text.partition("=")
     field = field.strip()
@@ -175,7 +176,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "mag<low>-<high> (deception bias, m, e.g. mag0.8-1.2), mu<p>+mag<low>-<high>; "
                         "each attack runs the levels that change it (default: default)")
     p.add_argument("--detection", type=_detection_field, action="append", default=[], metavar="FIELD=VALUE",
-                   help="override a resilient.detection.DetectionConfig field for every run (repeatable; "
+                   help="override a resilient.method.detection.config.DetectionConfig field for every run (repeatable; "
                         "recorded in config.json; e.g. --detection cusum_threshold=40)")
     p.add_argument("--runs", type=_int(1, "runs per cell"), default=1000, help="runs per cell (default 1000)")
     p.add_argument("--seed", type=_int(0, "the root seed"), default=0, help="root seed (default 0)")
@@ -244,7 +245,7 @@ def _check_out(args: argparse.Namespace) -> None:
 @guarded("sweep")
 def run_sweep_command(args: argparse.Namespace) -> int:
     """Run ``resilient sweep``; return the exit status."""
-    from resilient import sweep
+    from resilient.sweep import driver, engines, grid, io
 
     kwargs = dict(
         sizes=args.sizes, fractions=args.fractions, attacks=args.attacks, defences=args.defences,
@@ -257,7 +258,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     if args.strengths is not None:
         kwargs["strengths"] = args.strengths
     try:
-        config = sweep.SweepConfig(**kwargs)
+        config = grid.SweepConfig(**kwargs)
     except (TypeError, ValueError) as exc:
         return _error("sweep", str(exc))
     team = None
@@ -269,7 +270,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     _check_out(args)
     runs_csv = args.out / "runs.csv"
     try:
-        result = sweep.run_sweep(
+        result = driver.run_sweep(
             config,
             args.out,
             team=team,
@@ -289,7 +290,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
             "rerun the same command with --resume to continue",
             status,
         )
-    except (FileExistsError, sweep.ConfigMismatchError, sweep.SweepLockedError, sweep.DaskUnavailableError) as exc:
+    except (FileExistsError, grid.ConfigMismatchError, io.SweepLockedError, engines.DaskUnavailableError) as exc:
         return _error("sweep", str(exc))
     except (ValueError, RuntimeError) as exc:  # a damaged runs.csv / config.json in DIR
         raise CommandError(f"{exc}; expected the files of a sweep this package wrote", FAILURE) from None
@@ -312,7 +313,7 @@ def detection_team(overrides: Mapping[str, Any]) -> Any:
     """
     import dataclasses
 
-    from ..team import TeamConfig
+    from resilient.method.team_step import TeamConfig
 
     base = TeamConfig()
     detection: Any = dataclasses.replace(base.detection, **dict(overrides))
@@ -331,7 +332,7 @@ def _count_rows(runs_csv: Path) -> int:
 @guarded("replay")
 def run_replay_command(args: argparse.Namespace) -> int:
     """Run ``resilient replay``; return the exit status."""
-    from resilient import sweep
+    from resilient.sweep import replay as sweep_replay
 
     if not args.dir.exists():
         return _error("replay", f"{args.dir}: no such folder, so not a sweep directory; expected a sweep's folder")
@@ -341,7 +342,7 @@ def run_replay_command(args: argparse.Namespace) -> int:
     if args.out is not None:
         output_folder(args.out, "--out")
     try:
-        replay = sweep.replay(args.dir, args.key, out=args.out)
+        replay = sweep_replay.replay(args.dir, args.key, out=args.out)
     except (FileNotFoundError, KeyError) as exc:
         return _error("replay", str(exc).strip("'\""))
     except ValueError as exc:

@@ -3,12 +3,12 @@
 A sweep runs every *cell* of a grid (team size ``n``, compromised
 ``fraction``, ``attack`` kind, ``defence``) ``runs`` times. Runs of one cell
 are cut into batches; each batch is one task that advances its runs in
-lock-step through the batched simulation (:func:`resilient.team.simulate`).
+lock-step through the batched simulation (:func:`resilient.simulation.batched.simulate`).
 Tasks are spread over local processes or a Dask cluster; the driver process
 alone writes the results:
 
 ``DIR/config.json``
-    The :class:`SweepConfig` and the team configuration (``resilient.config``).
+    The :class:`SweepConfig` and the team configuration (``resilient.method.config_io``).
 ``DIR/runs.csv``
     One row per run (:data:`RUN_COLUMNS`), appended batch by batch, each append
     flushed to disk before its runs count as done; rewritten in canonical
@@ -28,67 +28,4 @@ scenarios (common random numbers: the differences between defences are not
 blurred by different draws).
 """
 
-from __future__ import annotations
-
-from ..constants import DEFENCES
-from .batch import run_scenario, run_task, simulate_batch, team_config_for
-from .driver import SweepResult, load_config, run_sweep
-from .engines import DaskUnavailableError, default_workers
-from .grid import (
-    ATTACKS,
-    ID_COLUMNS,
-    RESULT_COLUMNS,
-    RUN_COLUMNS,
-    SUMMARY_COLUMNS,
-    Cell,
-    ConfigMismatchError,
-    SweepConfig,
-    Task,
-    cells,
-    default_batch_size,
-    parse_key,
-    plan_tasks,
-    run_generators,
-    run_key,
-    run_seed,
-    scenario_key,
-)
-from .io import SweepLockedError
-from .replay import ReplayResult, replay
-from .table import read_runs, summarise, write_summary
-
-__all__ = [
-    "ATTACKS",
-    "DEFENCES",
-    "ID_COLUMNS",
-    "RUN_COLUMNS",
-    "RESULT_COLUMNS",
-    "SUMMARY_COLUMNS",
-    "Cell",
-    "SweepConfig",
-    "SweepResult",
-    "Task",
-    "ConfigMismatchError",
-    "SweepLockedError",
-    "DaskUnavailableError",
-    "run_key",
-    "scenario_key",
-    "parse_key",
-    "run_seed",
-    "run_generators",
-    "cells",
-    "default_batch_size",
-    "plan_tasks",
-    "run_scenario",
-    "team_config_for",
-    "simulate_batch",
-    "run_task",
-    "run_sweep",
-    "read_runs",
-    "summarise",
-    "write_summary",
-    "load_config",
-    "default_workers",
-    "ReplayResult",
-    "replay",
-]
+__all__: list[str] = []

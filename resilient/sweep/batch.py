@@ -18,9 +18,9 @@ __all__ = ["default_team_config", "team_config_for", "run_scenario", "simulate_b
 
 
 def default_team_config() -> Any:
-    from .. import team as team_mod
+    from resilient.method import team_step
 
-    return team_mod.TeamConfig()
+    return team_step.TeamConfig()
 
 
 def team_config_for(team: Any, defence: str) -> Any:
@@ -37,14 +37,15 @@ def run_scenario(task: Task, seed: int) -> tuple[np.ndarray, Any, np.random.Gene
     -------
     x0 : numpy.ndarray, shape (N, 2)
         Initial positions (m), ``scenarios.random_initial_positions``.
-    schedule : resilient.attacks.AttackSchedule
+    schedule : resilient.method.attacks.schedule.AttackSchedule
         ``scenarios.random_schedule`` for the cell's fraction, attack and
         strength (the level's DoS ``mu`` and deception magnitudes; the
         default level passes neither, so its draws are those of the paper's attack).
     rng : numpy.random.Generator
         The generator to hand to the simulation.
     """
-    from .. import scenarios
+    from resilient.method import scenarios
+
     from .strength import parse_strength
 
     gens = run_generators(seed)
@@ -65,15 +66,15 @@ def run_scenario(task: Task, seed: int) -> tuple[np.ndarray, Any, np.random.Gene
 
 
 def simulate_batch(task: Task, *, record_traces: bool = False):
-    """Simulate the runs of one task in lock-step with :func:`resilient.team.simulate`.
+    """Simulate the runs of one task in lock-step with :func:`resilient.simulation.batched.simulate`.
 
     Returns
     -------
     SimResult
         The simulation's batched result (``record_traces`` for replays).
     """
-    from .. import attacks
-    from .. import team as team_mod
+    from resilient.method.attacks import plan as attack_plan
+    from resilient.simulation import batched
 
     x0s, plans, rngs = [], [], []
     for seed in task.seeds:
@@ -81,10 +82,10 @@ def simulate_batch(task: Task, *, record_traces: bool = False):
         x0s.append(x0)
         plans.append(schedule.compile(task.cell.n, task.team.dt))
         rngs.append(rng)
-    return team_mod.simulate(
+    return batched.simulate(
         team_config_for(task.team, task.cell.defence),
         np.stack(x0s),
-        attacks.AttackPlan.stack(plans),
+        attack_plan.AttackPlan.stack(plans),
         rngs,
         task.sweep.max_steps(task.team.dt),
         dynamics=task.sweep.dynamics,

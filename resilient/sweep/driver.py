@@ -16,9 +16,10 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from .. import __version__
-from .._validate import check_bool, check_int
-from ..config import save_json, to_dict
+from resilient import __version__
+from resilient.method.config_io import save_json, to_dict
+from resilient.method.validation import check_bool, check_int
+
 from .batch import default_team_config, run_task, team_config_for
 from .engines import default_workers, execute
 from .grid import (
@@ -32,15 +33,7 @@ from .grid import (
     plan_tasks,
     run_key,
 )
-from .io import (
-    DirectoryLock,
-    append_rows,
-    create_table,
-    first_difference,
-    read_table,
-    repair_tail,
-    rewrite_table,
-)
+from .io import DirectoryLock, append_rows, create_table, first_difference, read_table, repair_tail, rewrite_table
 from .table import summarise, write_summary
 
 __all__ = ["SweepResult", "config_document", "load_config", "Job", "run_sweep", "finalise"]
@@ -87,7 +80,7 @@ def config_document(config: SweepConfig, team: Any) -> dict[str, Any]:
 
 def load_config(out: str | Path) -> tuple[SweepConfig, dict[str, Any]]:
     """Read ``DIR/config.json``: the :class:`SweepConfig` and the team configuration as a plain dict."""
-    from ..config import from_dict
+    from resilient.method.config_io import from_dict
 
     path = Path(out) / "config.json"
     try:
@@ -206,7 +199,7 @@ def run_sweep(
         Sweep directory (created). A directory that already holds a sweep is
         refused unless ``resume``.
     team : dataclass, optional
-        Base team configuration (default ``resilient.team.TeamConfig()``);
+        Base team configuration (default ``resilient.method.team_step.TeamConfig()``);
         each cell uses it with ``defence`` replaced by the cell's.
     resume : bool
         Continue the sweep of ``out``: finished runs (by key) are kept and

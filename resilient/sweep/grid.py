@@ -14,9 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import check_bool, check_choice, check_int, check_real
-from ..constants import DEFENCES, TIME_STEP
-from ..streams import child_generator
+from resilient.method.constants import DEFENCES, TIME_STEP
+from resilient.method.streams import child_generator
+from resilient.method.validation import check_bool, check_choice, check_int, check_real
+
 from .strength import DEFAULT_STRENGTH, applies, canonical_strength
 
 __all__ = [
@@ -319,7 +320,7 @@ def run_generators(seed: int) -> dict[str, np.random.Generator]:
     dict
         ``"init"``: initial positions; ``"schedule"``: attack targets, start
         times and types; ``"simulation"``: the generator handed to the
-        simulation (its :class:`~resilient.streams.Streams` draw noise, DoS,
+        simulation (its :class:`~resilient.method.streams.Streams` draw noise, DoS,
         bearings, ... from it). Named children never overlap, so adding a new
         one leaves the others' numbers unchanged.
     """

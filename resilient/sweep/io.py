@@ -27,7 +27,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..config import atomic_write_text
+from resilient.method.config_io import atomic_write_text
 
 try:  # POSIX only; elsewhere the lock degrades to "no lock" (documented in docs/sweep.md)
     import fcntl

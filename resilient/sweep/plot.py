@@ -140,7 +140,7 @@ def _base_level(config: Any, attack: str) -> str:
 
 def _level_order(token: str) -> tuple[float, float]:
     s = parse_strength(token)
-    mu = 0.5 if s.mu is None else s.mu  # the default DoS and deception levels (resilient.attacks)
+    mu = 0.5 if s.mu is None else s.mu  # the default DoS and deception levels (resilient.method.attacks)
     mag = 0.45 if s.magnitude is None else (s.magnitude[0] + s.magnitude[1]) / 2
     return mu, mag
 
@@ -168,7 +168,7 @@ def plot_consensus_vs_strength(summary: Sequence[Mapping[str, Any]], config: Any
     magnitude range), the defences as lines with 95 % Wilson intervals.
     PNG and PDF. Callable from a script on a ``summary.csv`` read back
     (:func:`resilient.sweep.io.read_table`, numbers converted) or on
-    :func:`resilient.sweep.summarise` rows.
+    :func:`resilient.sweep.table.summarise` rows.
 
     Returns
     -------

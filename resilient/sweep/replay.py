@@ -11,11 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import logs, report
-from ..config import from_dict
-from ..plant import run_model_loop
-from ..simulation import SimResult
-from ..team import TeamConfig
+from resilient.method import log_writer as logs
+from resilient.method.config_io import from_dict
+from resilient.method.team_step import TeamConfig
+from resilient.report import figures as report
+from resilient.report import log_reader
+from resilient.simulation.batched import SimResult
+from resilient.simulation.plant import run_model_loop
+
 from .batch import result_rows, run_scenario, simulate_batch, team_config_for
 from .driver import Job, load_config
 from .grid import RUN_COLUMNS, Cell, Task, cells, parse_key, run_seed
@@ -47,7 +50,7 @@ class ReplayResult:
         Largest distance between the true positions of the per-script rerun
         (the log) and of the batched rerun, m (nan with ``barrier``).
     log : Path or None
-        The run's log (:mod:`resilient.logs` schema), for ``resilient report``.
+        The run's log (:mod:`resilient.method.log_writer` schema), for ``resilient report``.
     files : tuple of Path
         Everything written (log and figures).
     """
@@ -108,7 +111,7 @@ def replay(directory: str | Path, key: str, *, out: str | Path | None = None) ->
         files = list(plot_replay_traces(result.traces, steps, float(base.dt), key, target))
     else:
         log_path, deviation = _script_rerun(task, key, seed, result, directory, target)
-        files = [log_path, *report.draw_all(logs.load_log(log_path), target)]
+        files = [log_path, *report.draw_all(log_reader.load_log(log_path), target)]
     return ReplayResult(
         key=key,
         seed=seed,

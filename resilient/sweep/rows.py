@@ -1,4 +1,4 @@
-"""From a batched :class:`resilient.team.SimResult` to one ``runs.csv`` row per run.
+"""From a batched :class:`resilient.simulation.batched.SimResult` to one ``runs.csv`` row per run.
 
 Part of :mod:`resilient.sweep`.
 """
@@ -13,7 +13,7 @@ __all__ = ["rows_from_result"]
 
 
 def rows_from_result(result: Any) -> list[dict[str, Any]]:
-    """Return one dict of ``resilient.sweep.RESULT_COLUMNS`` per run of ``result`` (input order).
+    """Return one dict of ``resilient.sweep.grid.RESULT_COLUMNS`` per run of ``result`` (input order).
 
     ``detection_delays_s`` lists the compromised robots' delays in increasing
     robot index (``nan`` for a robot never flagged after its onset);

@@ -4,8 +4,8 @@ Part of :mod:`resilient.sweep`. A strength level is written as a token:
 
 ``default``
     The paper's attack: DoS stale probability ``mu = 0.5``
-    (:class:`resilient.attacks.DoS`), deception bias magnitude uniform in
-    0.3-0.6 m (:class:`resilient.attacks.Deception`). Run keys and seeds of
+    (:class:`resilient.method.attacks.schedule.DoS`), deception bias magnitude uniform in
+    0.3-0.6 m (:class:`resilient.method.attacks.schedule.Deception`). Run keys and seeds of
     the default level are those of a sweep without the strength axis.
 ``mu<p>``
     DoS stale probability ``p`` in (0, 1], e.g. ``mu0.95``; ``mu1.0`` jams the

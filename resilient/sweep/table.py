@@ -12,10 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from .grid import RUN_COLUMNS, SUMMARY_COLUMNS, SweepConfig, cells, parse_key
-from .io import (
-    read_table,
-    rewrite_table,
-)
+from .io import read_table, rewrite_table
 
 __all__ = ["read_runs", "summarise", "write_summary", "strength_table"]
 
@@ -42,7 +39,7 @@ def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[di
     The cell (and its ``strength`` level) is read from each row's run key.
 
     Columns (:data:`SUMMARY_COLUMNS`): ``consensus_rate`` with its 95 %
-    Wilson interval (``resilient.metrics.wilson_interval``); the median time
+    Wilson interval (``resilient.method.metrics.wilson_interval``); the median time
     to consensus over the runs that reached it; the median detection delay
     over every detected compromised robot of the cell; false alarms per
     robot-minute pooled over the cell (total alarms / total robot-minutes);
@@ -50,7 +47,7 @@ def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[di
     consensus rate among those runs (a disconnected start cannot reach
     consensus with a 0.8 m range under any defence).
     """
-    from ..metrics import wilson_interval
+    from resilient.method.metrics import wilson_interval
 
     by_cell: dict[tuple, list[Mapping[str, Any]]] = {}
     for row in rows:

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from resilient.logs import KIND_DECEPTION, KIND_DOS, LogRecorder
+from resilient.method.constants import KIND_DECEPTION, KIND_DOS
+from resilient.method.log_writer import LogRecorder
 
 #: Packages the testbed does not have; the blocker makes importing them fail.
 BLOCKED = ("cvxpy", "filterpy", "resilient", "osqp", "clarabel", "scs")

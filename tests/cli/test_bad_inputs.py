@@ -173,12 +173,12 @@ def test_damaged_sweep_files_are_a_failure_naming_the_file(tmp_path, capsys):
 
 
 def test_an_unforeseen_error_is_one_line_and_says_how_to_see_the_traceback(monkeypatch, files, capsys):
-    import resilient.report
+    import resilient.report.figures
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("a bug")
 
-    monkeypatch.setattr(resilient.report, "report", broken)
+    monkeypatch.setattr(resilient.report.figures, "report", broken)
     monkeypatch.delenv("RESILIENT_TRACEBACK", raising=False)
     got, _, err = _invoke(["report", str(files["good_log.npz"])], capsys)
     assert got == 1
@@ -208,7 +208,7 @@ def test_users_script_raising_gives_our_line_then_their_traceback(tmp_path, caps
     lines = err.strip().splitlines()
     assert lines[0].startswith("resilient run: failed: boom.py raised ValueError: their bug at line 8 after 3 steps")
     assert lines[1] == "Traceback (most recent call last):" and lines[-1] == "ValueError: their bug"
-    assert "boom.py" in lines[2] and "runner.py" not in err  # their frames, not our launcher's
+    assert "boom.py" in lines[2] and "dry_run.py" not in err  # their frames, not our launcher's
     assert "None" not in lines[0]
 
 
@@ -240,7 +240,7 @@ def test_run_and_check_summaries_are_words(body, words, tmp_path, capsys):
 
 
 def test_interrupted_run_names_the_script_and_its_output(monkeypatch, files, tmp_path, capsys):
-    from resilient import runner
+    from resilient.run import dry_run as runner
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt

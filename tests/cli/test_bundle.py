@@ -13,8 +13,8 @@ from _cli_helpers import write_blocker
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from resilient.bundle import SCRIPT_MARKER, BundleError, bundle_script, string_literal
-from resilient.check import static_findings
+from resilient.bundle import SCRIPT_MARKER, BundleError, bundle_script, shipped_modules, string_literal
+from resilient.check.static import static_findings
 
 
 @settings(max_examples=150, deadline=None)
@@ -45,14 +45,14 @@ import sys
 import numpy as np
 
 import helper
-from resilient import logs
-from resilient.streams import Streams
+from resilient.method import log_writer
+from resilient.method.streams import Streams
 
 s = Streams(np.random.default_rng(7))
 values = s.normal("measurement", (3, 2))
 print("VALUES", np.round(values, 12).tolist())
 print("HELPER", helper.kalman_once())
-rec = logs.LogRecorder(1, 0.033)
+rec = log_writer.LogRecorder(1, 0.033)
 print("LOADED", sorted(m for m in sys.modules if m.split(".")[0] in ("resilient", "filterpy", "cvxpy", "helper")))
 '''
 
@@ -95,7 +95,8 @@ def project(tmp_path: Path) -> Path:
 def test_bundle_runs_without_cvxpy_filterpy_resilient_and_matches(project: Path, tmp_path: Path) -> None:
     result = bundle_script(project / "main.py", tmp_path / "out")
     names = [m.name for m in result.modules]
-    assert {"resilient", "resilient.logs", "resilient.streams", "resilient._validate", "helper"} <= set(names)
+    # The method travels whole (tests/test_bundle_boundary.py), with the companion module.
+    assert {"resilient", "helper", *shipped_modules()} <= set(names)
     # filterpy cut down to the module that defines KalmanFilter and what it imports.
     assert "filterpy.kalman.kalman_filter" in names and "filterpy.kalman.UKF" not in names
     assert any("cvxpy" in s for s in result.skipped)

@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from resilient.check import check_script, static_findings
-from resilient.check import testbed_import_names as _testbed_import_names  # not collected as a test
+from resilient.check.preflight import check_script
+from resilient.check.static import static_findings
+from resilient.check.testbed import testbed_import_names as _testbed_import_names
 from resilient.cli.main import main
 
 HEADER = "import numpy as np\nimport rps.robotarium as robotarium\n"
@@ -64,7 +65,7 @@ def test_static_findings_each_kind_with_line(tmp_path: Path) -> None:
         from rps.utilities.misc import *
         import rps.compat
         import companion
-        from resilient import team
+        from resilient.method import team
         try:
             import torchvision
             import not_a_real_package
@@ -93,6 +94,27 @@ def test_static_findings_each_kind_with_line(tmp_path: Path) -> None:
     comp = [f for f in found if f.file.endswith("companion.py")]
     assert [(f.code, f.line) for f in comp] == [("import-not-on-testbed", 1)]
     assert _codes(main_file, "info")["companion-module"] == [7]
+
+
+def test_host_tools_are_named_as_such(tmp_path: Path) -> None:
+    # A bundle ships resilient.method only: importing the host's tools is an error of its own.
+    script = _write(
+        tmp_path,
+        """\
+        from resilient.method.team import Team
+        from resilient.sweep import driver
+        import resilient.report.figures
+        from resilient import method, simulation
+        from resilient import __version__
+        """,
+    )
+    main_file = [f for f in static_findings(script) if f.file == str(script)]
+    errors = _codes(main_file)
+    assert errors["host-module"] == [2, 3, 4]
+    assert [f.message.split(" ")[0] for f in main_file if f.code == "host-module"] == [
+        "resilient.sweep", "resilient.report.figures", "resilient.simulation"
+    ]
+    assert errors["needs-bundle"] == [1, 2, 3, 4, 5]  # and none of it is on the testbed unbundled
 
 
 def test_official_example_imports_are_on_the_testbed(tmp_path: Path) -> None:

@@ -9,8 +9,8 @@ from _cli_helpers import make_log
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from resilient import report
-from resilient.logs import load_log
+from resilient.report import figures as report
+from resilient.report.log_reader import load_log
 
 
 @settings(max_examples=40, deadline=None)

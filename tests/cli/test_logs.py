@@ -11,8 +11,10 @@ from _cli_helpers import make_log
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from resilient import logs
-from resilient.logs import LogFormatError, LogRecorder, load_log, save_log
+from resilient.method import log_writer as logs
+from resilient.method.log_writer import LogFormatError, LogRecorder, save_log
+from resilient.report import log_reader
+from resilient.report.log_reader import load_log
 
 
 def _arrays(path: Path) -> dict:
@@ -39,8 +41,8 @@ def test_round_trip_keeps_every_array_and_json(synthetic_log: Path) -> None:
 def test_find_logs_and_is_log(tmp_path: Path, synthetic_log: Path) -> None:
     np.savez(tmp_path / "other.npz", a=np.zeros(3))
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
-    assert logs.find_logs(tmp_path) == [synthetic_log]
-    assert not logs.is_log(tmp_path / "other.npz") and not logs.is_log(tmp_path / "junk.npz")
+    assert log_reader.find_logs(tmp_path) == [synthetic_log]
+    assert not log_reader.is_log(tmp_path / "other.npz") and not log_reader.is_log(tmp_path / "junk.npz")
 
 
 @pytest.mark.parametrize(

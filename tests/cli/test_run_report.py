@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 from _cli_helpers import make_log
 
-from resilient import logs, report, runner
 from resilient.cli.main import main
+from resilient.report import figures as report
+from resilient.report import log_reader
+from resilient.run import dry_run as runner
 
 
 def _script(folder: Path, body: str, name: str = "plain.py") -> Path:
@@ -102,7 +104,7 @@ def test_run_options_refuse_bad_values(kwargs: dict, name: str) -> None:
 
 
 def test_summarize_log_consensus_detections_false_alarms(synthetic_log: Path) -> None:
-    s = report.summarize_log(logs.load_log(synthetic_log))
+    s = report.summarize_log(log_reader.load_log(synthetic_log))
     assert s["consensus"] is True and s["consensus_criterion"] == "centroid"
     # Robots move linearly to the centroid in 5 s; the farthest starts d0 from it.
     x0 = np.array([[-0.5, 0.0], [0.5, 0.0], [0.0, 0.5]])
@@ -127,7 +129,7 @@ def test_summarize_log_consensus_detections_false_alarms(synthetic_log: Path) ->
 
 
 def test_summarize_log_without_consensus(tmp_path: Path) -> None:
-    s = report.summarize_log(logs.load_log(make_log(tmp_path / "apart.npz", converge=False)))
+    s = report.summarize_log(log_reader.load_log(make_log(tmp_path / "apart.npz", converge=False)))
     assert s["consensus"] is False and s["time_to_consensus_s"] is None
     x0 = np.array([[-0.5, 0.0], [0.5, 0.0], [0.0, 0.5]])
     assert s["max_centroid_distance_final_m"] == pytest.approx(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from resilient import runner
+from resilient.run import dry_run as runner
 
 EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
 SCENARIOS = ("no_attack", "undefended", "deception", "dos", "hybrid")

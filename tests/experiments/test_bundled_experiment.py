@@ -12,9 +12,12 @@ import numpy as np
 import pytest
 from _experiment_helpers import EXPERIMENTS_DIR
 
-from resilient import logs
-from resilient.bundle import bundle_script
-from resilient.check import check_script
+from resilient.bundle import BundleError, bundle_script
+from resilient.check.preflight import check_script
+from resilient.report import log_reader
+
+RESILIENT_DIR = Path(__file__).resolve().parents[2] / "resilient"
+EXPERIMENTS = sorted(p.stem for p in EXPERIMENTS_DIR.glob("[!_]*.py"))
 
 HIDDEN = ("cvxpy", "filterpy", "resilient", "osqp", "clarabel", "scs", "ecos")
 
@@ -58,16 +61,16 @@ def _run(script: Path, cwd: Path, extra_path: str | None, python: str = sys.exec
 
 def _assert_matches_the_plain_script(
     name: str, run_dir: Path, tmp_path: Path, *, atol: float
-) -> tuple[logs.Log, logs.Log]:
+) -> tuple[log_reader.Log, log_reader.Log]:
     """Dry-run ``experiments/<name>.py`` itself and compare its log with the one in ``run_dir``."""
     _run(EXPERIMENTS_DIR / f"{name}.py", tmp_path / "plain", None)
-    a = logs.load_log(run_dir / f"{name}_log.npz")
-    b = logs.load_log(tmp_path / "plain" / f"{name}_log.npz")
+    a = log_reader.load_log(run_dir / f"{name}_log.npz")
+    b = log_reader.load_log(tmp_path / "plain" / f"{name}_log.npz")
     _assert_same_log(a, b, atol=atol)
     return a, b
 
 
-def _assert_same_log(a: logs.Log, b: logs.Log, *, atol: float) -> None:
+def _assert_same_log(a: log_reader.Log, b: log_reader.Log, *, atol: float) -> None:
     """Same arrays in both logs: floats within ``atol`` (0: bit for bit), everything else equal; meta aside."""
     assert set(a.arrays) == set(b.arrays)
     for key in a.arrays:
@@ -79,13 +82,32 @@ def _assert_same_log(a: logs.Log, b: logs.Log, *, atol: float) -> None:
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
 
 
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_the_bundle_embeds_exactly_the_method_folder(tmp_path: Path, name: str) -> None:
+    # The bundle's boundary is the folder's: every module under resilient/method/, and nothing else of
+    # resilient but the top package, whatever part of the method the script imports.
+    result = bundle_script(EXPERIMENTS_DIR / f"{name}.py", tmp_path / "upload")
+    ours = {m.name for m in result.modules if m.name.split(".")[0] == "resilient"}
+    folder = {
+        ".".join(("resilient", *p.relative_to(RESILIENT_DIR).with_suffix("").parts)).removesuffix(".__init__")
+        for p in (RESILIENT_DIR / "method").rglob("*.py")
+    }
+    assert ours == {"resilient"} | folder
+    assert len(folder) > 25 and "resilient.method.team" in folder
+
+
+def test_a_script_importing_a_host_tool_cannot_be_bundled(tmp_path: Path) -> None:
+    script = tmp_path / "uses_report.py"
+    script.write_text("import numpy as np\nfrom resilient.report.figures import plot_phi\n")
+    with pytest.raises(BundleError, match=r"resilient\.report\.figures .*host tool"):
+        bundle_script(script, tmp_path / "upload")
+
+
 @pytest.mark.parametrize("name", ["hybrid"])
 def test_bundle_runs_without_cvxpy_filterpy_resilient_and_matches_the_script(tmp_path: Path, name: str) -> None:
     result = bundle_script(EXPERIMENTS_DIR / f"{name}.py", tmp_path / "upload")
     embedded = {m.name for m in result.modules}
-    assert {"_common", "resilient.team", "resilient.wrappers", "filterpy.kalman.kalman_filter"} <= embedded
-    assert "resilient.script_loop" in embedded  # the per-script loop the replay and the benches run travels
-    assert "resilient.plant" not in embedded  # the single-integrator stand-in for the Robotarium stays here
+    assert {"_common", "filterpy.kalman.kalman_filter"} <= embedded
     assert not any(m.startswith(("cvxpy", "rps")) for m in embedded)
 
     _run(result.path, tmp_path / "bundled", str(_blocker(tmp_path / "blocker")))

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from _experiment_helpers import EXPERIMENTS_DIR, SCENARIOS, TEST_DURATION_S
 
-from resilient import logs, scenarios
-from resilient.check import static_findings
+from resilient.check.static import static_findings
+from resilient.method import constants, scenarios
+from resilient.report import log_reader
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
@@ -45,9 +46,9 @@ def test_defended_attacks_are_detected_with_their_type_and_consensus_is_reached(
 def test_no_attack_reaches_consensus_and_never_flags_dos(experiment_runs: dict) -> None:
     s = experiment_runs["no_attack"]
     assert s["consensus"] is True and s["attacked"] == [] and s["detections"] == {}
-    log = logs.load_log(Path(s["out_dir"]) / "no_attack_log.npz")
+    log = log_reader.load_log(Path(s["out_dir"]) / "no_attack_log.npz")
     # No stale sample without an attack (no nominal loss configured): the DoS detector stays silent.
-    assert not log["stale"].any() and not (log["flag"] == logs.KIND_DOS).any()
+    assert not log["stale"].any() and not (log["flag"] == constants.KIND_DOS).any()
     assert s["false_alarms"] == int(
         np.count_nonzero((log["flag"][1:] != 0) & (log["flag"][:-1] == 0)) + np.count_nonzero(log["flag"][0])
     )
@@ -63,16 +64,16 @@ def test_undefended_deception_prevents_consensus(experiment_runs: dict) -> None:
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_log_holds_the_schedule_and_configuration(experiment_runs: dict, name: str) -> None:
     out = Path(experiment_runs[name]["out_dir"])
-    log = logs.load_log(out / f"{name}_log.npz")
+    log = log_reader.load_log(out / f"{name}_log.npz")
     assert log.n_robots == 8 and log.n_steps == round(TEST_DURATION_S / 0.033)
     assert log.meta["scenario"] == name and log.meta["defence"] == scenarios.experiment_defence(name)
-    # The script's literal schedule is the paper's (resilient.scenarios holds the same table).
+    # The script's literal schedule is the paper's (resilient.method.scenarios holds the same table).
     expected = scenarios.experiment_schedule(name)
     windows = sorted((int(r), int(k), s, e) for r, k, s, e in log["attack_windows"])
     want = sorted(
         (
             t,
-            logs.KIND_DECEPTION if type(a).__name__ == "Deception" else logs.KIND_DOS,
+            constants.KIND_DECEPTION if type(a).__name__ == "Deception" else constants.KIND_DOS,
             a.start_s,
             np.inf if a.end_s is None else a.end_s,
         )
@@ -130,8 +131,8 @@ def test_seed_parameter_changes_the_noise_not_the_setup(tmp_path: Path) -> None:
         fa = pool.submit(dry_run, "deception", tmp_path / "a", 2.0, 1)
         fb = pool.submit(dry_run, "deception", tmp_path / "b", 2.0, 2)
         a, b = fa.result(), fb.result()
-    la = logs.load_log(Path(a["out_dir"]) / "deception_log.npz")
-    lb = logs.load_log(Path(b["out_dir"]) / "deception_log.npz")
+    la = log_reader.load_log(Path(a["out_dir"]) / "deception_log.npz")
+    lb = log_reader.load_log(Path(b["out_dir"]) / "deception_log.npz")
     assert la.meta["seed"] == 1 and lb.meta["seed"] == 2
     assert not np.array_equal(la["y"], lb["y"])  # different measurement noise
     np.testing.assert_array_equal(la["attack_windows"], lb["attack_windows"])
@@ -139,11 +140,11 @@ def test_seed_parameter_changes_the_noise_not_the_setup(tmp_path: Path) -> None:
 
 
 def test_a_run_stopped_early_still_leaves_its_log(tmp_path: Path) -> None:
-    from resilient import runner
+    from resilient.run import dry_run as runner
 
     # The launcher stops the script after 1 s of simulated time, as the testbed stops overlong runs.
     opts = runner.RunOptions(echo=False, figures=False, timeout_s=300.0, max_sim_time_s=1.0)
     s = runner.summarize(runner.run_script(EXPERIMENTS_DIR / "dos.py", tmp_path, opts))
     assert s["step_limit_hit"] and s["returncode"] != 0
-    log = logs.load_log(tmp_path / "dos_log.npz")
+    log = log_reader.load_log(tmp_path / "dos_log.npz")
     assert log.meta["complete"] is False and 0 < log.n_steps <= s["steps"]

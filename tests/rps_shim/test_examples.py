@@ -120,7 +120,7 @@ def test_python_dash_m_with_the_start_up_drive(tmp_path):
 def test_resilient_run_gives_the_verdict(tmp_path):
     import rps.examples.sensors.distance_sensor_avoidance as ex
 
-    from resilient import runner
+    from resilient.run import dry_run as runner
 
     opts = runner.RunOptions(echo=False, figures=False, timeout_s=300.0, env=((DURATION_ENV, "1"),))
     result = runner.run_script(ex.__file__, tmp_path / "run", opts)

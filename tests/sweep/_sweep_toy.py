@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from resilient.sweep import Task, run_generators
+from resilient.sweep.grid import Task, run_generators
 
 __all__ = ["ToyTeam", "toy_runner"]
 

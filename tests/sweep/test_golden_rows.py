@@ -18,20 +18,21 @@ from pathlib import Path
 
 import pytest
 
-from resilient import doa, sweep
-from resilient import team as team_mod
+from resilient.method import team_step
+from resilient.simulation import kernels
+from resilient.sweep import batch, grid
 from resilient.sweep.driver import Job
 from resilient.sweep.io import format_value
 
 GOLDEN = Path(__file__).with_name("golden_rows.csv")
 
 #: SI plant: P0, W-MSR and switching (P1 under deception, P2 under DoS) at two team sizes.
-SI = sweep.SweepConfig(
+SI = grid.SweepConfig(
     sizes=(8, 12), fractions=(0.5,), attacks=("deception", "dos", "hybrid"), defences=("none", "wmsr", "switching"),
     runs=2, seed=5, max_duration_s=6.0, attack_start_s=(0.5, 2.0),
 )
 #: Unicycles behind the barrier certificate.
-BARRIER = sweep.SweepConfig(
+BARRIER = grid.SweepConfig(
     sizes=(6,), fractions=(0.5,), attacks=("deception", "hybrid"), defences=("none", "switching"),
     runs=2, seed=5, max_duration_s=3.0, attack_start_s=(0.5, 1.0), barrier=True,
 )
@@ -41,10 +42,10 @@ def golden_text() -> str:
     """The CSV text (header and one line per run, sorted by key) of the two grids with this code."""
     rows = []
     for cfg in (SI, BARRIER):
-        for task in sweep.plan_tasks(cfg, team_mod.TeamConfig()):
-            rows.extend(Job(sweep.run_task)(task))  # with the identity columns, as the driver writes them
+        for task in grid.plan_tasks(cfg, team_step.TeamConfig()):
+            rows.extend(Job(batch.run_task)(task))  # with the identity columns, as the driver writes them
     rows.sort(key=lambda r: r["key"])
-    cols = list(sweep.RUN_COLUMNS)
+    cols = list(grid.RUN_COLUMNS)
     lines = [",".join(cols)] + [",".join(format_value(r[c]) for c in cols) for r in rows]
     return "\n".join(lines) + "\n"
 
@@ -54,7 +55,7 @@ def golden_text() -> str:
     "kernel",
     [
         "numpy",
-        pytest.param("numba", marks=pytest.mark.skipif(not doa._numba_available(), reason="no numba (the fast extra)")),
+        pytest.param("numba", marks=pytest.mark.skipif(not kernels.numba_available(), reason="no numba (fast extra)")),
     ],
 )
 def test_rows_match_the_golden_rows(kernel, monkeypatch):

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from resilient.detection import DetectionConfig
+from resilient.method.detection.config import DetectionConfig
 
 
 @pytest.fixture(scope="module")

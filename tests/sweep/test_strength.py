@@ -18,11 +18,14 @@ import pytest
 from _sweep_toy import ToyTeam, toy_runner
 
 from resilient import sweep
-from resilient.attacks import Deception, DoS
 from resilient.cli import sweep as cli
+from resilient.method.attacks.schedule import Deception, DoS
+from resilient.sweep import batch, driver
+from resilient.sweep import grid as sweep_grid
 from resilient.sweep import strength as st
+from resilient.sweep import table as sweep_table
 
-SMALL = sweep.SweepConfig(sizes=(4, 6), fractions=(0.5,), attacks=("deception", "dos"), runs=3, seed=5)
+SMALL = sweep_grid.SweepConfig(sizes=(4, 6), fractions=(0.5,), attacks=("deception", "dos"), runs=3, seed=5)
 LEVELS = ("default", "mu0.8", "mu1", "mag0.8-1.2")
 
 
@@ -35,38 +38,38 @@ def _old_seed(root: int, n: int, fraction: float, attack: str, run: int) -> int:
 
 
 def _sweep(config, out, **kw):
-    return sweep.run_sweep(config, out, team=ToyTeam(), runner=toy_runner, workers=1, progress=False,
+    return driver.run_sweep(config, out, team=ToyTeam(), runner=toy_runner, workers=1, progress=False,
                            figures=False, **kw)
 
 
 def test_default_level_keeps_keys_seeds_and_cells():
-    default = sweep.SweepConfig()
+    default = sweep_grid.SweepConfig()
     assert default.strengths == ("default",)
-    assert len(sweep.cells(default)) == 5 * 3 * 3 * 3 and default.total_runs == 135_000
-    cell = sweep.Cell(8, 0.25, "dos", "switching")
-    assert sweep.run_key(cell, 17) == "n8_f0.25_dos_switching_r17"
-    assert sweep.scenario_key(8, 0.25, "dos", 17) == "n8_f0.25_dos_r17"
+    assert len(sweep_grid.cells(default)) == 5 * 3 * 3 * 3 and default.total_runs == 135_000
+    cell = sweep_grid.Cell(8, 0.25, "dos", "switching")
+    assert sweep_grid.run_key(cell, 17) == "n8_f0.25_dos_switching_r17"
+    assert sweep_grid.scenario_key(8, 0.25, "dos", 17) == "n8_f0.25_dos_r17"
     for n, f, a, r in [(8, 0.25, "dos", 0), (24, 0.75, "hybrid", 999), (12, 0.5, "deception", 3)]:
-        assert sweep.run_seed(0, n, f, a, r) == _old_seed(0, n, f, a, r)
-        assert sweep.run_seed(0, n, f, a, r, "default") == _old_seed(0, n, f, a, r)
-    task = sweep.plan_tasks(SMALL, ToyTeam())[0]
+        assert sweep_grid.run_seed(0, n, f, a, r) == _old_seed(0, n, f, a, r)
+        assert sweep_grid.run_seed(0, n, f, a, r, "default") == _old_seed(0, n, f, a, r)
+    task = sweep_grid.plan_tasks(SMALL, ToyTeam())[0]
     assert task.seeds[0] == _old_seed(5, task.cell.n, task.cell.fraction, task.cell.attack, task.runs[0])
 
 
 def test_other_levels_enter_key_and_seed_and_pair_with_the_attacks_they_change():
     config = dataclasses.replace(SMALL, strengths=LEVELS)
     assert config.strengths == ("default", "mu0.8", "mu1.0", "mag0.8-1.2")  # canonical
-    pairs = {(c.attack, c.strength) for c in sweep.cells(config)}
+    pairs = {(c.attack, c.strength) for c in sweep_grid.cells(config)}
     assert pairs == {("dos", "default"), ("dos", "mu0.8"), ("dos", "mu1.0"),
                      ("deception", "default"), ("deception", "mag0.8-1.2")}
     assert config.total_runs == 2 * 5 * 3 * 3
-    cell = sweep.Cell(8, 0.25, "dos", "none", "mu0.8")
-    key = sweep.run_key(cell, 4)
-    assert key == "n8_f0.25_dos_mu0.8_none_r4" and sweep.parse_key(key) == (cell, 4)
-    assert sweep.parse_key("n8_f0.25_deception_mag0.8-1.2_wmsr_r0")[0].strength == "mag0.8-1.2"
-    assert sweep.run_seed(0, 8, 0.25, "dos", 4, "mu0.8") != sweep.run_seed(0, 8, 0.25, "dos", 4)
+    cell = sweep_grid.Cell(8, 0.25, "dos", "none", "mu0.8")
+    key = sweep_grid.run_key(cell, 4)
+    assert key == "n8_f0.25_dos_mu0.8_none_r4" and sweep_grid.parse_key(key) == (cell, 4)
+    assert sweep_grid.parse_key("n8_f0.25_deception_mag0.8-1.2_wmsr_r0")[0].strength == "mag0.8-1.2"
+    assert sweep_grid.run_seed(0, 8, 0.25, "dos", 4, "mu0.8") != sweep_grid.run_seed(0, 8, 0.25, "dos", 4)
     with pytest.raises(ValueError, match="canonical"):
-        sweep.parse_key("n8_f0.25_dos_mu1_none_r4")
+        sweep_grid.parse_key("n8_f0.25_dos_mu1_none_r4")
 
 
 @pytest.mark.parametrize(
@@ -83,20 +86,20 @@ def test_other_levels_enter_key_and_seed_and_pair_with_the_attacks_they_change()
 )
 def test_bad_levels_are_refused_naming_the_argument(levels, words):
     with pytest.raises(ValueError, match="strengths") as info:
-        sweep.SweepConfig(strengths=levels)
+        sweep_grid.SweepConfig(strengths=levels)
     assert words in str(info.value)
 
 
 def test_a_level_that_changes_no_attack_is_refused():
     with pytest.raises(ValueError, match="strengths: the level 'mu0.8' changes none"):
-        sweep.SweepConfig(attacks=("deception",), strengths=("mu0.8",))
+        sweep_grid.SweepConfig(attacks=("deception",), strengths=("mu0.8",))
 
 
 def test_levels_reach_the_schedule():
     config = dataclasses.replace(SMALL, strengths=LEVELS)
     by_level = {}
-    for task in sweep.plan_tasks(config, ToyTeam()):
-        _, schedule, _ = sweep.run_scenario(task, task.seeds[0])
+    for task in sweep_grid.plan_tasks(config, ToyTeam()):
+        _, schedule, _ = batch.run_scenario(task, task.seeds[0])
         by_level[(task.cell.attack, task.cell.strength)] = schedule.attacks
     assert all(isinstance(a, DoS) and a.mu == 0.8 for a in by_level[("dos", "mu0.8")])
     assert all(a.mu == 1.0 for a in by_level[("dos", "mu1.0")])
@@ -115,14 +118,14 @@ def test_hybrid_takes_each_kinds_parameter():
 def test_adding_levels_leaves_the_default_rows_unchanged(tmp_path):
     _sweep(SMALL, tmp_path / "a")
     _sweep(dataclasses.replace(SMALL, strengths=LEVELS), tmp_path / "b")
-    a = sweep.read_runs(tmp_path / "a")
-    b = {r["key"]: r for r in sweep.read_runs(tmp_path / "b")}
+    a = sweep_table.read_runs(tmp_path / "a")
+    b = {r["key"]: r for r in sweep_table.read_runs(tmp_path / "b")}
     assert a and all(b[r["key"]] == r for r in a)
-    summary = sweep.io.read_table(tmp_path / "b" / "summary.csv", sweep.SUMMARY_COLUMNS)
+    summary = sweep.io.read_table(tmp_path / "b" / "summary.csv", sweep_grid.SUMMARY_COLUMNS)
     assert {r["strength"] for r in summary} == {"default", "mu0.8", "mu1.0", "mag0.8-1.2"}
     saved = json.loads((tmp_path / "b" / "config.json").read_text())
     assert saved["sweep"]["strengths"] == ["default", "mu0.8", "mu1.0", "mag0.8-1.2"]
-    assert sweep.load_config(tmp_path / "b")[0].strengths == ("default", "mu0.8", "mu1.0", "mag0.8-1.2")
+    assert driver.load_config(tmp_path / "b")[0].strengths == ("default", "mu0.8", "mu1.0", "mag0.8-1.2")
 
 
 def test_a_config_json_without_strengths_still_resumes(tmp_path):
@@ -134,8 +137,8 @@ def test_a_config_json_without_strengths_still_resumes(tmp_path):
     before = (out / "runs.csv").read_bytes()
     result = _sweep(SMALL, out, resume=True)
     assert result.new_runs == 0 and (out / "runs.csv").read_bytes() == before
-    assert sweep.load_config(out)[0] == SMALL
-    with pytest.raises(sweep.ConfigMismatchError, match="sweep.strengths"):
+    assert driver.load_config(out)[0] == SMALL
+    with pytest.raises(sweep_grid.ConfigMismatchError, match="sweep.strengths"):
         _sweep(dataclasses.replace(SMALL, strengths=LEVELS), out, resume=True)
 
 
@@ -188,7 +191,7 @@ def test_cli_refuses_a_value_the_detector_config_refuses(tmp_path, capsys):
 
 
 def test_detection_override_enters_config_json_but_not_keys(tmp_path):
-    from resilient.team import TeamConfig
+    from resilient.method.team_step import TeamConfig
 
     team = cli.detection_team({"cusum_threshold": 40.0})
     assert team.detection == dataclasses.replace(TeamConfig().detection, cusum_threshold=40.0)
@@ -196,18 +199,18 @@ def test_detection_override_enters_config_json_but_not_keys(tmp_path):
     doc = sweep.driver.config_document(SMALL, team)
     assert doc["team"]["detection"]["cusum_threshold"] == 40.0
     assert sweep.driver.config_document(SMALL, TeamConfig())["team"]["detection"]["cusum_threshold"] == 25.0
-    tasks = sweep.plan_tasks(SMALL, team)
-    assert [t.seeds for t in tasks] == [t.seeds for t in sweep.plan_tasks(SMALL, TeamConfig())]
+    tasks = sweep_grid.plan_tasks(SMALL, team)
+    assert [t.seeds for t in tasks] == [t.seeds for t in sweep_grid.plan_tasks(SMALL, TeamConfig())]
 
 
 def test_strength_figures_and_table(tmp_path, monkeypatch):
     from resilient.sweep import plot
 
     config = dataclasses.replace(SMALL, sizes=(4,), strengths=LEVELS, defences=("none", "switching"))
-    result = sweep.run_sweep(config, tmp_path / "s", team=ToyTeam(), runner=toy_runner, workers=1, progress=False)
+    result = driver.run_sweep(config, tmp_path / "s", team=ToyTeam(), runner=toy_runner, workers=1, progress=False)
     names = {p.name for p in result.figures}
     assert {"consensus_vs_strength_f0.5.png", "consensus_vs_strength_f0.5.pdf", "consensus_rate_f0.5.png"} <= names
-    summary = sweep.summarise(sweep.read_runs(tmp_path / "s"), config)
+    summary = sweep_table.summarise(sweep_table.read_runs(tmp_path / "s"), config)
     table = sweep.table.strength_table(summary, ("none", "switching"))
     lines = table.splitlines()
     assert len(lines) == 2 + 5  # header, rule, one line per (attack, level)
@@ -232,13 +235,14 @@ def test_a_strength_run_keeps_its_seed_through_key_and_config(tmp_path):
     # a strength run was checked by hand on the study's directory (`resilient replay DIR n8_f0.25_dos_mu0.8_...`).
     config = dataclasses.replace(SMALL, attacks=("dos",), strengths=("mu0.95",))
     _sweep(config, tmp_path / "s")
-    loaded, _ = sweep.load_config(tmp_path / "s")
-    for row in sweep.read_runs(tmp_path / "s"):
-        cell, run = sweep.parse_key(row["key"])
-        assert cell in sweep.cells(loaded) and cell.strength == "mu0.95"
-        assert str(sweep.run_seed(loaded.seed, cell.n, cell.fraction, cell.attack, run, cell.strength)) == row["seed"]
-        task = sweep.Task(loaded, ToyTeam(), cell, (run,), (int(row["seed"]),))
-        assert all(a.mu == 0.95 for a in sweep.run_scenario(task, int(row["seed"]))[1].attacks)
+    loaded, _ = driver.load_config(tmp_path / "s")
+    for row in sweep_table.read_runs(tmp_path / "s"):
+        cell, run = sweep_grid.parse_key(row["key"])
+        assert cell in sweep_grid.cells(loaded) and cell.strength == "mu0.95"
+        seed = sweep_grid.run_seed(loaded.seed, cell.n, cell.fraction, cell.attack, run, cell.strength)
+        assert str(seed) == row["seed"]
+        task = sweep_grid.Task(loaded, ToyTeam(), cell, (run,), (int(row["seed"]),))
+        assert all(a.mu == 0.95 for a in batch.run_scenario(task, int(row["seed"]))[1].attacks)
 
 
 def test_strength_study_script_merges_sweeps_of_other_sizes(tmp_path):

@@ -21,20 +21,20 @@ import numpy as np
 import pytest
 from _sweep_toy import ToyTeam, toy_runner
 
-from resilient import sweep
-from resilient._sweep_io import DirectoryLock, read_table
+from resilient.sweep import driver, grid, io, table
+from resilient.sweep.io import DirectoryLock, read_table
 
 HERE = Path(__file__).resolve().parent
 
-SMALL = sweep.SweepConfig(
+SMALL = grid.SweepConfig(
     sizes=(4, 6), fractions=(0.25, 0.5), attacks=("deception", "hybrid"), defences=("none", "switching"), runs=7, seed=3
 )
 
 
-def _run(out: Path, config: sweep.SweepConfig = SMALL, **kw) -> sweep.SweepResult:
+def _run(out: Path, config: grid.SweepConfig = SMALL, **kw) -> driver.SweepResult:
     kw.setdefault("workers", 1)
     kw.setdefault("figures", False)
-    return sweep.run_sweep(config, out, team=ToyTeam(), runner=toy_runner, progress=False, **kw)
+    return driver.run_sweep(config, out, team=ToyTeam(), runner=toy_runner, progress=False, **kw)
 
 
 def _files(out: Path) -> dict[str, bytes]:
@@ -53,33 +53,33 @@ def reference(tmp_path_factory) -> dict[str, bytes]:
 
 
 def test_keys_round_trip_and_seeds_are_per_scenario():
-    cell = sweep.Cell(12, 0.25, "hybrid", "wmsr")
-    key = sweep.run_key(cell, 17)
+    cell = grid.Cell(12, 0.25, "hybrid", "wmsr")
+    key = grid.run_key(cell, 17)
     assert key == "n12_f0.25_hybrid_wmsr_r17"
-    assert sweep.parse_key(key) == (cell, 17)
-    seeds = {sweep.run_seed(0, 12, 0.25, "hybrid", r) for r in range(200)}
+    assert grid.parse_key(key) == (cell, 17)
+    seeds = {grid.run_seed(0, 12, 0.25, "hybrid", r) for r in range(200)}
     assert len(seeds) == 200  # distinct runs, distinct seeds
     # Common random numbers: the seed does not depend on the defence, and
     # depends on every other part of the key and on the root seed.
-    s = sweep.run_seed(0, 12, 0.25, "hybrid", 3)
+    s = grid.run_seed(0, 12, 0.25, "hybrid", 3)
     assert s not in {
-        sweep.run_seed(1, 12, 0.25, "hybrid", 3),
-        sweep.run_seed(0, 16, 0.25, "hybrid", 3),
-        sweep.run_seed(0, 12, 0.5, "hybrid", 3),
-        sweep.run_seed(0, 12, 0.25, "dos", 3),
+        grid.run_seed(1, 12, 0.25, "hybrid", 3),
+        grid.run_seed(0, 16, 0.25, "hybrid", 3),
+        grid.run_seed(0, 12, 0.5, "hybrid", 3),
+        grid.run_seed(0, 12, 0.25, "dos", 3),
     }
     assert 0 <= s < 2**128
     with pytest.raises(ValueError, match="key"):
-        sweep.parse_key("n12-f0.25-hybrid")
+        grid.parse_key("n12-f0.25-hybrid")
 
 
 def test_run_generators_replay_from_the_seed_alone():
-    seed = sweep.run_seed(5, 8, 0.5, "dos", 2)
-    a, b = sweep.run_generators(seed), sweep.run_generators(seed)
+    seed = grid.run_seed(5, 8, 0.5, "dos", 2)
+    a, b = grid.run_generators(seed), grid.run_generators(seed)
     for name in ("init", "schedule", "simulation"):
         assert np.array_equal(a[name].random(5), b[name].random(5))
     # The named children are independent streams, not copies of one another.
-    c = sweep.run_generators(seed)
+    c = grid.run_generators(seed)
     draws = [c[name].random(3) for name in ("init", "schedule", "simulation")]
     assert not np.allclose(draws[0], draws[1]) and not np.allclose(draws[1], draws[2])
 
@@ -103,42 +103,42 @@ def test_run_generators_replay_from_the_seed_alone():
 )
 def test_bad_config_is_refused_naming_the_field(kwargs, name):
     with pytest.raises(ValueError) as info:
-        sweep.SweepConfig(**kwargs)
+        grid.SweepConfig(**kwargs)
     assert str(info.value).startswith(name)
 
 
 def test_config_types_are_checked():
     with pytest.raises(TypeError, match="runs"):
-        sweep.SweepConfig(runs=10.0)
+        grid.SweepConfig(runs=10.0)
     with pytest.raises(TypeError, match="sizes"):
-        sweep.SweepConfig(sizes="8,12")
+        grid.SweepConfig(sizes="8,12")
     with pytest.raises(TypeError, match="barrier"):
-        sweep.SweepConfig(barrier="yes")
+        grid.SweepConfig(barrier="yes")
 
 
 def test_max_steps_and_total_runs():
-    cfg = sweep.SweepConfig(max_duration_s=33.0)
+    cfg = grid.SweepConfig(max_duration_s=33.0)
     assert cfg.max_steps(0.033) == 1000 and cfg.max_steps(0.1) == 330
     assert cfg.total_runs == 5 * 3 * 3 * 3 * 1000
-    assert cfg.criterion == "pairwise" and sweep.SweepConfig(barrier=True).criterion == "centroid"
+    assert cfg.criterion == "pairwise" and grid.SweepConfig(barrier=True).criterion == "centroid"
 
 
 def test_plan_tasks_cover_every_run_once_and_respect_done():
-    tasks = sweep.plan_tasks(SMALL, ToyTeam(), batch_size=3)
-    keys = [sweep.run_key(t.cell, r) for t in tasks for r in t.runs]
+    tasks = grid.plan_tasks(SMALL, ToyTeam(), batch_size=3)
+    keys = [grid.run_key(t.cell, r) for t in tasks for r in t.runs]
     assert len(keys) == len(set(keys)) == SMALL.total_runs
     assert all(len(t.runs) <= 3 for t in tasks)
     assert [t.cell.n for t in tasks] == sorted((t.cell.n for t in tasks), reverse=True)
     done = set(keys[:10])
-    rest = sweep.plan_tasks(SMALL, ToyTeam(), done=done, batch_size=3)
-    assert {sweep.run_key(t.cell, r) for t in rest for r in t.runs} == set(keys) - done
+    rest = grid.plan_tasks(SMALL, ToyTeam(), done=done, batch_size=3)
+    assert {grid.run_key(t.cell, r) for t in rest for r in t.runs} == set(keys) - done
 
 
 def test_default_batch_size_bounds_memory():
-    assert sweep.default_batch_size(8, 1000) == 1000
-    assert sweep.default_batch_size(8, 10) == 10
-    assert sweep.default_batch_size(24, 1000) * 24 * 24 <= 400_000
-    assert sweep.default_batch_size(200, 1000) >= 1
+    assert grid.default_batch_size(8, 1000) == 1000
+    assert grid.default_batch_size(8, 10) == 10
+    assert grid.default_batch_size(24, 1000) * 24 * 24 <= 400_000
+    assert grid.default_batch_size(200, 1000) >= 1
 
 
 # --------------------------------------------------------------------------- identical results
@@ -160,11 +160,11 @@ def test_rows_do_not_depend_on_worker_count(tmp_path, reference):
 def test_runs_csv_has_the_documented_columns_and_one_row_per_run(tmp_path, reference):
     text = reference["runs.csv"].decode()
     lines = text.splitlines()
-    assert lines[0].split(",") == list(sweep.RUN_COLUMNS)
+    assert lines[0].split(",") == list(grid.RUN_COLUMNS)
     assert len(lines) == 1 + SMALL.total_runs
     summary = reference["summary.csv"].decode().splitlines()
-    assert summary[0].split(",") == list(sweep.SUMMARY_COLUMNS)
-    assert len(summary) == 1 + len(sweep.cells(SMALL))
+    assert summary[0].split(",") == list(grid.SUMMARY_COLUMNS)
+    assert len(summary) == 1 + len(grid.cells(SMALL))
 
 
 def test_summary_matches_the_rows(tmp_path, reference):
@@ -172,9 +172,9 @@ def test_summary_matches_the_rows(tmp_path, reference):
     out.mkdir()
     (out / "runs.csv").write_bytes(reference["runs.csv"])
     (out / "summary.csv").write_bytes(reference["summary.csv"])
-    rows = sweep.read_runs(out)
-    summary = read_table(out / "summary.csv", sweep.SUMMARY_COLUMNS)
-    from resilient.metrics import wilson_interval
+    rows = table.read_runs(out)
+    summary = read_table(out / "summary.csv", grid.SUMMARY_COLUMNS)
+    from resilient.method.metrics import wilson_interval
 
     for srow in summary:
         group = [
@@ -204,11 +204,11 @@ def test_resume_after_sigkill_gives_the_files_of_an_uninterrupted_sweep(tmp_path
     out = tmp_path / "killed"
     script = (
         f"import sys; sys.path.insert(0, {str(HERE)!r})\n"
-        "from resilient import sweep\n"
+        "from resilient.sweep import driver, grid\n"
         "from _sweep_toy import ToyTeam, toy_runner\n"
-        "cfg = sweep.SweepConfig(sizes=(4, 6), fractions=(0.25, 0.5), attacks=('deception', 'hybrid'),"
+        "cfg = grid.SweepConfig(sizes=(4, 6), fractions=(0.25, 0.5), attacks=('deception', 'hybrid'),"
         " defences=('none', 'switching'), runs=7, seed=3)\n"
-        f"sweep.run_sweep(cfg, {str(out)!r}, team=ToyTeam(), runner=toy_runner, workers=1, batch_size=2,"
+        f"driver.run_sweep(cfg, {str(out)!r}, team=ToyTeam(), runner=toy_runner, workers=1, batch_size=2,"
         " progress=False, figures=False)\n"
     )
     env = dict(os.environ, TOY_SLEEP_S="0.05")
@@ -224,7 +224,7 @@ def test_resume_after_sigkill_gives_the_files_of_an_uninterrupted_sweep(tmp_path
     finally:
         proc.wait(timeout=30)
     assert proc.returncode == -signal.SIGKILL
-    kept = read_table(runs, sweep.RUN_COLUMNS)
+    kept = read_table(runs, grid.RUN_COLUMNS)
     assert 10 <= len(kept) < SMALL.total_runs  # killed mid-sweep, finished runs on disk
     assert not (out / "summary.csv").exists()
     result = _run(out, resume=True, batch_size=5)
@@ -240,7 +240,7 @@ def test_partial_last_line_is_dropped_on_resume(tmp_path, reference):
     lines = reference["runs.csv"].split(b"\n")
     (out / "runs.csv").write_bytes(b"\n".join(lines[:21]) + b"\n" + lines[21][: len(lines[21]) // 2])
     (out / "summary.csv").unlink()
-    assert len(sweep.read_runs(out)) == 20  # readers ignore the cut line
+    assert len(table.read_runs(out)) == 20  # readers ignore the cut line
     with pytest.warns(RuntimeWarning, match="dropped an unfinished line"):
         result = _run(out, resume=True)
     assert result.skipped_runs == 20
@@ -258,12 +258,12 @@ def test_resume_of_a_complete_sweep_does_nothing_new(tmp_path, reference):
 def test_resume_with_another_config_is_refused_naming_the_key(tmp_path):
     out = tmp_path / "cfg"
     _run(out)
-    other = sweep.SweepConfig(**{**SMALL.__dict__, "runs": 8})
-    with pytest.raises(sweep.ConfigMismatchError, match=r"sweep\.runs") as info:
+    other = grid.SweepConfig(**{**SMALL.__dict__, "runs": 8})
+    with pytest.raises(grid.ConfigMismatchError, match=r"sweep\.runs") as info:
         _run(out, other, resume=True)
     assert "saved 7" in str(info.value) and "given 8" in str(info.value)
-    with pytest.raises(sweep.ConfigMismatchError, match=r"team\.skill"):
-        sweep.run_sweep(SMALL, out, team=ToyTeam(skill=0.9), runner=toy_runner, resume=True,
+    with pytest.raises(grid.ConfigMismatchError, match=r"team\.skill"):
+        driver.run_sweep(SMALL, out, team=ToyTeam(skill=0.9), runner=toy_runner, resume=True,
                         workers=1, progress=False, figures=False)
 
 
@@ -279,7 +279,7 @@ def test_existing_sweep_without_resume_is_refused(tmp_path):
 def test_a_busy_directory_is_refused(tmp_path):
     out = tmp_path / "busy"
     with DirectoryLock(out):
-        with pytest.raises(sweep.SweepLockedError, match="another running sweep"):
+        with pytest.raises(io.SweepLockedError, match="another running sweep"):
             _run(out)
     _run(out)  # the lock is gone with its holder
 
@@ -287,7 +287,7 @@ def test_a_busy_directory_is_refused(tmp_path):
 def test_config_json_round_trips(tmp_path):
     out = tmp_path / "cfgjson"
     _run(out)
-    loaded, team = sweep.load_config(out)
+    loaded, team = driver.load_config(out)
     assert loaded == SMALL
     assert team["skill"] == 0.5 and team["__type__"] == "ToyTeam"
     doc = json.loads((out / "config.json").read_text())
@@ -299,7 +299,7 @@ def test_runner_rows_are_checked(tmp_path):
         return toy_runner(task)[:-1]
 
     with pytest.raises(RuntimeError, match="runner"):
-        sweep.run_sweep(SMALL, tmp_path / "short", team=ToyTeam(), runner=short, workers=1,
+        driver.run_sweep(SMALL, tmp_path / "short", team=ToyTeam(), runner=short, workers=1,
                         progress=False, figures=False, batch_size=2)
 
 

@@ -7,7 +7,7 @@ import math
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from resilient._sweep_io import append_rows, create_table, first_difference, format_value, read_table, repair_tail
+from resilient.sweep.io import append_rows, create_table, first_difference, format_value, read_table, repair_tail
 
 COLUMNS = ("key", "x", "flag", "note")
 

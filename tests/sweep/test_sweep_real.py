@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from resilient import sweep
-from resilient.metrics import wilson_interval
+from resilient.method.metrics import wilson_interval
+from resilient.sweep import batch, driver, grid, replay, table
 
-TINY = sweep.SweepConfig(
+TINY = grid.SweepConfig(
     sizes=(5,), fractions=(0.5,), attacks=("deception", "dos"), defences=("none", "switching"),
     runs=3, seed=11, max_duration_s=4.0, attack_start_s=(0.5, 1.5),
 )
@@ -36,13 +36,13 @@ def _files(out: Path) -> dict[str, bytes]:
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> tuple[Path, dict[str, bytes]]:
     out = tmp_path_factory.mktemp("real") / "ref"
-    sweep.run_sweep(TINY, out, workers=1, batch_size=3, progress=False, figures=False)
+    driver.run_sweep(TINY, out, workers=1, batch_size=3, progress=False, figures=False)
     return out, _files(out)
 
 
 def test_rows_are_plausible(reference):
     out, _ = reference
-    rows = sweep.read_runs(out)
+    rows = table.read_runs(out)
     assert len(rows) == TINY.total_runs
     for r in rows:
         assert r["n_attacked"] == "2" or r["n_attacked"] == "3"  # round(0.5 * 5) robots compromised
@@ -58,22 +58,22 @@ def test_rows_are_plausible(reference):
 
 def test_processes_dask_and_batch_sizes_give_the_same_rows(tmp_path, reference):
     _, ref = reference
-    sweep.run_sweep(TINY, tmp_path / "p", workers=2, batch_size=1, progress=False, figures=False)
+    driver.run_sweep(TINY, tmp_path / "p", workers=2, batch_size=1, progress=False, figures=False)
     assert _files(tmp_path / "p") == ref
     pytest.importorskip("dask.distributed")
-    sweep.run_sweep(TINY, tmp_path / "d", workers=2, dask="local", batch_size=2, progress=False, figures=False)
+    driver.run_sweep(TINY, tmp_path / "d", workers=2, dask="local", batch_size=2, progress=False, figures=False)
     assert _files(tmp_path / "d") == ref
 
 
 def test_barrier_rows_do_not_depend_on_the_batch(tmp_path):
     # rps's QP warm-starts from its previous call: each run needs its own certificate, or a
     # run's numbers depend on the runs that share its batch (found at 1e9333c).
-    cfg = sweep.SweepConfig(
+    cfg = grid.SweepConfig(
         sizes=(8,), fractions=(0.25,), attacks=("dos",), defences=("none",), runs=4, seed=0,
         max_duration_s=12.0, attack_start_s=(0.3, 0.6), barrier=True,
     )
-    sweep.run_sweep(cfg, tmp_path / "b4", workers=1, batch_size=4, progress=False, figures=False)
-    sweep.run_sweep(cfg, tmp_path / "b1", workers=1, batch_size=1, progress=False, figures=False)
+    driver.run_sweep(cfg, tmp_path / "b4", workers=1, batch_size=4, progress=False, figures=False)
+    driver.run_sweep(cfg, tmp_path / "b1", workers=1, batch_size=1, progress=False, figures=False)
     assert (tmp_path / "b4" / "runs.csv").read_bytes() == (tmp_path / "b1" / "runs.csv").read_bytes()
 
 
@@ -94,7 +94,7 @@ def test_cli_killed_then_resumed_gives_the_uninterrupted_files(tmp_path, referen
     finally:
         proc.wait(timeout=30)
     assert proc.returncode == -signal.SIGKILL, proc.stderr.read().decode()
-    kept = len(sweep.read_runs(out))
+    kept = len(table.read_runs(out))
     assert 3 <= kept < TINY.total_runs
     done = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
@@ -114,21 +114,21 @@ def test_cli_resume_with_other_options_names_the_key(tmp_path, reference):
 
 def test_replay_reproduces_the_row_and_draws_the_run(tmp_path, reference):
     out, _ = reference
-    key = sweep.run_key(sweep.Cell(5, 0.5, "deception", "switching"), 1)
-    result = sweep.replay(out, key, out=tmp_path / "replay")
+    key = grid.run_key(grid.Cell(5, 0.5, "deception", "switching"), 1)
+    result = replay.replay(out, key, out=tmp_path / "replay")
     assert result.matches, result.mismatch
     assert result.rerun == result.row
     # The per-script path (Team + filterpy) follows the batched run.
     assert result.script_deviation_m < 1e-9
     names = {p.name for p in result.files}
     assert f"{key}.npz" in names and any(n.endswith("trajectories.png") for n in names)
-    from resilient.logs import load_log
+    from resilient.report.log_reader import load_log
 
     log = load_log(result.log)
     assert log.n_robots == 5 and log.meta["defence"] == "switching"
     assert log.attacked.size == int(result.row["n_attacked"])
     with pytest.raises(ValueError, match="key"):
-        sweep.replay(out, "n9_f0.5_dos_none_r0")
+        replay.replay(out, "n9_f0.5_dos_none_r0")
 
 
 @pytest.mark.parametrize(
@@ -188,15 +188,15 @@ def test_claim_uncertainty_removes_the_dense_dos_false_alarms():
     """
     import dataclasses
 
-    from resilient import team
+    from resilient.method import team_step
 
-    base = team.TeamConfig()
-    cfg = sweep.SweepConfig(sizes=(20,), fractions=(0.25,), attacks=("dos",), defences=("switching",), runs=16, seed=3)
+    base = team_step.TeamConfig()
+    cfg = grid.SweepConfig(sizes=(20,), fractions=(0.25,), attacks=("dos",), defences=("switching",), runs=16, seed=3)
     results = {}
     for name, kw in (("legacy", {"doa_model": "legacy"}), ("sep", {"doa_model": "legacy", "doa_min_separation_m": 0.1}),
                      ("isolation", {})):
         tc = dataclasses.replace(base, detection=dataclasses.replace(base.detection, **kw))
-        results[name] = sweep.simulate_batch(sweep.plan_tasks(cfg, tc)[0])
+        results[name] = batch.simulate_batch(grid.plan_tasks(cfg, tc)[0])
     legacy, separated, default = results["legacy"], results["sep"], results["isolation"]
     assert separated.false_alarms.sum() * 3 <= legacy.false_alarms.sum()
     assert default.false_alarms.sum() * 10 <= legacy.false_alarms.sum()

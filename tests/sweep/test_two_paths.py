@@ -4,7 +4,7 @@ One run of a sweep cell is simulated by the batched ``team.simulate`` (a
 ``runs.csv`` row) and by the per-script ``Team`` loop the sweep's replay uses;
 the second one's log goes through ``report.summarize_log`` (what
 ``summary.json`` holds). Every number both report must agree: they share the
-definitions of :mod:`resilient.metrics`.
+definitions of :mod:`resilient.method.metrics`.
 """
 
 from __future__ import annotations
@@ -15,12 +15,15 @@ import math
 import numpy as np
 import pytest
 
-from resilient import logs, report, sweep
-from resilient.detection import DetectionConfig
-from resilient.plant import run_model_loop
-from resilient.team import TeamConfig
+from resilient.method import log_writer as logs
+from resilient.method.detection.config import DetectionConfig
+from resilient.method.team_step import TeamConfig
+from resilient.report import figures as report
+from resilient.report import log_reader
+from resilient.simulation.plant import run_model_loop
+from resilient.sweep import batch, grid
 
-CONFIG = sweep.SweepConfig(
+CONFIG = grid.SweepConfig(
     sizes=(8,), fractions=(0.25,), attacks=("deception", "dos", "hybrid"), defences=("switching",),
     runs=1, seed=5, max_duration_s=8.0, attack_start_s=(0.5, 1.5),
 )
@@ -34,18 +37,18 @@ def _touchy() -> TeamConfig:
 
 
 def _both_paths(tmp_path, attack: str, run: int = 0, team: TeamConfig | None = None) -> tuple[dict, dict]:
-    cell = sweep.Cell(8, 0.25, attack, "switching")
-    seed = sweep.run_seed(CONFIG.seed, cell.n, cell.fraction, cell.attack, run)
-    task = sweep.Task(CONFIG, team or TeamConfig(), cell, (run,), (seed,))
-    result = sweep.simulate_batch(task)
-    row = sweep.run_task(task)[0]
-    x0, schedule, rng = sweep.run_scenario(task, seed)
-    team_cfg = sweep.team_config_for(task.team, cell.defence)
+    cell = grid.Cell(8, 0.25, attack, "switching")
+    seed = grid.run_seed(CONFIG.seed, cell.n, cell.fraction, cell.attack, run)
+    task = grid.Task(CONFIG, team or TeamConfig(), cell, (run,), (seed,))
+    result = batch.simulate_batch(task)
+    row = batch.run_task(task)[0]
+    x0, schedule, rng = batch.run_scenario(task, seed)
+    team_cfg = batch.team_config_for(task.team, cell.defence)
     arrays = run_model_loop(team_cfg, x0, schedule, rng, int(result.end_step[0]))
     poses = arrays.pop("poses")
     meta = {"scenario": "two paths", "n_robots": cell.n, "dt": team_cfg.dt, "consensus_criterion": result.criterion}
     path = logs.save_log(tmp_path / f"{attack}.npz", logs.run_log_arrays(arrays, poses, schedule, team_cfg, meta))
-    return row, report.summarize_log(logs.load_log(path))
+    return row, report.summarize_log(log_reader.load_log(path))
 
 
 @pytest.mark.parametrize(
