@@ -89,11 +89,20 @@ def _planar_rows(v: np.ndarray) -> np.ndarray:
 def _along_across(dxi: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Components of ``dxi`` (2 x N) along ``[cos h, sin h]`` and along ``[-sin h, cos h]``.
 
-    Summed from ``+0.0`` as a dot product is, so a zero component is ``+0.0``
-    (never ``-0.0``) and ``atan2`` of it gives the official's angle.
+    Each is the official's ``np.dot`` of two 2-vectors, through the same BLAS
+    ``ddot`` (``np.vecdot`` on contiguous rows): whether that kernel fuses
+    the multiply-adds depends on the CPU, and a component that is zero with
+    one rounding is a tiny number of either sign with the other, where
+    ``atan2`` jumps by 2 pi. An elementwise formula would match the official
+    on some machines only.
     """
     c, s = np.cos(heading), np.sin(heading)
-    return (0.0 + c * dxi[0]) + s * dxi[1], (0.0 - s * dxi[0]) + c * dxi[1]
+    v = np.ascontiguousarray(dxi.T)
+    fwd = np.empty_like(v)
+    fwd[:, 0], fwd[:, 1] = c, s
+    perp = np.empty_like(v)
+    perp[:, 0], perp[:, 1] = -s, c
+    return np.vecdot(fwd, v), np.vecdot(perp, v)
 
 
 def create_si_to_uni_dynamics(linear_velocity_gain=1, angular_velocity_limit=np.pi) -> ArrayFn:

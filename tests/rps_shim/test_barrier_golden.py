@@ -1,6 +1,6 @@
 """The four certificates and ``_solve_qp`` against the official V2 module's recorded answers.
 
-``tests/golden/certificates/`` holds the official module's outputs on 228
+``tests/golden/certificates/<class>/`` holds the official module's outputs on 228
 probes (random, near the walls, with obstacles, with other parameters,
 closed-loop states, infeasible and fewer than two robots), recorded by
 ``make_certificates.py`` in the official's environment (numpy 2.2.6, cvxopt
@@ -29,10 +29,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rps.utilities.barrier_certificates as bc
+from rps._numerics import numeric_class
 from rps.errors import BarrierCertificateWarning
 from rps.utilities._qp import testbed as tb
 
-GOLDEN = Path(__file__).resolve().parents[1] / "golden" / "certificates"
+# One recording per numeric class (rps._numerics): the official's QP rows differ in the last bits between
+# AVX2 and AVX-512 machines (its np.dot and scalar pow), and ours must follow the official on each.
+GOLDEN = Path(__file__).resolve().parents[1] / "golden" / "certificates" / numeric_class()
+if not GOLDEN.is_dir():
+    pytest.skip(f"no official certificates recorded for numeric class {numeric_class()!r} (make_certificates.py)",
+                allow_module_level=True)
 MANIFEST = json.loads((GOLDEN / "manifest.json").read_text())
 DATA = np.load(GOLDEN / "certificates.npz")
 FACTORY = {
@@ -111,16 +117,27 @@ def test_testbed_states_the_official_qp_bit_for_bit(k, case):
     assert np.array_equal(b, DATA[f"{k}/qp_h"])
 
 
+#: Where cvxopt diverges (4 infeasible problems: duality gaps 4e83 to 1e107) its last iterate is noise of the
+#: BLAS it was built with: on an AVX-512 machine cvxopt 1.3.3 itself (RPS_QP=cvxopt), like our clone, ends
+#: 0.16 m/s from the official's 1.3.2 on coincident_si (equal on AVX2 machines). Compared on the plain class only.
+DIVERGED_GAP = 1e6
+
+
 def test_testbed_answers_match_the_official():
     worst = 0.0
+    compared = 0
     for k, case in CASES:
         out, caught, dx = _call(k, case, "testbed")
         assert [str(w.message) for w in caught] == case["warnings"], case["name"]
         assert (out is dx) == case["identity"], case["name"]
         assert out.shape == DATA[f"{k}/out"].shape, case["name"]
+        if case.get("gap", 0.0) > DIVERGED_GAP and MANIFEST["numeric_class"] != "plain":
+            continue
+        compared += 1
         worst = max(worst, float(np.max(np.abs(out - DATA[f"{k}/out"]), initial=0.0)))
-    # Measured: 0 in the official's environment, ~1e-12 here (cvxopt 1.3.3, numpy 2.4).
+    # Measured: 0 in the official's environment, ~1e-12 here (cvxopt 1.3.3, numpy 2.4), 1.4e-11 on AVX-512.
     assert worst <= 1e-9
+    assert compared >= len(CASES) - 4
 
 
 def test_exact_lies_within_the_official_solvers_error():

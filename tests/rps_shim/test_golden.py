@@ -1,8 +1,11 @@
 """Golden tests: our `rps` against outputs recorded from the official simulator V2.
 
 The probes (``tests/golden/probes.py``) are run here against our ``rps`` and compared with
-``tests/golden/`` (written by ``scripts/make_golden.py`` from the official package with the
-testbed's versions; no official code is needed here, and no network).
+``tests/golden/<class>/`` (written by ``scripts/make_golden.py`` from the official package with
+the testbed's versions; no official code is needed here, and no network). ``<class>`` is this
+machine's numeric class (:func:`rps._numerics.numeric_class`): the official's own outputs differ
+in the last bits, and at an ``atan2`` branch by 2 pi, between AVX2 and AVX-512 machines, so each
+class has its recording; ``test_golden_classes.py`` checks the other class where it can.
 
 Tolerances (issue 11):
 
@@ -44,8 +47,13 @@ from typing import Any
 
 import numpy as np
 import pytest
+from rps._numerics import numeric_class
 
 GOLDEN = Path(__file__).resolve().parents[1] / "golden"
+CLASS_DIR = GOLDEN / numeric_class()
+if not CLASS_DIR.is_dir():
+    pytest.skip(f"no official outputs recorded for numeric class {numeric_class()!r} (scripts/make_golden.py)",
+                allow_module_level=True)
 TOL = 1e-9
 RELTOL, ABSTOL = 1e-2, 1e-7  # the official's cvxopt stopping tolerances
 TESTBED_VERSIONS = {"numpy": "2.2.6", "scipy": "1.15.3", "matplotlib": "3.10.8", "cvxopt": "1.3.2"}
@@ -61,9 +69,9 @@ def _load_probes() -> Any:
 
 
 probes = _load_probes()
-META = json.loads((GOLDEN / "golden.json").read_text())
-MANIFEST = json.loads((GOLDEN / "manifest.json").read_text())
-with np.load(GOLDEN / "golden.npz", allow_pickle=False) as _npz:
+META = json.loads((CLASS_DIR / "golden.json").read_text())
+MANIFEST = json.loads((CLASS_DIR / "manifest.json").read_text())
+with np.load(CLASS_DIR / "golden.npz", allow_pickle=False) as _npz:
     ARRAYS = {k: _npz[k] for k in _npz.files}
 BY_ID = {p.id: p for p in probes.PROBES}
 
@@ -255,7 +263,8 @@ def test_golden_files_current() -> None:
     assert sorted(META["probes"]) == sorted(BY_ID)
     assert MANIFEST["official"]["commit"].startswith("b23069e")
     assert {k: MANIFEST["versions"][k] for k in TESTBED_VERSIONS} == TESTBED_VERSIONS
-    size = sum((GOLDEN / n).stat().st_size for n in ("golden.npz", "golden.json", "manifest.json"))
+    assert MANIFEST["numeric_class"] == numeric_class()
+    size = sum((CLASS_DIR / n).stat().st_size for n in ("golden.npz", "golden.json", "manifest.json"))
     assert size < 5e6
 
 

@@ -1,22 +1,31 @@
 """A small seeded grid's runs.csv rows against committed golden rows (speed work must not change a row).
 
-The golden rows (``tests/sweep/golden_rows.csv``) were made with the code
+The golden rows (``tests/sweep/golden_rows/<class>.csv``) were made with the code
 before the batched-step speed work (commit 1e9333c) and the speed work
 reproduces them character for character: the same draws in the same order,
-the same arithmetic on every pair that is read. A change that alters rows on
-purpose (a new detector, a new definition) regenerates them with::
+the same arithmetic on every pair that is read. ``<class>`` is the machine's
+numeric class (:func:`rps._numerics.numeric_class`): numpy's vectorised
+``arctan2``, ``log10``, ``power`` ... and OpenBLAS's ``ddot`` round differently
+on AVX2 (``plain``) and AVX-512 (``fused``) machines, which moves one printed
+digit of one row of this grid. On an AVX-512 machine the plain rows are
+checked too, in a process under ``PLAIN_ENVIRONMENT``. A change that alters
+rows on purpose (a new detector, a new definition) regenerates them with::
 
-    python tests/sweep/test_golden_rows.py
+    python tests/sweep/test_golden_rows.py            # this machine's class
+    python tests/sweep/test_golden_rows.py --plain    # the plain class, on an AVX-512 machine
 
 and says so in its commit message.
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from rps._numerics import PLAIN_ENVIRONMENT, numeric_class
 
 from resilient.method import team_step
 from resilient.simulation import kernels
@@ -24,7 +33,8 @@ from resilient.sweep import batch, grid
 from resilient.sweep.driver import Job
 from resilient.sweep.io import format_value
 
-GOLDEN = Path(__file__).with_name("golden_rows.csv")
+ROWS = Path(__file__).with_name("golden_rows")
+GOLDEN = ROWS / f"{numeric_class()}.csv"
 
 #: SI plant: P0, W-MSR and switching (P1 under deception, P2 under DoS) at two team sizes.
 SI = grid.SweepConfig(
@@ -50,7 +60,7 @@ def golden_text() -> str:
     return "\n".join(lines) + "\n"
 
 
-@pytest.mark.skipif(not GOLDEN.exists(), reason="no golden rows committed")
+@pytest.mark.skipif(not GOLDEN.exists(), reason=f"no golden rows committed for numeric class {numeric_class()!r}")
 @pytest.mark.parametrize(
     "kernel",
     [
@@ -69,6 +79,25 @@ def test_rows_match_the_golden_rows(kernel, monkeypatch):
     assert not diff, f"{len(diff)} rows differ, first:\n  golden {diff[0][0]}\n  now    {diff[0][1]}"
 
 
-if __name__ == "__main__":  # regenerate: python tests/sweep/test_golden_rows.py
+@pytest.mark.skipif(numeric_class() != "fused", reason="the plain class is emulated on AVX-512 machines only")
+def test_rows_under_plain_numerics_match_the_plain_rows():
+    # The same code computing as an AVX2 machine does gives that class's rows, character for character.
+    env = dict(os.environ, **PLAIN_ENVIRONMENT, RESILIENT_KERNEL="numpy")
+    code = "import sys, test_golden_rows as t; assert t.numeric_class() == 'plain'; sys.stdout.write(t.golden_text())"
+    out = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).parent, env=env, capture_output=True,
+                         text=True, check=True, timeout=600).stdout
+    assert out == (ROWS / "plain.csv").read_text()
+
+
+def _main(argv: list[str]) -> None:
+    if "--plain" in argv:  # rerun under the plain class's environment
+        env = dict(os.environ, **PLAIN_ENVIRONMENT, RESILIENT_KERNEL="numpy")
+        subprocess.run([sys.executable, __file__], env=env, check=True)
+        return
+    GOLDEN.parent.mkdir(exist_ok=True)
     GOLDEN.write_text(golden_text())
     print(f"wrote {GOLDEN} ({len(GOLDEN.read_text().splitlines()) - 1} rows)", file=sys.stderr)
+
+
+if __name__ == "__main__":  # regenerate: python tests/sweep/test_golden_rows.py [--plain]
+    _main(sys.argv[1:])

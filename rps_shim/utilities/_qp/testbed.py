@@ -8,8 +8,13 @@ the testbed's loose interior-point answers, not only the exact optimum.
 
 Bit-for-bit agreement needs the same operations in the same order:
 
-* ``h_ij^3`` is ``np.power`` (the official's scalar ``h**3``; ``h*h*h``
-  rounds differently);
+* ``h_ij = diff . diff`` goes through the same BLAS ``ddot`` as the
+  official's ``np.dot`` (``np.vecdot`` on contiguous rows: which kernel,
+  and whether it fuses multiply-adds, depends on the CPU, so an elementwise
+  formula matches on some machines only);
+* ``h_ij^3`` is the C library's ``pow``, as the official's scalar ``h**3``
+  (numpy's vectorised ``np.power`` uses SIMD code on AVX-512 machines that
+  rounds differently, and ``h*h*h`` rounds differently everywhere);
 * the projection maps rotate with batched ``np.matmul`` of the per-robot
   ``2 x 2`` products (the official multiplies ``T @ R`` first and then the
   vector through BLAS, which fuses a multiply-add; elementwise formulas
@@ -172,17 +177,23 @@ def si_problem(x: np.ndarray, safety_radius: float, barrier_gain: float, magnitu
     b = template_b.copy()
     P = I.shape[0]
     diff = x[:2, I] - x[:2, J]
-    h = diff[0] * diff[0] + diff[1] * diff[1] - safety_radius**2
+    rows = np.ascontiguousarray(diff.T)  # one contiguous pair difference per row, as the official's `diff`
+    h = np.vecdot(rows, rows) - safety_radius**2
     # The same four products per pair as the official's row-by-row fill, written in one scatter.
     A.reshape(-1)[flat] = np.concatenate((-2 * diff, 2 * diff), axis=None)
-    b[:P] = barrier_gain * np.power(h, 3)
+    b[:P] = barrier_gain * _cubes(h)
     if boundary is not None:
         bp = boundary
         half = safety_radius / 2
         px, py = x[0], x[1]
         margins = np.stack([bp[3] - half - py, py - bp[2] - half, bp[1] - half - px, px - bp[0] - half], axis=1)
-        b[P:P + 4 * n] = (0.4 * barrier_gain * np.power(margins, 3)).ravel()
+        b[P:P + 4 * n] = (0.4 * barrier_gain * _cubes(margins)).ravel()
     return A, b
+
+
+def _cubes(v: np.ndarray) -> np.ndarray:
+    """``v ** 3`` elementwise by the C library's ``pow``, as the official's scalar ``**`` (see the module docstring)."""
+    return np.array([t**3 for t in v.ravel().tolist()], dtype=np.float64).reshape(v.shape)
 
 
 def si_points(x: np.ndarray, d: float) -> np.ndarray:

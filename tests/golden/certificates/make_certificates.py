@@ -10,7 +10,11 @@ It imports the official ``rps.utilities.barrier_certificates``, wraps the
 ``cvxopt.solvers.qp`` it calls so that each call's ``G``, ``h`` and solver
 report are recorded, and writes ``certificates.npz`` (inputs, the QP each call
 stated, cvxopt's answer and statistics, the certificate's output) and
-``manifest.json`` (official commit, versions, case list) next to this file.
+``manifest.json`` (official commit, versions, case list) into ``<class>/``
+beside this file: the numeric class of the machine (``rps/_numerics.py``:
+``plain`` on AVX2 machines, ``fused`` on AVX-512 ones). ``--numerics plain``
+reruns itself under ``PLAIN_ENVIRONMENT``, so an AVX-512 machine remakes the
+plain class's outputs too (bit for bit).
 No official code is stored. ``tests/rps_shim/test_barrier_golden.py`` reads them.
 """
 
@@ -18,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -166,11 +171,29 @@ def recorded(module, rng: np.random.Generator):
                     p = p + 0.033 * f(dxi, x)
 
 
+def _numerics_module():
+    """rps/_numerics.py of this repository, loaded by path (the official rps is the one on sys.path)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("_rps_numerics", HERE.parents[2] / "rps_shim" / "_numerics.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--official", required=True, help="folder holding the official rps package")
     ap.add_argument("--commit", default="b23069e", help="official commit, when PATH is not a git checkout")
+    ap.add_argument("--numerics", choices=("native", "plain"), default="native",
+                    help="plain: compute as an AVX2 machine would (PLAIN_ENVIRONMENT)")
     args = ap.parse_args(argv)
+    numerics = _numerics_module()
+    if args.numerics == "plain" and any(os.environ.get(k) != v for k, v in numerics.PLAIN_ENVIRONMENT.items()):
+        # The variables act when numpy loads: start again under them.
+        os.execve(sys.executable, [sys.executable, *sys.argv], {**os.environ, **numerics.PLAIN_ENVIRONMENT})
+    out_dir = HERE / numerics.numeric_class()
+    out_dir.mkdir(exist_ok=True)
     sys.path.insert(0, str(Path(args.official).resolve()))
     import cvxopt
     import rps.utilities.barrier_certificates as bc
@@ -218,7 +241,7 @@ def main(argv=None) -> int:
     arrays[f"{k}/vhat"], arrays[f"{k}/A"] = np.zeros(2), np.array([[1.0, 0.0], [-1.0, 0.0]])
     arrays[f"{k}/b"], arrays[f"{k}/out"] = np.array([-0.1, -0.1]), np.zeros(0)
 
-    np.savez_compressed(HERE / "certificates.npz", **arrays)
+    np.savez_compressed(out_dir / "certificates.npz", **arrays)
     commit = subprocess.run(["git", "-C", args.official, "rev-parse", "HEAD"], capture_output=True, text=True,
                             check=False)
     manifest = {
@@ -227,10 +250,11 @@ def main(argv=None) -> int:
         "numpy": np.__version__,
         "cvxopt": cvxopt.__version__,
         "cvxopt_options": {k: bc.options[k] for k in ("show_progress", "reltol", "feastol", "maxiters")},
+        "numeric_class": numerics.numeric_class(),
         "cases": names,
     }
-    (HERE / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
-    print(f"{len(names)} cases written to {HERE}")
+    (out_dir / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
+    print(f"{len(names)} cases written to {out_dir}")
     return 0
 
 
