@@ -1,8 +1,10 @@
 """What the five experiment scripts share (a companion module): initial conditions, run-time parameters, the loop.
 
 Each script of ``experiments/`` creates its Robotarium (8 robots, fixed
-initial conditions), states its attack schedule and defence, calls
-:func:`run_experiment`, then ``r.debug()``. :func:`run_experiment` runs
+initial conditions), states its attack schedule and defence, runs the loop,
+then ``r.debug()``. ``deception.py`` writes its loop out (the tutorial's
+form, docs/tutorial.md) and saves its log with :func:`save_log`; the other
+four call :func:`run_experiment`, which runs
 :func:`resilient.method.script_loop.run_script_loop` (the per-script loop: sensor and
 attack layers, the team, the attack layer's certified commands, ``step``) on
 the Robotarium with :func:`robotarium_maps`: the rps SI <-> unicycle
@@ -37,12 +39,12 @@ import random
 from typing import Any
 
 import numpy as np
-from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
-from rps.utilities.transformations import create_si_to_uni_mapping, create_uni_to_si_mapping
 
-from resilient.method import log_writer as logs
+from resilient.method import log_writer
 from resilient.method.attacks.schedule import AttackSchedule
-from resilient.method.script_loop import PlantMaps, run_script_loop
+from resilient.method.plant_maps import PROJECTION_DISTANCE_M, robotarium_maps
+from resilient.method.script_loop import run_script_loop
+from resilient.method.team import Team
 from resilient.method.team_step import TeamConfig
 
 __all__ = [
@@ -50,11 +52,11 @@ __all__ = [
     "INITIAL_CONDITIONS",
     "DEFAULT_DURATION_S",
     "DEFAULT_SEED",
-    "PROJECTION_DISTANCE_M",
     "duration_s",
     "seed",
-    "limit_wheel_speeds",
-    "robotarium_maps",
+    "steps",
+    "team_config",
+    "save_log",
     "run_experiment",
 ]
 
@@ -71,8 +73,6 @@ INITIAL_CONDITIONS = np.array(
 )
 DEFAULT_DURATION_S = 60.0
 DEFAULT_SEED = 1
-#: The model's state is the point this far ahead of each robot (m).
-PROJECTION_DISTANCE_M = 0.05
 _MAX_DURATION_S = 900.0
 
 
@@ -111,23 +111,6 @@ random.seed(seed())
 np.random.seed(seed())
 
 
-def limit_wheel_speeds(dxu: np.ndarray, r: Any) -> np.ndarray:
-    """Scale each robot's ``[v; omega]`` so both wheels stay within ``MAX_WHEEL_VELOCITY``.
-
-    The robot would clip the wheels itself (and the validator would count an
-    actuator warning); scaling the pair keeps the path's curvature, only the
-    speed along it drops. ``dxu`` is ``2 x N``; returns a new array.
-    """
-    radius, base = float(r.WHEEL_RADIUS), float(r.BASE_LENGTH)
-    wheel_max = float(r.MAX_WHEEL_VELOCITY)
-    right = (2.0 * dxu[0] + base * dxu[1]) / (2.0 * radius)
-    left = (2.0 * dxu[0] - base * dxu[1]) / (2.0 * radius)
-    peak = np.maximum(np.abs(right), np.abs(left))
-    # A small margin below the limit: the validator compares with '>' after a float round trip.
-    scale = np.minimum(1.0, 0.99 * wheel_max / np.maximum(peak, 1e-12))
-    return dxu * scale
-
-
 def _save(
     arrays: dict, schedule: AttackSchedule, team_config: TeamConfig, meta: dict, path: str, *, complete: bool
 ) -> Any:
@@ -135,24 +118,51 @@ def _save(
     arrays = dict(arrays)
     poses = arrays.pop("poses")
     meta = {**meta, "complete": complete}
-    return logs.save_log(path, logs.run_log_arrays(arrays, poses, schedule, team_config, meta))
+    return log_writer.save_log(path, log_writer.run_log_arrays(arrays, poses, schedule, team_config, meta))
 
 
-def robotarium_maps(r: Any) -> PlantMaps:
-    """The rps transformations at ``PROJECTION_DISTANCE_M`` and the certificate of every executed command.
+def steps(r: Any) -> int:
+    """Control steps of the experiment on ``r``: :func:`duration_s` at ``r.TIME_STEP``."""
+    return int(round(duration_s() / float(r.TIME_STEP)))
 
-    The certificate is the unicycle barrier certificate with boundary on the true poses, then
-    :func:`limit_wheel_speeds`: the attack layer applies both to every command after the actuator
-    attack, so a replaced (stale) command goes through them too.
+
+def team_config(defence: str, r: Any) -> TeamConfig:
+    """The team of every experiment: ``defence``, ``r``'s time step, the centroid criterion (collision avoidance on)."""
+    return TeamConfig(defence=defence, dt=float(r.TIME_STEP), criterion="centroid")
+
+
+def _meta(r: Any, scenario: str, defence: str, initial_conditions: np.ndarray, run_seed: int, duration: float) -> dict:
+    return {
+        "scenario": scenario,
+        "seed": run_seed,
+        "defence": defence,
+        "n_robots": int(r.number_of_robots),
+        "dt": float(r.TIME_STEP),
+        "duration_s": duration,
+        "complete": False,  # set when the log is written
+        "collision_avoidance": True,
+        "consensus_criterion": "centroid",
+        "projection_distance_m": PROJECTION_DISTANCE_M,
+        "initial_conditions": np.asarray(initial_conditions, dtype=float).tolist(),
+    }
+
+
+def save_log(
+    r: Any, team: Team, true_poses: list, *, scenario: str, schedule: AttackSchedule, initial_conditions: np.ndarray
+) -> str:
+    """Write ``<scenario>_log.npz`` in the working directory from a script's own loop; return its path.
+
+    ``true_poses`` holds the ``3 x N`` true poses read at each step (``r.physical_poses``);
+    only the steps the team completed are kept, and the log says whether all
+    :func:`steps` were done (``meta["complete"]``): a run stopped early keeps its data.
     """
-    si_to_uni_dyn, uni_to_si_states = create_si_to_uni_mapping(projection_distance=PROJECTION_DISTANCE_M)
-    uni_to_si_dyn, _ = create_uni_to_si_mapping(projection_distance=PROJECTION_DISTANCE_M)
-    barrier = create_uni_barrier_certificate_with_boundary()
-
-    def safe(dxu: np.ndarray, physical: np.ndarray) -> np.ndarray:
-        return limit_wheel_speeds(barrier(dxu, physical), r)
-
-    return PlantMaps(si_to_uni_dyn, uni_to_si_states, uni_to_si_dyn, safe)
+    arrays = team.log()
+    done = arrays["t"].shape[0]
+    poses = [np.asarray(p, dtype=float).T for p in true_poses[:done]]
+    arrays["poses"] = np.stack(poses) if poses else np.zeros((0, team.n_robots, 3))
+    meta = _meta(r, scenario, team.config.defence, initial_conditions, seed(), duration_s())
+    path = os.path.join(os.getcwd(), f"{scenario}_log.npz")
+    return str(_save(arrays, schedule, team.config, meta, path, complete=done == steps(r)))
 
 
 def run_experiment(
@@ -190,26 +200,14 @@ def run_experiment(
     dt = float(r.TIME_STEP)
     duration = duration_s() if duration is None else float(duration)
     run_seed = seed() if run_seed is None else int(run_seed)
-    team_config = TeamConfig(defence=defence, dt=dt, criterion="centroid")
-    meta = {
-        "scenario": scenario,
-        "seed": run_seed,
-        "defence": defence,
-        "n_robots": int(r.number_of_robots),
-        "dt": dt,
-        "duration_s": duration,
-        "complete": False,  # set when the log is written
-        "collision_avoidance": True,
-        "consensus_criterion": "centroid",
-        "projection_distance_m": PROJECTION_DISTANCE_M,
-        "initial_conditions": np.asarray(initial_conditions, dtype=float).tolist(),
-    }
+    config = team_config(defence, r)
+    meta = _meta(r, scenario, defence, initial_conditions, run_seed, duration)
     save = functools.partial(
-        _save, schedule=schedule, team_config=team_config, meta=meta,
+        _save, schedule=schedule, team_config=config, meta=meta,
         path=os.path.join(os.getcwd(), log_file or f"{scenario}_log.npz"),
     )
     arrays = run_script_loop(
-        r, team_config, schedule, initial_conditions, int(round(duration / dt)), np.random.default_rng(run_seed),
+        r, config, schedule, initial_conditions, int(round(duration / dt)), np.random.default_rng(run_seed),
         robotarium_maps(r), on_stop=functools.partial(save, complete=False),
     )
     return str(save(arrays, complete=True))

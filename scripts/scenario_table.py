@@ -12,7 +12,7 @@ the wall time of the dry run (start-up included).
 
 Run: ``python scripts/scenario_table.py [--runs runs/scenarios] [--duration 60] [--seed 1]``
 (about a minute per scenario on a loaded 2-core machine; scenarios run two at a time).
-The README's figure is ``<runs>/deception/deception_log_a_trajectories.png``;
+The README's figure (docs/figures/) is ``<runs>/deception/deception_log_a_trajectories.png``;
 ``--figures-to docs/figures`` copies the deception figures (PNG) there.
 """
 

@@ -1,4 +1,4 @@
-"""The README's Monte Carlo table from a sweep's ``summary.csv``: the three defences side by side.
+"""The Monte Carlo table of docs/results.md from a sweep's ``summary.csv``: the three defences side by side.
 
 One row per cell (N, compromised fraction, attack): the consensus rate of
 each defence with its 95 % Wilson interval, ours in bold; ours over the runs

@@ -5,8 +5,9 @@ import counts, at module level or inside a function (a lazy import is still
 an edge), except those under ``if TYPE_CHECKING:``.
 
 * ``resilient.method`` (what a bundle ships to the testbed) imports from
-  nothing outside itself but the standard library, the testbed's packages
-  and filterpy.
+  nothing outside itself but the standard library, the testbed's packages,
+  filterpy and the official V2 modules of ``rps`` (the testbed's own; only
+  ``plant_maps.robotarium_maps`` imports them, inside the function).
 * The graph of modules has no cycle.
 * No module forwards another's names: no ``__all__`` lists an imported name,
   package ``__init__`` files import nothing of the project, and no module
@@ -121,7 +122,10 @@ def test_the_method_imports_nothing_from_the_host_half(name: str) -> None:
     for line, module in imports_of(name):
         top = module.split(".")[0]
         inside = module == "resilient" or module == SHIPPED or module.startswith(SHIPPED + ".")
-        if (top == "resilient" and not inside) or (top != "resilient" and top not in allowed):
+        if top == "rps":
+            if module not in testbed.RPS_V2_MODULES:
+                bad.append(f"line {line}: {module} (not a module of the testbed's rps)")
+        elif (top == "resilient" and not inside) or (top != "resilient" and top not in allowed):
             bad.append(f"line {line}: {module}")
     assert not bad, f"{name} reaches outside what the testbed runs: {bad}"
 

@@ -158,7 +158,8 @@ def run_log_arrays(
     team_config : resilient.method.team_step.TeamConfig
         Stored as ``config``.
     meta : mapping
-        Entries of ``meta`` (``scenario``, ``seed``, ``defence``, ``dt`` ...).
+        Entries of ``meta`` (``scenario``, ``seed``, ``defence`` ...); ``n_robots`` (from ``poses``)
+        and ``dt`` (``team_config.dt``) are filled in unless given.
 
     Returns
     -------
@@ -170,7 +171,7 @@ def run_log_arrays(
     arrays: dict[str, Any] = dict(team_log)
     arrays["poses"] = np.asarray(poses, dtype=np.float64)
     arrays["attack_windows"] = attack_windows_array(schedule.windows())
-    arrays["meta"] = dict(meta)
+    arrays["meta"] = {"n_robots": int(arrays["poses"].shape[1]), "dt": float(team_config.dt), **dict(meta)}
     arrays["config"] = to_dict(team_config)
     arrays["schedule"] = to_dict(schedule)
     return arrays

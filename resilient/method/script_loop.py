@@ -19,9 +19,10 @@ on the single-integrator plant of :mod:`resilient.simulation.plant`. Every step
 4. ``step``.
 
 The maps between the team's single-integrator points and the robots' poses
-and commands, and the certificate, are the caller's (:class:`PlantMaps`): the
-rps transformations and barrier certificate in a script, the identity on the
-single-integrator plant. The loop itself needs only the V2 calls
+and commands, and the certificate, are the caller's
+(:class:`~resilient.method.plant_maps.PlantMaps`): the rps transformations and
+barrier certificate in a script (``plant_maps.robotarium_maps``), the identity
+on the single-integrator plant (``plant_maps.identity_maps``). The loop itself needs only the V2 calls
 ``get_poses``, ``set_velocities``, ``step`` and ``number_of_robots``.
 
 This module runs on the testbed: standard library, numpy and
@@ -30,7 +31,6 @@ This module runs on the testbed: standard library, numpy and
 
 from __future__ import annotations
 
-import dataclasses
 import warnings
 from collections.abc import Callable
 from typing import Any
@@ -39,53 +39,13 @@ import numpy as np
 
 from .attacks.plan import AttackPlan
 from .attacks.schedule import AttackSchedule
+from .plant_maps import PlantMaps
 from .streams import Streams
 from .team import Team
 from .team_step import TeamConfig
 from .wrappers import AttackLayer, SensorLayer
 
-__all__ = ["PlantMaps", "identity_maps", "run_script_loop"]
-
-#: ``(dxi or dxu 2 x N, poses 3 x N) -> 2 x N``
-VelocityMap = Callable[[np.ndarray, np.ndarray], np.ndarray]
-
-
-@dataclasses.dataclass(frozen=True)
-class PlantMaps:
-    """How the team's single-integrator points meet the robots (all arrays in the Robotarium's layout).
-
-    Attributes
-    ----------
-    si_to_uni_dyn : callable
-        ``(dxi 2 x N m/s, poses 3 x N) -> dxu 2 x N``: the team's SI velocities to the robots' commands.
-    uni_to_si_states : callable
-        ``poses 3 x N -> points 2 x N`` (m): the point the team's model is about.
-    uni_to_si_dyn : callable
-        ``(dxu 2 x N, poses 3 x N) -> dxi 2 x N``: the command the robots executed as the SI velocity
-        of that point (what the filters predict with).
-    safety : callable
-        ``(dxu 2 x N, true poses 3 x N) -> dxu 2 x N``: the certificate every executed command goes
-        through (after the actuator attack).
-    """
-
-    si_to_uni_dyn: VelocityMap
-    uni_to_si_states: Callable[[np.ndarray], np.ndarray]
-    uni_to_si_dyn: VelocityMap
-    safety: VelocityMap
-
-
-def _same_velocity(v: np.ndarray, poses: np.ndarray) -> np.ndarray:
-    return np.asarray(v, dtype=float)
-
-
-def _position_rows(poses: np.ndarray) -> np.ndarray:
-    return np.asarray(poses, dtype=float)[:2]
-
-
-def identity_maps() -> PlantMaps:
-    """The maps of a plant whose robots are the single-integrator points: commands are SI velocities, no certificate."""
-    return PlantMaps(_same_velocity, _position_rows, _same_velocity, _same_velocity)
-
+__all__ = ["run_script_loop"]
 
 def _streams_of(rng: np.random.Generator | Streams) -> tuple[Any, Any, Any]:
     if isinstance(rng, Streams):
@@ -137,7 +97,7 @@ def run_script_loop(
         attack layer and the team, in that order. A single-run :class:`Streams` is shared by the
         three (the way :func:`resilient.simulation.batched.simulate` draws a run: the replay of a sweep run).
     maps : PlantMaps
-        The transformations and the certificate (:func:`identity_maps` for the SI plant).
+        The transformations and the certificate (``plant_maps.identity_maps()`` for the SI plant).
     on_stop : callable, optional
         Called with the log of the steps done when the loop stops on an exception (which is then
         re-raised): the steps done are data too.

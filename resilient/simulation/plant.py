@@ -24,7 +24,8 @@ import numpy as np
 from resilient.method.attacks.plan import AttackPlan
 from resilient.method.attacks.schedule import AttackSchedule
 from resilient.method.model import LTIModel
-from resilient.method.script_loop import identity_maps, run_script_loop
+from resilient.method.plant_maps import identity_maps
+from resilient.method.script_loop import run_script_loop
 from resilient.method.streams import Streams
 from resilient.method.team_step import TeamConfig
 from resilient.method.validation import as_float_array

@@ -13,10 +13,12 @@ SCENARIOS = ("no_attack", "undefended", "deception", "dos", "hybrid")
 TEST_DURATION_S = 13.0
 
 
-def dry_run(name: str, out: Path, duration_s: float = TEST_DURATION_S, seed: int | None = None) -> dict:
-    """Dry-run experiments/<name>.py into ``out``; return its summary."""
+def dry_run(
+    name: str, out: Path, duration_s: float = TEST_DURATION_S, seed: int | None = None, script: Path | None = None
+) -> dict:
+    """Dry-run experiments/<name>.py (or ``script``) into ``out``; return its summary."""
     opts = runner.RunOptions(
         seed=seed, echo=False, figures=False, timeout_s=300.0, env=(("RESILIENT_DURATION_S", repr(duration_s)),)
     )
-    result = runner.run_script(EXPERIMENTS_DIR / f"{name}.py", out, opts)
+    result = runner.run_script(script or EXPERIMENTS_DIR / f"{name}.py", out, opts)
     return runner.summarize(result)

@@ -5,7 +5,8 @@ import pytest
 
 from resilient.method import scenarios, team_step
 from resilient.method.attacks.schedule import AttackSchedule
-from resilient.method.script_loop import PlantMaps, identity_maps, run_script_loop
+from resilient.method.plant_maps import PlantMaps, identity_maps
+from resilient.method.script_loop import run_script_loop
 from resilient.method.streams import Streams
 from resilient.simulation.plant import ModelPlant
 
