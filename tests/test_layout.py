@@ -154,3 +154,36 @@ def test_setup_cfg_installs_every_package() -> None:
         for init in (ROOT / folder).rglob("__init__.py"):
             found.add(".".join((name, *init.parent.relative_to(ROOT / folder).parts)))
     assert found == listed
+
+
+MAX_FUNCTION_LINES = 80
+
+
+def long_functions(path: Path) -> list[tuple[int, str, int, bool]]:
+    """``(line, name, length, has_reason)`` of each function over 80 lines (decorators to last line).
+
+    A reason is a comment on the line just above the function (or its first decorator).
+    """
+    source = path.read_text(encoding="utf-8")
+    lines = source.splitlines()
+    out = []
+    for node in ast.walk(ast.parse(source, filename=str(path))):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            start = min([d.lineno for d in node.decorator_list], default=node.lineno)
+            length = (node.end_lineno or node.lineno) - start + 1
+            if length > MAX_FUNCTION_LINES:
+                above = lines[start - 2].strip() if start >= 2 else ""
+                out.append((node.lineno, node.name, length, above.startswith("#")))
+    return out
+
+
+@pytest.mark.parametrize("path", _modules(), ids=_rel)
+def test_a_function_over_80_lines_says_why_beside_it(path: Path) -> None:
+    bare = [f"{name} (line {line}, {n} lines)" for line, name, n, reason in long_functions(path) if not reason]
+    assert not bare, f"{_rel(path)}: functions over {MAX_FUNCTION_LINES} lines without a reason above: {bare}"
+
+
+def test_the_function_length_check_finds_a_long_function(tmp_path: Path) -> None:
+    body = "\n".join(f"    x{i} = {i}" for i in range(85))
+    (tmp_path / "m.py").write_text(f"def f():\n{body}\n\n\n# Long: a reason\ndef g():\n{body}\n")
+    assert [(name, reason) for _, name, _, reason in long_functions(tmp_path / "m.py")] == [("f", False), ("g", True)]

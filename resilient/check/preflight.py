@@ -125,8 +125,74 @@ def _first_line(path: Path, pattern: str) -> int | None:
     return None
 
 
-# Long on purpose: one finding per kind of dry-run result (validation counts, duration, hang, exception,
-# step times), each a few lines; split, the list of what a dry run is judged on would scatter.
+def _ending_findings(summary: Mapping[str, Any], limit_s: float, file: str, step_line: int | None,
+                     debug_line: int | None) -> list[Finding]:
+    """How the run ended: too long, hung, or raised."""
+    out: list[Finding] = []
+    if summary.get("step_limit_hit"):
+        msg = (f"still running after {limit_s:.0f} s of simulated time ({summary.get('steps')} steps): "
+               "the testbed stops experiments there; make the loop end sooner")
+        out.append(Finding("duration", "error", msg, file, step_line))
+    elif summary.get("timed_out"):
+        msg = "the dry run did not finish within its wall-clock timeout (a loop without r.step(), or blocking code?)"
+        out.append(Finding("no-termination", "error", msg, file, step_line))
+    sim = summary.get("sim_time_s")
+    if isinstance(sim, (int, float)) and sim > limit_s and not summary.get("step_limit_hit"):
+        msg = f"runs {sim:.1f} s; the testbed allows at most {limit_s:.0f} s"
+        out.append(Finding("duration", "error", msg, file, debug_line))
+    rc = summary.get("returncode")
+    if rc not in (0, None) and not summary.get("step_limit_hit") and not summary.get("timed_out"):
+        exc = summary.get("exception") or f"exit status {rc}"
+        out.append(Finding("script-error", "error", f"the dry run failed: {exc}", file, summary.get("exception_line")))
+    if summary.get("verdict") is None and rc == 0:
+        msg = "the dry run gave no validation report (no Robotarium stepped?)"
+        out.append(Finding("no-validation", "warning", msg, file, None))
+    return out
+
+
+def _validation_findings(summary: Mapping[str, Any], file: str, step_line: int | None) -> list[Finding]:
+    """The testbed validator's counts: collisions, boundary exits (errors), actuator limits (warning)."""
+    errors = summary.get("errors") or {}
+    first = summary.get("first_error_step")
+    at = f" (first at step {first})" if first is not None else ""
+    out: list[Finding] = []
+    n = int(errors.get("robots_too_close", 0) or 0)
+    if n:
+        msg = f"{n} collision count(s): robots closer than the collision diameter{at}"
+        out.append(Finding("collision", "error", msg, file, step_line))
+    n = int(errors.get("robots_outside_boundaries", 0) or 0)
+    if n:
+        out.append(
+            Finding("boundary", "error", f"{n} step(s) with a robot outside the arena boundaries{at}", file, step_line)
+        )
+    n = int(errors.get("exceeded_actuator_limits", 0) or 0)
+    if n:
+        frac = summary.get("actuator_limit_fraction")
+        pct = f" ({100 * frac:.1f} % of steps)" if isinstance(frac, (int, float)) else ""
+        msg = f"{n} step(s) with wheel speeds over the actuator limits{pct}"
+        out.append(Finding("actuator-limit", "warning", msg, file, step_line))
+    return out
+
+
+def _compute_findings(summary: Mapping[str, Any], file: str, step_line: int | None) -> list[Finding]:
+    """Per-step compute time against the testbed's stop limit and TIME_STEP."""
+    comp = summary.get("step_compute_s") or {}
+    mx, med = comp.get("max"), comp.get("median")
+    out: list[Finding] = []
+    if isinstance(mx, (int, float)) and mx >= TESTBED_STOP_LIMIT_S:
+        msg = (f"slowest step computes {mx:.3f} s: "
+               f"robots stop when no command comes within {TESTBED_STOP_LIMIT_S} s")
+        out.append(Finding("step-compute", "error", msg, file, step_line))
+    elif isinstance(mx, (int, float)) and mx >= TESTBED_STOP_LIMIT_S / 2:
+        msg = f"slowest step computes {mx:.3f} s, near the testbed's {TESTBED_STOP_LIMIT_S} s stop limit"
+        out.append(Finding("step-compute", "warning", msg, file, step_line))
+    if isinstance(med, (int, float)) and med > TIME_STEP:
+        msg = (f"median step computes {med:.3f} s, slower than TIME_STEP ({TIME_STEP} s): "
+               "the testbed runs slower than real time")
+        out.append(Finding("step-compute", "warning", msg, file, step_line))
+    return out
+
+
 def dynamic_findings(
     summary: Mapping[str, Any], script: str | os.PathLike[str], *, limit_s: float = TESTBED_MAX_DURATION_S
 ) -> list[Finding]:
@@ -142,113 +208,9 @@ def dynamic_findings(
     file = str(path)
     step_line = _first_line(path, r"\.step\(\s*\)")
     debug_line = _first_line(path, r"\.debug\(\s*\)")
-    out: list[Finding] = []
-    errors = summary.get("errors") or {}
-    first = summary.get("first_error_step")
-    at = f" (first at step {first})" if first is not None else ""
-    if summary.get("step_limit_hit"):
-        out.append(
-            Finding(
-                "duration",
-                "error",
-                f"still running after {limit_s:.0f} s of simulated time ({summary.get('steps')} steps): "
-                "the testbed stops experiments there; make the loop end sooner",
-                file,
-                step_line,
-            )
-        )
-    elif summary.get("timed_out"):
-        out.append(
-            Finding(
-                "no-termination",
-                "error",
-                "the dry run did not finish within its wall-clock timeout (a loop without r.step(), or blocking code?)",
-                file,
-                step_line,
-            )
-        )
-    n = int(errors.get("robots_too_close", 0) or 0)
-    if n:
-        out.append(
-            Finding(
-                "collision",
-                "error",
-                f"{n} collision count(s): robots closer than the collision diameter{at}",
-                file,
-                step_line,
-            )
-        )
-    n = int(errors.get("robots_outside_boundaries", 0) or 0)
-    if n:
-        out.append(
-            Finding("boundary", "error", f"{n} step(s) with a robot outside the arena boundaries{at}", file, step_line)
-        )
-    n = int(errors.get("exceeded_actuator_limits", 0) or 0)
-    if n:
-        frac = summary.get("actuator_limit_fraction")
-        pct = f" ({100 * frac:.1f} % of steps)" if isinstance(frac, (int, float)) else ""
-        out.append(
-            Finding(
-                "actuator-limit",
-                "warning",
-                f"{n} step(s) with wheel speeds over the actuator limits{pct}",
-                file,
-                step_line,
-            )
-        )
-    sim = summary.get("sim_time_s")
-    if isinstance(sim, (int, float)) and sim > limit_s and not summary.get("step_limit_hit"):
-        out.append(
-            Finding(
-                "duration", "error", f"runs {sim:.1f} s; the testbed allows at most {limit_s:.0f} s", file, debug_line
-            )
-        )
-    rc = summary.get("returncode")
-    if rc not in (0, None) and not summary.get("step_limit_hit") and not summary.get("timed_out"):
-        exc = summary.get("exception") or f"exit status {rc}"
-        out.append(Finding("script-error", "error", f"the dry run failed: {exc}", file, summary.get("exception_line")))
-    comp = summary.get("step_compute_s") or {}
-    mx, med = comp.get("max"), comp.get("median")
-    if isinstance(mx, (int, float)):
-        if mx >= TESTBED_STOP_LIMIT_S:
-            out.append(
-                Finding(
-                    "step-compute",
-                    "error",
-                    f"slowest step computes {mx:.3f} s: "
-                    f"robots stop when no command comes within {TESTBED_STOP_LIMIT_S} s",
-                    file,
-                    step_line,
-                )
-            )
-        elif mx >= TESTBED_STOP_LIMIT_S / 2:
-            out.append(
-                Finding(
-                    "step-compute",
-                    "warning",
-                    f"slowest step computes {mx:.3f} s, near the testbed's {TESTBED_STOP_LIMIT_S} s stop limit",
-                    file,
-                    step_line,
-                )
-            )
-    if isinstance(med, (int, float)) and med > TIME_STEP:
-        out.append(
-            Finding(
-                "step-compute",
-                "warning",
-                f"median step computes {med:.3f} s, slower than TIME_STEP ({TIME_STEP} s): "
-                "the testbed runs slower than real time",
-                file,
-                step_line,
-            )
-        )
-    if summary.get("verdict") is None and rc == 0:
-        out.append(
-            Finding(
-                "no-validation", "warning", "the dry run gave no validation report (no Robotarium stepped?)", file, None
-            )
-        )
-    return out
+    # Reports sort findings by place (sorted_findings): the order here does not matter.
+    return (_ending_findings(summary, limit_s, file, step_line, debug_line)
+            + _validation_findings(summary, file, step_line) + _compute_findings(summary, file, step_line))
 
 
 def check_script(

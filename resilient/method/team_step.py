@@ -365,6 +365,8 @@ def _velocities(
     return u, follower
 
 
+# Long: one step of the data flow of docs/architecture.md, arrow by arrow; each arrow is a kernel of
+# its module, this only chains them and assembles the step's record.
 def team_step_kernel(
     config: TeamConfig,
     state: TeamState,

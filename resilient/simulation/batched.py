@@ -181,6 +181,8 @@ class _Unicycle:
         return after, (after - before) / self.dt
 
 
+# Long: a third is the docstring; the loop is the batched step of docs/architecture.md with the stop rule
+# and the compaction of finished runs beside it (each of those is a class of this module).
 def simulate(
     config: TeamConfig,
     x0: np.ndarray,

@@ -424,6 +424,26 @@ def detect(
     )
 
 
+def _doa_step(config, state, bearings, claimed, adjacency, stale_run, ranges, channel, directions, doa_rows):
+    """The DoA evidence ``(g, shift)`` of one step (part of :func:`detect_kernel`)."""
+    # A neighbour whose own deception flag was live last step (its message carries it) is no
+    # reference for the others: its claim is known to be suspect.
+    flagged = state.since_deception < state.hold_steps
+    references = adjacency & ~flagged[..., None, :]
+    # Each message also carries its sender's claim variance (its filter's covariance after
+    # its current run of stale samples): what a DoS'd claim is worth.
+    claim_var = state.claim_variance.of(stale_run)
+    ranged = {} if ranges is None else {
+        "ranges": ranges,
+        "range_log_sigma": _channel_of(channel).log_range_sigma,
+        "range_floor_m": _channel_of(channel).range_floor_m,
+    }
+    return doa_evidence(config, bearings, claimed, references, state.shift, directions=directions,
+                        claim_var=claim_var, rows=doa_rows, **ranged)
+
+
+# Long: the detectors of one step in the order of docs/detection.md (residual CUSUM, GLR, Bernoulli CUSUM,
+# DoA, flags), and the new state field by field; each stage is a public function, this only chains them.
 def detect_kernel(
     config: DetectionConfig,
     state: DetectorState,
@@ -462,33 +482,8 @@ def detect_kernel(
     sig = state.signature
     glr_sums, glr, alarm_glr = glr_update(sig, state.glr_sums, r, config.glr_threshold, fresh)
     bern, alarm_dos = cusum_update(state.bernoulli, bernoulli_increments(config, stale), config.bernoulli_threshold)
-    # A neighbour whose own deception flag was live last step (its message carries it) is no
-    # reference for the others: its claim is known to be suspect.
-    flagged = state.since_deception < state.hold_steps
-    references = adjacency & ~flagged[..., None, :]
-    # Each message also carries its sender's claim variance (its filter's covariance after
-    # its current run of stale samples): what a DoS'd claim is worth.
     stale_run = np.where(stale, np.minimum(state.stale_run + 1, _FAR), 0)
-    claim_var = state.claim_variance.of(stale_run)
-    if ranges is None:
-        g, shift = doa_evidence(
-            config, bearings, claimed, references, state.shift, directions=directions, claim_var=claim_var,
-            rows=doa_rows,
-        )
-    else:
-        g, shift = doa_evidence(
-            config,
-            bearings,
-            claimed,
-            references,
-            state.shift,
-            ranges=ranges,
-            range_log_sigma=_channel_of(channel).log_range_sigma,
-            range_floor_m=_channel_of(channel).range_floor_m,
-            directions=directions,
-            claim_var=claim_var,
-            rows=doa_rows,
-        )
+    g, shift = _doa_step(config, state, bearings, claimed, adjacency, stale_run, ranges, channel, directions, doa_rows)
     doa, alarm_doa = cusum_update(state.doa, g - config.doa_bias, config.doa_threshold)
 
     alarm_dec = alarm_cusum | alarm_glr | alarm_doa

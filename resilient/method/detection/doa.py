@@ -80,6 +80,8 @@ def claim_variance(model: LTIModel, length: int = 1024) -> ClaimVariance:
     return ClaimVariance(table=out, slope=max(slope, 0.0))
 
 
+# Long: half of it is the docstring of every argument; the body flattens the inputs to rows once and
+# runs them in cache-sized blocks (the searches themselves are in doa_stacked / doa_subsets).
 def doa_evidence(
     config: DetectionConfig,
     bearings: np.ndarray,

@@ -19,6 +19,8 @@ def _solve2(M00, M01, M11, v0, v1):
     return (M11 * v0 - M01 * v1) / det, (M00 * v1 - M01 * v0) / det
 
 
+# Long: the subset search of one block of rows, with its exact early exits in the order they save work;
+# split, the dozen per-row arrays it narrows step by step would pass through every piece.
 def doa_rows_subsets(config, dx, dy, tx, ty, adj, shift_prev, rr, range_log_sigma, range_floor_m, vi=None, vj=None):
     """:func:`doa_evidence` over rows ``(R, N)`` on shrinking row subsets: evidence ``(R,)`` and shift ``(R, 2)``.
 

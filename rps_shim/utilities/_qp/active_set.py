@@ -94,6 +94,8 @@ def _warm_start(R: SparseRows, up_hat: np.ndarray, S: np.ndarray, tol: np.ndarra
     return np.zeros(0, dtype=np.intp), np.zeros((0, 0)), np.zeros(0), up_hat.copy(), s, not np.any(s > tol)
 
 
+# Long: Goldfarb-Idnani's iteration (add the most violated row, drop rows whose multiplier reaches zero) with
+# the Cholesky factor's growth and refactoring in one place; split, the factor's updates would scatter.
 def dual_active_set(R: SparseRows, u_hat: np.ndarray, start, max_iter: int | None = None, *,
                     start_unique: bool = False):
     """Projection of ``u_hat`` on ``{u : A u <= b}`` (Goldfarb-Idnani, Hessian ``2 I``).

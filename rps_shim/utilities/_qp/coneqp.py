@@ -227,6 +227,8 @@ class _Stack:
         self.xz, self.zs = v[:n + m], v[n:]
 
 
+# Long: cvxopt's coneqp iteration, operation by operation in cvxopt's order (that is what makes it
+# bit-identical); split, its two dozen working vectors would pass through every piece.
 def _interior_point(P: Any, q: Any, G: Any, h: Any, maxiters: int, abstol: float, reltol: float, feastol: float,
                     refinement: int, correction: bool) -> dict | None:
     """The method itself (inputs checked by :func:`solve`); None where cvxopt would not return ``'optimal'``."""
