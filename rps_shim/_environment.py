@@ -21,6 +21,11 @@ the same for a dry run (``resilient run`` sets them):
     its clone :mod:`rps.utilities._qp.coneqp` (same answers, bit for bit;
     the switch is the reference to check that against). Read by
     :func:`qp_backend` at each such solve.
+``RPS_STARTUP_CACHE=0|1``
+    ``0`` turns the start-up cache off (:mod:`rps._startup_cache`); on by default.
+``RPS_CACHE_DIR=folder``
+    Where that cache lives, instead of the per-user cache folder
+    (:func:`default_cache_dir`).
 
 The other variables are read when a :class:`~rps.robotarium.Robotarium` is built,
 never at import. Booleans accept ``0/1``, ``true/false``, ``yes/no``,
@@ -31,6 +36,7 @@ never at import. Booleans accept ``0/1``, ``true/false``, ``yes/no``,
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -46,7 +52,10 @@ __all__ = [
     "ENV_VIDEO",
     "ENV_REPORT",
     "ENV_QP",
+    "ENV_STARTUP_CACHE",
+    "ENV_CACHE_DIR",
     "QP_BACKENDS",
+    "default_cache_dir",
     "qp_backend",
     "DryRunSettings",
     "read_settings",
@@ -58,6 +67,8 @@ ENV_REALTIME = "RPS_REALTIME"
 ENV_VIDEO = "RPS_VIDEO"
 ENV_REPORT = "RPS_REPORT"
 ENV_QP = "RPS_QP"
+ENV_STARTUP_CACHE = "RPS_STARTUP_CACHE"
+ENV_CACHE_DIR = "RPS_CACHE_DIR"
 #: Values of ``RPS_QP``: ``'clone'`` (default, :mod:`rps.utilities._qp.coneqp`) or ``'cvxopt'``.
 QP_BACKENDS = ("clone", "cvxopt")
 
@@ -94,6 +105,11 @@ class DryRunSettings:
         Video file to record (``.mp4`` or ``.gif``).
     report : pathlib.Path or None
         JSON file that ``debug()`` writes the validation report to.
+    startup_cache : bool
+        Remember start-up drives (``RPS_STARTUP_CACHE``, on unless ``0``).
+    cache_dir : pathlib.Path or None
+        The cache's folder (``RPS_CACHE_DIR``, else :func:`default_cache_dir`);
+        None when no folder can be named (no home directory).
     """
 
     headless: bool = False
@@ -101,10 +117,13 @@ class DryRunSettings:
     realtime: bool | None = None
     video: Path | None = None
     report: Path | None = None
+    startup_cache: bool = True
+    cache_dir: Path | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.headless, bool):
-            raise ArgumentError(f"headless: expected a bool, got {type(self.headless).__name__}")
+        for field in ("headless", "startup_cache"):
+            if not isinstance(getattr(self, field), bool):
+                raise ArgumentError(f"{field}: expected a bool, got {type(getattr(self, field)).__name__}")
         for field in ("show_figure", "realtime"):
             value = getattr(self, field)
             if value is not None and not isinstance(value, bool):
@@ -116,8 +135,10 @@ class DryRunSettings:
                 raise ArgumentError(
                     f"{ENV_VIDEO}: expected a file name ending in .mp4 or .gif, got {str(self.video)!r}"
                 )
-        if self.report is not None and not isinstance(self.report, Path):
-            raise ArgumentError(f"report: expected a pathlib.Path or None, got {type(self.report).__name__}")
+        for field in ("report", "cache_dir"):
+            value = getattr(self, field)
+            if value is not None and not isinstance(value, Path):
+                raise ArgumentError(f"{field}: expected a pathlib.Path or None, got {type(value).__name__}")
 
     def resolve_show_figure(self, requested: bool) -> bool:
         """``show_figure`` after the overrides (a video needs the figure)."""
@@ -146,13 +167,46 @@ def read_settings(environ: Mapping[str, str] | None = None) -> DryRunSettings:
     env = os.environ if environ is None else environ
     video = env.get(ENV_VIDEO, "").strip()
     report = env.get(ENV_REPORT, "").strip()
+    cache_dir = env.get(ENV_CACHE_DIR, "").strip()
     return DryRunSettings(
         headless=bool(_flag(env, ENV_HEADLESS)),
         show_figure=_flag(env, ENV_SHOW_FIGURE),
         realtime=_flag(env, ENV_REALTIME),
         video=Path(video) if video else None,
         report=Path(report) if report else None,
+        startup_cache=_flag(env, ENV_STARTUP_CACHE) is not False,
+        cache_dir=Path(cache_dir).expanduser().absolute() if cache_dir else default_cache_dir(env),
     )
+
+
+def default_cache_dir(environ: Mapping[str, str] | None = None) -> Path | None:
+    """The per-user cache folder of rps: ``<the platform's cache folder>/rps``, or None where there is none.
+
+    Linux and other Unix: ``$XDG_CACHE_HOME/rps`` when ``XDG_CACHE_HOME`` is an
+    absolute path, else ``~/.cache/rps``. macOS: ``~/Library/Caches/rps``
+    (``XDG_CACHE_HOME`` first, when set). Windows: ``%LOCALAPPDATA%\\rps\\Cache``.
+    ``RPS_CACHE_DIR`` replaces the whole path (see :func:`read_settings`).
+    """
+    env = os.environ if environ is None else environ
+    xdg = env.get("XDG_CACHE_HOME", "").strip()
+    if sys.platform == "win32":
+        local = env.get("LOCALAPPDATA", "").strip()
+        base = Path(local) if local else _home(env, "AppData", "Local")
+        return None if base is None else base / "rps" / "Cache"
+    if xdg and os.path.isabs(xdg):
+        return Path(xdg) / "rps"
+    base = _home(env, "Library", "Caches") if sys.platform == "darwin" else _home(env, ".cache")
+    return None if base is None else base / "rps"
+
+
+def _home(env: Mapping[str, str], *parts: str) -> Path | None:
+    home = env.get("HOME", "").strip() or env.get("USERPROFILE", "").strip()
+    if not home:
+        try:
+            home = str(Path.home())
+        except (RuntimeError, KeyError):  # no home directory known for this user
+            return None
+    return Path(home).joinpath(*parts)
 
 
 def qp_backend(environ: Mapping[str, str] | None = None) -> str:

@@ -11,13 +11,16 @@ from ``np.random`` as the official draws them.
 from __future__ import annotations
 
 import math
+import os
+import sys
 import warnings
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from rps.robotarium_abc import ARobotarium
 
-__all__ = ["GOAL_SPACING", "spaced_poses", "charger_poses", "drive"]
+__all__ = ["GOAL_SPACING", "spaced_poses", "charger_poses", "drive", "straggler_message", "caller_stacklevel"]
 
 #: Spacing of the random goals (m), as the official draws them.
 GOAL_SPACING = 0.5
@@ -260,14 +263,31 @@ def drive(r: Any, goals: np.ndarray, *, official: bool, cap: int) -> None:
         label.remove()
 
 
+def straggler_message(placed: list[int], cap: int) -> str:
+    """The RuntimeWarning's text when the robots ``placed`` were put at their goals after ``cap`` iterations."""
+    return (
+        f"Robotarium start-up: robots {placed} did not reach their initial conditions in "
+        f"{cap} steps (the official would keep trying for ever); they were placed there directly"
+    )
+
+
+_PACKAGE = str(Path(__file__).resolve().parent) + os.sep
+
+
+def caller_stacklevel() -> int:
+    """The ``stacklevel`` of :func:`warnings.warn`, called from the caller of this, that names the first frame
+    outside the rps package: the script's line that built the Robotarium (or called ``initialize``)."""
+    frame = sys._getframe(1)
+    level = 1
+    while frame.f_back is not None and str(Path(frame.f_code.co_filename).resolve()).startswith(_PACKAGE):
+        frame = frame.f_back
+        level += 1
+    return level
+
+
 def _place_stragglers(r: Any, goals: np.ndarray, at_pose: Any, cap: int) -> None:
     """Ours: put the robots that are not at their goals there (after the cap), with a warning."""
     away = np.flatnonzero(~at_pose(r._poses, goals)[1])
     r._startup_placed = [int(i) for i in away]
-    warnings.warn(
-        f"Robotarium start-up: robots {r._startup_placed} did not reach their initial conditions in "
-        f"{cap} steps (the official would keep trying for ever); they were placed there directly",
-        RuntimeWarning,
-        stacklevel=5,
-    )
+    warnings.warn(straggler_message(r._startup_placed, cap), RuntimeWarning, stacklevel=caller_stacklevel())
     r._poses[:, away] = goals[:, away]

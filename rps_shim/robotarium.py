@@ -33,7 +33,7 @@ import time
 from typing import Any
 
 import numpy as np
-from rps import _environment
+from rps import _environment, _startup_cache
 from rps._checks import check_bool, check_int, describe
 from rps._drawing import drop_idle_redraws
 from rps.errors import ArgumentError, CallOrderError, RobotCountError
@@ -106,15 +106,6 @@ _ERROR_KEYS = ("robots_too_close", "robots_outside_boundaries", "exceeded_actuat
 _DRAW_OPTIONS = (
     "show_arena_boundaries", "show_robot_patches", "show_distance_endpoints", "show_distance_rays", "show_obstacles"
 )
-
-
-def _version() -> str:
-    try:
-        from importlib.metadata import version
-
-        return version("resilient-robotarium")
-    except Exception:  # noqa: BLE001 - not installed as a distribution (a source checkout)
-        return "unknown"
 
 
 def _is_bool(value: Any) -> bool:
@@ -205,16 +196,15 @@ class Robotarium(ARobotarium):
         self._first_step_t: float | None = None
         self._last_step_end: float | None = None
         self._startup_steps = 0
-        self._startup_wall_s = 0.0
+        self._startup_wall_s = self._startup_drive_s = 0.0
+        self._startup_source = "skipped"
         self._startup_placed: list[int] = []
 
         self._official_startup = n <= OFFICIAL_MAX_ROBOTS and (ic.size > 0 or n <= OFFICIAL_MAX_RANDOM_ROBOTS)
         if self.skip_initialization:
             self._poses = goals.copy()
-        else:
-            t0 = time.perf_counter()
-            self.initialize(goals)
-            self._startup_wall_s = time.perf_counter() - t0
+        else:  # the drive, or its outcome restored from the start-up cache (docs/rps.md)
+            _startup_cache.run(self, goals, cacheable=type(self) is Robotarium)
         self._startup_steps = self._iteration
         self.initializing = False
         if self._figure is not None:
@@ -308,10 +298,14 @@ class Robotarium(ARobotarium):
         """
         from rps import _startup
 
+        official, cap = self._startup_limits()
+        _startup.drive(self, initial_conditions, official=official, cap=cap)
+
+    def _startup_limits(self) -> tuple[bool, int]:
+        """Whether the start-up solves the testbed's QP (the official can run it), and its iteration cap."""
         official = getattr(self, "_official_startup", True)
         # The caps are read here, at each start-up, so that a test can lower them on this module.
-        cap = STARTUP_MAX_STEPS if official else STARTUP_MAX_STEPS_EXTENDED
-        _startup.drive(self, initial_conditions, official=official, cap=cap)
+        return official, STARTUP_MAX_STEPS if official else STARTUP_MAX_STEPS_EXTENDED
 
     # ---------------------------------------------------------------- the loop
     def _pace(self) -> None:
@@ -493,8 +487,11 @@ class Robotarium(ARobotarium):
             None); ``wall_time_s`` (first validated step to the end of the
             last); ``step_compute_s`` (``median``, ``p99``, ``max`` of the
             script's time between steps, pacing excluded; None before two
-            steps); ``startup`` (``steps``, ``wall_time_s``,
-            ``robots_placed_directly``); ``sim_in_real_time``,
+            steps); ``startup`` (``steps``, ``wall_time_s`` of this
+            start-up, ``robots_placed_directly``, ``source``: ``"computed"``,
+            ``"restored"`` from the start-up cache or ``"skipped"``, and
+            ``drive_wall_time_s``, the drive's own time when it was
+            computed); ``sim_in_real_time``,
             ``show_figure``, ``rps`` (``"local-shim"``) and ``rps_version``.
         """
         total = self._iteration
@@ -531,11 +528,13 @@ class Robotarium(ARobotarium):
                 "steps": self._startup_steps,
                 "wall_time_s": self._startup_wall_s,
                 "robots_placed_directly": list(self._startup_placed),
+                "source": self._startup_source,
+                "drive_wall_time_s": self._startup_drive_s,
             },
             "sim_in_real_time": self._sim_in_real_time,
             "show_figure": self.show_figure,
             "rps": "local-shim",
-            "rps_version": _version(),
+            "rps_version": _startup_cache.package_version(),
         }
 
     def validation_report_json(self) -> str:

@@ -197,7 +197,8 @@ def test_report_file_written_by_debug(monkeypatch, make_r, tmp_path, capsys):
 
 
 # ---------------------------------------------------------------- subprocesses
-ENV = {k: v for k, v in os.environ.items() if not k.startswith("RPS_")}
+# The start-up cache's two variables stay (tests/conftest.py: off, in a folder of this session).
+ENV = {k: v for k, v in os.environ.items() if not k.startswith("RPS_") or k in ("RPS_STARTUP_CACHE", "RPS_CACHE_DIR")}
 ENV.update(RPS_HEADLESS="1", RPS_REALTIME="0")
 
 

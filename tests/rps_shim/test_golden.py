@@ -206,7 +206,8 @@ def official_environment(monkeypatch: pytest.MonkeyPatch) -> Iterator[pytest.Mon
     """No RPS_* switch set (the official has none), default certificate options, Agg."""
     import os
 
-    for name in [k for k in os.environ if k.startswith("RPS_")]:
+    # The start-up cache's two variables stay (tests/conftest.py: off, in a folder of this session).
+    for name in [k for k in os.environ if k.startswith("RPS_") and k not in ("RPS_STARTUP_CACHE", "RPS_CACHE_DIR")]:
         monkeypatch.delenv(name)
     monkeypatch.setattr(probes, "CERT_OPTIONS", {})
     import matplotlib.pyplot as plt

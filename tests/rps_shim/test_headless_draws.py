@@ -35,7 +35,8 @@ print(json.dumps({"backend": matplotlib.get_backend(), "idle": after_idle, "save
 
 
 def _run(headless: str) -> dict:
-    env = {k: v for k, v in os.environ.items() if not k.startswith("RPS_")}
+    keep = ("RPS_STARTUP_CACHE", "RPS_CACHE_DIR")  # the start-up cache stays off, in the session's folder
+    env = {k: v for k, v in os.environ.items() if not k.startswith("RPS_") or k in keep}
     env.update(MPLBACKEND="Agg", RPS_HEADLESS=headless, RPS_REALTIME="0")
     out = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True,
                          timeout=120)

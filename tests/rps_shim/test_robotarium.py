@@ -405,7 +405,9 @@ def test_report_keys_and_json(make_r):
     }
     assert rep["n_robots"] == 3 and rep["iterations"] == 7 and rep["total_iterations"] == 7
     assert rep["duration_s"] == pytest.approx(7 * 0.033)
-    assert rep["startup"] == {"steps": 0, "wall_time_s": 0.0, "robots_placed_directly": []}
+    assert rep["startup"] == {
+        "steps": 0, "wall_time_s": 0.0, "robots_placed_directly": [], "source": "skipped", "drive_wall_time_s": 0.0
+    }
     assert rep["rps"] == "local-shim"
     assert rep["first_error_step"] == {
         "robots_too_close": None,
