@@ -318,6 +318,7 @@ def _validation_part(result: RunResult) -> dict[str, Any]:
         "first_error_step": None,
         "step_compute_s": None,
         "rps_wall_time_s": None,
+        "startup": None,
     }
     if report:
         part["n_robots"] = report.get("n_robots")
@@ -329,6 +330,8 @@ def _validation_part(result: RunResult) -> dict[str, Any]:
         part["first_error_step"] = report.get("first_error_step")
         part["step_compute_s"] = report.get("step_compute_s")
         part["rps_wall_time_s"] = report.get("wall_time_s")
+        # steps, wall_time_s, source ("computed", "restored" from rps's start-up cache, "skipped"), ...
+        part["startup"] = report.get("startup")
         if part["sim_time_s"] is None and isinstance(part["steps"], int):
             part["sim_time_s"] = part["steps"] * TIME_STEP
     if len(reports) > 1:
@@ -346,7 +349,9 @@ def summarize(result: RunResult, *, figures: bool = False) -> dict[str, Any]:
     ``None`` when no Robotarium stepped), ``errors`` (``robots_too_close``,
     ``robots_outside_boundaries``, ``exceeded_actuator_limits``), ``debug_called``,
     ``log`` (None or the log's file name), ``video`` (None or the path of the
-    video written). With one of our logs, the keys of
+    video written), ``startup`` (None, or the report's start-up entry:
+    ``steps``, ``wall_time_s``, ``source`` ``"computed"`` / ``"restored"`` /
+    ``"skipped"``, ...). With one of our logs, the keys of
     :func:`resilient.report.figures.summarize_log` are added (``consensus``,
     ``consensus_criterion``, ``time_to_consensus_s``, ``attacked``,
     ``detections``, ``false_alarms`` ...). With ``figures=True`` the report

@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-__all__ = ["run_in_words", "outcome_in_words", "script_traceback"]
+__all__ = ["run_in_words", "outcome_in_words", "startup_in_words", "script_traceback"]
 
 
 def _num(value: Any, digits: int = 1) -> str:
@@ -72,12 +72,30 @@ def outcome_in_words(s: Mapping[str, Any]) -> str:
     return end
 
 
+def startup_in_words(s: Mapping[str, Any]) -> str:
+    """How the first Robotarium started: its start-up drive computed, restored from rps's cache, or skipped; or ''."""
+    startup = s.get("startup")
+    if not isinstance(startup, Mapping) or startup.get("source") not in ("computed", "restored", "skipped"):
+        return ""
+    if startup["source"] == "skipped":
+        return "no start-up drive (skip_initialization)"
+    steps, wall = startup.get("steps"), startup.get("wall_time_s")
+    how = "computed" if startup["source"] == "computed" else "restored from the start-up cache"
+    details = [f"{steps} steps"] if isinstance(steps, int) else []
+    if isinstance(wall, (int, float)):
+        details.append(f"{_num(wall)} s")
+    return f"start-up drive {how}" + (f" ({', '.join(details)})" if details else "")
+
+
 def run_in_words(s: Mapping[str, Any]) -> str:
-    """The one-line summary of ``resilient run``: the outcome, the wall time and, with a log, consensus."""
+    """The one-line summary of ``resilient run``: outcome, wall time, start-up and, with a log, consensus."""
     text = outcome_in_words(s)
     wall = s.get("wall_time_s")
     if isinstance(wall, (int, float)):
         text += f"; {_num(wall)} s wall"
+    startup = startup_in_words(s)
+    if startup:
+        text += f"; {startup}"
     if s.get("log"):
         if s.get("log_error"):
             text += f"; its log {s['log']} is unreadable ({s['log_error']})"

@@ -216,3 +216,46 @@ def test_run_survives_a_closed_stdout(tmp_path: Path) -> None:
     assert "Traceback" not in err
     assert (out / "done.txt").read_text() == "yes"
     assert json.loads((out / runner.SUMMARY_FILE).read_text())["returncode"] == 0
+
+
+def test_run_summary_says_whether_the_start_up_was_computed_or_restored(tmp_path: Path) -> None:
+    """rps's start-up cache on (a folder of this test): the first run drives, the second restores; both say so."""
+    from resilient.run.words import run_in_words
+
+    script = _script(
+        tmp_path / "src",
+        """\
+        import random
+        import numpy as np
+        import rps.robotarium as robotarium
+        np.random.seed(4); random.seed(4)
+        r = robotarium.Robotarium(number_of_robots=1, show_figure=False, sim_in_real_time=True,
+                                  initial_conditions=np.array([[0.2], [0.1], [0.5]]))
+        for _ in range(5):
+            r.get_poses()
+            r.step()
+        r.debug()
+        """,
+    )
+    env = (("RPS_STARTUP_CACHE", "1"), ("RPS_CACHE_DIR", str(tmp_path / "cache")))
+    summaries = [
+        runner.summarize(runner.run_script(script, tmp_path / f"run{i}", runner.RunOptions(echo=False, env=env)))
+        for i in range(2)
+    ]
+    assert [s["startup"]["source"] for s in summaries] == ["computed", "restored"]
+    assert summaries[0]["startup"]["steps"] == summaries[1]["startup"]["steps"] > 100
+    assert summaries[0]["verdict"] == summaries[1]["verdict"] == "ok"
+    words = [run_in_words(s) for s in summaries]
+    assert "start-up drive computed (" in words[0] and "start-up drive restored from the start-up cache (" in words[1]
+    assert all("None" not in w for w in words)
+
+
+def test_start_up_in_words_without_a_drive_or_a_report() -> None:
+    from resilient.run.words import run_in_words, startup_in_words
+
+    assert startup_in_words({"startup": {"source": "skipped", "steps": 0}}) == "no start-up drive (skip_initialization)"
+    assert startup_in_words({"startup": None}) == startup_in_words({}) == ""
+    assert startup_in_words({"startup": {"source": "computed", "steps": None, "wall_time_s": None}}) == (
+        "start-up drive computed"
+    )
+    assert "start-up" not in run_in_words({"script": "s.py", "returncode": 0, "startup": None})
