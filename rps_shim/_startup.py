@@ -20,7 +20,8 @@ from typing import Any
 import numpy as np
 from rps.robotarium_abc import ARobotarium
 
-__all__ = ["GOAL_SPACING", "spaced_poses", "charger_poses", "drive", "straggler_message", "caller_stacklevel"]
+__all__ = ["GOAL_SPACING", "spaced_poses", "charger_poses", "drive", "straggler_message", "caller_stacklevel",
+           "switches"]
 
 #: Spacing of the random goals (m), as the official draws them.
 GOAL_SPACING = 0.5
@@ -181,6 +182,11 @@ class _Deadlocks:
 
 #: Vectorised deadlock logic (:meth:`_Deadlocks.commands`); False runs the one-by-one loop (tests compare).
 _VECTORISED = True
+
+
+def switches() -> dict[str, Any]:
+    """This module's switches that choose how the drive computes (part of the start-up cache's key)."""
+    return {"vectorised": _VECTORISED}
 
 
 def drive(r: Any, goals: np.ndarray, *, official: bool, cap: int) -> None:

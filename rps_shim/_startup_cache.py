@@ -150,7 +150,7 @@ def _environment_part(r: Any) -> dict[str, Any] | None:
         "type": f"{type(r).__module__}.{type(r).__qualname__}",
         "official": official,
         "cap": cap,
-        "vectorised": _startup._VECTORISED,
+        "switches": _startup.switches(),
         "qp": _environment.qp_backend(),
         # The extension teams' start-up solves the default certificate, which RPS_CERTIFICATE picks.
         "certificate": None if official else os.environ.get("RPS_CERTIFICATE", "").strip(),
