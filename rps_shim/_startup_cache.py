@@ -296,7 +296,8 @@ class _Entry:
         np.random.set_state(self.np_state)
         random.setstate(self.py_state)
         with warnings.catch_warnings():  # as around a computed drive (see _Recorder)
-            sys.stdout.write(self.meta["stdout"])
+            if sys.stdout is not None:
+                sys.stdout.write(self.meta["stdout"])
             if r._startup_placed:
                 from rps import _startup
 
@@ -343,6 +344,9 @@ def _check(entry: _Entry, r: Any) -> None:
     if not (isinstance(meta.get("stdout"), str) and isinstance(meta.get("attributes"), dict)
             and isinstance(meta.get("drive_wall_time_s"), float)):
         raise ValueError("incomplete metadata")
+    for name in [*entry.arrays, *meta["attributes"]]:
+        if not (isinstance(name, str) and name.isidentifier()) or name.startswith("__") or name in _UNKEYED:
+            raise ValueError(f"{name!r}: not an attribute a drive sets")
     for name, value in entry.arrays.items():
         current = getattr(r, name, None)
         if not isinstance(current, np.ndarray) or current.dtype != value.dtype or current.shape != value.shape:
@@ -383,7 +387,7 @@ class _Recorder:
         class _Tee:
             def write(self, s: str) -> int:
                 recorder.text.append(s)
-                return out.write(s)
+                return len(s) if out is None else out.write(s)  # None: pythonw, where print() prints nothing
 
             def __getattr__(self, name: str) -> Any:
                 return getattr(out, name)
