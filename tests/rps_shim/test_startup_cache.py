@@ -178,7 +178,8 @@ def test_restored_in_process_equals_computed_and_reports_its_source(cache, capsy
 
 @pytest.mark.parametrize(
     "change",
-    ["seed", "np_random_only", "initial_conditions", "version", "source", "numeric_class", "qp", "sensors", "cap", "class_constant"],
+    ["seed", "np_random_only", "initial_conditions", "version", "source", "numeric_class", "qp", "sensors", "cap",
+     "class_constant"],
 )
 def test_another_input_misses(change, cache, monkeypatch):
     assert _source(_build()) == "computed"
