@@ -68,6 +68,20 @@ class SweepResult:
 
 
 def config_document(config: SweepConfig, team: Any) -> dict[str, Any]:
+    """The content of a sweep's ``config.json``: format, package version, the grid and the base team.
+
+    Parameters
+    ----------
+    config : SweepConfig
+        The grid.
+    team : dataclass
+        The base team configuration (a ``TeamConfig``, or any dataclass ``to_dict`` takes).
+
+    Returns
+    -------
+    dict
+        ``{"format", "resilient_version", "sweep", "team"}``, as plain JSON values.
+    """
     # Through JSON once so tuples/lists and numpy scalars compare as they will be read back.
     doc = {
         "format": CONFIG_FORMAT,
@@ -79,17 +93,46 @@ def config_document(config: SweepConfig, team: Any) -> dict[str, Any]:
 
 
 def load_config(out: str | Path) -> tuple[SweepConfig, dict[str, Any]]:
-    """Read ``DIR/config.json``: the :class:`SweepConfig` and the team configuration as a plain dict."""
+    """Read ``DIR/config.json``: the :class:`SweepConfig` and the team configuration as a plain dict.
+
+    Parameters
+    ----------
+    out : path
+        A sweep directory.
+
+    Returns
+    -------
+    config : SweepConfig
+        The grid (fields a file written before they existed take their defaults).
+    team : dict
+        The base team configuration as saved (``resilient.method.config_io.from_dict`` rebuilds it).
+
+    Raises
+    ------
+    FileNotFoundError
+        ``out`` holds no ``config.json``.
+    ValueError
+        The file is not JSON, not of this format, or holds a value the grid refuses.
+    """
     from resilient.method.config_io import from_dict
 
     path = Path(out) / "config.json"
+    expected = f"expected a sweep configuration of format {CONFIG_FORMAT!r}"
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise FileNotFoundError(f"out: {path} not found: {out} is not a sweep directory") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: not JSON ({exc}); {expected}") from None
     if not isinstance(doc, dict) or doc.get("format") != CONFIG_FORMAT:
-        raise ValueError(f"{path}: expected a sweep configuration of format {CONFIG_FORMAT!r}")
-    return from_dict(SweepConfig, doc["sweep"]), doc["team"]
+        raise ValueError(f"{path}: {expected}")
+    if not isinstance(doc.get("sweep"), dict) or not isinstance(doc.get("team"), dict):
+        raise ValueError(f"{path}: no 'sweep' or no 'team' section; {expected}")
+    try:
+        config = from_dict(SweepConfig, doc["sweep"])
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: sweep: {exc}") from None
+    return config, doc["team"]
 
 
 def _check_resume(path: Path, given: dict[str, Any]) -> None:
@@ -112,7 +155,7 @@ def _check_resume(path: Path, given: dict[str, Any]) -> None:
             f"resume: {path} was written by resilient {saved.get('resilient_version')}, "
             f"this is {given['resilient_version']}; runs of both versions will share runs.csv",
             RuntimeWarning,
-            stacklevel=3,
+            stacklevel=4,  # run_sweep's caller
         )
 
 
@@ -236,59 +279,19 @@ def run_sweep(
     KeyboardInterrupt
         Propagated after the finished runs are safely on disk.
     """
-    if not isinstance(config, SweepConfig):
-        raise TypeError(f"config: expected a SweepConfig, got {type(config).__name__}")
-    resume = check_bool("resume", resume)
-    workers = default_workers() if workers is None else check_int("workers", workers, low=1)
-    if dask is not None and (not isinstance(dask, str) or not dask):
-        raise ValueError(f"dask: expected 'local' or a scheduler address, got {dask!r}")
-    if team is None:
-        team = default_team_config()
-    team_config_for(team, config.defences[0])  # refuse a team config without a defence early
-    runner = run_task if runner is None else runner
+    resume, workers, team, runner = _checked_arguments(config, team, resume, workers, dask, runner)
     out = Path(out)
     t0 = time.perf_counter()
-    doc = config_document(config, team)
-
     with DirectoryLock(out):
-        cfg_path, runs_path = out / "config.json", out / "runs.csv"
-        if cfg_path.exists():
-            if not resume:
-                raise FileExistsError(
-                    f"out: {out} already holds a sweep; pass --resume to continue it or choose another --out"
-                )
-            _check_resume(cfg_path, doc)
-        else:
-            if runs_path.exists():
-                raise FileExistsError(f"out: {runs_path} exists without config.json; choose another --out")
-            save_json(doc, cfg_path)
-
-        done: set[str] = set()
-        if runs_path.exists():
-            dropped = repair_tail(runs_path)
-            if dropped:
-                warnings.warn(
-                    f"resume: dropped an unfinished line ({dropped} bytes) at the end of {runs_path}",
-                    RuntimeWarning,
-                    stacklevel=2,
-                )
-            done = {row["key"] for row in read_table(runs_path, RUN_COLUMNS)}
-        else:
-            create_table(runs_path, RUN_COLUMNS)
-
+        done = _open_sweep(out, config_document(config, team), resume)
         tasks = plan_tasks(config, team, done=done, batch_size=batch_size)
-        todo = sum(len(t.runs) for t in tasks)
         logger.info("sweep %s: %d runs, %d finished, %d tasks", out, config.total_runs, len(done), len(tasks))
-        new = 0
+        todo = sum(len(t.runs) for t in tasks)
         bar = _progress(config.total_runs, len(done), progress and todo > 0)
         try:
-            for _, rows in execute(tasks, Job(runner), workers=workers, dask=dask):
-                append_rows(runs_path, RUN_COLUMNS, rows)
-                new += len(rows)
-                bar.update(len(rows))
+            new = _execute(tasks, Job(runner), out / "runs.csv", bar, workers=workers, dask=dask)
         finally:
             bar.close()
-
         paths = finalise(config, out, figures)
     return SweepResult(
         out=out,
@@ -298,6 +301,68 @@ def run_sweep(
         wall_s=time.perf_counter() - t0,
         figures=tuple(paths),
     )
+
+
+def _checked_arguments(
+    config: Any,
+    team: Any,
+    resume: Any,
+    workers: Any,
+    dask: Any,
+    runner: Callable[[Task], Sequence[Mapping[str, Any]]] | None,
+) -> tuple[bool, int, Any, Callable[[Task], Sequence[Mapping[str, Any]]]]:
+    """:func:`run_sweep`'s arguments checked, defaults filled in: ``(resume, workers, team, runner)``."""
+    if not isinstance(config, SweepConfig):
+        raise TypeError(f"config: expected a SweepConfig, got {type(config).__name__}")
+    resume = check_bool("resume", resume)
+    workers = default_workers() if workers is None else check_int("workers", workers, low=1)
+    if dask is not None and (not isinstance(dask, str) or not dask):
+        raise ValueError(f"dask: expected 'local' or a scheduler address, got {dask!r}")
+    if team is None:
+        team = default_team_config()
+    team_config_for(team, config.defences[0])  # refuse a team config without a defence early
+    return resume, workers, team, run_task if runner is None else runner
+
+
+def _open_sweep(out: Path, doc: dict[str, Any], resume: bool) -> set[str]:
+    """Start the sweep's files in ``out``, or check them for a resume; return the keys of the finished runs.
+
+    A new sweep writes ``config.json`` (``doc``) and the header of ``runs.csv``. A
+    resume checks ``config.json`` against ``doc`` and drops an unfinished last
+    line of ``runs.csv`` (with a warning). Called with the directory's lock held.
+    """
+    cfg_path, runs_path = out / "config.json", out / "runs.csv"
+    if cfg_path.exists():
+        if not resume:
+            raise FileExistsError(
+                f"out: {out} already holds a sweep; pass --resume to continue it or choose another --out"
+            )
+        _check_resume(cfg_path, doc)
+    else:
+        if runs_path.exists():
+            raise FileExistsError(f"out: {runs_path} exists without config.json; choose another --out")
+        save_json(doc, cfg_path)
+    if not runs_path.exists():
+        create_table(runs_path, RUN_COLUMNS)
+        return set()
+    dropped = repair_tail(runs_path)
+    if dropped:
+        warnings.warn(
+            f"resume: dropped an unfinished line ({dropped} bytes) at the end of {runs_path}",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+    return {row["key"] for row in read_table(runs_path, RUN_COLUMNS)}
+
+
+def _execute(tasks: Sequence[Task], job: Job, runs_path: Path, bar: Any, *, workers: int, dask: str | None) -> int:
+    """Run ``tasks`` on the engine, appending each finished batch to ``runs_path``; return the runs done."""
+    new = 0
+    for _, rows in execute(tasks, job, workers=workers, dask=dask):
+        append_rows(runs_path, RUN_COLUMNS, rows)
+        new += len(rows)
+        bar.update(len(rows))
+    return new
 
 
 def finalise(config: SweepConfig, out: Path, figures: bool = True) -> list[Path]:
