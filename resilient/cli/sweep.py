@@ -151,6 +151,55 @@ def _detection_field(text: str) -> tuple[str, object]:
         raise argparse.ArgumentTypeError(f"expected {field}= a {kind.__name__}, got {value!r}") from None
 
 
+class _Store(argparse.Action):
+    """``store``, noting in ``namespace.given`` that the option was typed (see :func:`_note_given_options`)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        setattr(namespace, self.dest, values)
+        _given(namespace, self.dest)
+
+
+class _StoreTrue(argparse.Action):
+    """``store_true``, noting that the flag was typed."""
+
+    def __init__(self, option_strings: list[str], dest: str, default: bool = False, required: bool = False,
+                 help: str | None = None) -> None:
+        super().__init__(option_strings, dest, nargs=0, const=True, default=default, required=required, help=help)
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        setattr(namespace, self.dest, True)
+        _given(namespace, self.dest)
+
+
+class _Append(argparse.Action):
+    """``append`` (on a copy of the default list), noting that the option was typed."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        setattr(namespace, self.dest, [*(getattr(namespace, self.dest, None) or []), values])
+        _given(namespace, self.dest)
+
+
+def _given(namespace: argparse.Namespace, dest: str) -> None:
+    namespace.given = frozenset(getattr(namespace, "given", frozenset())) | {dest}
+
+
+def _note_given_options(parser: argparse.ArgumentParser) -> None:
+    """Make the options added to ``parser`` from now on record in ``args.given`` the ones typed.
+
+    ``--resume`` takes every option of the grid not typed from ``DIR/config.json``; a
+    default value cannot tell "not typed" from "typed as the default". Registering
+    the actions (argparse's ``register``) leaves each ``add_argument`` call as it is.
+    """
+    parser.register("action", None, _Store)
+    parser.register("action", "store", _Store)
+    parser.register("action", "store_true", _StoreTrue)
+    parser.register("action", "append", _Append)
+    parser.set_defaults(given=frozenset())
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``sweep`` and ``replay`` subcommands to ``subparsers``."""
     p = subparsers.add_parser(
@@ -160,9 +209,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "Run the paper's Monte Carlo grid: team sizes x compromised fractions x attacks x defences, "
             "RUNS runs each, batched in lock-step over local processes or a Dask cluster. Writes "
             "DIR/config.json, DIR/runs.csv (one row per run), DIR/summary.csv (rates with 95%% Wilson "
-            "intervals) and DIR/figures/. Kill it at any moment and rerun with --resume."
+            "intervals) and DIR/figures/. Kill it at any moment and continue it with --resume --out DIR: the "
+            "options of the grid come from DIR/config.json (any of them given as well must match it)."
         ),
     )
+    _note_given_options(p)
     p.add_argument("--sizes", type=_sizes, default=(8, 12, 16, 20, 24), metavar="N,N,...",
                    help="team sizes (default 8,12,16,20,24)")
     p.add_argument("--fractions", type=_fractions, default=(0.25, 0.5, 0.75), metavar="F,F,...",
@@ -189,7 +240,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("runs/sweep"), metavar="DIR",
                    help="output directory (default runs/sweep)")
     p.add_argument("--resume", action="store_true",
-                   help="continue the sweep in DIR, skipping finished runs (refused when DIR holds no sweep)")
+                   help="continue the sweep in DIR, skipping finished runs, with the options saved in "
+                        "DIR/config.json (options of the grid given as well must match them; refused when DIR "
+                        "holds no sweep)")
     p.add_argument("--start-if-missing", action="store_true",
                    help="with --resume: start the sweep when DIR holds none yet (for scripts that rerun one command)")
     p.add_argument("--barrier", action="store_true",
@@ -247,27 +300,31 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     """Run ``resilient sweep``; return the exit status."""
     from resilient.sweep import driver, engines, grid, io
 
-    kwargs = dict(
-        sizes=args.sizes, fractions=args.fractions, attacks=args.attacks, defences=args.defences,
-        runs=args.runs, seed=args.seed, barrier=args.barrier, require_connected=args.connected,
-    )
-    if args.max_duration is not None:
-        kwargs["max_duration_s"] = args.max_duration
-    if args.attack_start is not None:
-        kwargs["attack_start_s"] = args.attack_start
-    if args.strengths is not None:
-        kwargs["strengths"] = args.strengths
-    try:
-        config = grid.SweepConfig(**kwargs)
-    except (TypeError, ValueError) as exc:
-        return _error("sweep", str(exc))
-    team = None
-    if args.detection:
+    if args.resume and hasattr(args, "given") and (args.out / "config.json").is_file():
+        _check_out(args)
+        config, team = _resumed_configuration(args)
+    else:
+        kwargs = dict(
+            sizes=args.sizes, fractions=args.fractions, attacks=args.attacks, defences=args.defences,
+            runs=args.runs, seed=args.seed, barrier=args.barrier, require_connected=args.connected,
+        )
+        if args.max_duration is not None:
+            kwargs["max_duration_s"] = args.max_duration
+        if args.attack_start is not None:
+            kwargs["attack_start_s"] = args.attack_start
+        if args.strengths is not None:
+            kwargs["strengths"] = args.strengths
         try:
-            team = detection_team(dict(args.detection))
+            config = grid.SweepConfig(**kwargs)
         except (TypeError, ValueError) as exc:
-            return _error("sweep", f"--detection: {exc}")
-    _check_out(args)
+            return _error("sweep", str(exc))
+        team = None
+        if args.detection:
+            try:
+                team = detection_team(dict(args.detection))
+            except (TypeError, ValueError) as exc:
+                return _error("sweep", f"--detection: {exc}")
+        _check_out(args)
     runs_csv = args.out / "runs.csv"
     try:
         result = driver.run_sweep(
@@ -287,7 +344,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         return say(
             "sweep",
             f"{how}; the {_count_rows(runs_csv)} finished runs are kept in {runs_csv}; "
-            "rerun the same command with --resume to continue",
+            f"continue with: resilient sweep --resume --out {args.out}",
             status,
         )
     except (FileExistsError, grid.ConfigMismatchError, io.SweepLockedError, engines.DaskUnavailableError) as exc:
@@ -301,6 +358,84 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     for path in result.figures:
         print(path)
     return 0
+
+
+#: The options of the grid: argparse dest -> (SweepConfig field, option). ``--resume`` takes those not given
+#: from DIR/config.json; ``--detection`` (fields of ``team.detection``) is checked on its own.
+_GRID_OPTIONS = {
+    "sizes": ("sizes", "--sizes"),
+    "fractions": ("fractions", "--fractions"),
+    "attacks": ("attacks", "--attacks"),
+    "defences": ("defences", "--defences"),
+    "runs": ("runs", "--runs"),
+    "seed": ("seed", "--seed"),
+    "barrier": ("barrier", "--barrier"),
+    "max_duration": ("max_duration_s", "--max-duration"),
+    "attack_start": ("attack_start_s", "--attack-start"),
+    "connected": ("require_connected", "--connected"),
+    "strengths": ("strengths", "--strengths"),
+}
+
+
+def _resumed_configuration(args: argparse.Namespace) -> tuple[Any, Any]:
+    """The grid and team saved in ``args.out/config.json``, after checking the options given against them.
+
+    Raises
+    ------
+    CommandError
+        A given option differs from the saved value (USAGE, the option and the saved key named), or
+        the file is damaged (FAILURE).
+    """
+    import dataclasses
+
+    from resilient.method.config_io import from_dict
+    from resilient.method.team_step import TeamConfig
+    from resilient.sweep import driver
+
+    path = args.out / "config.json"
+    try:
+        saved, team_doc = driver.load_config(args.out)
+    except ValueError as exc:
+        raise CommandError(f"{exc}; expected the files of a sweep this package wrote", FAILURE) from None
+    try:
+        team = from_dict(TeamConfig, team_doc)
+    except (TypeError, ValueError) as exc:
+        raise CommandError(f"{path}: team: {exc}; expected the files of a sweep this package wrote", FAILURE) from None
+    for dest, (field, option) in _GRID_OPTIONS.items():
+        if dest not in args.given:
+            continue
+        value = getattr(args, dest)
+        try:
+            wanted = getattr(dataclasses.replace(saved, **{field: value}), field)
+        except (TypeError, ValueError):
+            wanted = value  # refused beside the saved grid, so not the saved value (which is valid there)
+        _same_as_saved(option, f"sweep.{field}", getattr(saved, field), wanted, path)
+    for field, value in dict(args.detection).items() if "detection" in args.given else ():
+        try:
+            wanted = getattr(dataclasses.replace(team.detection, **{field: value}), field)
+        except (TypeError, ValueError) as exc:
+            raise CommandError(f"--detection: {exc}", USAGE) from None
+        _same_as_saved(f"--detection {field}", f"team.detection.{field}", getattr(team.detection, field), wanted,
+                       path)
+    return saved, team
+
+
+def _same_as_saved(option: str, key: str, saved: Any, given: Any, path: Path) -> None:
+    """Refuse (USAGE) a resume whose ``option`` asks for another value than the saved one."""
+    if given == saved:
+        return
+    raise CommandError(
+        f"--resume: {option} differs from the sweep saved in {path} ({key}: saved {_shown(saved)}, given "
+        f"{_shown(given)}); leave {option} out to resume with the saved value, or choose another --out",
+        USAGE,
+    )
+
+
+def _shown(value: Any) -> str:
+    """A value as it is typed on the command line (``8,12`` for a tuple)."""
+    if isinstance(value, (tuple, list)):
+        return ",".join(str(v) for v in value)
+    return str(value).lower() if isinstance(value, bool) else str(value)
 
 
 def detection_team(overrides: Mapping[str, Any]) -> Any:

@@ -1,8 +1,8 @@
 """The sweep with the real batched team simulation, end to end on tiny grids.
 
 Same runs.csv from local processes, a Dask LocalCluster and any batch size;
-the command killed with SIGKILL and resumed gives the files of an
-uninterrupted run; a replay reproduces its row; the Wilson interval against
+the command killed with SIGKILL and resumed (``--resume --out DIR`` alone)
+gives the files of an uninterrupted run; a replay reproduces its row; the Wilson interval against
 published values.
 """
 
@@ -96,7 +96,9 @@ def test_cli_killed_then_resumed_gives_the_uninterrupted_files(tmp_path, referen
     assert proc.returncode == -signal.SIGKILL, proc.stderr.read().decode()
     kept = len(table.read_runs(out))
     assert 3 <= kept < TINY.total_runs
-    done = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300)
+    # Resumed with no option of the grid: they come from DIR/config.json.
+    resume = [sys.executable, "-m", "resilient.cli.main", "sweep", "--resume", "--out", str(out), "--workers", "1"]
+    done = subprocess.run(resume, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert f"{TINY.total_runs - kept} now, {kept} resumed" in done.stdout
     assert _files(out) == ref
