@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -24,7 +25,6 @@ from ._errors import (
 __all__ = ["register", "run"]
 
 
-
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``run`` subcommand."""
     p = subparsers.add_parser(
@@ -42,7 +42,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed passed to the script as RESILIENT_SEED")
     p.add_argument("--realtime", action="store_true", help="pace steps to TIME_STEP of wall time")
     p.add_argument("--show", action="store_true", help="show the figure window")
-    p.add_argument("--video", type=Path, default=None, help="record a video to FILE")
+    p.add_argument("--video", type=Path, default=None, metavar="FILE",
+                   help="record rps's video of the run to FILE (.mp4 or .gif; relative to this folder); without "
+                        "--video, the RPS_VIDEO environment variable (as `python SCRIPT` honours it); --video wins "
+                        "when both are given")
     p.add_argument(
         "--timeout", type=wall_clock_limit, default=None, metavar="S", help="wall-clock limit of the run (s)"
     )
@@ -57,15 +60,12 @@ def run(args: argparse.Namespace) -> int:
     from resilient.run import dry_run as runner
 
     input_file(args.script, "a Python script to dry-run")
-    if args.video is not None:
-        if args.video.is_dir():
-            raise CommandError(f"--video {args.video}: is a folder; expected a video file to write (.mp4, .gif)", USAGE)
-        output_folder(args.video.parent, "--video")
+    video = _requested_video(args.video)
     opts = runner.RunOptions(
         seed=args.seed,
         realtime=args.realtime,
         show=args.show,
-        video=str(args.video) if args.video else None,
+        video=None if video is None else str(video),
         timeout_s=args.timeout,
         echo=not args.quiet,
         figures=not args.no_figures,
@@ -96,6 +96,33 @@ def run(args: argparse.Namespace) -> int:
     # Exit 0 when the script ran through and rps found no collision or boundary error
     # (a script without a Robotarium has no verdict: only its exit status counts).
     return 0 if ok else 1
+
+
+#: The rps variable that asks for a video (``rps`` reads it in ``python SCRIPT`` too).
+_VIDEO_ENV = "RPS_VIDEO"
+_VIDEO_SUFFIXES = (".mp4", ".gif")
+
+
+def _requested_video(option: Path | None) -> Path | None:
+    """The video to record: ``--video``, else the caller's ``RPS_VIDEO``, else None; checked, naming its source.
+
+    Either is relative to the caller's working directory (the runner resolves it before the
+    script starts in its output folder).
+    """
+    if option is not None:
+        path, name, source = option, "--video", f"--video {option}"
+    else:
+        value = os.environ.get(_VIDEO_ENV, "").strip()
+        if not value:
+            return None
+        path, name, source = Path(value), _VIDEO_ENV, f"{_VIDEO_ENV}={value}"
+    if path.is_dir():
+        raise CommandError(f"{source}: is a folder; expected a video file to write (.mp4, .gif)", USAGE)
+    if path.suffix.lower() not in _VIDEO_SUFFIXES:
+        got = repr(path.suffix) if path.suffix else "no suffix"
+        raise CommandError(f"{source}: expected a video file name ending in .mp4 or .gif, got {got}", USAGE)
+    output_folder(path.parent, name)
+    return path
 
 
 def _files(s: dict, path: Path) -> str:

@@ -18,8 +18,8 @@ behaves as ``python SCRIPT`` would - the script's folder first on
 
 Environment of the subprocess (the ``rps`` contract): ``RPS_HEADLESS=1``
 (Agg canvas; figure objects kept) unless ``show``; ``RPS_SHOW_FIGURE``;
-``RPS_REALTIME=0`` unless ``realtime``; ``RPS_VIDEO`` when a video is asked
-for; ``RPS_REPORT`` (``rps_report.json``, written by ``debug()``); and
+``RPS_REALTIME=0`` unless ``realtime``; ``RPS_VIDEO`` (absolute) when a video
+is asked for (``RunOptions.video``), else unset; ``RPS_REPORT`` (``rps_report.json``, written by ``debug()``); and
 ``RESILIENT_SEED`` when a seed is given (read by our experiment scripts).
 
 :func:`summarize` turns a run into the dict written as ``summary.json``:
@@ -79,7 +79,11 @@ class RunOptions:
     show : bool
         Show the figure on screen (``RPS_SHOW_FIGURE=1``, not headless).
     video : str or None
-        Record a video to this path (``RPS_VIDEO``), relative to the caller's folder.
+        Record a video to this path (``RPS_VIDEO`` of the script), relative to the
+        caller's folder (resolved before the script starts in ``out_dir``). None: no
+        video, whatever the caller's own ``RPS_VIDEO`` says (so ``resilient check``'s
+        dry run never records one); ``resilient run`` turns a ``RPS_VIDEO`` set around
+        it into this option.
     timeout_s : float or None
         Wall-clock limit of the subprocess (s); ``None`` for none.
     max_sim_time_s : float or None

@@ -189,6 +189,58 @@ def test_run_cli_records_a_video(tmp_path: Path, name: str) -> None:
         assert expected.stat().st_size > 1000
 
 
+def test_run_cli_honours_rps_video_around_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    """``RPS_VIDEO=clip.gif resilient run ...``: recorded, relative to the user's folder (not --out), and named."""
+    from PIL import Image
+
+    script = _two_robot_script(tmp_path / "src", steps=40, velocities="np.array([[0.1, 0.1], [0.5, -0.5]])")
+    user = tmp_path / "user"
+    user.mkdir()
+    monkeypatch.chdir(user)
+    monkeypatch.setenv("RPS_VIDEO", "videos/clip.gif")
+    assert main(["run", str(script), "--out", str(tmp_path / "run"), "--quiet"]) == 0
+    video = user / "videos" / "clip.gif"
+    s = json.loads((tmp_path / "run" / runner.SUMMARY_FILE).read_text())
+    assert s["video"] == str(video.resolve()) and f"video: {video.resolve()}" in capsys.readouterr().out
+    with Image.open(video) as gif:
+        assert gif.n_frames > 1
+    assert not list((tmp_path / "run").glob("**/*.gif"))  # not beside the script's files in --out
+
+
+def test_run_cli_video_option_wins_over_rps_video(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    script = _two_robot_script(tmp_path / "src", steps=10, velocities="np.zeros((2, 2))")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("RPS_VIDEO", "from_env.gif")
+    assert main(["run", str(script), "--out", "run", "--quiet", "--video", "from_option.gif"]) == 0
+    assert (tmp_path / "from_option.gif").is_file() and not (tmp_path / "from_env.gif").exists()
+    s = json.loads((tmp_path / "run" / runner.SUMMARY_FILE).read_text())
+    assert s["video"] == str((tmp_path / "from_option.gif").resolve())
+
+
+@pytest.mark.parametrize("source", ["env", "option"])
+def test_run_cli_refuses_a_video_suffix_naming_its_source(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                         capsys: pytest.CaptureFixture[str], source: str) -> None:
+    script = _script(tmp_path / "src", "print('never run')\n")
+    argv = ["run", str(script), "--out", str(tmp_path / "run"), "--quiet"]
+    if source == "env":
+        monkeypatch.setenv("RPS_VIDEO", "clip.avi")
+    else:
+        argv += ["--video", "clip.avi"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert ("RPS_VIDEO=clip.avi" if source == "env" else "--video clip.avi") in err
+    assert "'.avi'" in err and ".mp4 or .gif" in err and not (tmp_path / "run").exists()
+
+
+def test_run_script_leaves_the_callers_rps_video_alone(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The library records only what ``RunOptions.video`` asks (``resilient check``'s dry run records nothing)."""
+    script = _two_robot_script(tmp_path / "src", steps=10, velocities="np.zeros((2, 2))")
+    monkeypatch.setenv("RPS_VIDEO", str(tmp_path / "unwanted.gif"))
+    result = runner.run_script(script, tmp_path / "run", runner.RunOptions(echo=False))
+    assert result.returncode == 0 and result.video is None and not (tmp_path / "unwanted.gif").exists()
+
+
 def test_run_summary_has_no_video_unless_asked(tmp_path: Path) -> None:
     script = _script(tmp_path / "src", "print('no robots')\n")
     result = runner.run_script(script, tmp_path / "run", runner.RunOptions(echo=False))
