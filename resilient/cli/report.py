@@ -6,6 +6,7 @@ import argparse
 import json
 import os
 from pathlib import Path
+from typing import Any
 
 from ._errors import FAILURE, USAGE, CommandError, guarded, output_folder
 
@@ -21,7 +22,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "For each resilient log (.npz) given or found in the folder: trajectories with attack onsets (a), "
             "the alarms and detector statistics against their thresholds per robot over time (b), "
             "phi per robot with the 0.4 m line (c), protocol per robot (d), as PNG and PDF, and a summary "
-            "(consensus, detections, false alarms). Exit 1 when a file is not a log, 2 for a bad command line."
+            "(consensus, detections, false alarms). With --video FILE, also a video of the run drawn from the "
+            "log: time, arena, each robot's position and estimate, the attacks open on it (ring: red deception, "
+            "blue DoS), its own flag (pennant) and its protocol (marker shape), with a legend. "
+            "Exit 1 when a file is not a log, 2 for a bad command line."
         ),
     )
     p.add_argument("log", type=Path, metavar="LOG_OR_DIR")
@@ -30,7 +34,39 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--format", dest="formats", action="append", choices=("png", "pdf", "svg"), default=None,
                    help="figure format (repeatable; default png and pdf)")
     p.add_argument("--json", action="store_true", help="print the summaries as JSON")
+    p.add_argument("--video", type=Path, default=None, metavar="FILE",
+                   help="also draw a video of the run from the log (one log): .gif, or .mp4 when ffmpeg is "
+                        "available; the suffix chooses the writer")
+    # The defaults are resilient.report.video's (not imported here: building the parser stays numpy-free);
+    # tests/cli/test_video.py checks that this help says the same.
+    p.add_argument("--fps", type=_fps, default=None, metavar="F",
+                   help="with --video: frames per second, in (0, 50] (default 10)")
+    p.add_argument("--stride", type=_stride, default=None, metavar="K",
+                   help="with --video: control steps of the log per frame (default 6: 6 x 0.033 s of the run per "
+                        "frame, about twice real time at 10 fps, so a 60 s log makes a 30 s video; logs over 2 "
+                        "minutes get the stride that keeps them within 600 frames)")
+    p.add_argument("--no-estimates", action="store_true", help="with --video: do not draw the Kalman estimates")
     p.set_defaults(func=run)
+
+
+def _fps(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected frames per second as a number, got {text!r}") from None
+    if not 0.0 < value <= 50.0:
+        raise argparse.ArgumentTypeError(f"expected frames per second in (0, 50], got {text}")
+    return value
+
+
+def _stride(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected steps per frame as an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected steps per frame >= 1, got {value}")
+    return value
 
 
 @guarded("report")
@@ -45,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(f"{src}: no such file or folder; expected {LOG_DESCRIPTION}, or a folder of them", USAGE)
     if src.is_dir() and not find_logs(src):
         raise CommandError(f"{src}: no resilient log in this folder; expected {LOG_DESCRIPTION}", FAILURE)
+    _check_video_options(args, src)
     out = args.out
     if out is not None:
         output_folder(out, "--out")
@@ -56,26 +93,72 @@ def run(args: argparse.Namespace) -> int:
         results = report(src, out, formats=tuple(args.formats or ("png", "pdf")))
     except LogFormatError as exc:
         raise CommandError(str(exc), FAILURE) from None
+    video = _write_video(args, results[0][0]) if args.video is not None else None
     if args.json:
         docs = [{"log": str(p), "figures": [str(f) for f in figs], "summary": s} for p, figs, s in results]
+        if video is not None:
+            docs[0]["video"] = str(video.path)
         print(json.dumps(docs, indent=2))
         return 0
     for p, figs, s in results:
         print(f"{p}: {_in_words(s)}")
         for robot, entries in s["detections"].items():
             for e in entries:
-                if e["detected_type"] is None:
-                    found = "never flagged"
-                elif e["correct"]:
-                    found = f"flagged {e['type']} after {e['delay_s']} s"
-                elif e["delay_s"] is not None:
-                    found = f"first flagged {e['detected_type']}, then {e['type']} after {e['delay_s']} s"
-                else:
-                    found = f"flagged {e['detected_type']} only, never {e['type']}"
-                print(f"  robot {robot}: {e['type']} attack from {e['onset_s']} s, {found}")
+                print(f"  robot {robot}: {e['type']} attack from {e['onset_s']} s, {_found(e)}")
         for f in figs:
             print(f"  {f}")
+    if video is not None:
+        print(f"  video: {video.path} ({video.frames} frames, {video.duration_s:.1f} s at {video.fps:g} fps, "
+              f"{video.size_px[0]} x {video.size_px[1]} px)")
     return 0
+
+
+def _check_video_options(args: argparse.Namespace, src: Path) -> None:
+    """Refuse a --video the command cannot write, or video options without it, before any drawing."""
+    from resilient.report.log_reader import find_logs
+    from resilient.report.video import check_video_path
+
+    if args.video is None:
+        given = [o for o, v in (("--fps", args.fps), ("--stride", args.stride)) if v is not None]
+        given += ["--no-estimates"] if args.no_estimates else []
+        if given:
+            raise CommandError(f"{given[0]}: only means something with --video FILE", USAGE)
+        return
+    if args.video.is_dir():
+        raise CommandError(f"--video {args.video}: is a folder; expected a video file to write (.gif, .mp4)", USAGE)
+    try:
+        check_video_path(args.video)
+    except ValueError as exc:
+        reason = str(exc).removeprefix("path: ").removeprefix(f"{args.video}: ")
+        raise CommandError(f"--video {args.video}: {reason}", USAGE) from None
+    logs = find_logs(src) if src.is_dir() else [src]
+    if len(logs) > 1:
+        raise CommandError(f"--video {args.video}: {src} holds {len(logs)} logs and a video shows one run; "
+                           "expected one log (LOG instead of the folder)", USAGE)
+    output_folder(args.video.parent, "--video")
+
+
+def _write_video(args: argparse.Namespace, log_path: Path) -> Any:
+    from resilient.report.log_reader import load_log
+    from resilient.report.video import write_video
+
+    options: dict[str, Any] = {"estimates": not args.no_estimates}
+    if args.fps is not None:
+        options["fps"] = args.fps
+    if args.stride is not None:
+        options["stride"] = args.stride
+    return write_video(load_log(log_path), args.video, **options)
+
+
+def _found(e: dict) -> str:
+    """What the detectors made of one attack window, in words."""
+    if e["detected_type"] is None:
+        return "never flagged"
+    if e["correct"]:
+        return f"flagged {e['type']} after {e['delay_s']} s"
+    if e["delay_s"] is not None:
+        return f"first flagged {e['detected_type']}, then {e['type']} after {e['delay_s']} s"
+    return f"flagged {e['detected_type']} only, never {e['type']}"
 
 
 def _in_words(s: dict) -> str:

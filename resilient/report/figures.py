@@ -52,13 +52,17 @@ __all__ = [
     "plot_modes",
     "draw_all",
     "report",
+    "KIND_COLORS",
+    "ARENA_BOUNDARIES",
 ]
 
 _KIND_LABELS = {KIND_DECEPTION: "deception", KIND_DOS: "DoS"}
-_KIND_COLORS = {KIND_DECEPTION: "tab:red", KIND_DOS: "tab:blue"}
+#: Colour of each attack kind in every figure and the log's video (alarms, flags, attack windows).
+KIND_COLORS = {KIND_DECEPTION: "tab:red", KIND_DOS: "tab:blue"}
 _KIND_LETTER = {KIND_DECEPTION: "D", KIND_DOS: "S"}
 _MODE_NAMES = ("P0", "P1", "P2 leader", "P2 follower", "W-MSR")
-_BOUNDARIES = (-1.6, 1.6, -1.0, 1.0)
+#: The Robotarium's arena ``(x_min, x_max, y_min, y_max)`` (m), as drawn.
+ARENA_BOUNDARIES = (-1.6, 1.6, -1.0, 1.0)
 
 
 # ----------------------------------------------------------------------------- numbers
@@ -213,7 +217,7 @@ def _shade_windows(ax: Axes, log: Log) -> None:
         seen.add(key)
         label = None if key[0] in labelled else f"{_KIND_LABELS[key[0]]} attack"
         labelled.add(key[0])
-        ax.axvspan(start, min(end, t_end), color=_KIND_COLORS[key[0]], alpha=0.12, lw=0, label=label)
+        ax.axvspan(start, min(end, t_end), color=KIND_COLORS[key[0]], alpha=0.12, lw=0, label=label)
 
 
 def plot_trajectories(log: Log, ax: Axes | None = None) -> Figure:
@@ -224,7 +228,7 @@ def plot_trajectories(log: Log, ax: Axes | None = None) -> Figure:
     x = log["x"]
     n = log.n_robots
     colors = _colors(n)
-    xmin, xmax, ymin, ymax = _BOUNDARIES
+    xmin, xmax, ymin, ymax = ARENA_BOUNDARIES
     ax.plot([xmin, xmax, xmax, xmin, xmin], [ymin, ymin, ymax, ymax, ymin], color="0.6", lw=1)
     attacked = set(int(r) for r in log.attacked)
     for i in range(n):
@@ -343,7 +347,7 @@ def plot_detection(log: Log) -> Figure:
     alarms = axes[-1]
     code = np.asarray(log["alarm_deception"], dtype=int) + 2 * np.asarray(log["alarm_dos"], dtype=int)
     shown = _bin_max(code.astype(float), _HEAT_BINS)  # 3 (both) wins a bin over 1 or 2: no alarm hidden
-    alarm_map = ListedColormap(["white", _KIND_COLORS[KIND_DECEPTION], _KIND_COLORS[KIND_DOS], "tab:purple"])
+    alarm_map = ListedColormap(["white", KIND_COLORS[KIND_DECEPTION], KIND_COLORS[KIND_DOS], "tab:purple"])
     alarms.imshow(shown.T, aspect="auto", interpolation="nearest", cmap=alarm_map, vmin=-0.5, vmax=3.5, extent=extent)
     _window_boxes(alarms, log, t_end)
     _robot_axis(alarms, n)
@@ -352,8 +356,8 @@ def plot_detection(log: Log) -> Figure:
     alarms.set_xlim(0.0, t_end)
     from matplotlib.patches import Patch
 
-    handles = [Patch(color=_KIND_COLORS[KIND_DECEPTION], label="deception alarm"),
-               Patch(color=_KIND_COLORS[KIND_DOS], label="DoS alarm"),
+    handles = [Patch(color=KIND_COLORS[KIND_DECEPTION], label="deception alarm"),
+               Patch(color=KIND_COLORS[KIND_DOS], label="DoS alarm"),
                Patch(color="tab:purple", label="both"),
                Patch(fill=False, edgecolor="k", label="attack window (D deception, S DoS)")]
     fig.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=7, frameon=False)
