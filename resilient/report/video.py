@@ -135,6 +135,15 @@ class VideoInfo:
 def check_video_path(path: str | os.PathLike[str]) -> Path:
     """Check that a video can be written to ``path`` by its suffix; return it as a Path.
 
+    Parameters
+    ----------
+    path : path-like
+        The video file to write (``.gif``, or ``.mp4`` with ffmpeg; any case).
+
+    Returns
+    -------
+    pathlib.Path
+
     Raises
     ------
     ValueError
@@ -180,6 +189,13 @@ def default_stride(n_steps: int) -> int:
 
 def frame_steps(n_steps: int, stride: int = DEFAULT_STRIDE) -> np.ndarray:
     """Steps of a log of ``n_steps`` steps that become frames: every ``stride``-th from 0, and the last.
+
+    Parameters
+    ----------
+    n_steps : int
+        Control steps of the log (>= 1).
+    stride : int
+        Steps per frame (>= 1).
 
     Returns
     -------
