@@ -219,6 +219,7 @@ def _progress(total: int, initial: int, enabled: bool):
     )
 
 
+# Long: the docstring documents every argument; the body only calls _checked_arguments, _open_sweep, _execute.
 def run_sweep(
     config: SweepConfig,
     out: str | Path,
