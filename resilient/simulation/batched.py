@@ -13,6 +13,7 @@ ones (``kernel``, :mod:`resilient.simulation.kernels`): the same numbers.
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections.abc import Sequence
 from typing import Any
 
@@ -123,32 +124,59 @@ def _take(tree: Any, idx: np.ndarray) -> Any:
     return tree
 
 
+#: ``RESILIENT_BARRIER``: the ``--barrier`` plant's certificate. ``batched`` (default): one
+#: :class:`~resilient.simulation.barrier.BatchBarrier` call per step; ``per-run``: one rps certificate per run
+#: (the code before issue 21 item 5, kept as ``bench/sweep.py``'s reference; its rows differ in the last bits).
+BARRIER_PATHS = ("batched", "per-run")
+
+
 class _Unicycle:
-    """The unicycle plant behind rps's barrier certificate (imported lazily: rps is not a runtime dependency)."""
+    """The unicycle plant behind the barrier certificate with boundary (rps imported lazily: not a dependency)."""
 
     # ARobotarium constants (m, m/s): wheel radius, base length, wheel speed limit.
     _R, _L, _WHEEL = 0.016, 0.11, 0.2 / 0.016
 
-    def __init__(self, x0: np.ndarray, dt: float):
-        from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
-        from rps.utilities.transformations import create_si_to_uni_mapping
-
+    def __init__(self, x0: np.ndarray, dt: float, kernel: str | None = None):
         self.d = 0.05  # projection distance of the SI point (m), rps's default mapping
-        self.si_to_uni, self.uni_to_si = create_si_to_uni_mapping(projection_distance=self.d)
-        # One certificate per run: rps's QP warm-starts from its previous call's active set, so
-        # a certificate shared by the runs of a batch made a run's numbers depend on its batch.
-        self.barriers = [create_uni_barrier_certificate_with_boundary() for _ in range(x0.shape[0])]
         self.dt = dt
         # Start heading +x; the pose sits d behind the SI point.
         self.poses = np.concatenate([x0 - np.array([self.d, 0.0]), np.zeros(x0.shape[:-1] + (1,))], axis=-1)
+        self._headings()
+        path = os.environ.get("RESILIENT_BARRIER", "").strip() or "batched"
+        if path not in BARRIER_PATHS:
+            raise ValueError(f"RESILIENT_BARRIER: expected one of {BARRIER_PATHS} (or unset), got {path!r}")
+        self.per_run = _PerRunCertificates(x0.shape[0], self.d) if path == "per-run" else None
+        if self.per_run is None:
+            from .barrier import BatchBarrier
+
+            self.barrier = BatchBarrier(x0.shape[0], x0.shape[1], kernel=kernel)
+
+    def _headings(self) -> None:
+        """``cos theta``, ``sin theta`` of the poses, once per step (elementwise: the same bits in any batch)."""
+        th = self.poses[..., 2]
+        self.cos, self.sin = np.cos(th), np.sin(th)
 
     def si_points(self) -> np.ndarray:
-        th = self.poses[..., 2]
-        return self.poses[..., :2] + self.d * np.stack([np.cos(th), np.sin(th)], axis=-1)
+        return self.poses[..., :2] + self.d * np.stack([self.cos, self.sin], axis=-1)
 
     def take(self, idx: np.ndarray) -> None:
-        self.poses = self.poses[idx]
-        self.barriers = [self.barriers[i] for i in np.asarray(idx).reshape(-1)]
+        self.poses, self.cos, self.sin = self.poses[idx], self.cos[idx], self.sin[idx]
+        if self.per_run is not None:
+            self.per_run.take(idx)
+        else:
+            self.barrier.take(idx)
+
+    def certified(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(v, omega)`` ``(B, N)`` each: the SI velocities ``u`` of the points ``d`` ahead, mapped and certified."""
+        if self.per_run is not None:
+            cert = self.per_run(u, self.poses)
+            return cert[0], cert[1]
+        c, s = self.cos, self.sin
+        dxu = np.empty(u.shape)
+        dxu[..., 0] = c * u[..., 0] + s * u[..., 1]  # R(-theta) u = [v, d omega]
+        dxu[..., 1] = (c * u[..., 1] - s * u[..., 0]) / self.d
+        cert = self.barrier(dxu, self.poses, c, s)
+        return cert[..., 0], cert[..., 1]
 
     def advance(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Certify and apply SI velocities ``u (B, N, 2)``; return the new SI points and the SI velocity applied.
@@ -158,27 +186,48 @@ class _Unicycle:
         motion exactly, so the filter's prediction sees what the robot did.
         """
         before = self.si_points()
-        B, N = self.poses.shape[:2]
-        # Projection and certificate run by run: rps maps with complex products, whose last bits
-        # depend on an element's place in the array on SIMD builds, so a batch-wide call would
-        # not give the same numbers as one run alone.
-        cert = np.empty((2, B, N))
-        for b in range(B):
-            pose = self.poses[b].T
-            cert[:, b] = self.barriers[b](self.si_to_uni(u[b].T, pose), pose)
+        v, w = self.certified(u)
         # Wheel saturation as on the robot: convert, clip, convert back (elementwise, the batch at once).
-        v, w = cert[0], cert[1]
         wr = np.clip((2 * v + self._L * w) / (2 * self._R), -self._WHEEL, self._WHEEL)
         wl = np.clip((2 * v - self._L * w) / (2 * self._R), -self._WHEEL, self._WHEEL)
         v, w = self._R * (wr + wl) / 2, self._R * (wr - wl) / self._L
         th = self.poses[..., 2]
         new = np.empty_like(self.poses)
-        new[..., 0] = self.poses[..., 0] + self.dt * v * np.cos(th)
-        new[..., 1] = self.poses[..., 1] + self.dt * v * np.sin(th)
+        new[..., 0] = self.poses[..., 0] + self.dt * v * self.cos
+        new[..., 1] = self.poses[..., 1] + self.dt * v * self.sin
         new[..., 2] = np.mod(th + self.dt * w + np.pi, 2 * np.pi) - np.pi
         self.poses = new
+        self._headings()
         after = self.si_points()
         return after, (after - before) / self.dt
+
+
+class _PerRunCertificates:
+    """The reference path (``RESILIENT_BARRIER=per-run``): rps's maps and one rps certificate per run, run by run.
+
+    One certificate per run: rps's QP warm-starts from its previous call's active set, so a certificate
+    shared by the runs of a batch would make a run's numbers depend on its batch; rps maps with complex
+    products whose last bits depend on an element's place in the array on SIMD builds, so run by run.
+    """
+
+    def __init__(self, batch: int, d: float):
+        from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
+        from rps.utilities.transformations import create_si_to_uni_mapping
+
+        self.si_to_uni, _ = create_si_to_uni_mapping(projection_distance=d)
+        self.barriers = [create_uni_barrier_certificate_with_boundary() for _ in range(batch)]
+
+    def take(self, idx: np.ndarray) -> None:
+        self.barriers = [self.barriers[i] for i in np.asarray(idx).reshape(-1)]
+
+    def __call__(self, u: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """Certified ``[v; omega]`` ``(2, B, N)`` for the SI velocities ``u`` ``(B, N, 2)``."""
+        B, N = u.shape[:2]
+        cert = np.empty((2, B, N))
+        for b in range(B):
+            pose = poses[b].T
+            cert[:, b] = self.barriers[b](self.si_to_uni(u[b].T, pose), pose)
+        return cert
 
 
 # Long: a third is the docstring; the loop is the batched step of docs/architecture.md with the stop rule
@@ -246,7 +295,7 @@ def simulate(
     state = init_team_state(config, x0)
     atk = init_attack_state(plans, config.model.m, config.model.p)
     plan = plans
-    plant = _Plant(config, x0, dynamics)
+    plant = _Plant(config, x0, dynamics, kernel)
     x = plant.x0
     state = state._replace(x_post=x.copy())
     out = _Outcome(plans, network.is_connected(network.disk_adjacency(x, config.radius)), max_steps)
@@ -325,11 +374,11 @@ def _check_inputs(config, x0, plans, rngs, max_steps, dynamics, record_traces, c
 class _Plant:
     """The single integrator ``x+ = A x + B u_a (+ w)`` or the unicycle behind the certificate."""
 
-    def __init__(self, config: TeamConfig, x0: np.ndarray, dynamics: str):
+    def __init__(self, config: TeamConfig, x0: np.ndarray, dynamics: str, kernel: str | None = None):
         self.model = config.model
         self.noise = config.process_noise
         self.chol_q = np.linalg.cholesky(self.model.Q)
-        self.unicycle = _Unicycle(x0, config.dt) if dynamics == "unicycle" else None
+        self.unicycle = _Unicycle(x0, config.dt, kernel) if dynamics == "unicycle" else None
         self.x0 = x0.copy() if self.unicycle is None else self.unicycle.si_points()
 
     def advance(self, x: np.ndarray, u_a: np.ndarray, streams: Streams) -> tuple[np.ndarray, np.ndarray]:

@@ -34,6 +34,13 @@ class _Lapack:
         self.dpotrf, self.dpotrs, self.dtrtrs = flapack.dpotrf, flapack.dpotrs, flapack.dtrtrs
         self.loaded = True
 
+    def __getattr__(self, name: str) -> Any:
+        # Only reached before load(): the kernels are plain attributes afterwards.
+        if name in self._NAMES:
+            self.load()
+            return getattr(self, name)
+        raise AttributeError(name)
+
 
 def _scipy_kernels() -> tuple[Any, Any]:
     """scipy.linalg's compiled BLAS and LAPACK modules (``_fblas``, ``_flapack``).
@@ -72,13 +79,6 @@ def _load_extension(name: str) -> ModuleType:
             sys.modules[name] = module
             return module
     raise ImportError(name)
-
-    def __getattr__(self, name: str) -> Any:
-        # Only reached before load(): the kernels are plain attributes afterwards.
-        if name in self._NAMES:
-            self.load()
-            return getattr(self, name)
-        raise AttributeError(name)
 
 
 #: The loaded kernels (``lapack.dsyrk`` etc.).
