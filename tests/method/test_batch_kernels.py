@@ -94,8 +94,11 @@ def test_range_from_power_equals_the_plain_formula(seed):
 
 
 @pytest.mark.parametrize("N", [5, 6])
-def test_unicycle_plant_equals_the_certificate_run_by_run(N):
+def test_unicycle_plant_equals_the_certificate_run_by_run(N, monkeypatch):
     pytest.importorskip("rps")
+    # The per-run certificate path (the sweep's default certifies the batch at once, its own
+    # bits: tests/simulation/test_barrier_batched.py); what is checked here is the batched plant.
+    monkeypatch.setenv("RESILIENT_BARRIER", "per-run")
     from rps.utilities.barrier_certificates import create_uni_barrier_certificate_with_boundary
     from rps.utilities.transformations import create_si_to_uni_mapping
 

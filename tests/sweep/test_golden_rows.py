@@ -3,7 +3,10 @@
 The golden rows (``tests/sweep/golden_rows/<class>.csv``) were made with the code
 before the batched-step speed work (commit 1e9333c) and the speed work
 reproduces them character for character: the same draws in the same order,
-the same arithmetic on every pair that is read. ``<class>`` is the machine's
+the same arithmetic on every pair that is read. The barrier rows were remade
+once, for both classes, when the ``--barrier`` plant's certificate became one
+batched call per step (issue 21 item 5: the same exact optimum, its own last
+bits; four rows moved in their last digits, the SI rows none). ``<class>`` is the machine's
 numeric class (:func:`rps._numerics.numeric_class`): numpy's vectorised
 ``arctan2``, ``log10``, ``power`` ... and OpenBLAS's ``ddot`` round differently
 on AVX2 (``plain``) and AVX-512 (``fused``) machines, which moves one printed
