@@ -31,6 +31,19 @@ Side by side with another commit (issue 14): ``python bench/sweep.py --reference
 of the source tree TREE (``git worktree add /tmp/base <commit>``) in fresh processes, interleaved, and
 prints the median CPU per run-step of each and their ratio (keys ``sizes.<N>.cpu_us_per_run_step``,
 ``reference_cpu_us_per_run_step``, ``ratio``).
+
+Behind the barrier certificate (issue 21, item 5): ``python bench/sweep.py --barrier [--defences switching]
+[--sizes 8,12,16,20,24] [--batch-runs 100] [--repeats 1] [--grid-runs 100] [--no-reference] [--engine]
+[--json out.json]`` runs, per defence and N, one batch (50 % compromised, hybrid) of unicycles behind the
+certificate in fresh processes: this tree's batched certificate and, interleaved with it, the reference, the
+same tree's per-run certificate (``RESILIENT_BARRIER=per-run``, the code before item 5); it prints the median
+CPU per run-step of each (numba's import and first load included, as a worker pays them), their ratio, the
+steps per run, and the 45-cell ``--barrier`` grid (5 sizes x 3 fractions x 3 attacks) at ``--grid-runs`` runs
+per cell estimated for ``--workers`` cores from them (CPU per run-step x steps per run x runs, per N).
+``--engine`` also runs that grid (this tree) through the engine as ``resilient sweep --barrier`` does and
+times it. Keys: ``defences.<d>.sizes.<N>.cpu_us_per_run_step``, ``reference_cpu_us_per_run_step``,
+``ratio``, ``steps_per_run``; ``defences.<d>.estimated_grid_s``, ``reference_estimated_grid_s``;
+``estimated_grid_s`` (every defence given); ``engine``.
 """
 
 from __future__ import annotations
@@ -56,6 +69,10 @@ TARGET_FULL_GRID_S = 600.0
 TARGET_FULL_GRID_S_14 = 300.0
 TARGET_US_PER_RUN_STEP_14 = {"24": 40.0}
 TARGET_SPEEDUP = 50.0
+# Issue 21, item 5: behind the certificate, <= 100 us of CPU per run-step at N = 8 and the 45-cell barrier grid
+# at 100 runs per cell (our defence) in 10 minutes on 2 cores.
+TARGET_BARRIER_US_PER_RUN_STEP = {"8": 100.0}
+TARGET_BARRIER_GRID_S = 600.0
 TARGET_MEMORY_MB = 4096.0
 
 # The probes import both layouts: a --reference checkout may predate the layout of issue 22.
@@ -94,9 +111,10 @@ print(json.dumps({"module": batch.__file__, "runs": result.batch, "steps": int(r
 """
 
 
-def _step_probe(tree: Path | None, n: int, runs: int, barrier: bool, defence: str, max_duration_s: float) -> dict:
+def _step_probe(tree: Path | None, n: int, runs: int, barrier: bool, defence: str, max_duration_s: float,
+                env_extra: dict | None = None) -> dict:
     """CPU per run-step (us) of one batch in a fresh process, of this tree or of ``tree`` (a checkout)."""
-    env = dict(os.environ)
+    env = dict(os.environ, **(env_extra or {}))
     if tree is not None:
         env["PYTHONPATH"] = str(tree) + os.pathsep + env.get("PYTHONPATH", "")
     out = subprocess.run(
@@ -150,6 +168,94 @@ def _side_table(res: dict) -> str:
             f"{n:>4} {r['run_steps']:>10} {r['reference_cpu_us_per_run_step']:>13.1f} "
             f"{r['cpu_us_per_run_step']:>8.1f} {r['ratio']:>6.2f}"
         )
+    return "\n".join(lines)
+
+
+def barrier_bench(args: argparse.Namespace) -> dict:
+    """Behind the certificate: the batched certificate against the per-run reference, per defence and N; the grid."""
+    import statistics
+
+    full = grid.SweepConfig(barrier=True)  # its fractions and attacks (and, by default, sizes: --sizes)
+    cells_per_n = len(full.fractions) * len(full.attacks)
+    out: dict = {"mode": "barrier", "date_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                 "load_average_1min_at_start": os.getloadavg()[0], "batch_runs": args.batch_runs,
+                 "repeats": args.repeats, "grid_runs": args.grid_runs, "grid_cells": cells_per_n * len(args.sizes),
+                 "workers": args.workers, "max_duration_s": args.max_duration, "reference": not args.no_reference,
+                 "kernel": os.environ.get("RESILIENT_KERNEL", "auto"), "defences": {}}
+    paths = {"ours": {"RESILIENT_BARRIER": "batched"}, "reference": {"RESILIENT_BARRIER": "per-run"}}
+    for defence in args.defences:
+        sizes: dict = {}
+        for n in args.sizes:
+            probes: dict = {"ours": [], "reference": []}
+            for _ in range(args.repeats):
+                for path in ("reference", "ours") if not args.no_reference else ("ours",):
+                    probes[path].append(_step_probe(None, n, args.batch_runs, True, defence, args.max_duration,
+                                                    paths[path]))
+            row: dict = {}
+            for path, key in (("ours", ""), ("reference", "reference_")):
+                if probes[path]:
+                    row[f"{key}cpu_us_per_run_step"] = statistics.median(r["cpu_us_per_run_step"] for r in probes[path])
+                    row[f"{key}steps_per_run"] = statistics.median(r["steps"] / r["runs"] for r in probes[path])
+                    row[f"{key}samples_us"] = [r["cpu_us_per_run_step"] for r in probes[path]]
+            if probes["reference"]:
+                row["ratio"] = row["reference_cpu_us_per_run_step"] / row["cpu_us_per_run_step"]
+            sizes[str(n)] = row
+        res: dict = {"sizes": sizes}
+        for key in ("", "reference_"):
+            if all(f"{key}cpu_us_per_run_step" in r for r in sizes.values()):
+                cpu = sum(cells_per_n * args.grid_runs * r[f"{key}steps_per_run"] * r[f"{key}cpu_us_per_run_step"]
+                          * 1e-6 for r in sizes.values())
+                res[f"{key}estimated_grid_cpu_s"], res[f"{key}estimated_grid_s"] = cpu, cpu / args.workers
+        out["defences"][defence] = res
+    out["estimated_grid_s"] = sum(d.get("estimated_grid_s", 0.0) for d in out["defences"].values())
+    if args.engine:
+        dur = args.max_duration
+        start = (2.0, 6.0) if dur > 6.0 else (0.5, dur / 2)
+        cfg = grid.SweepConfig(barrier=True, runs=args.grid_runs, defences=tuple(args.defences),
+                               sizes=tuple(args.sizes), max_duration_s=dur, attack_start_s=start)
+        wall, cpu, rss = _engine_slice(cfg, team_step.TeamConfig(), args.workers)
+        out["engine"] = {"runs": cfg.total_runs, "wall_s": wall, "cpu_s": cpu, "idle_s": cpu / args.workers,
+                         "peak_rss_mb_workers": rss}
+    out["load_average_1min_at_end"] = os.getloadavg()[0]
+    out["sizes_measured"] = [int(n) for n in args.sizes]
+    return out
+
+
+def _barrier_table(res: dict) -> str:
+    ok = lambda b: "ok" if b else "MISSED"  # noqa: E731
+    lines = [
+        f"behind the barrier certificate ({res['date_utc']}; load average {res['load_average_1min_at_start']:.1f} at "
+        f"the start, {res['load_average_1min_at_end']:.1f} at the end; RESILIENT_KERNEL={res['kernel']}): one batch "
+        f"of {res['batch_runs']} runs per N (50 % hybrid) in fresh processes, median of {res['repeats']}; "
+        + ("reference: the per-run certificate (RESILIENT_BARRIER=per-run), interleaved" if res["reference"]
+           else "no reference"),
+    ]
+    for defence, d in res["defences"].items():
+        lines.append(f"defence {defence}")
+        lines.append(f"{'N':>4} {'steps/run':>10} {'reference us/run-step':>22} {'ours us/run-step':>17} {'ratio':>6}")
+        for n, r in d["sizes"].items():
+            ref = r.get("reference_cpu_us_per_run_step")
+            ratio = "-" if ref is None else f"{r['ratio']:.2f}"
+            lines.append(f"{n:>4} {r['steps_per_run']:>10.0f} {'-' if ref is None else f'{ref:.1f}':>22} "
+                         f"{r['cpu_us_per_run_step']:>17.1f} {ratio:>6}")
+            target = TARGET_BARRIER_US_PER_RUN_STEP.get(n)
+            if target is not None:
+                lines.append(f"     N = {n}: {r['cpu_us_per_run_step']:.0f} us per run-step (target <= {target:.0f}: "
+                             f"{ok(r['cpu_us_per_run_step'] <= target)})")
+        if "estimated_grid_s" in d:
+            ref = d.get("reference_estimated_grid_s")
+            lines.append(
+                f"     {res['grid_cells']}-cell grid at {res['grid_runs']} runs per cell on {res['workers']} cores: "
+                f"estimated {d['estimated_grid_s']:.0f} s (target <= {TARGET_BARRIER_GRID_S:.0f} s: "
+                f"{ok(d['estimated_grid_s'] <= TARGET_BARRIER_GRID_S)})"
+                + ("" if ref is None else f"; reference {ref:.0f} s, ratio {ref / d['estimated_grid_s']:.1f}")
+            )
+    if len(res["defences"]) > 1:
+        lines.append(f"every defence given: estimated {res['estimated_grid_s']:.0f} s")
+    if "engine" in res:
+        e = res["engine"]
+        lines.append(f"through the engine: {e['runs']} runs in {e['wall_s']:.0f} s wall, {e['cpu_s']:.0f} CPU s "
+                     f"({e['idle_s']:.0f} s on {res['workers']} idle cores)")
     return "\n".join(lines)
 
 
@@ -337,8 +443,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--batch-runs",
         type=int,
-        default=160,
-        help="runs of the per-N batch (default 160: the cost per run-step has levelled off by then)",
+        default=None,
+        help="runs of the per-N batch (default 160: the cost per run-step has levelled off by then; with "
+        "--barrier alone 100, the grid's batch at 100 runs per cell)",
     )
     p.add_argument("--script-runs", type=int, default=2, help="one-at-a-time runs per N (default 2)")
     p.add_argument("--workers", type=int, default=engines.default_workers(), help="engine workers (default: cores)")
@@ -350,12 +457,38 @@ def main(argv: list[str] | None = None) -> int:
         help="instead: per-run-step CPU of this tree against the source tree TREE (e.g. a `git worktree add` "
         "of another commit), one batch per N in fresh processes, interleaved",
     )
-    p.add_argument("--sizes", default="8,24", help="with --reference: team sizes (default 8,24)")
-    p.add_argument("--repeats", type=int, default=3, help="with --reference: probes per N and tree (default 3)")
-    p.add_argument("--barrier", action="store_true", help="with --reference: unicycles behind the certificate")
+    p.add_argument("--sizes", default=None,
+                   help="with --reference: team sizes (default 8,24); with --barrier alone: default 8,12,16,20,24")
+    p.add_argument("--repeats", type=int, default=None,
+                   help="with --reference: probes per N and tree (default 3); with --barrier alone: default 1")
+    p.add_argument("--barrier", action="store_true",
+                   help="unicycles behind the certificate: with --reference, against TREE; alone, the batched "
+                   "certificate against the per-run one and the barrier grid's estimate (see the module docstring)")
+    p.add_argument("--defences", default="switching", help="with --barrier alone: defences (default switching)")
+    p.add_argument("--grid-runs", type=int, default=100, help="with --barrier alone: runs per cell of the grid")
+    p.add_argument("--no-reference", action="store_true", help="with --barrier alone: skip the per-run reference")
+    p.add_argument("--engine", action="store_true", help="with --barrier alone: also run the grid through the engine")
     args = p.parse_args(argv)
-    if min(args.runs_per_cell, args.batch_runs, args.script_runs, args.workers, args.repeats) < 1:
-        p.error("--runs-per-cell, --batch-runs, --script-runs, --workers and --repeats must be >= 1")
+    barrier_only = args.barrier and args.reference is None
+    if args.batch_runs is None:
+        args.batch_runs = 100 if barrier_only else 160
+    if args.repeats is None:
+        args.repeats = 1 if barrier_only else 3
+    if args.sizes is None:
+        args.sizes = "8,12,16,20,24" if barrier_only else "8,24"
+    if min(args.runs_per_cell, args.batch_runs, args.script_runs, args.workers, args.repeats, args.grid_runs) < 1:
+        p.error("--runs-per-cell, --batch-runs, --script-runs, --workers, --repeats and --grid-runs must be >= 1")
+    if barrier_only:
+        args.sizes = [int(v) for v in args.sizes.split(",")]
+        args.defences = [d.strip() for d in args.defences.split(",")]
+        bad = [d for d in args.defences if d not in constants.DEFENCES]
+        if bad:
+            p.error(f"--defences: expected some of {', '.join(constants.DEFENCES)}, got {', '.join(bad)}")
+        res = barrier_bench(args)
+        print(_barrier_table(res))
+        if args.json is not None:
+            args.json.write_text(json.dumps(res, indent=2) + "\n")
+        return 0
     if args.reference is not None:
         if not (args.reference / "resilient" / "__init__.py").is_file():
             p.error(f"--reference: {args.reference} holds no resilient/ package")
