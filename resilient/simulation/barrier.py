@@ -101,9 +101,10 @@ class BatchBarrier:
         ndarray, shape (B, n, 2)
             A new array; with ``n < 2`` the nominal itself, copied (as rps, no walls).
         """
-        if not np.all(np.isfinite(dxu)):
-            b, i = np.argwhere(~np.isfinite(dxu).all(axis=-1))[0]
-            raise ValueError(f"dxu: expected finite values, got {dxu[b, i].tolist()} for robot {i} of run {b}")
+        for name, value in (("dxu", dxu), ("poses", poses)):
+            if not np.all(np.isfinite(value)):
+                b, i = np.argwhere(~np.isfinite(value).all(axis=-1))[0]
+                raise ValueError(f"{name}: expected finite values, got {value[b, i].tolist()} for robot {i} of run {b}")
         if self.n < 2:
             return np.array(dxu, dtype=float)
         d = self.d
@@ -161,8 +162,11 @@ def kernel_solver(kernel: str) -> _Solver:
     """The QP kernel for ``kernel`` (``"numpy"``: interpreted; ``"numba"``: compiled, if it passes the self-check)."""
     if kernel != "numba":
         return barrier_kernel.solve_batch_numpy
-    from .barrier_numba import solve_batch_compiled
-
+    try:
+        from .barrier_numba import solve_batch_compiled
+    except Exception as exc:  # noqa: BLE001 - numba there but unusable: the same answers, interpreted
+        _log.warning("the compiled barrier kernel is unavailable (%s): using the interpreted one", exc)
+        return barrier_kernel.solve_batch_numpy
     if not same_answers(solve_batch_compiled, barrier_kernel.solve_batch_numpy):
         _log.warning("the compiled barrier kernel differs from the interpreted one on this machine: using the latter")
         return barrier_kernel.solve_batch_numpy

@@ -423,6 +423,8 @@ def _goldfarb_idnani(m, p, uh, u, s, S, k, mu, idx, coef, rows, rix, R, w, y, rv
             mu_p += t
             nxt = _slacks(m, u, s, idx, coef, rows)
             if t1 <= t2:
+                if k + 2 > R.shape[0]:
+                    return -1, steps  # 2 n independent rows already: none can be added (never reached in practice)
                 for i in range(k):
                     R[i, k] = y[i]
                 R[k, k] = math.sqrt(r2)
@@ -543,7 +545,7 @@ KERNEL_FUNCTIONS = (
     "_delete", "_warm", "_direction", "_goldfarb_idnani", "_certify", "_keep_active", "_start", "solve_batch",
 )
 #: The interpreted path's numpy twins of the passes over every row.
-NUMPY_TWINS = {"_candidates": _candidates_np, "_slacks": _slacks_np}
+NUMPY_TWINS: dict[str, Callable] = {"_candidates": _candidates_np, "_slacks": _slacks_np}
 
 
 def bind_kernel(module: types.ModuleType, names: tuple[str, ...], wrap: Callable[[str, Callable], Callable],

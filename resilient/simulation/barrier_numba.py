@@ -23,8 +23,7 @@ __all__ = ["solve_batch_compiled"]
 
 
 def _jit(name: str, f: Callable) -> Callable:
-    inline = "never" if name == "solve_batch" else "always"
-    return njit(cache=True, nogil=True, error_model="numpy", inline=inline)(f)
+    return njit(cache=True, nogil=True, error_model="numpy", inline="never" if name == "solve_batch" else "always")(f)
 
 
 #: :func:`resilient.simulation.barrier_kernel.solve_batch`, compiled.
