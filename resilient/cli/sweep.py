@@ -31,6 +31,8 @@ from ._errors import (
 __all__ = ["register", "run_sweep_command", "run_replay_command", "detection_team"]
 
 _ATTACKS = ("deception", "dos", "hybrid")
+#: Every attack name --attacks takes (besides user-defined attacks, module:Name or path/to/file.py:Name).
+_ATTACK_NAMES = ("deception", "dos", "hybrid", "delay", "replay", "stealthy", "coordinated")
 
 
 def _split(text: str) -> list[str]:
@@ -77,6 +79,27 @@ def _choices(choices: tuple[str, ...], what: str) -> Callable[[str], tuple[str, 
         return tuple(parts)
 
     return parse
+
+
+def _attacks(text: str) -> tuple[str, ...]:
+    """``--attacks``: names of ``_ATTACK_NAMES`` and user-defined attacks, each imported and checked here."""
+    from resilient.sweep.grid import is_user_spec
+    from resilient.sweep.user_attack import UserAttackError, load_user_attack
+
+    parts = _split(text)
+    for p in parts:
+        if p in _ATTACK_NAMES:
+            continue
+        if not is_user_spec(p):
+            raise argparse.ArgumentTypeError(
+                f"unknown attack {p!r} (choose from {', '.join(_ATTACK_NAMES)}, or a user-defined attack "
+                "module:Name or path/to/file.py:Name)"
+            )
+        try:
+            load_user_attack(p)
+        except UserAttackError as exc:
+            raise argparse.ArgumentTypeError(f"user-defined attack {exc}") from None
+    return tuple(parts)
 
 
 def _int(low: int, what: str) -> Callable[[str], int]:
@@ -167,8 +190,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="team sizes (default 8,12,16,20,24)")
     p.add_argument("--fractions", type=_fractions, default=(0.25, 0.5, 0.75), metavar="F,F,...",
                    help="compromised fractions in [0, 1] (default 0.25,0.5,0.75)")
-    p.add_argument("--attacks", type=_choices(_ATTACKS, "attack"), default=_ATTACKS, metavar="A,A,...",
-                   help="attack kinds among deception,dos,hybrid (default all)")
+    p.add_argument("--attacks", type=_attacks, default=_ATTACKS, metavar="A,A,...",
+                   help="attack kinds among deception,dos,hybrid (the paper's, the default), delay,replay,stealthy,"
+                        "coordinated, or user-defined attacks module:Name or path/to/file.py:Name (a LinkAttack "
+                        "subclass of resilient.method.attacks.custom)")
     p.add_argument("--defences", type=_choices(DEFENCES, "defence"), default=DEFENCES, metavar="D,D,...",
                    help="defences among none,wmsr,switching (default all)")
     p.add_argument("--strengths", type=_strengths, default=None, metavar="S,S,...",

@@ -12,13 +12,20 @@ from typing import Any
 
 import numpy as np
 
-from .attacks.schedule import AttackSchedule, Deception, DoS
+from .attacks.custom import LinkAttack, UserDefined, check_link_attack
+from .attacks.link import Delay, Replay
+from .attacks.schedule import AttackSchedule, Coordinated, Deception, DoS, Entry
+from .attacks.stealthy import Stealthy
+from .detection.config import DetectionConfig
+from .model import LTIModel
 from .network import disk_adjacency, is_connected
 from .validation import as_float_array, check_bool, check_choice, check_generator, check_int, check_real
 
 __all__ = [
     "ARENA_BOUNDS",
     "ATTACK_KINDS",
+    "RANDOM_DELAY_STEPS",
+    "RANDOM_RECORD_S",
     "EXPERIMENTS",
     "random_initial_positions",
     "random_schedule",
@@ -29,8 +36,13 @@ __all__ = [
 
 #: Robotarium arena [x_min, x_max, y_min, y_max] (m).
 ARENA_BOUNDS = (-1.6, 1.6, -1.0, 1.0)
-#: Attack kinds of :func:`random_schedule`.
-ATTACK_KINDS = ("deception", "dos", "hybrid")
+#: Attack kinds of :func:`random_schedule` (the paper's three, then the others: delay counts as DoS,
+#: replay, stealthy and coordinated as deception).
+ATTACK_KINDS = ("deception", "dos", "hybrid", "delay", "replay", "stealthy", "coordinated")
+#: Delay range of a random ``"delay"`` attack (steps: 0.1-1 s at dt = 0.033 s); both links are delayed.
+RANDOM_DELAY_STEPS = (3, 30)
+#: Recording length of a random ``"replay"`` attack (s; shorter when the onset comes earlier).
+RANDOM_RECORD_S = 2.0
 #: The paper's experiments (SPEC "Experiments"), in order.
 EXPERIMENTS = ("no_attack", "undefended", "deception", "dos", "hybrid")
 
@@ -145,18 +157,22 @@ def _separated_draw(
 def random_schedule(
     n: int,
     fraction: float,
-    attack: str,
+    attack: str | LinkAttack,
     rng: np.random.Generator,
     start_range_s: tuple[float, float] = (2.0, 6.0),
     *,
     magnitude: tuple[float, float] | None = None,
     mu: float | None = None,
     hybrid_gap_s: tuple[float, float] | None = None,
+    detection: DetectionConfig | None = None,
+    model: LTIModel | None = None,
 ) -> AttackSchedule:
     """A random attack on ``round(fraction * n)`` robots (at least one when ``fraction > 0``).
 
     Each compromised robot draws its own onset uniformly in ``start_range_s``
     (the paper's "random attack times"); attacks last to the end of the run.
+    The draws from ``rng`` are the same for every kind (targets, onsets, the
+    hybrid's types, then the hybrid's gaps), so adding a kind changed none.
 
     Parameters
     ----------
@@ -164,20 +180,30 @@ def random_schedule(
         Team size.
     fraction : float
         Compromised fraction in [0, 1].
-    attack : {"deception", "dos", "hybrid"}
-        ``"hybrid"``: each compromised robot draws deception or DoS with equal
-        probability (the paper's "any type of attacks could occur").
+    attack : str or LinkAttack
+        A kind of :data:`ATTACK_KINDS`: ``"hybrid"``, each compromised robot draws deception or DoS
+        with equal probability (the paper's "any type of attacks could occur"); ``"delay"``, both
+        links delayed by :data:`RANDOM_DELAY_STEPS` (each robot draws its own ``d``); ``"replay"``,
+        the last :data:`RANDOM_RECORD_S` before the onset played back; ``"stealthy"``, the
+        stealthy ramp against ``detection``; ``"coordinated"``, one common bias for all the liars
+        from the earliest of their onsets. Or a user-defined attack (a
+        :class:`~resilient.method.attacks.custom.LinkAttack` instance) on each compromised robot.
     rng : numpy.random.Generator
     start_range_s : (float, float)
         Onset range (s).
     magnitude : (float, float), optional
-        Deception bias bounds (m); default that of :class:`resilient.method.attacks.schedule.Deception`.
+        Deception bias bounds (m) of ``"deception"``, ``"hybrid"`` and ``"coordinated"``; default that of
+        :class:`resilient.method.attacks.schedule.Deception`.
     mu : float, optional
         DoS stale probability; default that of :class:`resilient.method.attacks.schedule.DoS`.
     hybrid_gap_s : (float, float), optional
         If given, a ``"hybrid"`` robot gets *both* attacks: deception from
         its onset to onset + gap, DoS from then on (gap drawn uniformly in
         this range), as in the paper's hybrid experiment.
+    detection : DetectionConfig, optional
+        The detectors a ``"stealthy"`` attacker knows (the team's); default ``DetectionConfig()``.
+    model : LTIModel, optional
+        The robots' filter model, for ``"stealthy"``; default ``LTIModel.robotarium()``.
 
     Returns
     -------
@@ -185,7 +211,9 @@ def random_schedule(
     """
     n = check_int("n", n, low=1)
     fraction = check_real("fraction", fraction, low=0.0, high=1.0)
-    attack = check_choice("attack", attack, ATTACK_KINDS)
+    user = check_link_attack("attack", attack) if isinstance(attack, LinkAttack) else None
+    if user is None:
+        attack = check_choice("attack", attack, ATTACK_KINDS)
     rng = check_generator("rng", rng)
     sr = as_float_array("start_range_s", start_range_s, shape=(2,))
     if sr[0] < 0.0 or sr[1] < sr[0]:
@@ -204,8 +232,13 @@ def random_schedule(
         gaps = g[0] + (g[1] - g[0]) * rng.random(count)
     dec_kw: dict[str, Any] = {} if magnitude is None else {"magnitude": tuple(magnitude)}
     dos_kw: dict[str, Any] = {} if mu is None else {"mu": mu}
+    pairs = list(zip(targets.tolist(), onsets.tolist(), strict=False))
+    if user is not None:
+        return AttackSchedule(tuple(UserDefined(user, (t,), s) for t, s in pairs))
+    if attack in ("delay", "replay", "stealthy", "coordinated"):
+        return AttackSchedule(_other_kind(str(attack), pairs, dec_kw, detection, model))
     attacks: list[Deception | DoS] = []
-    for i, (t, s) in enumerate(zip(targets.tolist(), onsets.tolist(), strict=False)):
+    for i, (t, s) in enumerate(pairs):
         if attack == "deception" or (attack == "hybrid" and gaps is None and kinds[i]):
             attacks.append(Deception(targets=(t,), start_s=s, **dec_kw))
         elif attack == "dos" or gaps is None:
@@ -214,6 +247,32 @@ def random_schedule(
             attacks.append(Deception(targets=(t,), start_s=s, end_s=s + float(gaps[i]), **dec_kw))
             attacks.append(DoS(targets=(t,), start_s=s + float(gaps[i]), **dos_kw))
     return AttackSchedule(attacks=tuple(attacks))
+
+
+def _other_kind(
+    attack: str,
+    pairs: list[tuple[int, float]],
+    dec_kw: dict[str, Any],
+    detection: DetectionConfig | None,
+    model: LTIModel | None,
+) -> tuple[Entry, ...]:
+    """The entries of a random ``"delay"``, ``"replay"``, ``"stealthy"`` or ``"coordinated"`` attack."""
+    if attack == "coordinated":
+        if not pairs:
+            return ()
+        return (Coordinated(tuple(t for t, _ in pairs), min(s for _, s in pairs), **dec_kw),)
+    if attack == "delay":
+        return tuple(Delay((t,), s, steps=RANDOM_DELAY_STEPS, measurements=True) for t, s in pairs)
+    if attack == "replay":
+        if any(s <= 0.0 for _, s in pairs):
+            raise ValueError("start_range_s: a replay records before it plays back, so it needs onsets after 0 s")
+        return tuple(Replay((t,), s, record_s=min(RANDOM_RECORD_S, s)) for t, s in pairs)
+    kw: dict[str, Any] = {}
+    if detection is not None:
+        kw["detection"] = detection
+    if model is not None:
+        kw["model"] = model
+    return tuple(Stealthy((t,), s, **kw) for t, s in pairs)
 
 
 # The paper's experiments (SPEC table). Paper ids are 1-based: undefended 2,4,5,8;

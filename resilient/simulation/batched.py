@@ -115,11 +115,18 @@ class SimResult:
 
 
 def _take(tree: Any, idx: np.ndarray) -> Any:
-    """Index the leading (batch) axis of every array in a NamedTuple tree; scalars pass through."""
+    """Index the leading (batch) axis of every array in a tree of NamedTuples, tuples, lists and dicts.
+
+    Anything else (scalars, None, the user-defined attacks' objects) passes through.
+    """
     if isinstance(tree, np.ndarray):
         return tree[idx]
     if isinstance(tree, tuple) and hasattr(tree, "_fields"):
         return type(tree)(*(_take(v, idx) for v in tree))
+    if isinstance(tree, (tuple, list)):
+        return type(tree)(_take(v, idx) for v in tree)
+    if isinstance(tree, dict):
+        return {k: _take(v, idx) for k, v in tree.items()}
     return tree
 
 
@@ -360,9 +367,7 @@ class _StopRule:
         self.stall, self.stall_tol = config.stall_steps, config.stall_tol_m
         # Start of the last scheduled attack window of each run (-1: no attack). Not the
         # robots' first onsets: a hybrid robot's DoS window starts after its deception one.
-        self.last_onset = np.maximum(
-            np.where(plans.has_deception, plans.dec_start, -1), np.where(plans.has_dos, plans.dos_start, -1)
-        ).max(axis=-1)
+        self.last_onset = plans.last_start_step
         self.held = np.zeros(B, np.int64)
         self.ref = np.full(B, np.inf)  # centroid spread at the last progress (m)
         self.ref_k = np.zeros(B, np.int64)  # step of the last progress

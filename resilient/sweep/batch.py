@@ -41,6 +41,9 @@ def run_scenario(task: Task, seed: int) -> tuple[np.ndarray, Any, np.random.Gene
         ``scenarios.random_schedule`` for the cell's fraction, attack and
         strength (the level's DoS ``mu`` and deception magnitudes; the
         default level passes neither, so its draws are those of the paper's attack).
+        A user-defined attack (a key token of ``SweepConfig.user_attacks``) is imported from its
+        spec (:func:`resilient.sweep.user_attack.load_user_attack`); a stealthy attacker knows the
+        team's detectors and model.
     rng : numpy.random.Generator
         The generator to hand to the simulation.
     """
@@ -53,14 +56,24 @@ def run_scenario(task: Task, seed: int) -> tuple[np.ndarray, Any, np.random.Gene
     x0 = scenarios.random_initial_positions(
         task.cell.n, gens["init"], connected=task.sweep.require_connected
     )
+    attack: Any = task.cell.attack
+    spec = task.sweep.user_spec(attack)
+    if spec is not None:
+        from .user_attack import load_user_attack
+
+        attack = load_user_attack(spec)
+    extra: dict[str, Any] = {}
+    if attack == "stealthy":
+        extra = {"detection": task.team.detection, "model": task.team.model}
     schedule = scenarios.random_schedule(
         task.cell.n,
         task.cell.fraction,
-        task.cell.attack,
+        attack,
         gens["schedule"],
         start_range_s=task.sweep.attack_start_s,
         magnitude=level.magnitude,
         mu=level.mu,
+        **extra,
     )
     return x0, schedule, gens["simulation"]
 

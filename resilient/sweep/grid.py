@@ -23,6 +23,10 @@ from .strength import DEFAULT_STRENGTH, applies, canonical_strength
 __all__ = [
     "CONFIG_FORMAT",
     "ATTACKS",
+    "ATTACK_NAMES",
+    "USER_PREFIX",
+    "is_user_spec",
+    "user_attack_token",
     "ID_COLUMNS",
     "RESULT_COLUMNS",
     "RUN_COLUMNS",
@@ -41,8 +45,12 @@ __all__ = [
     "plan_tasks",
 ]
 
-#: Attack kinds of the grid (``"hybrid"``: each compromised robot draws a type).
+#: Attack kinds of the default grid, the paper's (``"hybrid"``: each compromised robot draws a type).
 ATTACKS = ("deception", "dos", "hybrid")
+#: Every attack name a grid takes (``resilient.method.scenarios.ATTACK_KINDS``), besides user-defined attacks.
+ATTACK_NAMES = ("deception", "dos", "hybrid", "delay", "replay", "stealthy", "coordinated")
+#: Start of a user-defined attack's key token (``"user-freeze"`` for ``"my_attacks:Freeze"``).
+USER_PREFIX = "user-"
 
 #: Columns of ``runs.csv`` that identify a run.
 ID_COLUMNS = ("key", "seed", "n", "fraction", "attack", "defence", "run", "criterion")
@@ -92,6 +100,38 @@ class ConfigMismatchError(ValueError):
     """Raised by a resume when the directory's config.json differs from the one given."""
 
 
+_SPEC_RE = re.compile(r"^(?P<where>.+):(?P<name>[A-Za-z_][A-Za-z0-9_]*)$")
+_MODULE_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
+
+
+def is_user_spec(text: Any) -> bool:
+    """Whether ``text`` names a user-defined attack: ``"module:Name"`` or ``"path/to/file.py:Name"``."""
+    if not isinstance(text, str):
+        return False
+    m = _SPEC_RE.match(text)
+    if m is None:
+        return False
+    where = m.group("where")
+    return where.endswith(".py") or bool(_MODULE_RE.match(where))
+
+
+def user_attack_token(spec: str, name: str = "attacks") -> str:
+    """The key token of a user-defined attack: :data:`USER_PREFIX` and its class name, lowercase, ``[a-z0-9-]``.
+
+    Raises
+    ------
+    ValueError
+        Naming ``name`` when ``spec`` is not ``module:Name`` or ``path/to/file.py:Name``.
+    """
+    if not is_user_spec(spec):
+        raise ValueError(
+            f"{name}: expected an attack among {', '.join(ATTACK_NAMES)} or a user-defined attack "
+            f"'module:Name' / 'path/to/file.py:Name', got {spec!r}"
+        )
+    cls = spec.rsplit(":", 1)[1]
+    return USER_PREFIX + re.sub(r"[^a-z0-9]+", "-", cls.lower()).strip("-")
+
+
 # --------------------------------------------------------------------------- config
 
 
@@ -121,7 +161,9 @@ class SweepConfig:
         Fractions of compromised robots, each in [0, 1] (the count is
         ``scenarios.random_schedule``'s rounding of ``fraction * N``).
     attacks : tuple of str
-        Attack kinds among :data:`ATTACKS`.
+        Attack kinds among :data:`ATTACK_NAMES`, or user-defined attacks: a spec
+        ``"module:Name"`` / ``"path/to/file.py:Name"`` is stored as its key token
+        (:func:`user_attack_token`, e.g. ``"user-freeze"``), the spec in ``user_attacks``.
     defences : tuple of str
         Defences among :data:`DEFENCES`.
     runs : int
@@ -154,6 +196,10 @@ class SweepConfig:
         (:func:`resilient.sweep.strength.applies`); every level must change at
         least one attack of the grid. ``("default",)`` is the grid without a
         strength axis: same cells, keys, seeds and rows.
+    user_attacks : tuple of (str, str)
+        ``(token, spec)`` of each user-defined attack of ``attacks`` (filled from the specs given
+        there). The spec is imported where the runs are made (:mod:`resilient.sweep.user_attack`);
+        a relative path is read from the working directory.
     """
 
     sizes: tuple[int, ...] = (8, 12, 16, 20, 24)
@@ -167,12 +213,15 @@ class SweepConfig:
     attack_start_s: tuple[float, float] = (2.0, 6.0)
     require_connected: bool = False
     strengths: tuple[str, ...] = (DEFAULT_STRENGTH,)
+    user_attacks: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
         set_("sizes", _tuple_of("sizes", self.sizes, lambda n, v: check_int(n, v, low=2)))
         set_("fractions", _tuple_of("fractions", self.fractions, lambda n, v: check_real(n, v, low=0.0, high=1.0)))
-        set_("attacks", _tuple_of("attacks", self.attacks, lambda n, v: check_choice(n, v, ATTACKS)))
+        attacks, users = _attacks_and_users(self.attacks, self.user_attacks)
+        set_("attacks", attacks)
+        set_("user_attacks", users)
         set_("defences", _tuple_of("defences", self.defences, lambda n, v: check_choice(n, v, DEFENCES)))
         set_("runs", check_int("runs", self.runs, low=1))
         set_("seed", check_int("seed", self.seed, low=0))
@@ -195,8 +244,12 @@ class SweepConfig:
             if not any(applies(token, a) for a in self.attacks):
                 raise ValueError(
                     f"strengths: the level {token!r} changes none of the attacks {', '.join(self.attacks)} "
-                    "(mu<p> changes dos and hybrid, mag<low>-<high> deception and hybrid)"
+                    "(mu<p> changes dos and hybrid, mag<low>-<high> deception, hybrid and coordinated)"
                 )
+
+    def user_spec(self, attack: str) -> str | None:
+        """The spec of the user-defined attack whose key token is ``attack`` (None for a built-in kind)."""
+        return dict(self.user_attacks).get(attack)
 
     @property
     def criterion(self) -> str:
@@ -217,6 +270,34 @@ class SweepConfig:
     def total_runs(self) -> int:
         """Number of runs of the whole grid."""
         return len(cells(self)) * self.runs
+
+
+def _attacks_and_users(attacks: Any, user_attacks: Any) -> tuple[tuple[str, ...], tuple[tuple[str, str], ...]]:
+    """``SweepConfig``'s attacks as key tokens and the ``(token, spec)`` pairs of the user-defined ones."""
+    if isinstance(user_attacks, (str, bytes)) or not isinstance(user_attacks, Iterable):
+        raise TypeError(f"user_attacks: expected a sequence of (token, spec) pairs, got {user_attacks!r}")
+    known: dict[str, str] = {}
+    for i, pair in enumerate(user_attacks):
+        if not isinstance(pair, (tuple, list)) or len(pair) != 2:
+            raise ValueError(f"user_attacks[{i}]: expected a (token, spec) pair, got {pair!r}")
+        token, spec = pair
+        if user_attack_token(spec, f"user_attacks[{i}]") != token:
+            raise ValueError(f"user_attacks[{i}]: the token of {spec!r} is {user_attack_token(spec)!r}, got {token!r}")
+        known[token] = spec
+
+    def one(name: str, value: Any) -> str:
+        if isinstance(value, str) and value in ATTACK_NAMES:
+            return value
+        if isinstance(value, str) and value in known:
+            return value
+        token = user_attack_token(value, name)
+        if known.get(token, value) != value:
+            raise ValueError(f"{name}: {value!r} and {known[token]!r} share the key token {token!r} (rename a class)")
+        known[token] = value
+        return token
+
+    out = _tuple_of("attacks", attacks, one)
+    return out, tuple((t, known[t]) for t in out if t in known)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -268,7 +349,7 @@ def run_key(cell: Cell, run: int) -> str:
 
 
 # A strength token always holds a digit, so it never parses as the defence.
-_KEY_RE = re.compile(r"^n(\d+)_f([^_]+)_([a-z]+)_(?:([^_]*\d[^_]*)_)?([a-z]+)_r(\d+)$")
+_KEY_RE = re.compile(r"^n(\d+)_f([^_]+)_([a-z][a-z0-9-]*)_(?:([^_]*\d[^_]*)_)?([a-z]+)_r(\d+)$")
 
 
 def parse_key(key: str) -> tuple[Cell, int]:

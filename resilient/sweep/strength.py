@@ -16,10 +16,13 @@ Part of :mod:`resilient.sweep`. A strength level is written as a token:
     Both (a hybrid attack strengthened in both of its kinds).
 
 A level changes the attacks it names a parameter of: ``mu`` the DoS and
-hybrid attacks, ``mag`` the deception and hybrid ones (a hybrid robot draws
-deception or DoS, and each uses its kind's parameter). The grid pairs an
+hybrid attacks, ``mag`` the deception, hybrid and coordinated ones (a hybrid
+robot draws deception or DoS, and each uses its kind's parameter; the
+coordinated liars share one vector of that magnitude). The grid pairs an
 attack only with the levels that change it (and ``default``), so a DoS
-level never duplicates the default deception cells.
+level never duplicates the default deception cells. The delay, replay,
+stealthy and user-defined attacks have no parameter here: they run the
+``default`` level only.
 """
 
 from __future__ import annotations
@@ -115,4 +118,6 @@ def applies(token: str, attack: str) -> bool:
         return True
     if attack == "dos":
         return s.mu is not None
-    return s.magnitude is not None
+    if attack in ("deception", "coordinated"):
+        return s.magnitude is not None
+    return False
