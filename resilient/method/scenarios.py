@@ -154,6 +154,7 @@ def _separated_draw(
     return x if placed == n else None
 
 
+# Long for its docstring (each kind's random form is stated here, where a sweep's reader looks); the body is short.
 def random_schedule(
     n: int,
     fraction: float,

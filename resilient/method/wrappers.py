@@ -20,8 +20,10 @@ boundary.
 * :class:`SensorLayer` adds ``v ~ N(0, R)`` to the position rows of
   ``get_poses`` (the testbed's poses are the truth for the model).
 * :class:`AttackLayer` corrupts ``get_poses`` (deception bias, DoS stale
-  sample), exposes ``.stale``, and in ``set_velocities`` substitutes the last
-  delivered command on stale steps. An attack never bypasses the barrier
+  sample, replay, measurement delay, user-defined attacks: every entry of an
+  :class:`~resilient.method.attacks.schedule.AttackSchedule`), exposes
+  ``.stale``, and in ``set_velocities`` substitutes the last delivered command
+  on stale steps (the delayed one under a delay attack). An attack never bypasses the barrier
   certificate ``safety(dxu, physical_poses)``; who applies it depends on what
   the script hands over (``commands=``):
 
@@ -231,7 +233,8 @@ class AttackLayer(RobotariumWrapper):
     schedule : AttackSchedule or AttackPlan
         Compiled with ``env.TIME_STEP`` if a schedule.
     rng : numpy.random.Generator or Streams
-        Seeds the ``"attack"`` and ``"dos"`` streams (a single-run Streams is drawn from as it is).
+        Seeds the ``"attack"`` and ``"dos"`` streams (and ``"delay"``, and the user-defined attacks' own,
+        when the schedule has them); a single-run Streams is drawn from as it is.
     safety : callable or None
         ``safety(dxu 2 x N, poses 3 x N) -> 2 x N``, the barrier certificate
         (applied with the physical poses). Pass ``None`` explicitly to

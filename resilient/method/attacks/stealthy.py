@@ -17,11 +17,13 @@ bound"):
   ``h_glr``, so ``s <= sqrt((h_glr - m) / max lambda)`` over every window and
   candidate age;
 * DoA check (isolation model), a claim off by ``delta`` with honest
-  neighbours: ``J_H - J_F`` is a noncentral chi-square with 2 dof and
-  noncentrality at most ``|delta|^2 / v`` (``v`` the claim's variance), so
-  the CUSUM's drift stays at most ``tau_doa / H`` while
-  ``|delta| <= sqrt(v (margin c^2 + b_doa + tau_doa / H - 2))``, whatever
-  the neighbours' number and geometry: the attack's *reach*.
+  neighbours: ``X = J_H - J_F`` is a noncentral chi-square with 2 dof and
+  noncentrality ``lambda <= |delta|^2 / v`` (``v`` the claim's variance,
+  whatever the neighbours' number and geometry), and the CUSUM's increment
+  is ``max(0, X - margin c^2) - b_doa``: its drift stays at most
+  ``tau_doa / H`` while ``E[max(0, X - margin c^2)] <= b_doa + tau_doa / H``,
+  i.e. ``|delta| <= sqrt(v lambda*)`` with ``lambda*`` solving that equality
+  (:func:`clipped_mean`): the attack's *reach*.
 
 The attack ramps at the slowest of the two residual rates up to the reach,
 then holds (a held bias leaves the residual, the filter absorbs it):
@@ -45,14 +47,12 @@ from ..model import LTIModel
 from ..validation import check_real
 from .entry import check_targets, check_window
 
-__all__ = ["StealthyBound", "stealthy_bound", "Stealthy"]
+__all__ = ["StealthyBound", "stealthy_bound", "clipped_mean", "Stealthy"]
 
 # Steps of the ramp's residual response examined (it converges geometrically: (1 - K)^t).
 _RESPONSE_STEPS = 1000
 # Bias directions examined (the attack draws its direction at onset: the bound holds for all).
 _DIRECTIONS = 36
-# Degrees of freedom of the DoA check's own-shift statistic (a planar shift).
-_SHIFT_DOF = 2
 
 
 class StealthyBound(NamedTuple):
@@ -129,6 +129,39 @@ def _unit_ramp_stats(model: LTIModel, window: int) -> tuple[float, float]:
     return q_max, lam_max
 
 
+def clipped_mean(noncentrality: float, threshold: float) -> float:
+    """``E[max(0, X - threshold)]`` for ``X`` noncentral chi-square, 2 dof (the DoA CUSUM's mean evidence).
+
+    ``X = |Z + mu|^2``, ``Z ~ N(0, I_2)``, ``|mu|^2 = noncentrality``; by quadrature of the Rice
+    density of ``|Z + mu|`` (relative error below 1e-6 in the range the bound uses).
+    """
+    lam = check_real("noncentrality", noncentrality, low=0.0)
+    t = check_real("threshold", threshold, low=0.0)
+    nu = math.sqrt(lam)
+    r = np.linspace(math.sqrt(t), max(math.sqrt(t), nu) + 14.0, 20001)
+    # Rice density r exp(-(r^2 + nu^2) / 2) I0(r nu), written with exp(-(r - nu)^2 / 2) to keep I0 in range.
+    with np.errstate(over="ignore"):
+        f = r * np.exp(-0.5 * (r - nu) ** 2) * (np.i0(r * nu) * np.exp(-r * nu))
+    f = np.nan_to_num(f)  # I0 beyond float range only where the density is ~0 anyway
+    g = (r * r - t) * f
+    return float(np.sum(0.5 * (g[1:] + g[:-1]) * np.diff(r)))
+
+
+def _doa_noncentrality(room: float, threshold: float) -> float:
+    """Largest ``lambda`` with ``clipped_mean(lambda, threshold) <= room`` (bisection; it increases in lambda)."""
+    if clipped_mean(0.0, threshold) >= room:
+        return 0.0
+    lo, hi = 0.0, 1.0
+    while clipped_mean(hi, threshold) < room:
+        hi *= 2.0
+        if hi > 1e6:
+            return math.inf
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if clipped_mean(mid, threshold) <= room else (lo, mid)
+    return lo
+
+
 @functools.lru_cache(maxsize=64)
 def _bound(detection: DetectionConfig, model: LTIModel, horizon: float) -> StealthyBound:
     m = float(model.m)
@@ -140,9 +173,9 @@ def _bound(detection: DetectionConfig, model: LTIModel, horizon: float) -> Steal
     rate_g = math.sqrt(glr_room / lam_max) if glr_room > 0.0 and lam_max > 0.0 else math.inf
     if detection.doa_model == "isolation":
         v = float(claim_variance(model, 1).table[0])
-        cap2 = detection.doa_cap**2
-        room = detection.doa_margin * cap2 + detection.doa_bias + detection.doa_threshold * per_step - _SHIFT_DOF
-        reach = math.sqrt(v * room) if room > 0.0 else math.inf
+        margin = detection.doa_margin * detection.doa_cap**2
+        lam = _doa_noncentrality(detection.doa_bias + detection.doa_threshold * per_step, margin)
+        reach = math.sqrt(v * lam)
     else:
         reach = math.nan
     rate = min(rate_c, rate_g)
@@ -156,9 +189,9 @@ def stealthy_bound(
     """How fast and how far a deception bias may grow with every detector under its threshold in expectation.
 
     The derivation is in the module docstring and docs/detection.md. For the
-    default configuration: about 0.0112 m per step (0.34 m/s, the bias GLR
-    binds; the residual CUSUM allows 0.020) up to 0.131 m (the DoA check),
-    reached in 12 steps (0.39 s).
+    default configuration: 0.0112 m per step (0.34 m/s, the bias GLR
+    binds; the residual CUSUM allows 0.020) up to 0.113 m (the DoA check),
+    reached in 10 steps (0.33 s).
 
     Parameters
     ----------
