@@ -17,6 +17,7 @@ from _experiment_helpers import EXPERIMENTS_DIR
 from test_bundled_experiment import _assert_same_log, _blocker, _run
 
 from resilient.bundle import bundle_script
+from resilient.check.preflight import check_script
 from resilient.method.constants import KIND_DECEPTION, KIND_DOS
 from resilient.report import log_reader
 
@@ -107,3 +108,5 @@ def test_the_new_attacks_run_in_a_bundle_as_in_the_script(tmp_path: Path) -> Non
     k0 = int(np.ceil(1.0 / 0.033 - 1e-9))
     assert stale[k0:, 0].all() and not stale[:, 1:].any()
     assert "Circle" in str(a.arrays["schedule"])
+    report = check_script(result.path, dynamic=False)  # the testbed's pre-flight finds nothing blocking
+    assert report.ready, report.format_text()

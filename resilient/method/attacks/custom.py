@@ -49,7 +49,7 @@ from ..constants import KIND_DECEPTION, KIND_DOS
 from ..streams import Streams
 from .entry import check_targets, check_window
 
-__all__ = ["LinkAttack", "AttackStreams", "UserDefined", "check_link_attack", "stream_prefix"]
+__all__ = ["LinkAttack", "AttackStreams", "UserDefined", "check_link_attack", "same_attack", "stream_prefix"]
 
 
 class LinkAttack:
@@ -157,6 +157,14 @@ def check_link_attack(name: str, value: Any) -> LinkAttack:
         if not callable(getattr(value, method, None)):
             raise TypeError(f"{name}: {type(value).__name__}.{method} is not callable")
     return value
+
+
+def same_attack(a: LinkAttack, b: LinkAttack) -> bool:
+    """Whether two attacks are one: the same class and ``repr`` (parameters), as :func:`stream_prefix` tells them.
+
+    Not ``==``: a dataclass holding an array would compare elementwise.
+    """
+    return a is b or (type(a) is type(b) and repr(a) == repr(b))
 
 
 def stream_prefix(attack: LinkAttack) -> str:

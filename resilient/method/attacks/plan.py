@@ -18,7 +18,7 @@ import numpy as np
 
 from ..constants import KIND_DECEPTION, KIND_DOS
 from ..validation import as_float_array, check_int, check_real
-from .custom import LinkAttack, check_link_attack, stream_prefix
+from .custom import LinkAttack, check_link_attack, same_attack, stream_prefix
 
 __all__ = ["NEVER", "PROFILES", "window_step", "OpenWindows", "AttackPlan"]
 
@@ -247,7 +247,7 @@ class AttackPlan:
         for p in plans:
             remap = []
             for a in p.user_attacks:
-                found = next((j for j, b in enumerate(users) if b == a), None)
+                found = next((j for j, b in enumerate(users) if same_attack(a, b)), None)
                 if found is None:
                     users.append(a)
                     found = len(users) - 1
@@ -439,7 +439,8 @@ class AttackPlan:
             return NotImplemented
         return (
             self.dt == other.dt
-            and self.user_attacks == other.user_attacks
+            and len(self.user_attacks) == len(other.user_attacks)
+            and all(same_attack(a, b) for a, b in zip(self.user_attacks, other.user_attacks, strict=True))
             and all(np.array_equal(getattr(self, k), getattr(other, k)) for k in _PLAN_ARRAYS)
         )
 

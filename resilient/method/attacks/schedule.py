@@ -21,7 +21,7 @@ import numpy as np
 
 from ..constants import KIND_DECEPTION, KIND_DOS, TIME_STEP
 from ..validation import as_float_array, check_choice, check_int, check_probability, check_real
-from .custom import UserDefined
+from .custom import UserDefined, same_attack
 from .entry import check_targets, check_window
 from .link import Delay, Replay
 from .plan import NEVER, PROFILES, AttackPlan, window_step
@@ -336,7 +336,7 @@ def _compile_entry(a: Any, idx: list[int], dt: float, f: dict[str, np.ndarray], 
         f["dly_low"][idx], f["dly_high"][idx] = a.steps_range
         f["dly_meas"][idx] = a.measurements
     else:  # UserDefined
-        j = next((j for j, b in enumerate(users) if b == a.attack), None)
+        j = next((j for j, b in enumerate(users) if same_attack(a.attack, b)), None)
         if j is None:
             users.append(a.attack)
             j = len(users) - 1
