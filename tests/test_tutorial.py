@@ -5,7 +5,9 @@ Blocks are read from the page itself, so the test fails when the page does:
 * a ``python`` block starting with ``# file: NAME`` is written to ``NAME``;
 * a ``python`` block starting with ``# edit: NAME`` replaces lines of
   ``NAME``: each of its lines replaces the line that starts the same way
-  (``ATTACKS =``, or ``from MODULE import``), which must exist;
+  (``ATTACKS =``, or ``from MODULE import``), which must exist, except an
+  import of a module the file does not import yet, which goes after the
+  file's last import;
 * each line of a ``bash`` block is a command: ``resilient ...`` runs (exit
   status 0, or the one its comment states as ``(exit status N)``), ``pip
   install ...`` (the set-up) is skipped; anything else fails the test.
@@ -40,6 +42,10 @@ def _edit(path: Path, body: str) -> None:
             continue
         head = new.split(" import ")[0] + " import " if new.startswith("from ") else new.split("=")[0] + "="
         hits = [i for i, old in enumerate(lines) if old.startswith(head)]
+        if not hits and new.startswith(("from ", "import ")):
+            last = max(i for i, old in enumerate(lines) if old.startswith(("from ", "import ")))
+            lines.insert(last + 1, new)
+            continue
         assert len(hits) == 1, f"{path.name}: expected one line starting {head!r}, found {len(hits)}"
         lines[hits[0]] = new
     path.write_text("\n".join(lines) + "\n")
@@ -83,8 +89,13 @@ def test_the_tutorial_runs_as_written(tmp_path: Path) -> None:
     assert [e["detected_type"] for e in mine["detections"]["2"]] == ["deception"]
     dos = json.loads((tmp_path / "runs" / "dos" / "summary.json").read_text())
     assert dos["attacked"] == [1, 4] and all(e["correct"] for r in ("1", "4") for e in dos["detections"][r])
+    freeze = json.loads((tmp_path / "runs" / "freeze" / "summary.json").read_text())
+    assert freeze["attacked"] == [0, 4] and freeze["verdict"] == "ok"
+    cells = (tmp_path / "runs" / "freeze-sweep" / "summary.csv").read_text().splitlines()
+    assert len(cells) == 3 and all("user-freeze" in line for line in cells[1:])
     bundle = (tmp_path / "upload" / "my_experiment.py").read_text()
-    assert "resilient.method.team" in bundle and bundle.rstrip().endswith("robots.debug()")
+    assert "resilient.method.team" in bundle and "class Freeze(LinkAttack)" in bundle
+    assert bundle.rstrip().endswith("robots.debug()")
     assert sorted(p.name for p in (tmp_path / "runs" / "mine" / "report").glob("*.png"))
 
 
