@@ -42,6 +42,7 @@ import numpy as np
 
 from resilient.method import log_writer
 from resilient.method.attacks.schedule import AttackSchedule
+from resilient.method.consensus_radius import consensus_radius
 from resilient.method.plant_maps import PROJECTION_DISTANCE_M, robotarium_maps
 from resilient.method.script_loop import run_script_loop
 from resilient.method.team import Team
@@ -142,6 +143,7 @@ def _meta(r: Any, scenario: str, defence: str, initial_conditions: np.ndarray, r
         "complete": False,  # set when the log is written
         "collision_avoidance": True,
         "consensus_criterion": "centroid",
+        "consensus_radius_m": consensus_radius(int(r.number_of_robots), "centroid"),
         "projection_distance_m": PROJECTION_DISTANCE_M,
         "initial_conditions": np.asarray(initial_conditions, dtype=float).tolist(),
     }

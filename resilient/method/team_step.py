@@ -36,6 +36,7 @@ import numpy as np
 
 from . import network, protocols
 from . import supervisor as sv
+from .consensus_radius import consensus_radius
 from .constants import DEFENCES, TIME_STEP
 from .detection.config import DetectionConfig
 from .detection.detectors import DetectorState, detect_kernel, init_detector_state
@@ -97,8 +98,11 @@ class TeamConfig:
     process_noise : bool
         :func:`simulate` adds the model's process noise ``w ~ N(0, Q)``
         (stream ``"process"``) to the single-integrator plant.
-    consensus_tol_m : float
-        Consensus tolerance (m): the paper's 0.4.
+    consensus_tol_m : float or None
+        Consensus distance (m). None (the default): the criterion's own,
+        :func:`~resilient.method.consensus_radius.consensus_radius` (0.4 m
+        pairwise; centroid: the radius N robots reach behind the certificate,
+        0.4 m up to N = 8); :meth:`consensus_distance_m` resolves it.
     hold_s : float
         Consensus must hold this long (s), after every attack has started.
     criterion : {"auto", "pairwise", "centroid"}
@@ -129,7 +133,7 @@ class TeamConfig:
     packet_loss: float = 0.0
     dt: float = TIME_STEP
     process_noise: bool = False
-    consensus_tol_m: float = 0.4
+    consensus_tol_m: float | None = None
     hold_s: float = 1.0
     criterion: str = "auto"
     stall_s: float = 10.0
@@ -155,9 +159,9 @@ class TeamConfig:
         object.__setattr__(self, "packet_loss", check_probability("packet_loss", self.packet_loss))
         object.__setattr__(self, "dt", check_real("dt", self.dt, low=0.0, low_open=True))
         check_bool("process_noise", self.process_noise)
-        object.__setattr__(
-            self, "consensus_tol_m", check_real("consensus_tol_m", self.consensus_tol_m, low=0.0, low_open=True)
-        )
+        if self.consensus_tol_m is not None:
+            tol = check_real("consensus_tol_m", self.consensus_tol_m, low=0.0, low_open=True)
+            object.__setattr__(self, "consensus_tol_m", tol)
         object.__setattr__(self, "hold_s", check_real("hold_s", self.hold_s, low=0.0))
         check_choice("criterion", self.criterion, CRITERIA)
         object.__setattr__(self, "stall_s", check_real("stall_s", self.stall_s, low=0.0))
@@ -169,6 +173,12 @@ class TeamConfig:
                 f"protocol: the follower gains were designed for dt = {self.protocol.follower.dt} s, "
                 f"the team runs at dt = {self.dt} s (re-run resilient.design.synthesise_gains)"
             )
+
+    def consensus_distance_m(self, n_robots: int, criterion: str) -> float:
+        """The consensus distance (m) for ``n_robots`` judged by ``criterion`` ("pairwise" or "centroid")."""
+        if self.consensus_tol_m is not None:
+            return float(self.consensus_tol_m)
+        return consensus_radius(n_robots, criterion)
 
     @functools.cached_property
     def steady(self) -> SteadyState:

@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from resilient.method.attacks.plan import window_step
-from resilient.method.constants import CONSENSUS_HOLD_S, CONSENSUS_TOL_M, KIND_DECEPTION, KIND_DOS, KIND_NAMES
+from resilient.method.constants import CONSENSUS_HOLD_S, KIND_DECEPTION, KIND_DOS, KIND_NAMES
 
 from .log_reader import Log, load_log
 
@@ -45,6 +45,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
 __all__ = [
+    "consensus_distance_of",
     "summarize_log",
     "plot_trajectories",
     "plot_detection",
@@ -76,6 +77,16 @@ def _criterion_of(log: Log) -> str:
     return "centroid" if log.meta.get("collision_avoidance", True) else "pairwise"
 
 
+def consensus_distance_of(log: Log) -> float:
+    """The consensus distance (m) a log is judged by: its team's ``consensus_tol_m``, else its criterion's radius."""
+    from resilient.method.consensus_radius import consensus_radius
+
+    value = log.config.get("consensus_tol_m") if isinstance(getattr(log, "config", None), dict) else None
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    return consensus_radius(log.n_robots, _criterion_of(log))
+
+
 def _team_setting(log: Log, key: str, default: float) -> float:
     value = log.config.get(key) if isinstance(getattr(log, "config", None), dict) else None
     return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else default
@@ -89,7 +100,8 @@ def summarize_log(log: Log, *, tol: float | None = None, hold_s: float | None = 
     log : Log
         A loaded log.
     tol : float, optional
-        Consensus distance (m); default the log's team configuration ``consensus_tol_m`` (else 0.4).
+        Consensus distance (m); default :func:`consensus_distance_of` (the team's ``consensus_tol_m``,
+        else the criterion's radius for the log's N: 0.4 m pairwise, the reachable radius centroid).
     hold_s : float, optional
         The criterion must hold over the last ``hold_s`` seconds after every attack has acted
         (:func:`resilient.method.metrics.consensus_held`); default the configuration's ``hold_s`` (else 1).
@@ -112,7 +124,7 @@ def summarize_log(log: Log, *, tol: float | None = None, hold_s: float | None = 
     """
     from resilient.method import metrics
 
-    tol = _team_setting(log, "consensus_tol_m", CONSENSUS_TOL_M) if tol is None else tol
+    tol = consensus_distance_of(log) if tol is None else tol
     hold_s = _team_setting(log, "hold_s", CONSENSUS_HOLD_S) if hold_s is None else hold_s
     x = np.asarray(log["x"], dtype=np.float64)
     dt = log.dt
@@ -245,7 +257,8 @@ def plot_trajectories(log: Log, ax: Axes | None = None) -> Figure:
     c = x[-1].mean(axis=0)
     from matplotlib.patches import Circle
 
-    ax.add_patch(Circle(c, CONSENSUS_TOL_M, fill=False, ls=":", color="k", lw=1))
+    radius = consensus_distance_of(log)
+    ax.add_patch(Circle(c, radius, fill=False, ls=":", color="k", lw=1))
     ax.plot(*c, "+", color="k", ms=10)
     # "datalim": the axes keep the room constrained layout gave them (labels never clipped); the limits widen.
     ax.set_aspect("equal", adjustable="datalim")
@@ -258,7 +271,7 @@ def plot_trajectories(log: Log, ax: Axes | None = None) -> Figure:
     from matplotlib.lines import Line2D
 
     handles, _ = ax.get_legend_handles_labels()
-    handles += [Line2D([], [], color="k", ls=":", lw=1, label=f"{CONSENSUS_TOL_M} m around\nthe final centroid (+)")]
+    handles += [Line2D([], [], color="k", ls=":", lw=1, label=f"{radius:.2f} m around\nthe final centroid (+)")]
     if own:  # beside the arena, where constrained layout makes room for it
         fig.legend(handles=handles, fontsize=7, loc="outside right center", frameon=False)
     else:
@@ -366,7 +379,7 @@ def plot_detection(log: Log) -> Figure:
 
 
 def plot_phi(log: Log, ax: Axes | None = None) -> Figure:
-    """``phi`` per robot with the 0.4 m line and the attack windows (paper Figs. 3-5 c)."""
+    """``phi`` per robot with the consensus distance's line and the attack windows (paper Figs. 3-5 c)."""
     fig = _figure((7.6, 3.6)) if ax is None else _figure_of(ax)
     ax = ax or fig.add_subplot()
     colors = _colors(log.n_robots)
@@ -375,7 +388,8 @@ def plot_phi(log: Log, ax: Axes | None = None) -> Figure:
     for i in range(log.n_robots):
         ax.plot(log.t, phi[:, i], color=colors[i], lw=1, label=f"robot {i}")
     ax.plot(log.t, phi.mean(axis=1), color="k", lw=1.6, label="team mean")
-    ax.axhline(CONSENSUS_TOL_M, color="k", ls="--", lw=1, label=f"{CONSENSUS_TOL_M} m")
+    tol = consensus_distance_of(log)
+    ax.axhline(tol, color="k", ls="--", lw=1, label=f"{tol:.2f} m")
     ax.set_xlabel("time (s)")
     ax.set_ylabel(r"$\phi_{k,i}$ (m)")
     ax.set_ylim(bottom=0)

@@ -47,11 +47,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from resilient.method.constants import CONSENSUS_TOL_M, KIND_DECEPTION, KIND_DOS
+from resilient.method.constants import KIND_DECEPTION, KIND_DOS
 from resilient.method.supervisor import MODE_NAMES, P0, P1, P2_FOLLOWER, P2_LEADER, WMSR
 from resilient.method.validation import check_int, check_real
 
-from .figures import ARENA_BOUNDARIES, KIND_COLORS
+from .figures import ARENA_BOUNDARIES, KIND_COLORS, consensus_distance_of
 from .log_reader import Log
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -260,7 +260,7 @@ def _points(metres: float) -> float:
     return metres * _AXES_IN[3] * 72.0 / (ymax - ymin + 2 * _MARGIN_M)
 
 
-def _legend_handles() -> list[Any]:
+def _legend_handles(radius: float) -> list[Any]:
     from matplotlib.lines import Line2D
 
     def marker(label: str, shape: str, face: str, edge: str = "k", size: float = 8.0, mew: float = 0.8) -> Any:
@@ -273,7 +273,7 @@ def _legend_handles() -> list[Any]:
         marker("flagged deception", ">", KIND_COLORS[KIND_DECEPTION], "k", 7, 0.5),
         marker("flagged DoS", ">", KIND_COLORS[KIND_DOS], "k", 7, 0.5),
         Line2D([], [], color=_ESTIMATE_GREY, lw=0.8, marker="x", ms=5, label="estimate $\\hat{x}$"),
-        Line2D([], [], color="0.3", ls=":", lw=1.0, label=f"{CONSENSUS_TOL_M} m around the centroid"),
+        Line2D([], [], color="0.3", ls=":", lw=1.0, label=f"{radius:.2f} m around the centroid"),
         Line2D([], [], color=_TRAIL_GREY, lw=1.5, label=f"trail (last {_TRAIL_S:g} s)"),
     ]
     return handles
@@ -327,7 +327,8 @@ class _Frames:
             ax.text(xmin + 0.35, ymin + 0.11, "0.5 m", ha="center", va="bottom", fontsize=7, color="0.3"),
         ]
         self.trails = ax.add_collection(LineCollection([], colors=_TRAIL_GREY, linewidths=1.5, zorder=1))
-        self.circle = ax.add_patch(Circle((0.0, 0.0), CONSENSUS_TOL_M, fill=False, ls=":", ec="0.3", lw=1.0, zorder=1))
+        self.radius = consensus_distance_of(log)  # the criterion's distance for this log's N
+        self.circle = ax.add_patch(Circle((0.0, 0.0), self.radius, fill=False, ls=":", ec="0.3", lw=1.0, zorder=1))
         (self.centre,) = ax.plot([], [], "+", color="0.3", ms=8, zorder=1)
         self.links = ax.add_collection(LineCollection([], colors=_ESTIMATE_GREY, linewidths=0.8, zorder=2))
         self.hats = ax.scatter([], [], marker="x", c=_ESTIMATE_GREY, s=16, linewidths=0.8, zorder=2)
@@ -355,9 +356,9 @@ class _Frames:
         self.still.append(fig.text(0.1 / w_in, top, title, ha="left", va="top", fontsize=9, color="0.3"))
         self.clock = fig.text(0.1 / w_in, top - 0.2 / h_in, "", ha="left", va="top", fontsize=12, family="monospace")
         panel = (_AXES_IN[0] + _AXES_IN[2] + 0.1) / w_in
-        self.still.append(fig.legend(handles=_legend_handles(), loc="upper left", bbox_to_anchor=(panel, top),
-                                     fontsize=7, frameon=False, borderaxespad=0.0, handletextpad=0.4,
-                                     labelspacing=0.45))
+        legend = fig.legend(handles=_legend_handles(self.radius), loc="upper left", bbox_to_anchor=(panel, top),
+                            fontsize=7, frameon=False, borderaxespad=0.0, handletextpad=0.4, labelspacing=0.45)
+        self.still.append(legend)
         self.table = None
         if log.n_robots <= _TABLE_ROBOTS:
             self.table = fig.text(panel, 0.16 / h_in, "", ha="left", va="bottom", fontsize=7, family="monospace",
@@ -416,9 +417,9 @@ class _Frames:
             flags.set_offsets((x[self.flag[k] == kind] + _FLAG_OFFSET_M).reshape(-1, 2))
         for i, label in enumerate(self.ids):
             label.set_position((float(x[i, 0]), float(x[i, 1])))
-        within = int(np.sum(np.linalg.norm(x - centroid, axis=1) <= CONSENSUS_TOL_M))
+        within = int(np.sum(np.linalg.norm(x - centroid, axis=1) <= self.radius))
         self.clock.set_text(f"t = {float(self.log.t[k]):5.2f} s   {within} of {n} robots within "
-                            f"{CONSENSUS_TOL_M} m of the centroid")
+                            f"{self.radius:.2f} m of the centroid")
 
 
 def _palette() -> Any:

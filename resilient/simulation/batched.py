@@ -365,7 +365,7 @@ class _StopRule:
     def __init__(self, config: TeamConfig, criterion: str, plans: AttackPlan, *, exact: bool):
         B, N = plans.batch_shape[0], plans.n_robots
         self.criterion, self.exact = criterion, exact
-        self.tol, self.hold = config.consensus_tol_m, config.hold_steps
+        self.tol, self.hold = config.consensus_distance_m(plans.n_robots, criterion), config.hold_steps
         self.stall, self.stall_tol = config.stall_steps, config.stall_tol_m
         # Start of the last scheduled attack window of each run (-1: no attack). Not the
         # robots' first onsets: a hybrid robot's DoS window starts after its deception one.
@@ -481,7 +481,7 @@ class _Outcome:
     def result(self, criterion: str, config: TeamConfig, traces: dict | None) -> SimResult:
         return SimResult(
             criterion=criterion,
-            tol_m=config.consensus_tol_m,
+            tol_m=config.consensus_distance_m(self.delay.shape[1], criterion),
             hold_s=config.hold_s,
             dt=config.dt,
             consensus=self.consensus,

@@ -293,7 +293,7 @@ def run_sweep(
             new = _execute(tasks, Job(runner), out / "runs.csv", bar, workers=workers, dask=dask)
         finally:
             bar.close()
-        paths = finalise(config, out, figures)
+        paths = finalise(config, out, figures, team=team)
     return SweepResult(
         out=out,
         total_runs=config.total_runs,
@@ -366,8 +366,8 @@ def _execute(tasks: Sequence[Task], job: Job, runs_path: Path, bar: Any, *, work
     return new
 
 
-def finalise(config: SweepConfig, out: Path, figures: bool = True) -> list[Path]:
-    """Sort runs.csv canonically, write summary.csv and the figures."""
+def finalise(config: SweepConfig, out: Path, figures: bool = True, *, team: Any = None) -> list[Path]:
+    """Sort runs.csv canonically, write summary.csv (consensus radii of ``team``) and the figures."""
     runs_path = out / "runs.csv"
     rows = read_table(runs_path, RUN_COLUMNS)
     order = {run_key(c, r): i for i, (c, r) in enumerate((c, r) for c in cells(config) for r in range(config.runs))}
@@ -382,7 +382,7 @@ def finalise(config: SweepConfig, out: Path, figures: bool = True) -> list[Path]
         raise RuntimeError(f"{runs_path}: {missing} runs of the grid are missing after the sweep")
     ordered = sorted(seen.values(), key=lambda row: order[row["key"]])
     rewrite_table(runs_path, RUN_COLUMNS, ordered)
-    summary = summarise(ordered, config)
+    summary = summarise(ordered, config, team)
     write_summary(summary, out / "summary.csv")
     if not figures:
         return []

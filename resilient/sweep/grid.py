@@ -81,6 +81,7 @@ SUMMARY_COLUMNS = (
     "strength",
     "defence",
     "criterion",
+    "consensus_radius_m",
     "runs",
     "consensus_rate",
     "ci_low",

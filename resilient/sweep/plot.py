@@ -98,7 +98,10 @@ def plot_consensus_rates(summary: Sequence[Mapping[str, Any]], config: Any, dire
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     attacks, fractions = list(config.attacks), list(config.fractions)
-    crit = "every pair within 0.4 m" if config.criterion == "pairwise" else "every robot within 0.4 m of the centroid"
+    radii = sorted({float(r["consensus_radius_m"]) for r in summary if "consensus_radius_m" in r})
+    span = f"{radii[0]:.2f} m" if len(radii) == 1 else f"{radii[0]:.2f}-{radii[-1]:.2f} m by N" if radii else "0.4 m"
+    pairwise = config.criterion == "pairwise"
+    crit = f"every pair within {span}" if pairwise else f"every robot within {span} of the centroid"
     paths: list[Path] = []
 
     def draw(rows_fractions: list[float], stem: str) -> None:

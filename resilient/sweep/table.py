@@ -33,10 +33,15 @@ def _median(values: list[float]) -> float:
     return statistics.median(finite) if finite else math.nan
 
 
-def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[dict[str, Any]]:
+def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig, team: Any = None) -> list[dict[str, Any]]:
     """One summary row per cell of ``config`` that has runs in ``rows``.
 
     The cell (and its ``strength`` level) is read from each row's run key.
+    ``consensus_radius_m`` is the distance the cell's consensus was judged by:
+    ``team.consensus_distance_m(n, criterion)`` of the sweep's team
+    configuration where it has one, else the criterion's own (0.4 m
+    pairwise, the reachable radius of :mod:`resilient.method.consensus_radius`
+    centroid).
 
     Columns (:data:`SUMMARY_COLUMNS`): ``consensus_rate`` with its 95 %
     Wilson interval (``resilient.method.metrics.wilson_interval``); the median time
@@ -47,8 +52,10 @@ def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[di
     consensus rate among those runs (a disconnected start cannot reach
     consensus with a 0.8 m range under any defence).
     """
+    from resilient.method.consensus_radius import consensus_radius
     from resilient.method.metrics import wilson_interval
 
+    distance = getattr(team, "consensus_distance_m", consensus_radius)
     by_cell: dict[tuple, list[Mapping[str, Any]]] = {}
     for row in rows:
         cell, _ = parse_key(str(row["key"]))
@@ -74,6 +81,7 @@ def summarise(rows: Sequence[Mapping[str, Any]], config: SweepConfig) -> list[di
                 "strength": cell.strength,
                 "defence": cell.defence,
                 "criterion": config.criterion,
+                "consensus_radius_m": distance(cell.n, config.criterion),
                 "runs": n,
                 "consensus_rate": k / n,
                 "ci_low": float(low),
