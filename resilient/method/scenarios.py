@@ -167,6 +167,7 @@ def random_schedule(
     hybrid_gap_s: tuple[float, float] | None = None,
     detection: DetectionConfig | None = None,
     model: LTIModel | None = None,
+    delay_steps: int | tuple[int, int] | None = None,
 ) -> AttackSchedule:
     """A random attack on ``round(fraction * n)`` robots (at least one when ``fraction > 0``).
 
@@ -205,6 +206,9 @@ def random_schedule(
         The detectors a ``"stealthy"`` attacker knows (the team's); default ``DetectionConfig()``.
     model : LTIModel, optional
         The robots' filter model, for ``"stealthy"``; default ``LTIModel.robotarium()``.
+    delay_steps : int or (int, int), optional
+        The ``"delay"`` attack's ``d`` (control steps, fixed or a range each robot draws from);
+        default :data:`RANDOM_DELAY_STEPS`.
 
     Returns
     -------
@@ -237,7 +241,8 @@ def random_schedule(
     if user is not None:
         return AttackSchedule(tuple(UserDefined(user, (t,), s) for t, s in pairs))
     if attack in ("delay", "replay", "stealthy", "coordinated"):
-        return AttackSchedule(_other_kind(str(attack), pairs, dec_kw, detection, model))
+        d = RANDOM_DELAY_STEPS if delay_steps is None else delay_steps
+        return AttackSchedule(_other_kind(str(attack), pairs, dec_kw, detection, model, d))
     attacks: list[Deception | DoS] = []
     for i, (t, s) in enumerate(pairs):
         if attack == "deception" or (attack == "hybrid" and gaps is None and kinds[i]):
@@ -256,6 +261,7 @@ def _other_kind(
     dec_kw: dict[str, Any],
     detection: DetectionConfig | None,
     model: LTIModel | None,
+    delay_steps: int | tuple[int, int],
 ) -> tuple[Entry, ...]:
     """The entries of a random ``"delay"``, ``"replay"``, ``"stealthy"`` or ``"coordinated"`` attack."""
     if attack == "coordinated":
@@ -263,7 +269,7 @@ def _other_kind(
             return ()
         return (Coordinated(tuple(t for t, _ in pairs), min(s for _, s in pairs), **dec_kw),)
     if attack == "delay":
-        return tuple(Delay((t,), s, steps=RANDOM_DELAY_STEPS, measurements=True) for t, s in pairs)
+        return tuple(Delay((t,), s, steps=delay_steps, measurements=True) for t, s in pairs)
     if attack == "replay":
         if any(s <= 0.0 for _, s in pairs):
             raise ValueError("start_range_s: a replay records before it plays back, so it needs onsets after 0 s")

@@ -73,6 +73,7 @@ def run_scenario(task: Task, seed: int) -> tuple[np.ndarray, Any, np.random.Gene
         start_range_s=task.sweep.attack_start_s,
         magnitude=level.magnitude,
         mu=level.mu,
+        delay_steps=level.delay_steps,
         **extra,
     )
     return x0, schedule, gens["simulation"]

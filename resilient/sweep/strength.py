@@ -14,15 +14,19 @@ Part of :mod:`resilient.sweep`. A strength level is written as a token:
     Deception bias magnitude uniform in ``[low, high]`` m, e.g. ``mag0.8-1.2``.
 ``mu<p>+mag<low>-<high>``
     Both (a hybrid attack strengthened in both of its kinds).
+``d<steps>``
+    The delay attack's ``d``, fixed, in control steps (1 to
+    ``attacks.link.MAX_DELAY_STEPS``), e.g. ``d20``; the default level draws
+    ``d`` per robot from ``scenarios.RANDOM_DELAY_STEPS``.
 
 A level changes the attacks it names a parameter of: ``mu`` the DoS and
 hybrid attacks, ``mag`` the deception, hybrid and coordinated ones (a hybrid
 robot draws deception or DoS, and each uses its kind's parameter; the
-coordinated liars share one vector of that magnitude). The grid pairs an
-attack only with the levels that change it (and ``default``), so a DoS
-level never duplicates the default deception cells. The delay, replay,
-stealthy and user-defined attacks have no parameter here: they run the
-``default`` level only.
+coordinated liars share one vector of that magnitude), ``d`` the delay
+attack. The grid pairs an attack only with the levels that change it (and
+``default``), so a DoS level never duplicates the default deception cells.
+The replay, stealthy and user-defined attacks have no parameter here: they
+run the ``default`` level only.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ __all__ = ["DEFAULT_STRENGTH", "Strength", "parse_strength", "canonical_strength
 DEFAULT_STRENGTH = "default"
 
 _MU_RE = re.compile(r"^mu([0-9.eE+-]+)$")
+_D_RE = re.compile(r"^d([0-9]+)$")
 _MAG_RE = re.compile(r"^mag([0-9.eE]+)-([0-9.eE]+)$")
 
 
@@ -49,14 +54,19 @@ class Strength:
         DoS stale probability in (0, 1]; ``None``: the default (0.5).
     magnitude : (float, float) or None
         Deception bias magnitude bounds (m); ``None``: the default (0.3, 0.6).
+    delay_steps : int or None
+        The delay attack's fixed ``d`` (control steps); ``None``: the default range.
     """
 
     mu: float | None = None
     magnitude: tuple[float, float] | None = None
+    delay_steps: int | None = None
 
     @property
     def token(self) -> str:
-        """Canonical token (``"default"``, ``"mu0.8"``, ``"mag0.8-1.2"``, ``"mu0.8+mag0.8-1.2"``)."""
+        """Canonical token (``"default"``, ``"mu0.8"``, ``"mag0.8-1.2"``, ``"mu0.8+mag0.8-1.2"``, ``"d20"``)."""
+        if self.delay_steps is not None:
+            return f"d{self.delay_steps}"
         parts = []
         if self.mu is not None:
             parts.append(f"mu{self.mu!r}")
@@ -81,6 +91,14 @@ def parse_strength(token: str, name: str = "strengths") -> Strength:
         raise TypeError(f"{name}: expected a strength token such as 'mu0.8' or 'mag0.8-1.2', got {token!r}")
     if token == DEFAULT_STRENGTH:
         return Strength()
+    m_d = _D_RE.match(token)
+    if m_d:
+        from resilient.method.attacks.link import MAX_DELAY_STEPS
+
+        steps = int(m_d.group(1))
+        if not 1 <= steps <= MAX_DELAY_STEPS:
+            raise ValueError(f"{name}: expected the delay of {token!r} in 1..{MAX_DELAY_STEPS} steps, got {steps}")
+        return Strength(delay_steps=steps)
     mu: float | None = None
     magnitude: tuple[float, float] | None = None
     for part in token.split("+"):
@@ -99,7 +117,8 @@ def parse_strength(token: str, name: str = "strengths") -> Strength:
             magnitude = (low, high)
         else:
             raise ValueError(
-                f"{name}: expected 'default', 'mu<p>', 'mag<low>-<high>' or 'mu<p>+mag<low>-<high>', got {token!r}"
+                f"{name}: expected 'default', 'mu<p>', 'mag<low>-<high>', 'mu<p>+mag<low>-<high>' or 'd<steps>', "
+                f"got {token!r}"
             )
     return Strength(mu, magnitude)
 
@@ -112,6 +131,8 @@ def canonical_strength(token: str, name: str = "strengths") -> str:
 def applies(token: str, attack: str) -> bool:
     """Whether the level ``token`` changes ``attack`` (``default`` pairs with every attack)."""
     s = parse_strength(token)
+    if s.delay_steps is not None:
+        return attack == "delay"
     if s.mu is None and s.magnitude is None:
         return True
     if attack == "hybrid":

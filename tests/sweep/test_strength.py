@@ -264,3 +264,23 @@ def test_strength_study_script_merges_sweeps_of_other_sizes(tmp_path):
     assert module.main([str(tmp_path / "a"), "--out", str(tmp_path / "m")]) == 0
     assert (tmp_path / "m" / "table.md").read_text().count("\n") == 2 + 5
     assert (tmp_path / "m" / "consensus_vs_strength_f0.5.png").is_file()
+
+
+def test_delay_levels_fix_d_and_pair_with_the_delay_attack_only():
+    from resilient.method.attacks.link import Delay
+
+    s = st.parse_strength("d20")
+    assert (s.delay_steps, s.token, st.canonical_strength("d05")) == (20, "d20", "d5")
+    assert st.applies("d20", "delay") and not st.applies("d20", "dos") and not st.applies("d20", "hybrid")
+    with pytest.raises(ValueError, match="strengths: expected the delay"):
+        st.parse_strength("d0")
+    config = sweep_grid.SweepConfig(sizes=(4,), fractions=(0.5,), attacks=("delay", "dos"), runs=2, seed=5,
+                                    strengths=("default", "d1", "d40"))
+    cells = {(c.attack, c.strength) for c in sweep_grid.cells(config)}
+    assert cells == {("delay", "default"), ("delay", "d1"), ("delay", "d40"), ("dos", "default")}
+    for task in sweep_grid.plan_tasks(config, ToyTeam()):
+        _, schedule, _ = batch.run_scenario(task, task.seeds[0])
+        if task.cell.attack == "delay" and task.cell.strength != "default":
+            d = int(task.cell.strength[1:])
+            assert schedule.attacks
+            assert all(isinstance(a, Delay) and a.steps_range == (d, d) for a in schedule.attacks)
