@@ -16,8 +16,18 @@ Python loops filling dense A, b and ``cvxopt.solvers.qp``, as the testbed's
 own simulator does), in the same session, so the two columns compare like
 with like.
 
-Target (issue 6): an 8-robot, 60 s experiment dry-runs in <= 2 s wall on
-this machine.
+Cold and warm (issue 21): rps remembers the start-up drive (docs/rps.md,
+"Start-up cache"). ``ours`` runs each experiment *cold* (``RPS_STARTUP_CACHE=0``:
+the drive computed, as in a first run) and *warm* (a cache folder of the
+bench's own, primed by one untimed run: the drive restored), and reports
+both (``wall_time_s_cold``, ``wall_time_s_warm``; ``wall_time_s`` is the warm
+one). Targets (issue 21): every experiment <= 2 s warm and <= 6 s cold.
+
+With ``--official PATH`` each experiment is also bundled (``resilient bundle``)
+and the bundle run on the official simulator and on ours through the harness
+of ``scripts/official_examples.py`` (same file, same seed, headless on both),
+in the same session: ``experiments_official`` rows give the official's wall
+time, ours cold and warm, and the ratios.
 
 With ``--official PATH`` (the folder holding the official ``rps``) it also
 runs each official V2 example headless on the official simulator (with
@@ -33,7 +43,9 @@ path contains ``ekf``; ``--no-experiments`` runs only the examples.
 Run: ``python bench/dryrun.py [--quick] [--repeat N] [--no-reference] [--json PATH]
 [--official PATH [--official-python PY] [--official-only S ...] [--official-exclude S ...]]``;
 ``--json`` writes ``{"experiments": [{"script", "variant", "sim_time_s",
-"wall_time_s", "realtime_factor", ...}], "official_examples": [{"example",
+"wall_time_s", "wall_time_s_cold", "wall_time_s_warm", "realtime_factor", ...}],
+"experiments_official": [{"script", "official_wall_s", "ours_wall_s_cold", "ours_wall_s_warm",
+"ratio_cold", "ratio_warm", "same_verdict"}], "official_examples": [{"example",
 "official_wall_s", "ours_wall_s", "ratio", "official_cpu_s", "ours_cpu_s", "cpu_ratio",
 "same_verdict", ...}], "meta": {...}}``.
 """
@@ -41,6 +53,7 @@ Run: ``python bench/dryrun.py [--quick] [--repeat N] [--no-reference] [--json PA
 from __future__ import annotations
 
 import json
+import os
 import statistics
 import sys
 import tempfile
@@ -55,7 +68,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Ours at least this many times faster than the official on every example (issue 14).
 TARGET_OFFICIAL_RATIO = 3.0
 EXPERIMENTS = ("no_attack", "undefended", "deception", "dos", "hybrid")
-TARGET_WALL_S = 2.0
+TARGET_WALL_S = 2.0  # warm (the start-up restored)
+TARGET_WALL_COLD_S = 6.0
 
 _REFERENCE_DRIVER = '''\
 """Run {script} with the unicycle certificate with boundary replaced by the testbed-style reference."""
@@ -85,17 +99,30 @@ runpy.run_path({script!r}, run_name="__main__")
 '''
 
 
-def _one(script: Path, out: Path, duration_s: float) -> dict:
+def _one(script: Path, out: Path, duration_s: float, cache: Path | None) -> dict:
+    """One dry run; ``cache`` the start-up cache folder (None: the cache off, the drive computed)."""
+    off = (("RPS_STARTUP_CACHE", "0"),)
+    startup = off if cache is None else (("RPS_STARTUP_CACHE", "1"), ("RPS_CACHE_DIR", str(cache)))
     opts = runner.RunOptions(
-        echo=False, figures=False, timeout_s=1800.0, env=(("RESILIENT_DURATION_S", repr(duration_s)),)
+        echo=False, figures=False, timeout_s=1800.0, env=(("RESILIENT_DURATION_S", repr(duration_s)), *startup)
     )
     return runner.summarize(runner.run_script(script, out, opts))
 
 
-def _row(name: str, variant: str, runs: list[dict]) -> dict:
+def _cold_and_warm(target: Path, tmp: Path, tag: str, duration: float, repeat: int) -> tuple[list, list]:
+    """``repeat`` cold runs and ``repeat`` warm runs (after one untimed run that fills the cache)."""
+    cold = [_one(target, tmp / f"{tag}-cold-{i}", duration, None) for i in range(repeat)]
+    cache = tmp / f"{tag}-cache"
+    _one(target, tmp / f"{tag}-prime", duration, cache)
+    warm = [_one(target, tmp / f"{tag}-warm-{i}", duration, cache) for i in range(repeat)]
+    return cold, warm
+
+
+def _row(name: str, variant: str, runs: list[dict], cold: list[dict] | None = None) -> dict:
     walls = [r["wall_time_s"] for r in runs]
     last = runs[-1]
     wall = statistics.median(walls)
+    startup = (last.get("startup") or {}).get("source")
     sim = last.get("sim_time_s") or 0.0
     comp = last.get("step_compute_s") or {}
     return {
@@ -112,6 +139,9 @@ def _row(name: str, variant: str, runs: list[dict]) -> dict:
         "verdict": last.get("verdict"),
         "consensus": last.get("consensus"),
         "repeats": len(runs),
+        "startup": startup,
+        "wall_time_s_warm": round(wall, 3) if cold is not None else None,
+        "wall_time_s_cold": round(statistics.median(r["wall_time_s"] for r in cold), 3) if cold else None,
     }
 
 
@@ -149,6 +179,64 @@ def official_examples(path: Path, python: str, only: list[str] | None, exclude: 
             "ours_steps": u.steps,
         })
     return rows
+
+
+def official_experiments(names: tuple[str, ...], path: Path, python: str, duration: float, timeout_s: float,
+                         seed: int = 1) -> list[dict]:
+    """Each experiment, bundled, on the official simulator and on ours (cold and warm), side by side."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import official_examples as oe
+
+    from resilient.bundle import bundle_script
+
+    root = oe.official_root(path.resolve())
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="bench-bundles-") as tmp:
+        tmp_path = Path(tmp)
+        bundles = [bundle_script(ROOT / "experiments" / f"{n}.py", tmp_path / "upload").path for n in names]
+        env = {"RESILIENT_DURATION_S": repr(duration)}
+        cache = {"RPS_STARTUP_CACHE": "1", "RPS_CACHE_DIR": str(tmp_path / "cache"), **env}
+        os.environ["RESILIENT_DURATION_S"] = repr(duration)  # the official side's environment is os.environ's
+        try:
+            official = oe.run_examples(root, bundles, ("official",), python=python, seed=seed, timeout_s=timeout_s)
+            cold = oe.run_examples(root, bundles, ("ours",), python=python, seed=seed, timeout_s=timeout_s,
+                                   ours_env=env)
+            oe.run_examples(root, bundles, ("ours",), python=python, seed=seed, timeout_s=timeout_s,
+                            ours_env=cache)  # fills the cache, untimed
+            warm = oe.run_examples(root, bundles, ("ours",), python=python, seed=seed, timeout_s=timeout_s,
+                                   ours_env=cache)
+        finally:
+            os.environ.pop("RESILIENT_DURATION_S", None)
+    for name, o, c, w in zip(names, official, cold, warm, strict=True):
+        off, oc, ow = o["official"], c["ours"], w["ours"]
+        rows.append({
+            "script": f"experiments/{name}.py",
+            "official_wall_s": off.wall_s,
+            "ours_wall_s_cold": oc.wall_s,
+            "ours_wall_s_warm": ow.wall_s,
+            "ratio_cold": round(off.wall_s / oc.wall_s, 2) if oc.wall_s else None,
+            "ratio_warm": round(off.wall_s / ow.wall_s, 2) if ow.wall_s else None,
+            "official_verdict": off.verdict,
+            "ours_verdict": ow.verdict,
+            "same_verdict": off.verdict is not None and off.verdict == oc.verdict == ow.verdict,
+        })
+    return rows
+
+
+def _print_bundled(rows: list[dict]) -> None:
+    print_table(
+        rows,
+        [
+            Column("script", "bundled experiment"),
+            Column("official_wall_s", "official s", ".2f"),
+            Column("ours_wall_s_cold", "ours cold s", ".2f"),
+            Column("ours_wall_s_warm", "ours warm s", ".2f"),
+            Column("ratio_cold", "ratio cold", ".2f"),
+            Column("ratio_warm", "ratio warm", ".2f"),
+            Column("same_verdict", "same verdict"),
+        ],
+        title="Each experiment's bundle on the official simulator and on ours (headless, same seed, same file)",
+    )
 
 
 def _print_official(rows: list[dict]) -> None:
@@ -216,12 +304,20 @@ def main(argv: list[str] | None = None) -> int:
                             script=str(script), bench=str(ROOT / "bench"), experiments=str(script.parent)
                         )
                     )
-                runs = [_one(target, tmp_path / f"{name}-{variant}-{i}", duration) for i in range(max(1, args.repeat))]
-                rows.append(_row(name, variant, runs))
+                repeat = max(1, args.repeat)
+                if variant == "ours":
+                    cold, warm = _cold_and_warm(target, tmp_path, f"{name}-{variant}", duration, repeat)
+                    rows.append(_row(name, variant, warm, cold))
+                else:
+                    runs = [_one(target, tmp_path / f"{name}-{variant}-{i}", duration, None) for i in range(repeat)]
+                    rows.append(_row(name, variant, runs))
                 print(f"  {name:<11s} {variant:<9s} wall {rows[-1]['wall_time_s']:.2f} s", file=sys.stderr)
     if rows:
         _print_experiments(rows, duration)
-    examples = None
+    examples = bundled = None
+    if args.official is not None and names:
+        bundled = official_experiments(names, args.official, args.official_python, duration, args.official_timeout)
+        _print_bundled(bundled)
     if args.official is not None:
         examples = official_examples(args.official, args.official_python, args.official_only, args.official_exclude,
                                      args.official_timeout)
@@ -230,6 +326,8 @@ def main(argv: list[str] | None = None) -> int:
         payload: dict = {"experiments": rows}
         if examples is not None:
             payload["official_examples"] = examples
+        if bundled is not None:
+            payload["experiments_official"] = bundled
         payload["meta"] = {**environment(), "duration_s": duration, "repeat": args.repeat}
         atomic_write_text(args.json, json.dumps(payload, indent=2) + "\n")
     return 0
@@ -243,6 +341,7 @@ def _print_experiments(rows: list[dict], duration: float) -> None:
             Column("variant", "certificate"),
             Column("steps", "steps", "d"),
             Column("sim_time_s", "sim s", ".1f"),
+            Column("wall_time_s_cold", "cold s", ".2f"),
             Column("wall_time_s", "wall s", ".2f"),
             Column("wall_min_s", "min", ".2f"),
             Column("wall_max_s", "max", ".2f"),
@@ -256,11 +355,11 @@ def _print_experiments(rows: list[dict], duration: float) -> None:
     )
     ours = [r for r in rows if r["variant"] == "ours"]
     if duration == 60.0 and ours:
-        worst = max(r["wall_time_s"] for r in ours)
-        verdict = "met" if worst <= TARGET_WALL_S else "NOT met"
-        print(
-            f"\ntarget: 8 robots, 60 s dry run <= {TARGET_WALL_S} s wall: {verdict} (slowest experiment {worst:.2f} s)"
-        )
+        for key, target, what in (("wall_time_s_warm", TARGET_WALL_S, "warm (start-up restored)"),
+                                  ("wall_time_s_cold", TARGET_WALL_COLD_S, "cold (start-up computed)")):
+            worst = max(r[key] for r in ours)
+            verdict = "met" if worst <= target else "NOT met"
+            print(f"\ntarget: 60 s dry run {what} <= {target} s wall: {verdict} (slowest experiment {worst:.2f} s)")
     for r in ours:
         ref = next((x for x in rows if x["script"] == r["script"] and x["variant"] == "reference"), None)
         if ref:

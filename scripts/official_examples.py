@@ -321,9 +321,15 @@ def _base_env(site_dir: Path, seed: int) -> dict[str, str]:
 
 
 def run_one(script: Path, side: str, *, python: str, official_root: Path, site_dir: Path, seed: int,
-            timeout_s: float) -> RunRecord:
-    """Run ``script`` on one side (one of :data:`SIDES`) in a fresh temporary folder."""
+            timeout_s: float, ours_env: dict[str, str] | None = None) -> RunRecord:
+    """Run ``script`` on one side (one of :data:`SIDES`) in a fresh temporary folder.
+
+    ``ours_env`` adds variables to our sides' environment (e.g. ``RPS_STARTUP_CACHE``); by default
+    ours runs with the start-up cache off, so every run pays the start-up drive as the official does.
+    """
     env = _base_env(site_dir, seed)
+    if side != "official":
+        env.update({"RPS_STARTUP_CACHE": "0", **(ours_env or {})})
     with tempfile.TemporaryDirectory(prefix=f"ex-{side}-") as tmp:
         cwd = Path(tmp)
         full: dict[str, int] | None = None
@@ -446,7 +452,7 @@ def load_records(paths: list[Path]) -> dict[str, dict[str, dict[str, Any]]]:
 def run_examples(root: Path, scripts: list[Path], sides: list[str] | tuple[str, ...], *, python: str,
                  ours_python: str = sys.executable, seed: int = 1, timeout_s: float = 600.0, jobs: int = 1,
                  old: dict[str, dict[str, dict[str, Any]]] | None = None,
-                 on_progress: Any = None) -> list[dict[str, Any]]:
+                 on_progress: Any = None, ours_env: dict[str, str] | None = None) -> list[dict[str, Any]]:
     """Run each of ``scripts`` on each of ``sides``; one row per example (``bench/dryrun.py --official`` uses it too).
 
     Parameters
@@ -465,6 +471,8 @@ def run_examples(root: Path, scripts: list[Path], sides: list[str] | tuple[str, 
         Earlier records (:func:`load_records`).
     on_progress : callable, optional
         Called with the rows done so far each time an example finishes.
+    ours_env : dict, optional
+        Variables added to our sides' environment (:func:`run_one`).
 
     Returns
     -------
@@ -478,10 +486,12 @@ def run_examples(root: Path, scripts: list[Path], sides: list[str] | tuple[str, 
     with tempfile.TemporaryDirectory(prefix="official-examples-site-") as site:
         site_dir = Path(site)
         (site_dir / "sitecustomize.py").write_text(_SITECUSTOMIZE, encoding="utf-8")
-        kw: dict[str, Any] = dict(official_root=root, site_dir=site_dir, seed=seed, timeout_s=timeout_s)
+        kw: dict[str, Any] = dict(official_root=root, site_dir=site_dir, seed=seed, timeout_s=timeout_s,
+                                  ours_env=ours_env)
 
         def one(script: Path) -> dict[str, Any]:
-            name = str(script.relative_to(root / "rps" / "examples"))
+            examples = root / "rps" / "examples"
+            name = str(script.relative_to(examples)) if script.is_relative_to(examples) else script.name
             row: dict[str, Any] = {"example": name}
             for side in SIDES:
                 if side in sides:
