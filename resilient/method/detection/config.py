@@ -88,7 +88,11 @@ class DetectionConfig:
         to the consistency check (bearings see a claim error across the line of
         sight, range along it). Without power the check is bearing-only.
     hold_s : float
-        Flag clear time: a flag type stays live this long after its last alarm (s).
+        Flag clear time: a flag type stays live this long after its last alarm (s). 2 s, chosen on
+        the full 45-cell grid at 1000 runs (docs/detection.md, "The flag hold"): against 1 s, a
+        liar's flag no longer drops between its DoA alarms when 6 of 8 robots lie (consensus
+        0.903 -> 0.963 of connected starts) and re-alarms merge into one raising (the worst cell's
+        false alarms 0.044 -> 0.026 per robot-minute), every other cell within 1 point.
     """
 
     cusum_bias: float = 6.0
@@ -108,7 +112,7 @@ class DetectionConfig:
     doa_min_separation_m: float = 0.0
     doa_model: str = "isolation"
     use_range: bool = True
-    hold_s: float = 1.0
+    hold_s: float = 2.0
 
     def __post_init__(self) -> None:
         check_real("cusum_bias", self.cusum_bias, low=0.0)
