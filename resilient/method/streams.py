@@ -94,6 +94,11 @@ class Streams:
         new._gens, new._bound, new._buffers, new._cursor = gens, bound, buffers, cursor
         return new
 
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The streams drawn from so far, sorted: what a run's randomness has touched."""
+        return tuple(sorted(self._bound))
+
     def take(self, index: Sequence[int] | np.ndarray) -> Streams:
         """Return the streams of a subset of the runs of a batch, continuing where they are."""
         if self.batch is None:

@@ -395,7 +395,7 @@ def test_a_plan_without_the_new_attacks_draws_only_the_two_streams():
     for k in range(5):
         _, stale, state = layer.attack_measurements(plan, k, np.zeros((3, 2)), state, streams)
         layer.attack_commands(plan, k, np.zeros((3, 2)), state, stale)
-    assert set(streams._bound) == {"attack", "dos"}  # noqa: SLF001 - the streams' bookkeeping is what is tested
+    assert streams.names == ("attack", "dos")
     assert state.sent_u == () and state.delay_steps is None and state.recorded == ()
 
 
