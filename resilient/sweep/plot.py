@@ -10,6 +10,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from resilient.method.scenarios import RANDOM_DELAY_STEPS
+
 from .strength import DEFAULT_STRENGTH, applies, parse_strength
 
 __all__ = [
@@ -141,23 +143,28 @@ def _base_level(config: Any, attack: str) -> str:
     return DEFAULT_STRENGTH if DEFAULT_STRENGTH in levels else levels[0]
 
 
-def _level_order(token: str) -> tuple[float, float]:
+def _level_order(token: str) -> tuple[float, float, float]:
     s = parse_strength(token)
     mu = 0.5 if s.mu is None else s.mu  # the default DoS and deception levels (resilient.method.attacks)
     mag = 0.45 if s.magnitude is None else (s.magnitude[0] + s.magnitude[1]) / 2
-    return mu, mag
+    low, high = RANDOM_DELAY_STEPS
+    delay = (low + high) / 2 if s.delay_steps is None else s.delay_steps  # the default draws d in a range
+    return mu, mag, delay
 
 
 def strength_label(token: str, attack: str) -> str:
-    """Axis label of a strength level for ``attack``, e.g. ``"mu 0.95"`` or ``"0.8-1.2 m"``."""
+    """Axis label of a strength level for ``attack``, e.g. ``"mu 0.95"``, ``"0.8-1.2 m"`` or ``"d 20"`` (steps)."""
     s = parse_strength(token)
     mu = 0.5 if s.mu is None else s.mu
     low, high = (0.3, 0.6) if s.magnitude is None else s.magnitude
     parts = []
     if attack in ("dos", "hybrid"):
         parts.append(f"mu {mu:g}")
-    if attack in ("deception", "hybrid"):
+    if attack in ("deception", "hybrid", "coordinated"):
         parts.append(f"{low:g}-{high:g} m")
+    if attack == "delay":
+        d_low, d_high = RANDOM_DELAY_STEPS
+        parts.append(f"d {d_low}-{d_high}" if s.delay_steps is None else f"d {s.delay_steps}")  # control steps
     text = ", ".join(parts)
     return f"{text}\n(default)" if token == DEFAULT_STRENGTH else text
 
