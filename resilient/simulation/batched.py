@@ -116,11 +116,18 @@ class SimResult:
 
 
 def _take(tree: Any, idx: np.ndarray) -> Any:
-    """Index the leading (batch) axis of every array in a NamedTuple tree; scalars pass through."""
+    """Index the leading (batch) axis of every array in a tree of NamedTuples, tuples, lists and dicts.
+
+    Anything else (scalars, None, the user-defined attacks' objects) passes through.
+    """
     if isinstance(tree, np.ndarray):
         return tree[idx]
     if isinstance(tree, tuple) and hasattr(tree, "_fields"):
         return type(tree)(*(_take(v, idx) for v in tree))
+    if isinstance(tree, (tuple, list)):
+        return type(tree)(_take(v, idx) for v in tree)
+    if isinstance(tree, dict):
+        return {k: _take(v, idx) for k, v in tree.items()}
     return tree
 
 
@@ -407,13 +414,11 @@ class _StopRule:
     def __init__(self, config: TeamConfig, criterion: str, plans: AttackPlan, *, exact: bool):
         B, N = plans.batch_shape[0], plans.n_robots
         self.criterion, self.exact = criterion, exact
-        self.tol, self.hold = config.consensus_tol_m, config.hold_steps
+        self.tol, self.hold = config.consensus_distance_m(plans.n_robots, criterion), config.hold_steps
         self.stall, self.stall_tol = config.stall_steps, config.stall_tol_m
         # Start of the last scheduled attack window of each run (-1: no attack). Not the
         # robots' first onsets: a hybrid robot's DoS window starts after its deception one.
-        self.last_onset = np.maximum(
-            np.where(plans.has_deception, plans.dec_start, -1), np.where(plans.has_dos, plans.dos_start, -1)
-        ).max(axis=-1)
+        self.last_onset = plans.last_start_step
         self.held = np.zeros(B, np.int64)
         self.ref = np.full(B, np.inf)  # centroid spread at the last progress (m)
         self.ref_k = np.zeros(B, np.int64)  # step of the last progress
@@ -525,7 +530,7 @@ class _Outcome:
     def result(self, criterion: str, config: TeamConfig, traces: dict | None) -> SimResult:
         return SimResult(
             criterion=criterion,
-            tol_m=config.consensus_tol_m,
+            tol_m=config.consensus_distance_m(self.delay.shape[1], criterion),
             hold_s=config.hold_s,
             dt=config.dt,
             consensus=self.consensus,
