@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import host_kernels
 from .metrics import phi
 from .streams import Streams
 from .team_step import (
@@ -61,6 +62,9 @@ class Team:
     -----
     Estimation uses filterpy's :class:`resilient.method.estimation.KalmanBank`; every
     other piece is :func:`team_step`, the code the batched :func:`simulate` runs.
+    The DoA rows are the ones a host lent when the team was built
+    (:mod:`resilient.method.host_kernels`; the numpy search otherwise), with
+    the same numbers either way.
     """
 
     def __init__(self, config: TeamConfig, n_robots: int, x0: np.ndarray, rng: np.random.Generator | Streams):
@@ -77,6 +81,8 @@ class Team:
             self.streams = Streams(rng)
         self.state = init_team_state(config, x0)
         self.bank = KalmanBank(config.model, x0)
+        # A host's compiled DoA rows, fixed at construction (same numbers as numpy's; host_kernels).
+        self._doa_rows = host_kernels.doa_rows()
         self._records: list[StepRecord] = []
         self._inputs: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
@@ -131,7 +137,9 @@ class Team:
         # The arguments are checked above and the state and streams are this object's own: the
         # filter and the kernel run without checking them again (team_step would repeat every check).
         inn = self.bank.step_unchecked(y_a, self.state.u_prev, stale)
-        u, self.state, rec = team_step_kernel(self.config, self.state, y_a, stale, x_true, self.streams, inn)
+        u, self.state, rec = team_step_kernel(
+            self.config, self.state, y_a, stale, x_true, self.streams, inn, self._doa_rows
+        )
         self._records.append(rec)
         self._inputs.append((y_a.copy(), stale.copy(), x_true.copy()))
         return u.copy()

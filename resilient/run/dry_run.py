@@ -14,7 +14,11 @@ behaves as ``python SCRIPT`` would - the script's folder first on
   waited for;
 * asks each Robotarium for its ``validation_report()`` at the end, whether
   or not the script reached ``r.debug()``, and writes it with the exit
-  status and any exception to ``_launch.json`` in the output folder.
+  status and any exception to ``_launch.json`` in the output folder;
+* lends the script's teams the host's compiled DoA rows when numba is
+  installed (``RESILIENT_KERNEL``; :mod:`resilient.method.host_kernels`):
+  the same numbers, bit for bit, in less time; the summary's
+  ``doa_kernel`` says which ran.
 
 Environment of the subprocess (the ``rps`` contract): ``RPS_HEADLESS=1``
 (Agg canvas; figure objects kept) unless ``show``; ``RPS_SHOW_FIGURE``;
@@ -355,7 +359,9 @@ def summarize(result: RunResult, *, figures: bool = False) -> dict[str, Any]:
     ``log`` (None or the log's file name), ``video`` (None or the path of the
     video written), ``startup`` (None, or the report's start-up entry:
     ``steps``, ``wall_time_s``, ``source`` ``"computed"`` / ``"restored"`` /
-    ``"skipped"``, ...). With one of our logs, the keys of
+    ``"skipped"``, ...), ``doa_kernel`` (``"numpy"`` or ``"numba"``: the DoA rows
+    the host lent the script's teams, :func:`resilient.simulation.kernels.lend_to_teams`;
+    the same numbers). With one of our logs, the keys of
     :func:`resilient.report.figures.summarize_log` are added (``consensus``,
     ``consensus_criterion``, ``time_to_consensus_s``, ``attacked``,
     ``detections``, ``false_alarms`` ...). With ``figures=True`` the report
@@ -371,6 +377,7 @@ def summarize(result: RunResult, *, figures: bool = False) -> dict[str, Any]:
         "exception": launch.get("exception"),
         "exception_line": launch.get("exception_line"),
         "debug_called": launch.get("debug_called"),
+        "doa_kernel": launch.get("doa_kernel"),
     }
     summary.update(_validation_part(result))
     summary["wall_time_s"] = round(result.wall_time_s, 4)
@@ -494,6 +501,14 @@ def _launch(argv: list[str]) -> int:
             _install_hooks(state, max_steps)
         except Exception as exc:  # rps missing or unusual: run without hooks
             state["hook_error"] = f"{type(exc).__name__}: {exc}"
+    try:
+        # The host's compiled DoA rows for the script's teams (the same numbers; RESILIENT_KERNEL).
+        from resilient.simulation.kernels import lend_to_teams
+
+        state["doa_kernel"] = lend_to_teams()
+    except ValueError as exc:
+        print(exc, file=sys.stderr)
+        return 2
     sys.argv = [script, *argv[1:]]
     sys.path[0] = os.path.dirname(script)
     code = 0
@@ -531,6 +546,7 @@ def _launch(argv: list[str]) -> int:
         "exception_line": exc_line,
         "reports": reports,
         "hook_error": state.get("hook_error"),
+        "doa_kernel": state.get("doa_kernel"),
     }
     if report_path:
         try:

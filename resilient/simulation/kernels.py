@@ -19,7 +19,7 @@ import numpy as np
 from resilient.method.detection.doa import DoaRows
 from resilient.method.detection.doa_subsets import FIT_RIDGE
 
-__all__ = ["KERNELS", "numba_available", "doa_kernel", "doa_rows"]
+__all__ = ["KERNELS", "numba_available", "doa_kernel", "doa_rows", "lend_to_teams"]
 
 #: Implementations of the batched DoA rows (``kernel=``, ``RESILIENT_KERNEL``).
 KERNELS = ("numpy", "numba", "auto")
@@ -59,6 +59,22 @@ def doa_rows(kernel: str | None = None) -> DoaRows | None:
     as in :func:`doa_kernel`.
     """
     return _compiled_rows if doa_kernel(kernel) == "numba" else None
+
+
+def lend_to_teams(kernel: str | None = None) -> str:
+    """Lend ``kernel``'s DoA rows to the script teams built from now on in this process; return the kernel's name.
+
+    What ``resilient run`` does before it starts a script
+    (:mod:`resilient.method.host_kernels`): with numba, a script's
+    :class:`~resilient.method.team.Team` searches its DoA rows compiled, with
+    the same numbers (numba is imported at the first search, so its load
+    counts in the run). ``kernel`` as in :func:`doa_kernel`.
+    """
+    from resilient.method import host_kernels
+
+    name = doa_kernel(kernel)
+    host_kernels.install_doa_rows(doa_rows(name))
+    return name
 
 
 def _compiled_rows(config, dx, dy, tx, ty, adj, sp, rr, range_log_sigma, range_floor_m, vi, vj):

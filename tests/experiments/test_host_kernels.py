@@ -1,0 +1,100 @@
+"""A script's teams with the host's compiled DoA rows log exactly what the numpy search logs.
+
+``resilient run`` lends a script's teams numba's DoA rows when numba is
+installed (:func:`resilient.simulation.kernels.lend_to_teams`). A log is a
+function of the script and its seed alone: the five experiments and the
+golden team runs give the same bytes either way.
+"""
+
+from __future__ import annotations
+
+import json
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+from _experiment_helpers import EXPERIMENTS_DIR, SCENARIOS, TEST_DURATION_S
+
+from resilient.method import host_kernels, scenarios, team_step
+from resilient.method.constants import TIME_STEP
+from resilient.run import dry_run as runner
+from resilient.simulation import kernels
+from resilient.simulation.plant import run_model_loop
+
+needs_numba = pytest.mark.skipif(not kernels.numba_available(), reason="numba (the fast extra) not installed")
+
+
+def _arrays(path: Path) -> dict[str, bytes]:
+    """Every array of a log as bytes; the meta without its creation time."""
+    with np.load(path) as log:
+        out = {k: log[k].tobytes() for k in log.files if k != "meta"}
+        meta = json.loads(str(log["meta"]))
+    meta.pop("created_utc", None)
+    out["meta"] = json.dumps(meta, sort_keys=True).encode()
+    return out
+
+
+@needs_numba
+def test_the_five_experiments_log_the_same_bytes_with_numpy(experiment_runs: dict, tmp_path: Path) -> None:
+    # The session's runs lent numba's rows (the default, auto); these run the numpy search.
+    assert {experiment_runs[name]["doa_kernel"] for name in SCENARIOS} == {"numba"}
+
+    def numpy_run(name: str) -> dict:
+        opts = runner.RunOptions(echo=False, figures=False, timeout_s=300.0,
+                                 env=(("RESILIENT_DURATION_S", repr(TEST_DURATION_S)), ("RESILIENT_KERNEL", "numpy")))
+        return runner.summarize(runner.run_script(EXPERIMENTS_DIR / f"{name}.py", tmp_path / name, opts))
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        plain = dict(zip(SCENARIOS, pool.map(numpy_run, SCENARIOS), strict=True))
+    for name in SCENARIOS:
+        assert plain[name]["doa_kernel"] == "numpy"
+        compiled = _arrays(Path(experiment_runs[name]["out_dir"]) / experiment_runs[name]["log"])
+        numpy_log = _arrays(Path(plain[name]["out_dir"]) / plain[name]["log"])
+        assert compiled.keys() == numpy_log.keys(), name
+        assert [k for k in compiled if compiled[k] != numpy_log[k]] == [], name
+
+
+def _golden_run(defence: str, kind: str, seed: int) -> dict:
+    # The cases of tests/method/test_team_golden.py.
+    n = 8
+    x0 = scenarios.random_initial_positions(n, np.random.default_rng(seed), connected=False)
+    plan = scenarios.random_schedule(n, 0.5, kind, np.random.default_rng(seed)).compile(n, TIME_STEP)
+    return run_model_loop(team_step.TeamConfig(defence=defence), x0, plan, np.random.default_rng(10_000 + seed), 150)
+
+
+@needs_numba
+@pytest.mark.parametrize(("defence", "kind", "seed"), [("switching", "hybrid", 3), ("wmsr", "deception", 4),
+                                                       ("switching", "dos", 5)])
+def test_golden_team_runs_are_the_same_bytes_with_lent_rows(defence: str, kind: str, seed: int) -> None:
+    plain = _golden_run(defence, kind, seed)
+    assert host_kernels.doa_rows() is None
+    rows = kernels.doa_rows("numba")
+    calls = []
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return rows(*args, **kwargs)
+
+    try:
+        assert kernels.lend_to_teams("numba") == "numba" and host_kernels.doa_rows() is rows
+        host_kernels.install_doa_rows(counted)
+        compiled = _golden_run(defence, kind, seed)
+    finally:
+        host_kernels.install_doa_rows(None)
+    assert len(calls) > 100  # the team searched its rows compiled (not every step has rows to search)
+    assert plain.keys() == compiled.keys()
+    assert [k for k in plain if np.asarray(plain[k]).tobytes() != np.asarray(compiled[k]).tobytes()] == []
+
+
+def test_only_a_callable_is_lent() -> None:
+    with pytest.raises(TypeError, match="rows"):
+        host_kernels.install_doa_rows("numba")  # type: ignore[arg-type]
+    assert host_kernels.doa_rows() is None
+
+
+def test_a_bad_kernel_name_stops_the_run_with_its_variable_named(tmp_path: Path) -> None:
+    opts = runner.RunOptions(echo=False, figures=False, timeout_s=120.0, env=(("RESILIENT_KERNEL", "cuda"),))
+    result = runner.run_script(EXPERIMENTS_DIR / "no_attack.py", tmp_path / "out", opts)
+    assert result.returncode == 2
+    assert "RESILIENT_KERNEL" in (tmp_path / "out" / "stdout.txt").read_text()
