@@ -260,7 +260,7 @@ def _print_official(rows: list[dict]) -> None:
     )
     slow = [r["example"] for r in rows if r["ratio"] is None or r["ratio"] < TARGET_OFFICIAL_RATIO]
     differ = [r["example"] for r in rows if not r["same_verdict"]]
-    verdict = "met" if not slow and not differ else "NOT met"
+    verdict = "not measured (no example ran)" if not rows else "met" if not slow and not differ else "NOT met"
     print(f"\ntarget: ours >= {TARGET_OFFICIAL_RATIO:.0f}x faster on every example, same verdict: {verdict}"
           + (f"; under {TARGET_OFFICIAL_RATIO:.0f}x: {', '.join(slow)}" if slow else "")
           + (f"; verdict differs: {', '.join(differ)}" if differ else ""))
@@ -342,7 +342,7 @@ def _print_experiments(rows: list[dict], duration: float) -> None:
             Column("steps", "steps", "d"),
             Column("sim_time_s", "sim s", ".1f"),
             Column("wall_time_s_cold", "cold s", ".2f"),
-            Column("wall_time_s", "wall s", ".2f"),
+            Column("wall_time_s", "warm s", ".2f"),
             Column("wall_min_s", "min", ".2f"),
             Column("wall_max_s", "max", ".2f"),
             Column("rps_wall_time_s", "steps wall s", ".2f"),
