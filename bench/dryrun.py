@@ -29,6 +29,12 @@ of ``scripts/official_examples.py`` (same file, same seed, headless on both),
 in the same session: ``experiments_official`` rows give the official's wall
 time, ours cold and warm, and the ratios.
 
+With ``--kernels`` each experiment also runs warm with ``RESILIENT_KERNEL=numpy``
+and ``numba`` alternately (``resilient run`` lends a script's teams the compiled
+DoA rows with numba; numba's import and load inside the run's wall time), and
+``experiments_kernels`` rows give both medians, their ratio and whether the two
+logs are the same bytes.
+
 With ``--official PATH`` (the folder holding the official ``rps``) it also
 runs each official V2 example headless on the official simulator (with
 ``--official-python``, the official's environment) and on ours, through the
@@ -40,12 +46,13 @@ with ``draw_idle`` made a no-op for the script's own figures (see that
 script's docstring). ``--official-exclude ekf`` leaves out examples whose
 path contains ``ekf``; ``--no-experiments`` runs only the examples.
 
-Run: ``python bench/dryrun.py [--quick] [--repeat N] [--no-reference] [--json PATH]
+Run: ``python bench/dryrun.py [--quick] [--repeat N] [--no-reference] [--kernels] [--json PATH]
 [--official PATH [--official-python PY] [--official-only S ...] [--official-exclude S ...]]``;
 ``--json`` writes ``{"experiments": [{"script", "variant", "sim_time_s",
 "wall_time_s", "wall_time_s_cold", "wall_time_s_warm", "realtime_factor", ...}],
 "experiments_official": [{"script", "official_wall_s", "ours_wall_s_cold", "ours_wall_s_warm",
-"ratio_cold", "ratio_warm", "same_verdict"}], "official_examples": [{"example",
+"ratio_cold", "ratio_warm", "same_verdict"}], "experiments_kernels": [{"script",
+"wall_time_s_warm_numpy", "wall_time_s_warm_numba", "ratio", "same_log", ...}], "official_examples": [{"example",
 "official_wall_s", "ours_wall_s", "ratio", "official_cpu_s", "ours_cpu_s", "cpu_ratio",
 "same_verdict", ...}], "meta": {...}}``.
 """
@@ -59,6 +66,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
 from _timing import Column, benchmark_parser, environment, print_table
 
 from resilient.method.config_io import atomic_write_text
@@ -99,14 +107,75 @@ runpy.run_path({script!r}, run_name="__main__")
 '''
 
 
-def _one(script: Path, out: Path, duration_s: float, cache: Path | None) -> dict:
-    """One dry run; ``cache`` the start-up cache folder (None: the cache off, the drive computed)."""
+def _one(script: Path, out: Path, duration_s: float, cache: Path | None, kernel: str | None = None) -> dict:
+    """One dry run; ``cache`` the start-up cache folder (None: the cache off, the drive computed).
+
+    ``kernel``: the ``RESILIENT_KERNEL`` of the run (None: the caller's environment's).
+    """
     off = (("RPS_STARTUP_CACHE", "0"),)
     startup = off if cache is None else (("RPS_STARTUP_CACHE", "1"), ("RPS_CACHE_DIR", str(cache)))
+    chosen = () if kernel is None else (("RESILIENT_KERNEL", kernel),)
     opts = runner.RunOptions(
-        echo=False, figures=False, timeout_s=1800.0, env=(("RESILIENT_DURATION_S", repr(duration_s)), *startup)
+        echo=False, figures=False, timeout_s=1800.0,
+        env=(("RESILIENT_DURATION_S", repr(duration_s)), *startup, *chosen),
     )
     return runner.summarize(runner.run_script(script, out, opts))
+
+
+def kernel_comparison(names: tuple[str, ...], tmp: Path, duration: float, repeat: int) -> list[dict]:
+    """Each experiment warm with the DoA rows on numpy and lent compiled (numba), interleaved run by run.
+
+    The same script, seed and restored start-up; the two logs are compared byte for byte
+    (``same_log``: every array equal, the meta but its creation time).
+    """
+    rows = []
+    for name in names:
+        script = ROOT / "experiments" / f"{name}.py"
+        cache = tmp / f"{name}-kernels-cache"
+        _one(script, tmp / f"{name}-kernels-prime", duration, cache)
+        runs: dict[str, list[dict]] = {"numpy": [], "numba": []}
+        for i in range(repeat):
+            for kernel in ("numpy", "numba"):
+                runs[kernel].append(_one(script, tmp / f"{name}-{kernel}-{i}", duration, cache, kernel))
+        walls = {k: statistics.median(r["wall_time_s"] for r in v) for k, v in runs.items()}
+        logs = [Path(v[-1]["out_dir"]) / v[-1]["log"] for v in runs.values()]
+        rows.append({
+            "script": f"experiments/{name}.py",
+            "wall_time_s_warm_numpy": round(walls["numpy"], 3),
+            "wall_time_s_warm_numba": round(walls["numba"], 3),
+            "ratio": round(walls["numpy"] / walls["numba"], 3),
+            "samples_numpy": [round(r["wall_time_s"], 3) for r in runs["numpy"]],
+            "samples_numba": [round(r["wall_time_s"], 3) for r in runs["numba"]],
+            "doa_kernels": sorted({r["doa_kernel"] for v in runs.values() for r in v}),
+            "same_log": _same_log(*logs),
+        })
+        print(f"  {name:<11s} numpy {walls['numpy']:.2f} s, numba {walls['numba']:.2f} s", file=sys.stderr)
+    return rows
+
+
+def _same_log(a: Path, b: Path) -> bool:
+    def arrays(path: Path) -> dict:
+        with np.load(path) as log:
+            out = {k: log[k].tobytes() for k in log.files if k != "meta"}
+            meta = json.loads(str(log["meta"]))
+        meta.pop("created_utc", None)
+        return {**out, "meta": json.dumps(meta, sort_keys=True)}
+
+    return arrays(a) == arrays(b)
+
+
+def _print_kernels(rows: list[dict]) -> None:
+    print_table(
+        rows,
+        [
+            Column("script", "script"),
+            Column("wall_time_s_warm_numpy", "warm s, numpy DoA", ".2f"),
+            Column("wall_time_s_warm_numba", "warm s, numba DoA lent", ".2f"),
+            Column("ratio", "numpy/numba", ".2f"),
+            Column("same_log", "same log"),
+        ],
+        title="Each experiment warm, the DoA rows on numpy against the host's compiled rows (interleaved)",
+    )
 
 
 def _cold_and_warm(target: Path, tmp: Path, tag: str, duration: float, repeat: int) -> tuple[list, list]:
@@ -285,6 +354,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="leave out the examples whose path contains one of these (e.g. ekf)")
     parser.add_argument("--official-timeout", type=float, default=1800.0,
                         help="wall-clock limit of each example run (s, default 1800)")
+    parser.add_argument("--kernels", action="store_true",
+                        help="also run each experiment warm with RESILIENT_KERNEL=numpy and numba, interleaved, "
+                             "and compare wall times and logs")
     parser.add_argument("--no-experiments", action="store_true", help="skip the experiment dry runs")
     args = parser.parse_args(argv)
     duration = 10.0 if args.quick else args.duration
@@ -312,8 +384,11 @@ def main(argv: list[str] | None = None) -> int:
                     runs = [_one(target, tmp_path / f"{name}-{variant}-{i}", duration, None) for i in range(repeat)]
                     rows.append(_row(name, variant, runs))
                 print(f"  {name:<11s} {variant:<9s} wall {rows[-1]['wall_time_s']:.2f} s", file=sys.stderr)
+        kernel_rows = kernel_comparison(names, tmp_path, duration, max(1, args.repeat)) if args.kernels else None
     if rows:
         _print_experiments(rows, duration)
+    if kernel_rows:
+        _print_kernels(kernel_rows)
     examples = bundled = None
     if args.official is not None and names:
         bundled = official_experiments(names, args.official, args.official_python, duration, args.official_timeout)
@@ -328,6 +403,8 @@ def main(argv: list[str] | None = None) -> int:
             payload["official_examples"] = examples
         if bundled is not None:
             payload["experiments_official"] = bundled
+        if kernel_rows is not None:
+            payload["experiments_kernels"] = kernel_rows
         payload["meta"] = {**environment(), "duration_s": duration, "repeat": args.repeat}
         atomic_write_text(args.json, json.dumps(payload, indent=2) + "\n")
     return 0

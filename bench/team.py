@@ -45,11 +45,11 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _timing import Column, benchmark_parser, environment, print_table, write_json  # noqa: E402
 
-from resilient.method import constants, scenarios, team, team_step
+from resilient.method import constants, host_kernels, scenarios, team, team_step
 from resilient.method.attacks import plan as attack_plan
 from resilient.method.constants import TIME_STEP
-from resilient.method.detection import doa
-from resilient.simulation import batched
+from resilient.method.detection import detectors
+from resilient.simulation import batched, kernels
 from resilient.simulation.plant import run_model_loop
 
 KINDS = ("deception", "dos", "hybrid")
@@ -110,7 +110,7 @@ def script_loop(config, x0: np.ndarray, plan, rng: np.random.Generator, steps: i
 
 
 def count_numpy_calls(config, x0: np.ndarray, plan, rng: np.random.Generator, steps: int) -> tuple[float, float]:
-    """numpy calls per ``Team.step`` of the script loop: all of them, and those made in ``detection/doa.py``.
+    """numpy calls per ``Team.step`` of the script loop: all of them, and those of the DoA (``detection/doa*.py``).
 
     Counted with a profiler hook, which sees numpy's functions and array methods
     (``np.where``, ``a.sum()``, ``np.zeros`` ...) but not ufunc calls or operators
@@ -125,7 +125,7 @@ def count_numpy_calls(config, x0: np.ndarray, plan, rng: np.random.Generator, st
         owner = getattr(arg, "__self__", None)
         if "numpy" in str(getattr(arg, "__module__", None) or "") or isinstance(owner, (np.ndarray, np.generic)):
             state["all"] += 1
-            state["doa"] += frame.f_code.co_filename.endswith("doa.py")
+            state["doa"] += os.path.basename(frame.f_code.co_filename).startswith("doa")
 
     def counted(self, *a, **kw):
         state["depth"] += 1
@@ -145,6 +145,39 @@ def count_numpy_calls(config, x0: np.ndarray, plan, rng: np.random.Generator, st
     k = max(state["steps"], 1)
     return state["all"] / k, state["doa"] / k
 
+
+
+def time_script_loop(config, x0, plan, rng, steps: int) -> tuple[float, float, float]:
+    """CPU seconds of one script loop of ``steps`` steps: the whole loop, ``Team.step``, the DoA evidence in it."""
+    team_step_s = [0.0]
+    doa_s = [0.0]
+    real_step = team.Team.step
+    real_doa = detectors.doa_evidence
+
+    def timed_step(self, *a, **kw):
+        t0 = time.process_time()
+        try:
+            return real_step(self, *a, **kw)
+        finally:
+            team_step_s[0] += time.process_time() - t0
+
+    def timed_doa(*a, **kw):
+        t0 = time.process_time()
+        try:
+            return real_doa(*a, **kw)
+        finally:
+            doa_s[0] += time.process_time() - t0
+
+    setattr(team.Team, "step", timed_step)  # noqa: B010 - a timing wrapper, removed below
+    detectors.doa_evidence = timed_doa  # the name the detectors call (imported from doa)
+    try:
+        c0 = time.process_time()
+        script_loop(config, x0, plan, rng, steps)
+        c_script = time.process_time() - c0
+    finally:
+        setattr(team.Team, "step", real_step)  # noqa: B010
+        detectors.doa_evidence = real_doa
+    return c_script, team_step_s[0], doa_s[0]
 
 def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, fraction: float, single: int) -> dict:
     steps, cpu, wall = 0, 0.0, 0.0
@@ -174,34 +207,19 @@ def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, 
         same &= bool(r1.consensus[0] == cons[b])
 
     x0, plans, rngs = make_runs(n, range(1), attack, fraction)
-    team_step_s = [0.0]
-    doa_s = [0.0]
-    real_step = team.Team.step
-    real_doa = doa.doa_evidence
-
-    def timed_step(self, *a, **kw):
-        t0 = time.process_time()
+    c_script, team_step_s, doa_s = time_script_loop(config, x0[0], plans.run(0), rngs[0], int(first_steps))
+    lent_step_s = None
+    if kernels.numba_available():
+        # The same run with numba's DoA rows lent, as `resilient run` does with RESILIENT_KERNEL=numba; loaded first
+        # (a run's one-time load is in bench/dryrun.py --kernels).
+        x0, plans, rngs = make_runs(n, range(1), attack, fraction)
+        kernels.lend_to_teams("numba")
         try:
-            return real_step(self, *a, **kw)
+            script_loop(config, x0[0], plans.run(0), rngs[0], 2)
+            x0, plans, rngs = make_runs(n, range(1), attack, fraction)
+            lent_step_s = time_script_loop(config, x0[0], plans.run(0), rngs[0], int(first_steps))[1]
         finally:
-            team_step_s[0] += time.process_time() - t0
-
-    def timed_doa(*a, **kw):
-        t0 = time.process_time()
-        try:
-            return real_doa(*a, **kw)
-        finally:
-            doa_s[0] += time.process_time() - t0
-
-    setattr(team.Team, "step", timed_step)  # noqa: B010 - a timing wrapper, removed below
-    doa.doa_evidence = timed_doa
-    try:
-        c0 = time.process_time()
-        script_loop(config, x0[0], plans.run(0), rngs[0], int(first_steps))
-        c_script = time.process_time() - c0
-    finally:
-        setattr(team.Team, "step", real_step)  # noqa: B010
-        doa.doa_evidence = real_doa
+            host_kernels.install_doa_rows(None)
     x0, plans, rngs = make_runs(n, range(1), attack, fraction)
     calls, calls_doa = count_numpy_calls(config, x0[0], plans.run(0), rngs[0], min(int(first_steps), 200))
 
@@ -229,8 +247,9 @@ def measure(config, n: int, batch: int, runs: int, max_steps: int, attack: str, 
         "speedup": rate / single_rate,
         "script_runs_per_s": 1.0 / c_script,
         "script_step_ms": 1e3 * c_script / max(int(first_steps), 1),
-        "team_step_ms": 1e3 * team_step_s[0] / max(int(first_steps), 1),
-        "team_step_doa_ms": 1e3 * doa_s[0] / max(int(first_steps), 1),
+        "team_step_ms": 1e3 * team_step_s / max(int(first_steps), 1),
+        "team_step_doa_ms": 1e3 * doa_s / max(int(first_steps), 1),
+        "team_step_lent_ms": None if lent_step_s is None else 1e3 * lent_step_s / max(int(first_steps), 1),
         "numpy_calls_per_step": calls,
         "numpy_calls_doa_per_step": calls_doa,
         "script_speedup": rate * c_script,
@@ -290,6 +309,7 @@ _COLUMNS = [
     Column("script_step_ms", "script-loop ms/step", ".3f"),
     Column("team_step_ms", "Team.step ms", ".3f"),
     Column("team_step_doa_ms", "of which DoA ms", ".3f"),
+    Column("team_step_lent_ms", "Team.step ms, numba DoA lent", ".3f"),
     Column("numpy_calls_per_step", "np calls/step", ".0f"),
     Column("numpy_calls_doa_per_step", "of which DoA", ".0f"),
     Column("script_speedup", "speed-up vs script", ".0f"),

@@ -3,7 +3,7 @@
 A script's :class:`~resilient.method.team.Team` runs the method in numpy,
 which is all the testbed has. A host with a compiled kernel that gives the
 same numbers, bit for bit, may install it here before the script starts
-(``resilient run`` does, with the ``fast`` extra: the DoA rows of
+(``resilient run`` does with ``RESILIENT_KERNEL=numba``: the DoA rows of
 :mod:`resilient.simulation.doa_numba`); every team built afterwards uses
 it. The script is not edited and its log does not change: the kernel is a
 backend chosen by the host, not part of the method.

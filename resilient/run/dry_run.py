@@ -15,10 +15,11 @@ behaves as ``python SCRIPT`` would - the script's folder first on
 * asks each Robotarium for its ``validation_report()`` at the end, whether
   or not the script reached ``r.debug()``, and writes it with the exit
   status and any exception to ``_launch.json`` in the output folder;
-* lends the script's teams the host's compiled DoA rows when numba is
-  installed (``RESILIENT_KERNEL``; :mod:`resilient.method.host_kernels`):
-  the same numbers, bit for bit, in less time; the summary's
-  ``doa_kernel`` says which ran.
+* with ``RESILIENT_KERNEL=numba``, lends the script's teams the host's
+  compiled DoA rows (:mod:`resilient.method.host_kernels`): the same
+  numbers, bit for bit; it pays in runs of a few minutes and more (numba's
+  load about equals what it saves in 60 s), so ``auto`` keeps numpy here.
+  The summary's ``doa_kernel`` says which ran.
 
 Environment of the subprocess (the ``rps`` contract): ``RPS_HEADLESS=1``
 (Agg canvas; figure objects kept) unless ``show``; ``RPS_SHOW_FIGURE``;
@@ -502,7 +503,7 @@ def _launch(argv: list[str]) -> int:
         except Exception as exc:  # rps missing or unusual: run without hooks
             state["hook_error"] = f"{type(exc).__name__}: {exc}"
     try:
-        # The host's compiled DoA rows for the script's teams (the same numbers; RESILIENT_KERNEL).
+        # The host's compiled DoA rows for the script's teams when asked (the same numbers; RESILIENT_KERNEL).
         from resilient.simulation.kernels import lend_to_teams
 
         state["doa_kernel"] = lend_to_teams()

@@ -62,19 +62,27 @@ def doa_rows(kernel: str | None = None) -> DoaRows | None:
 
 
 def lend_to_teams(kernel: str | None = None) -> str:
-    """Lend ``kernel``'s DoA rows to the script teams built from now on in this process; return the kernel's name.
+    """Lend the DoA rows of ``kernel`` to the script teams built from now on in this process; return its name.
 
     What ``resilient run`` does before it starts a script
-    (:mod:`resilient.method.host_kernels`): with numba, a script's
-    :class:`~resilient.method.team.Team` searches its DoA rows compiled, with
-    the same numbers (numba is imported at the first search, so its load
-    counts in the run). ``kernel`` as in :func:`doa_kernel`.
+    (:mod:`resilient.method.host_kernels`). ``kernel`` as in
+    :func:`doa_kernel`, except that ``auto`` (and no ``RESILIENT_KERNEL``)
+    means numpy here: numba's import and first load (about 1.1 s, paid by
+    the run) equal what the compiled rows save in a 60 s experiment (0.8 ms
+    of a 1.7 ms ``Team.step`` at N = 8, 1,818 steps), measured side by side
+    in docs/speed.md; they pay from a few minutes of simulated time. With
+    ``numba`` a script's :class:`~resilient.method.team.Team` searches its
+    DoA rows compiled, with the same numbers.
     """
     from resilient.method import host_kernels
 
-    name = doa_kernel(kernel)
-    host_kernels.install_doa_rows(doa_rows(name))
-    return name
+    if kernel is None:
+        kernel = os.environ.get("RESILIENT_KERNEL", "auto").strip().lower() or "auto"
+        if kernel not in KERNELS:
+            raise ValueError(f"RESILIENT_KERNEL: expected one of {KERNELS}, got {kernel!r}")
+    resolved = "numpy" if kernel == "auto" else doa_kernel(kernel)
+    host_kernels.install_doa_rows(doa_rows(resolved))
+    return resolved
 
 
 def _compiled_rows(config, dx, dy, tx, ty, adj, sp, rr, range_log_sigma, range_floor_m, vi, vj):

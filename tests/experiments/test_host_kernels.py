@@ -1,7 +1,8 @@
 """A script's teams with the host's compiled DoA rows log exactly what the numpy search logs.
 
-``resilient run`` lends a script's teams numba's DoA rows when numba is
-installed (:func:`resilient.simulation.kernels.lend_to_teams`). A log is a
+``resilient run`` lends a script's teams numba's DoA rows with
+``RESILIENT_KERNEL=numba`` (:func:`resilient.simulation.kernels.lend_to_teams`;
+``auto`` keeps numpy in a dry run, where numba's load costs what it saves). A log is a
 function of the script and its seed alone: the five experiments and the
 golden team runs give the same bytes either way.
 """
@@ -36,23 +37,38 @@ def _arrays(path: Path) -> dict[str, bytes]:
 
 
 @needs_numba
-def test_the_five_experiments_log_the_same_bytes_with_numpy(experiment_runs: dict, tmp_path: Path) -> None:
-    # The session's runs lent numba's rows (the default, auto); these run the numpy search.
-    assert {experiment_runs[name]["doa_kernel"] for name in SCENARIOS} == {"numba"}
+def test_the_five_experiments_log_the_same_bytes_with_numba_lent(experiment_runs: dict, tmp_path: Path) -> None:
+    # The session's runs searched on numpy (auto: a dry run does not lend numba); these lend it.
+    assert {experiment_runs[name]["doa_kernel"] for name in SCENARIOS} == {"numpy"}
 
-    def numpy_run(name: str) -> dict:
+    def numba_run(name: str) -> dict:
         opts = runner.RunOptions(echo=False, figures=False, timeout_s=300.0,
-                                 env=(("RESILIENT_DURATION_S", repr(TEST_DURATION_S)), ("RESILIENT_KERNEL", "numpy")))
+                                 env=(("RESILIENT_DURATION_S", repr(TEST_DURATION_S)), ("RESILIENT_KERNEL", "numba")))
         return runner.summarize(runner.run_script(EXPERIMENTS_DIR / f"{name}.py", tmp_path / name, opts))
 
     with ThreadPoolExecutor(max_workers=2) as pool:
-        plain = dict(zip(SCENARIOS, pool.map(numpy_run, SCENARIOS), strict=True))
+        lent = dict(zip(SCENARIOS, pool.map(numba_run, SCENARIOS), strict=True))
     for name in SCENARIOS:
-        assert plain[name]["doa_kernel"] == "numpy"
-        compiled = _arrays(Path(experiment_runs[name]["out_dir"]) / experiment_runs[name]["log"])
-        numpy_log = _arrays(Path(plain[name]["out_dir"]) / plain[name]["log"])
+        assert lent[name]["doa_kernel"] == "numba"
+        numpy_log = _arrays(Path(experiment_runs[name]["out_dir"]) / experiment_runs[name]["log"])
+        compiled = _arrays(Path(lent[name]["out_dir"]) / lent[name]["log"])
         assert compiled.keys() == numpy_log.keys(), name
         assert [k for k in compiled if compiled[k] != numpy_log[k]] == [], name
+
+
+def test_a_dry_run_lends_numba_only_when_asked(monkeypatch: pytest.MonkeyPatch) -> None:
+    try:
+        monkeypatch.delenv("RESILIENT_KERNEL", raising=False)
+        assert kernels.lend_to_teams() == "numpy" and host_kernels.doa_rows() is None
+        monkeypatch.setenv("RESILIENT_KERNEL", "auto")
+        assert kernels.lend_to_teams() == "numpy" and host_kernels.doa_rows() is None
+        monkeypatch.setenv("RESILIENT_KERNEL", "numpy")
+        assert kernels.lend_to_teams() == "numpy" and host_kernels.doa_rows() is None
+        if kernels.numba_available():
+            monkeypatch.setenv("RESILIENT_KERNEL", "numba")
+            assert kernels.lend_to_teams() == "numba" and host_kernels.doa_rows() is not None
+    finally:
+        host_kernels.install_doa_rows(None)
 
 
 def _golden_run(defence: str, kind: str, seed: int) -> dict:
