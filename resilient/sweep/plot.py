@@ -235,12 +235,15 @@ def plot_consensus_vs_strength(summary: Sequence[Mapping[str, Any]], config: Any
 
 
 
-def plot_replay_traces(traces: Mapping[str, Any], steps: int, dt: float, key: str, directory: Path) -> list[Path]:
+def plot_replay_traces(traces: Mapping[str, Any], steps: int, dt: float, key: str, directory: Path,
+                       tol_m: float) -> list[Path]:
     """Trajectories and consensus error of one batched run's traces (``--barrier`` replays).
 
     The per-script log (with every detector statistic) is for
     single-integrator sweeps; with the barrier certificate this draws what
-    the batched traces hold: true paths, flags, and the consensus criterion.
+    the batched traces hold: true paths, flags, and the consensus criterion
+    with its radius ``tol_m`` (m; the run's :attr:`SimResult.tol_m`, the
+    reachable radius of its N behind the certificate).
     """
     import numpy as np
     from matplotlib.figure import Figure
@@ -265,7 +268,8 @@ def plot_replay_traces(traces: Mapping[str, Any], steps: int, dt: float, key: st
     ax1.set_ylabel("y (m)")
     ax1.set_title(f"{key}: true paths (dots: flagged)", fontsize=9)
     ax2.plot(t, value)
-    ax2.axhline(0.4, color="k", linestyle="--", linewidth=0.8)
+    ax2.axhline(tol_m, color="k", linestyle="--", linewidth=0.8, label=f"criterion radius {tol_m:.2f} m")
+    ax2.legend(loc="upper right", fontsize=8)
     ax2.set_xlabel("t (s)")
     ax2.set_ylabel("consensus error (m)")
     ax2.grid(True, alpha=0.3)

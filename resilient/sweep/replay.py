@@ -108,7 +108,7 @@ def replay(directory: str | Path, key: str, *, out: str | Path | None = None) ->
     steps = int(result.end_step[0])
     log_path, deviation = None, math.nan
     if config.barrier:
-        files = list(plot_replay_traces(result.traces, steps, float(base.dt), key, target))
+        files = list(plot_replay_traces(result.traces, steps, float(base.dt), key, target, float(result.tol_m)))
     else:
         log_path, deviation = _script_rerun(task, key, seed, result, directory, target)
         files = [log_path, *report.draw_all(log_reader.load_log(log_path), target)]

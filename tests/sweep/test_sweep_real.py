@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from resilient.method.metrics import wilson_interval
-from resilient.sweep import batch, driver, grid, replay, table
+from resilient.sweep import batch, driver, grid, plot, replay, table
 
 TINY = grid.SweepConfig(
     sizes=(5,), fractions=(0.5,), attacks=("deception", "dos"), defences=("none", "switching"),
@@ -206,3 +206,25 @@ def test_claim_uncertainty_removes_the_dense_dos_false_alarms():
     np.testing.assert_array_equal(default.n_detected, legacy.n_detected)
     assert default.n_detected.sum() == default.n_attacked.sum()  # every DoS'd robot flagged
     assert default.wrong_type.sum() <= legacy.wrong_type.sum()
+
+
+def test_barrier_replay_matches_its_row_and_draws_the_radius_of_its_n(tmp_path, monkeypatch):
+    cfg = grid.SweepConfig(
+        sizes=(12,), fractions=(0.25,), attacks=("deception",), defences=("switching",), runs=1, seed=0,
+        max_duration_s=4.0, attack_start_s=(0.3, 0.6), barrier=True,
+    )
+    driver.run_sweep(cfg, tmp_path / "b", workers=1, progress=False, figures=False)
+    drawn = []
+    real_save = plot._save
+
+    def keep(fig, stem):
+        drawn.append(fig)
+        return real_save(fig, stem)
+
+    monkeypatch.setattr(plot, "_save", keep)
+    key = grid.run_key(grid.Cell(12, 0.25, "deception", "switching"), 0)
+    result = replay.replay(tmp_path / "b", key, out=tmp_path / "replay")
+    assert result.matches, result.mismatch
+    (fig,) = drawn
+    radius = {tuple(line.get_ydata()) for line in fig.axes[1].lines if len(set(line.get_ydata())) == 1}
+    assert radius == {(0.52, 0.52)}  # the reachable radius at N = 12 (resilient.method.consensus_radius)
