@@ -8,7 +8,8 @@ and PDF:
     true trajectories of the single-integrator points, start (open circle),
     attack onsets (a cross on the attacked robot's path, labelled D for
     deception, S for DoS) and final positions (filled), the arena boundary,
-    the consensus point (centroid) with the 0.4 m circle of the criterion;
+    the consensus point (centroid) with the criterion's circle (0.4 m up to
+    N = 8, the reachable radius of larger teams);
 ``b_detection``
     one row per robot, time across: a heat map per detector statistic (CUSUM
     ``S_k``, bias GLR, Bernoulli CUSUM ``G_k``, DoA CUSUM) of statistic /
@@ -16,7 +17,7 @@ and PDF:
     value), then the alarms (red deception, blue DoS) with each robot's
     attack windows outlined;
 ``c_phi``
-    ``phi`` per robot and the team mean with the 0.4 m line and the attack
+    ``phi`` per robot and the team mean with the criterion's line and the attack
     windows shaded;
 ``d_modes``
     the protocol each robot ran at each step (P0, P1, P2 leader/follower).

@@ -16,7 +16,8 @@ a viewer needs to follow the run:
   turns them into steps);
 - a pennant beside each robot whose own detector flags it (red deception,
   blue DoS);
-- the 0.4 m circle around the centroid of the true positions, and a short
+- the criterion's circle around the centroid of the true positions (0.4 m
+  up to N = 8, the reachable radius of larger teams), and a short
   trail of each robot's last seconds;
 - a legend and, up to 12 robots, a status table (robot, protocol, attack, flag).
 

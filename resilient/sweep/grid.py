@@ -181,8 +181,9 @@ class SweepConfig:
         ``False`` (the paper's simulations): single-integrator motion without
         collision avoidance, consensus judged pairwise (every pair within
         0.4 m). ``True``: unicycles behind the barrier certificate, consensus
-        judged against the centroid (every robot within 0.4 m of it), see
-        SPEC "Packing check".
+        judged against the centroid (every robot within the reachable radius
+        of its N, :mod:`resilient.method.consensus_radius`: 0.4 m up to N = 8),
+        see SPEC "Packing check".
     attack_start_s : (float, float)
         Range of the attack onsets, s; each compromised robot draws its own
         uniformly (``scenarios.random_schedule``).
