@@ -19,10 +19,12 @@ steps, 910 = the sweep's 30 s) in batches of B, and reports
   functions, the single-integrator plant), for as many steps as the batch
   ran it, its runs/s and CPU ms per step (the team step with the sensor and
   attack layers and the plant around it) and of ``Team.step`` alone (target
-  0.3 ms at N = 8, issue 14), the share of it in the DoA evidence
-  (``resilient/method/detection/doa.py``), and the numpy calls per ``Team.step``, all and
-  in the DoA evidence (functions and array methods; ufuncs and operators
-  are invisible to the profiler hook that counts them);
+  0.3 ms at N = 8, issues 14 and 21), the share of it in the DoA evidence
+  (``resilient/method/detection/doa*.py``), ``Team.step`` again with numba's
+  DoA rows lent (``RESILIENT_KERNEL=numba`` in ``resilient run``; loaded
+  before the timing, with numba installed), and the numpy calls per
+  ``Team.step``, all and in the DoA evidence (functions and array methods;
+  ufuncs and operators are invisible to the profiler hook that counts them);
 * the peak traced memory (tracemalloc) of the first 40 steps of a batch
   (the batch is largest at the start; finished runs are dropped later).
 
