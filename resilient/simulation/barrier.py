@@ -161,6 +161,13 @@ def kernel_geometry(spec: BarrierSpec) -> tuple[np.ndarray, np.ndarray]:
 def kernel_solver(kernel: str) -> _Solver:
     """The QP kernel for ``kernel`` (``"numpy"``: interpreted; ``"numba"``: compiled, if it passes the self-check)."""
     if kernel != "numba":
+        # Measured (docs/speed.md, section 5): 705 us a run-step at N = 8, 10,639 us at N = 24, against 73 and
+        # 256 us compiled; the same rows either way, so only the wait differs.
+        if kernels.numba_available():  # asked for (RESILIENT_KERNEL=numpy): say so, quietly
+            _log.info("the barrier certificate runs interpreted (RESILIENT_KERNEL=numpy), 10-40x slower than compiled")
+        else:
+            _log.warning("the barrier certificate runs interpreted (numba is not installed), 10-40x slower than "
+                         "compiled: pip install 'resilient-robotarium[fast]' for the compiled kernel")
         return barrier_kernel.solve_batch_numpy
     try:
         from .barrier_numba import solve_batch_compiled

@@ -276,3 +276,16 @@ def test_the_per_run_path_is_reachable_and_a_bad_choice_is_named(monkeypatch):
     monkeypatch.setenv("RESILIENT_BARRIER", "fast")
     with pytest.raises(ValueError, match="RESILIENT_BARRIER"):
         batched._Unicycle(x0, 0.033)
+
+
+def test_the_interpreted_certificate_says_it_is_slow_when_numba_is_missing(monkeypatch, caplog) -> None:
+    import logging
+
+    monkeypatch.setattr(barrier.kernels, "numba_available", lambda: False)
+    barrier.kernel_solver.cache_clear()
+    try:
+        with caplog.at_level(logging.INFO, logger=barrier.__name__):
+            assert barrier.kernel_solver("numpy") is barrier.barrier_kernel.solve_batch_numpy
+        assert [r.levelname for r in caplog.records] == ["WARNING"] and "fast" in caplog.records[0].getMessage()
+    finally:
+        barrier.kernel_solver.cache_clear()
