@@ -11,7 +11,7 @@ This module runs on the testbed, so it uses only the standard library and numpy.
 from __future__ import annotations
 
 import numbers
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -24,6 +24,7 @@ __all__ = [
     "check_probability",
     "check_generator",
     "check_choice",
+    "check_interval",
 ]
 
 
@@ -153,3 +154,16 @@ def check_choice(name: str, value: Any, choices: Sequence[str]) -> str:
     if not isinstance(value, str) or value not in choices:
         raise ValueError(f"{name}: expected one of {', '.join(map(repr, choices))}, got {_describe(value)}")
     return value
+
+
+def check_interval(name: str, value: Any, check: Callable[[str, Any], Any], expected: str) -> tuple[Any, Any]:
+    """Return ``(low, high)`` from a pair ``value``, each end checked by ``check(name[i], end)``, ``low <= high``.
+
+    ``expected`` says what was expected in the TypeError for anything but a pair.
+    """
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)) or len(value) != 2:
+        raise TypeError(f"{name}: expected {expected}, got {value!r}")
+    low, high = check(f"{name}[0]", value[0]), check(f"{name}[1]", value[1])
+    if high < low:
+        raise ValueError(f"{name}: expected low <= high, got ({low}, {high})")
+    return low, high

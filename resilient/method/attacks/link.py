@@ -27,7 +27,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..validation import check_bool, check_int, check_real
+from ..validation import check_bool, check_int, check_interval, check_real
 from .entry import check_targets, check_window
 
 __all__ = ["MAX_DELAY_STEPS", "MAX_RECORD_S", "Delay", "Replay"]
@@ -42,13 +42,8 @@ def _steps(value: int | Sequence[int]) -> tuple[int, int]:
     if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
         d = check_int("steps", value, low=1, high=MAX_DELAY_STEPS)
         return d, d
-    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)) or len(value) != 2:
-        raise TypeError(f"steps: expected a delay in steps or a range (low, high), got {value!r}")
-    low = check_int("steps[0]", value[0], low=1, high=MAX_DELAY_STEPS)
-    high = check_int("steps[1]", value[1], low=1, high=MAX_DELAY_STEPS)
-    if high < low:
-        raise ValueError(f"steps: expected low <= high, got ({low}, {high})")
-    return low, high
+    return check_interval("steps", value, lambda n, v: check_int(n, v, low=1, high=MAX_DELAY_STEPS),
+                          "a delay in steps or a range (low, high)")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..constants import KIND_DECEPTION, KIND_DOS, TIME_STEP
-from ..validation import as_float_array, check_choice, check_int, check_probability, check_real
+from ..validation import as_float_array, check_choice, check_int, check_interval, check_probability, check_real
 from .custom import UserDefined, same_attack
 from .entry import check_targets, check_window
 from .link import Delay, Replay
@@ -30,14 +30,22 @@ from .stealthy import Stealthy
 __all__ = ["Deception", "DoS", "Coordinated", "AttackSchedule", "ENTRY_TYPES", "entry_family", "entry_kind"]
 
 
+def _check_lie(entry: Any, *, need_targets: bool) -> None:
+    """Check and normalise the fields :class:`Deception` and :class:`Coordinated` share, in place (frozen)."""
+    object.__setattr__(entry, "targets", check_targets(entry.targets))
+    if need_targets and not entry.targets:
+        raise ValueError("targets: expected at least one liar, got none")
+    start, end = check_window(entry.start_s, entry.end_s)
+    object.__setattr__(entry, "start_s", start)
+    object.__setattr__(entry, "end_s", end)
+    check_choice("profile", entry.profile, PROFILES)
+    object.__setattr__(entry, "magnitude", _magnitude(entry.magnitude))
+    object.__setattr__(entry, "ramp_s", check_real("ramp_s", entry.ramp_s, low=0.0, low_open=True))
+
+
 def _magnitude(mag: Any) -> tuple[float, float]:
-    if isinstance(mag, (str, bytes)) or not isinstance(mag, (Sequence, np.ndarray)) or len(mag) != 2:
-        raise TypeError(f"magnitude: expected a pair (low, high) in m, got {mag!r}")
-    low = check_real("magnitude[0]", mag[0], low=0.0, high=10.0)
-    high = check_real("magnitude[1]", mag[1], low=0.0, high=10.0)
-    if high < low:
-        raise ValueError(f"magnitude: expected low <= high, got ({low}, {high})")
-    return low, high
+    return check_interval("magnitude", mag, lambda n, v: check_real(n, v, low=0.0, high=10.0),
+                          "a pair (low, high) in m")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,13 +76,7 @@ class Deception:
     ramp_s: float = 2.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "targets", check_targets(self.targets))
-        start, end = check_window(self.start_s, self.end_s)
-        object.__setattr__(self, "start_s", start)
-        object.__setattr__(self, "end_s", end)
-        check_choice("profile", self.profile, PROFILES)
-        object.__setattr__(self, "magnitude", _magnitude(self.magnitude))
-        object.__setattr__(self, "ramp_s", check_real("ramp_s", self.ramp_s, low=0.0, low_open=True))
+        _check_lie(self, need_targets=False)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -142,15 +144,7 @@ class Coordinated:
     ramp_s: float = 2.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "targets", check_targets(self.targets))
-        if not self.targets:
-            raise ValueError("targets: expected at least one liar, got none")
-        start, end = check_window(self.start_s, self.end_s)
-        object.__setattr__(self, "start_s", start)
-        object.__setattr__(self, "end_s", end)
-        check_choice("profile", self.profile, PROFILES)
-        object.__setattr__(self, "magnitude", _magnitude(self.magnitude))
-        object.__setattr__(self, "ramp_s", check_real("ramp_s", self.ramp_s, low=0.0, low_open=True))
+        _check_lie(self, need_targets=True)
 
 
 #: The entries a schedule holds.
