@@ -47,6 +47,7 @@ __all__ = [
     "input_folder",
     "output_folder",
     "os_error_text",
+    "int_at_least",
 ]
 
 USAGE, FAILURE, INTERRUPTED, TERMINATED = 2, 1, 128 + signal.SIGINT, 128 + signal.SIGTERM
@@ -227,3 +228,18 @@ def guarded(command: str) -> Callable[[Callable[[argparse.Namespace], int]], Cal
         return run
 
     return wrap
+
+
+def int_at_least(low: int, what: str) -> Callable[[str], int]:
+    """An argparse ``type``: an integer >= ``low``; a bad value is a usage error naming ``what``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what} as an integer, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"expected {what} >= {low}, got {value}")
+        return value
+
+    return parse

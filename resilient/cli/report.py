@@ -8,7 +8,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ._errors import FAILURE, USAGE, CommandError, guarded, output_folder
+from ._errors import FAILURE, USAGE, CommandError, guarded, int_at_least, output_folder
 
 __all__ = ["register", "run"]
 
@@ -41,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     # tests/cli/test_video.py checks that this help says the same.
     p.add_argument("--fps", type=_fps, default=None, metavar="F",
                    help="with --video: frames per second, in (0, 50] (default 10)")
-    p.add_argument("--stride", type=_stride, default=None, metavar="K",
+    p.add_argument("--stride", type=int_at_least(1, "steps per frame"), default=None, metavar="K",
                    help="with --video: control steps of the log per frame (default 6: 6 x 0.033 s of the run per "
                         "frame, about twice real time at 10 fps, so a 60 s log makes a 30 s video; logs over 2 "
                         "minutes get the stride that keeps them within 600 frames)")
@@ -56,16 +56,6 @@ def _fps(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected frames per second as a number, got {text!r}") from None
     if not 0.0 < value <= 50.0:
         raise argparse.ArgumentTypeError(f"expected frames per second in (0, 50], got {text}")
-    return value
-
-
-def _stride(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected steps per frame as an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected steps per frame >= 1, got {value}")
     return value
 
 

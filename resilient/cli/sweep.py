@@ -24,6 +24,7 @@ from ._errors import (
     Terminated,
     guarded,
     input_folder,
+    int_at_least,
     output_folder,
     say,
 )
@@ -100,19 +101,6 @@ def _attacks(text: str) -> tuple[str, ...]:
         except UserAttackError as exc:
             raise argparse.ArgumentTypeError(f"user-defined attack {exc}") from None
     return tuple(parts)
-
-
-def _int(low: int, what: str) -> Callable[[str], int]:
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected {what} as an integer, got {text!r}") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"expected {what} >= {low}, got {value}")
-        return value
-
-    return parse
 
 
 def _seconds(text: str) -> float:
@@ -254,10 +242,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--detection", type=_detection_field, action="append", default=[], metavar="FIELD=VALUE",
                    help="override a resilient.method.detection.config.DetectionConfig field for every run (repeatable; "
                         "recorded in config.json; e.g. --detection cusum_threshold=40)")
-    p.add_argument("--runs", type=_int(1, "runs per cell"), default=1000, help="runs per cell (default 1000)")
-    p.add_argument("--seed", type=_int(0, "the root seed"), default=0, help="root seed (default 0)")
+    p.add_argument("--runs", type=int_at_least(1, "runs per cell"), default=1000, help="runs per cell (default 1000)")
+    p.add_argument("--seed", type=int_at_least(0, "the root seed"), default=0, help="root seed (default 0)")
     engine = p.add_mutually_exclusive_group()
-    engine.add_argument("--workers", type=_int(1, "workers"), default=None, metavar="K",
+    engine.add_argument("--workers", type=int_at_least(1, "workers"), default=None, metavar="K",
                         help="local worker processes (default: the cores of this machine; 1 = in this process)")
     engine.add_argument("--dask", default=None, metavar="ADDRESS",
                         help="run on a Dask cluster: 'local' for a LocalCluster, or a scheduler address "
@@ -272,7 +260,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="with --resume: start the sweep when DIR holds none yet (for scripts that rerun one command)")
     p.add_argument("--barrier", action="store_true",
                    help="unicycles behind the barrier certificate (consensus judged against the centroid)")
-    p.add_argument("--batch-size", type=_int(1, "the batch size"), default=None, metavar="B",
+    p.add_argument("--batch-size", type=int_at_least(1, "the batch size"), default=None, metavar="B",
                    help="runs per task (default: by N, to bound memory); never changes results")
     p.add_argument("--max-duration", type=_seconds, default=None, metavar="S",
                    help="longest simulated time of a run, s (default 30)")
