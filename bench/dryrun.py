@@ -66,10 +66,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
 from _timing import Column, benchmark_parser, environment, print_table
 
 from resilient.method.config_io import atomic_write_text
+from resilient.report import log_reader
 from resilient.run import dry_run as runner
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -147,21 +147,10 @@ def kernel_comparison(names: tuple[str, ...], tmp: Path, duration: float, repeat
             "samples_numpy": [round(r["wall_time_s"], 3) for r in runs["numpy"]],
             "samples_numba": [round(r["wall_time_s"], 3) for r in runs["numba"]],
             "doa_kernels": sorted({r["doa_kernel"] for v in runs.values() for r in v}),
-            "same_log": _same_log(*logs),
+            "same_log": not log_reader.differing_entries(*map(log_reader.load_log, logs)),
         })
         print(f"  {name:<11s} numpy {walls['numpy']:.2f} s, numba {walls['numba']:.2f} s", file=sys.stderr)
     return rows
-
-
-def _same_log(a: Path, b: Path) -> bool:
-    def arrays(path: Path) -> dict:
-        with np.load(path) as log:
-            out = {k: log[k].tobytes() for k in log.files if k != "meta"}
-            meta = json.loads(str(log["meta"]))
-        meta.pop("created_utc", None)
-        return {**out, "meta": json.dumps(meta, sort_keys=True)}
-
-    return arrays(a) == arrays(b)
 
 
 def _print_kernels(rows: list[dict]) -> None:

@@ -19,7 +19,7 @@ import numpy as np
 
 from resilient.method.log_writer import SCHEMA_NAME, LogFormatError, validate_arrays
 
-__all__ = ["Log", "LOG_DESCRIPTION", "load_log", "is_log", "find_logs"]
+__all__ = ["Log", "LOG_DESCRIPTION", "load_log", "is_log", "find_logs", "differing_entries"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -171,3 +171,24 @@ def find_logs(folder: str | os.PathLike[str]) -> list[Path]:
     """Return the logs of this schema directly inside ``folder``, sorted by name."""
     folder = Path(folder)
     return sorted(p for p in folder.glob("*.npz") if is_log(p))
+
+
+def differing_entries(a: Log, b: Log) -> list[str]:
+    """The entries in which two logs differ, byte for byte; ``meta`` compared without its creation time.
+
+    Empty when the two runs logged the same thing (the same arrays, dtypes, shapes and bits, the same
+    metadata), whenever they were made. An entry only one of them has counts as differing.
+    """
+    out = []
+    for key in sorted(set(a.arrays) | set(b.arrays)):
+        if key == "meta":
+            continue
+        x, y = a.arrays.get(key), b.arrays.get(key)
+        if x is None or y is None or x.dtype != y.dtype or x.shape != y.shape or x.tobytes() != y.tobytes():
+            out.append(key)
+    def timeless(meta: dict[str, Any]) -> dict[str, Any]:
+        return {k: v for k, v in meta.items() if k != "created_utc"}
+
+    if timeless(a.meta) != timeless(b.meta):
+        out.append("meta")
+    return out

@@ -164,3 +164,19 @@ def test_empty_recorder_cannot_save(tmp_path: Path) -> None:
             thresholds={"cusum": 1, "bernoulli": 1, "doa": 1},
             attack_windows=[],
         )
+
+
+def test_differing_entries_names_what_two_logs_do_not_share(tmp_path: Path) -> None:
+    import dataclasses
+
+    a = load_log(make_log(tmp_path / "a.npz"))
+    b = load_log(make_log(tmp_path / "b.npz"))
+    assert log_reader.differing_entries(a, b) == []  # the same run, whenever written
+    later = dataclasses.replace(b, meta={**b.meta, "created_utc": "2000-01-01T00:00:00+00:00"})
+    assert log_reader.differing_entries(a, later) == []
+    nudged = dict(b.arrays)
+    nudged["u"] = np.nextafter(b["u"], np.inf)  # one ulp is a difference
+    assert log_reader.differing_entries(a, dataclasses.replace(b, arrays=nudged)) == ["u"]
+    assert log_reader.differing_entries(a, dataclasses.replace(b, meta={**b.meta, "defence": "x"})) == ["meta"]
+    fewer = {k: v for k, v in b.arrays.items() if k != "u"}
+    assert log_reader.differing_entries(a, dataclasses.replace(b, arrays=fewer)) == ["u"]

@@ -9,7 +9,6 @@ golden team runs give the same bytes either way.
 
 from __future__ import annotations
 
-import json
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -19,21 +18,12 @@ from _experiment_helpers import EXPERIMENTS_DIR, SCENARIOS, TEST_DURATION_S
 
 from resilient.method import host_kernels, scenarios, team_step
 from resilient.method.constants import TIME_STEP
+from resilient.report import log_reader
 from resilient.run import dry_run as runner
 from resilient.simulation import kernels
 from resilient.simulation.plant import run_model_loop
 
 needs_numba = pytest.mark.skipif(not kernels.numba_available(), reason="numba (the fast extra) not installed")
-
-
-def _arrays(path: Path) -> dict[str, bytes]:
-    """Every array of a log as bytes; the meta without its creation time."""
-    with np.load(path) as log:
-        out = {k: log[k].tobytes() for k in log.files if k != "meta"}
-        meta = json.loads(str(log["meta"]))
-    meta.pop("created_utc", None)
-    out["meta"] = json.dumps(meta, sort_keys=True).encode()
-    return out
 
 
 @needs_numba
@@ -50,10 +40,9 @@ def test_the_five_experiments_log_the_same_bytes_with_numba_lent(experiment_runs
         lent = dict(zip(SCENARIOS, pool.map(numba_run, SCENARIOS), strict=True))
     for name in SCENARIOS:
         assert lent[name]["doa_kernel"] == "numba"
-        numpy_log = _arrays(Path(experiment_runs[name]["out_dir"]) / experiment_runs[name]["log"])
-        compiled = _arrays(Path(lent[name]["out_dir"]) / lent[name]["log"])
-        assert compiled.keys() == numpy_log.keys(), name
-        assert [k for k in compiled if compiled[k] != numpy_log[k]] == [], name
+        numpy_log = log_reader.load_log(Path(experiment_runs[name]["out_dir"]) / experiment_runs[name]["log"])
+        compiled = log_reader.load_log(Path(lent[name]["out_dir"]) / lent[name]["log"])
+        assert log_reader.differing_entries(numpy_log, compiled) == [], name
 
 
 def test_a_dry_run_lends_numba_only_when_asked(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-import numpy as np
 from _experiment_helpers import EXPERIMENTS_DIR, dry_run
 
 from resilient.report import log_reader
@@ -34,12 +33,6 @@ def test_the_written_out_loop_gives_the_logs_of_the_shared_loop(tmp_path: Path) 
     assert written["verdict"] == shared["verdict"] == "ok"
     a = log_reader.load_log(tmp_path / "written" / "deception_log.npz")
     b = log_reader.load_log(tmp_path / "shared" / "deception_log.npz")
-    assert set(a.arrays) == set(b.arrays)
-    for key in a.arrays:
-        if key != "meta":  # meta holds the creation time
-            assert np.array_equal(a[key], b[key]), key
-    assert {k: v for k, v in a.meta.items() if k != "created_utc"} == {
-        k: v for k, v in b.meta.items() if k != "created_utc"
-    }
+    assert log_reader.differing_entries(a, b) == []
     assert a.meta["complete"] and a.n_steps == round(4.0 / a.dt)
     assert a["flag"][-1, [0, 1, 3, 7]].tolist() == [1, 1, 1, 1]  # the attack was on, and seen
