@@ -34,11 +34,12 @@ def numba_available() -> bool:
         return False
 
 
-def doa_kernel(kernel: str | None = None) -> str:
+def doa_kernel(kernel: str | None = None, *, auto: str | None = None) -> str:
     """The kernel to run: ``kernel``, or ``RESILIENT_KERNEL`` when None; ``auto`` resolved.
 
-    ``auto`` is numba when it is installed (the ``fast`` extra), else numpy; ``numba``
-    without numba installed is a ValueError naming the argument (or the variable).
+    ``auto`` is numba when it is installed (the ``fast`` extra), else numpy, unless the
+    caller's ``auto`` names the kernel it means for its job; ``numba`` without numba
+    installed is a ValueError naming the argument (or the variable).
     """
     name = "kernel"
     if kernel is None:
@@ -46,7 +47,7 @@ def doa_kernel(kernel: str | None = None) -> str:
     if kernel not in KERNELS:
         raise ValueError(f"{name}: expected one of {KERNELS}, got {kernel!r}")
     if kernel == "auto":
-        return "numba" if numba_available() else "numpy"
+        return auto if auto is not None else "numba" if numba_available() else "numpy"
     if kernel == "numba" and not numba_available():
         raise ValueError(f"{name}: 'numba' needs numba installed (pip install 'resilient-robotarium[fast]')")
     return kernel
@@ -76,11 +77,7 @@ def lend_to_teams(kernel: str | None = None) -> str:
     """
     from resilient.method import host_kernels
 
-    if kernel is None:
-        kernel = os.environ.get("RESILIENT_KERNEL", "auto").strip().lower() or "auto"
-        if kernel not in KERNELS:
-            raise ValueError(f"RESILIENT_KERNEL: expected one of {KERNELS}, got {kernel!r}")
-    resolved = "numpy" if kernel == "auto" else doa_kernel(kernel)
+    resolved = doa_kernel(kernel, auto="numpy")
     host_kernels.install_doa_rows(doa_rows(resolved))
     return resolved
 
