@@ -31,7 +31,6 @@ from pathlib import Path
 import numpy as np
 
 import resilient.method.team_step as team_step_module
-from resilient.method.attacks.plan import NEVER
 from resilient.method.config_io import from_dict
 from resilient.method.constants import FLAG_DECEPTION, FLAG_DOS
 from resilient.method.metrics import open_kinds
@@ -80,10 +79,8 @@ def classify(directory: Path, n: int, fraction: float, attack: str) -> list[dict
         flag = result.traces["flag"][0, :steps]
         x = result.traces["x"][0, :steps]
         kinds = open_kinds(plan, steps)
-        starts = np.stack([np.asarray(getattr(plan, f"{kind}_start")).reshape(n)
-                           for kind in ("dec", "dos", "rep", "dly", "usr")])
-        compromised = np.any(starts < NEVER, axis=0)
-        onset = int(starts[starts < NEVER].min()) if compromised.any() else None
+        compromised = np.asarray(plan.attacked).reshape(n)
+        onset = int(np.asarray(plan.onset_step).min()) if compromised.any() else None
         for k in range(1, steps):
             raised = (flag[k] > 0) & (flag[k - 1] <= 0) & (kinds[k] == 0)
             for i in np.flatnonzero(raised):
