@@ -29,11 +29,16 @@ of ``scripts/official_examples.py`` (same file, same seed, headless on both),
 in the same session: ``experiments_official`` rows give the official's wall
 time, ours cold and warm, and the ratios.
 
-With ``--kernels`` each experiment also runs warm with ``RESILIENT_KERNEL=numpy``
-and ``numba`` alternately (``resilient run`` lends a script's teams the compiled
-DoA rows with numba; numba's import and load inside the run's wall time), and
-``experiments_kernels`` rows give both medians, their ratio and whether the two
-logs are the same bytes.
+Every timed run uses what ``resilient run`` uses by default: with numba
+installed, the DoA rows built ahead of time (:mod:`resilient.simulation.doa_ahead`;
+the bench builds them first, untimed, as a first run on a machine would; each
+row's ``doa_kernel`` says what ran). With ``--kernels`` each experiment also
+runs warm three ways, interleaved: the DoA rows on numpy
+(``RESILIENT_KERNEL=numpy``), built ahead of time (the default) and numba's
+just-in-time rows (``RESILIENT_KERNEL=numba`` with no cache folder to build in;
+numba's import and load inside the run's wall time); ``experiments_kernels``
+rows give the three medians, the ratios to numpy and whether the logs are
+the same bytes.
 
 With ``--official PATH`` (the folder holding the official ``rps``) it also
 runs each official V2 example headless on the official simulator (with
@@ -52,7 +57,8 @@ Run: ``python bench/dryrun.py [--quick] [--repeat N] [--no-reference] [--kernels
 "wall_time_s", "wall_time_s_cold", "wall_time_s_warm", "realtime_factor", ...}],
 "experiments_official": [{"script", "official_wall_s", "ours_wall_s_cold", "ours_wall_s_warm",
 "ratio_cold", "ratio_warm", "same_verdict"}], "experiments_kernels": [{"script",
-"wall_time_s_warm_numpy", "wall_time_s_warm_numba", "ratio", "same_log", ...}], "official_examples": [{"example",
+"wall_time_s_warm_numpy", "wall_time_s_warm_ahead", "wall_time_s_warm_jit", "ratio_ahead",
+"ratio_jit", "same_log", ...}], "official_examples": [{"example",
 "official_wall_s", "ours_wall_s", "ratio", "official_cpu_s", "ours_cpu_s", "cpu_ratio",
 "same_verdict", ...}], "meta": {...}}``.
 """
@@ -71,6 +77,7 @@ from _timing import Column, benchmark_parser, environment, print_table
 from resilient.method.config_io import atomic_write_text
 from resilient.report import log_reader
 from resilient.run import dry_run as runner
+from resilient.simulation import kernels
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Ours at least this many times faster than the official on every example (issue 14).
@@ -107,49 +114,54 @@ runpy.run_path({script!r}, run_name="__main__")
 '''
 
 
-def _one(script: Path, out: Path, duration_s: float, cache: Path | None, kernel: str | None = None) -> dict:
+def _one(script: Path, out: Path, duration_s: float, cache: Path | None, env: tuple[tuple[str, str], ...] = ()) -> dict:
     """One dry run; ``cache`` the start-up cache folder (None: the cache off, the drive computed).
 
-    ``kernel``: the ``RESILIENT_KERNEL`` of the run (None: the caller's environment's).
+    ``env``: more variables of the run (``RESILIENT_KERNEL`` ...; none: the caller's environment's).
     """
     off = (("RPS_STARTUP_CACHE", "0"),)
     startup = off if cache is None else (("RPS_STARTUP_CACHE", "1"), ("RPS_CACHE_DIR", str(cache)))
-    chosen = () if kernel is None else (("RESILIENT_KERNEL", kernel),)
     opts = runner.RunOptions(
         echo=False, figures=False, timeout_s=1800.0,
-        env=(("RESILIENT_DURATION_S", repr(duration_s)), *startup, *chosen),
+        env=(("RESILIENT_DURATION_S", repr(duration_s)), *startup, *env),
     )
     return runner.summarize(runner.run_script(script, out, opts))
 
 
 def kernel_comparison(names: tuple[str, ...], tmp: Path, duration: float, repeat: int) -> list[dict]:
-    """Each experiment warm with the DoA rows on numpy and lent compiled (numba), interleaved run by run.
+    """Each experiment warm with the DoA rows on numpy, built ahead of time and numba's just-in-time, interleaved.
 
-    The same script, seed and restored start-up; the two logs are compared byte for byte
+    The same script, seed and restored start-up; the logs are compared byte for byte
     (``same_log``: every array equal, the meta but its creation time).
     """
+    blocked = tmp / "no-kernel-cache"
+    blocked.write_text("")  # a file: no cache folder under it, so "numba" lends the just-in-time rows
+    ways = {
+        "numpy": (("RESILIENT_KERNEL", "numpy"),),
+        "ahead": (("RESILIENT_KERNEL", "auto"),),
+        "jit": (("RESILIENT_KERNEL", "numba"), ("RESILIENT_CACHE_DIR", str(blocked / "cache"))),
+    }
     rows = []
     for name in names:
         script = ROOT / "experiments" / f"{name}.py"
         cache = tmp / f"{name}-kernels-cache"
         _one(script, tmp / f"{name}-kernels-prime", duration, cache)
-        runs: dict[str, list[dict]] = {"numpy": [], "numba": []}
+        runs: dict[str, list[dict]] = {way: [] for way in ways}
         for i in range(repeat):
-            for kernel in ("numpy", "numba"):
-                runs[kernel].append(_one(script, tmp / f"{name}-{kernel}-{i}", duration, cache, kernel))
+            for way, env in ways.items():
+                runs[way].append(_one(script, tmp / f"{name}-{way}-{i}", duration, cache, env))
         walls = {k: statistics.median(r["wall_time_s"] for r in v) for k, v in runs.items()}
-        logs = [Path(v[-1]["out_dir"]) / v[-1]["log"] for v in runs.values()]
+        logs = [log_reader.load_log(Path(v[-1]["out_dir"]) / v[-1]["log"]) for v in runs.values()]
         rows.append({
             "script": f"experiments/{name}.py",
-            "wall_time_s_warm_numpy": round(walls["numpy"], 3),
-            "wall_time_s_warm_numba": round(walls["numba"], 3),
-            "ratio": round(walls["numpy"] / walls["numba"], 3),
-            "samples_numpy": [round(r["wall_time_s"], 3) for r in runs["numpy"]],
-            "samples_numba": [round(r["wall_time_s"], 3) for r in runs["numba"]],
-            "doa_kernels": sorted({r["doa_kernel"] for v in runs.values() for r in v}),
-            "same_log": not log_reader.differing_entries(*map(log_reader.load_log, logs)),
+            **{f"wall_time_s_warm_{way}": round(walls[way], 3) for way in ways},
+            "ratio_ahead": round(walls["numpy"] / walls["ahead"], 3),
+            "ratio_jit": round(walls["numpy"] / walls["jit"], 3),
+            **{f"samples_{way}": [round(r["wall_time_s"], 3) for r in runs[way]] for way in ways},
+            "doa_kernels": {way: sorted({r["doa_kernel"] for r in runs[way]}) for way in ways},
+            "same_log": all(not log_reader.differing_entries(logs[0], other) for other in logs[1:]),
         })
-        print(f"  {name:<11s} numpy {walls['numpy']:.2f} s, numba {walls['numba']:.2f} s", file=sys.stderr)
+        print(f"  {name:<11s} " + ", ".join(f"{w} {walls[w]:.2f} s" for w in ways), file=sys.stderr)
     return rows
 
 
@@ -159,11 +171,13 @@ def _print_kernels(rows: list[dict]) -> None:
         [
             Column("script", "script"),
             Column("wall_time_s_warm_numpy", "warm s, numpy DoA", ".2f"),
-            Column("wall_time_s_warm_numba", "warm s, numba DoA lent", ".2f"),
-            Column("ratio", "numpy/numba", ".2f"),
-            Column("same_log", "same log"),
+            Column("wall_time_s_warm_ahead", "warm s, built ahead", ".2f"),
+            Column("wall_time_s_warm_jit", "warm s, numba JIT", ".2f"),
+            Column("ratio_ahead", "numpy/ahead", ".2f"),
+            Column("ratio_jit", "numpy/JIT", ".2f"),
+            Column("same_log", "same logs"),
         ],
-        title="Each experiment warm, the DoA rows on numpy against the host's compiled rows (interleaved)",
+        title="Each experiment warm: the DoA rows on numpy, built ahead of time, numba's JIT (interleaved)",
     )
 
 
@@ -198,6 +212,7 @@ def _row(name: str, variant: str, runs: list[dict], cold: list[dict] | None = No
         "consensus": last.get("consensus"),
         "repeats": len(runs),
         "startup": startup,
+        "doa_kernel": ", ".join(sorted({r.get("doa_kernel") or "none" for r in runs + (cold or [])})),
         "wall_time_s_warm": round(wall, 3) if cold is not None else None,
         "wall_time_s_cold": round(statistics.median(r["wall_time_s"] for r in cold), 3) if cold else None,
     }
@@ -344,14 +359,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--official-timeout", type=float, default=1800.0,
                         help="wall-clock limit of each example run (s, default 1800)")
     parser.add_argument("--kernels", action="store_true",
-                        help="also run each experiment warm with RESILIENT_KERNEL=numpy and numba, interleaved, "
-                             "and compare wall times and logs")
+                        help="also run each experiment warm with the DoA rows on numpy, built ahead of time and "
+                             "numba's JIT, interleaved, and compare wall times and logs")
     parser.add_argument("--no-experiments", action="store_true", help="skip the experiment dry runs")
     args = parser.parse_args(argv)
     duration = 10.0 if args.quick else args.duration
     names = () if args.no_experiments else tuple(args.only or EXPERIMENTS)
     variants = ["ours"] + ([] if args.no_reference or args.quick else ["reference"])
     rows = []
+    # What a first run on a machine does, untimed: build the DoA rows ahead of time (numba installed).
+    kernels.ahead_rows(build_missing=True)
     with tempfile.TemporaryDirectory(prefix="bench-dryrun-") as tmp:
         tmp_path = Path(tmp)
         for name in names:
@@ -414,6 +431,7 @@ def _print_experiments(rows: list[dict], duration: float) -> None:
             Column("rps_wall_time_s", "steps wall s", ".2f"),
             Column("realtime_factor", "x real time", ".1f"),
             Column("step_compute_median_ms", "step ms", ".2f"),
+            Column("doa_kernel", "DoA rows"),
             Column("verdict", "verdict"),
             Column("consensus", "consensus"),
         ],

@@ -179,24 +179,26 @@ def read_settings(environ: Mapping[str, str] | None = None) -> DryRunSettings:
     )
 
 
-def default_cache_dir(environ: Mapping[str, str] | None = None) -> Path | None:
-    """The per-user cache folder of rps: ``<the platform's cache folder>/rps``, or None where there is none.
+def default_cache_dir(environ: Mapping[str, str] | None = None, *, app: str = "rps") -> Path | None:
+    """The per-user cache folder of ``app``: ``<the platform's cache folder>/<app>``, or None where there is none.
 
     Linux and other Unix: ``$XDG_CACHE_HOME/rps`` when ``XDG_CACHE_HOME`` is an
     absolute path, else ``~/.cache/rps``. macOS: ``~/Library/Caches/rps``
     (``XDG_CACHE_HOME`` first, when set). Windows: ``%LOCALAPPDATA%\\rps\\Cache``.
     ``RPS_CACHE_DIR`` replaces the whole path (see :func:`read_settings`).
+    ``app`` names another program's folder under the same rules (the host
+    tools of ``resilient`` keep their compiled kernels in their own).
     """
     env = os.environ if environ is None else environ
     xdg = env.get("XDG_CACHE_HOME", "").strip()
     if sys.platform == "win32":
         local = env.get("LOCALAPPDATA", "").strip()
         base = Path(local) if local else _home(env, "AppData", "Local")
-        return None if base is None else base / "rps" / "Cache"
+        return None if base is None else base / app / "Cache"
     if xdg and os.path.isabs(xdg):
-        return Path(xdg) / "rps"
+        return Path(xdg) / app
     base = _home(env, "Library", "Caches") if sys.platform == "darwin" else _home(env, ".cache")
-    return None if base is None else base / "rps"
+    return None if base is None else base / app
 
 
 def _home(env: Mapping[str, str], *parts: str) -> Path | None:

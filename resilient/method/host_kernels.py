@@ -3,9 +3,9 @@
 A script's :class:`~resilient.method.team.Team` runs the method in numpy,
 which is all the testbed has. A host with a compiled kernel that gives the
 same numbers, bit for bit, may install it here before the script starts
-(``resilient run`` does with ``RESILIENT_KERNEL=numba``: the DoA rows of
-:mod:`resilient.simulation.doa_numba`); every team built afterwards uses
-it. The script is not edited and its log does not change: the kernel is a
+(``resilient run`` does when numba is installed: the DoA rows of
+:mod:`resilient.simulation.doa_numba`, built ahead of time); every team
+built afterwards uses it. The script is not edited and its log does not change: the kernel is a
 backend chosen by the host, not part of the method.
 
 This module runs on the testbed: standard library only, no state until a

@@ -15,11 +15,14 @@ behaves as ``python SCRIPT`` would - the script's folder first on
 * asks each Robotarium for its ``validation_report()`` at the end, whether
   or not the script reached ``r.debug()``, and writes it with the exit
   status and any exception to ``_launch.json`` in the output folder;
-* with ``RESILIENT_KERNEL=numba``, lends the script's teams the host's
-  compiled DoA rows (:mod:`resilient.method.host_kernels`): the same
-  numbers, bit for bit; it pays in runs of a few minutes and more (numba's
-  load about equals what it saves in 60 s), so ``auto`` keeps numpy here.
-  The summary's ``doa_kernel`` says which ran.
+* with numba installed (the ``fast`` extra), lends the script's teams the
+  host's compiled DoA rows (:mod:`resilient.method.host_kernels`), the ones
+  built ahead of time (:mod:`resilient.simulation.doa_ahead`: built on the
+  first run on a machine, 5-10 s, then imported in milliseconds, numba not
+  loaded): the same numbers, bit for bit. ``RESILIENT_KERNEL=numpy`` keeps
+  numpy; ``numba`` lends numba's just-in-time rows where the built ones
+  cannot be had (about 1 s of load a run). The summary's ``doa_kernel``
+  says which ran.
 
 Environment of the subprocess (the ``rps`` contract): ``RPS_HEADLESS=1``
 (Agg canvas; figure objects kept) unless ``show``; ``RPS_SHOW_FIGURE``;
@@ -360,8 +363,8 @@ def summarize(result: RunResult, *, figures: bool = False) -> dict[str, Any]:
     ``log`` (None or the log's file name), ``video`` (None or the path of the
     video written), ``startup`` (None, or the report's start-up entry:
     ``steps``, ``wall_time_s``, ``source`` ``"computed"`` / ``"restored"`` /
-    ``"skipped"``, ...), ``doa_kernel`` (``"numpy"`` or ``"numba"``: the DoA rows
-    the host lent the script's teams, :func:`resilient.simulation.kernels.lend_to_teams`;
+    ``"skipped"``, ...), ``doa_kernel`` (``"numpy"``, ``"numba-aot"`` or ``"numba"``: the DoA
+    rows the host lent the script's teams, :func:`resilient.simulation.kernels.lend_to_teams`;
     the same numbers). With one of our logs, the keys of
     :func:`resilient.report.figures.summarize_log` are added (``consensus``,
     ``consensus_criterion``, ``time_to_consensus_s``, ``attacked``,

@@ -5,24 +5,28 @@ so a sweep's rows never depend on which is installed. The choice is the
 host's: a script's team on the testbed always runs the numpy search of
 :mod:`resilient.method.detection.doa`, and numba is never imported there.
 ``RESILIENT_KERNEL`` (``numpy``, ``numba`` or ``auto``, the default) chooses
-for :func:`resilient.simulation.batched.simulate`.
+for :func:`resilient.simulation.batched.simulate` (numba's just-in-time rows:
+a sweep worker loads numba once) and for the script teams of a dry run
+(:func:`lend_to_teams`: the same rows built ahead of time by
+:mod:`.doa_ahead`, so that a short run does not pay numba's load).
 """
 
 from __future__ import annotations
 
 import functools
 import importlib.util
+import logging
 import os
 
-import numpy as np
-
 from resilient.method.detection.doa import DoaRows
-from resilient.method.detection.doa_subsets import FIT_RIDGE
 
-__all__ = ["KERNELS", "numba_available", "doa_kernel", "doa_rows", "lend_to_teams"]
+from .compiled_rows import rows_of
+
+__all__ = ["KERNELS", "numba_available", "doa_kernel", "doa_rows", "lend_to_teams", "ahead_rows"]
 
 #: Implementations of the batched DoA rows (``kernel=``, ``RESILIENT_KERNEL``).
 KERNELS = ("numpy", "numba", "auto")
+_log = logging.getLogger(__name__)
 
 
 @functools.cache
@@ -63,41 +67,71 @@ def doa_rows(kernel: str | None = None) -> DoaRows | None:
 
 
 def lend_to_teams(kernel: str | None = None) -> str:
-    """Lend the DoA rows of ``kernel`` to the script teams built from now on in this process; return its name.
+    """Lend compiled DoA rows to the script teams built from now on in this process; return what runs.
 
     What ``resilient run`` does before it starts a script
     (:mod:`resilient.method.host_kernels`). ``kernel`` as in
-    :func:`doa_kernel`, except that ``auto`` (and no ``RESILIENT_KERNEL``)
-    means numpy here: numba's import and first load (about 1.1 s, paid by
-    the run) equal what the compiled rows save in a 60 s experiment (0.8 ms
-    of a 1.7 ms ``Team.step`` at N = 8, 1,818 steps), measured side by side
-    in docs/speed.md; they pay from a few minutes of simulated time. With
-    ``numba`` a script's :class:`~resilient.method.team.Team` searches its
-    DoA rows compiled, with the same numbers.
+    :func:`doa_kernel`. With numba installed (``auto`` or ``numba``) the
+    teams get the rows built ahead of time (:mod:`.doa_ahead`; built on the
+    first run on a machine, 5-10 s, then imported in milliseconds); where
+    they cannot be built, ``numba`` lends the just-in-time rows (numba's load,
+    about 1 s a process, about what they save in a 60 s experiment) and
+    ``auto`` keeps numpy. Every choice gives the same numbers.
+
+    Returns
+    -------
+    str
+        ``"numba-aot"`` (the rows built ahead of time), ``"numba"`` (numba's
+        just-in-time rows) or ``"numpy"`` (nothing lent).
     """
     from resilient.method import host_kernels
 
-    resolved = doa_kernel(kernel, auto="numpy")
-    host_kernels.install_doa_rows(doa_rows(resolved))
-    return resolved
+    choice = doa_kernel(kernel, auto="auto")  # validated; "auto" kept to tell it from an explicit "numba"
+    rows, name = None, "numpy"
+    if choice == "numba" or (choice == "auto" and numba_available()):
+        rows = ahead_rows(build_missing=True)
+        if rows is not None:
+            name = "numba-aot"
+        elif choice == "numba":
+            rows, name = _compiled_rows, "numba"
+    host_kernels.install_doa_rows(rows)
+    return name
 
 
-def _compiled_rows(config, dx, dy, tx, ty, adj, sp, rr, range_log_sigma, range_floor_m, vi, vj):
-    """The :data:`~resilient.method.detection.doa.DoaRows` of :mod:`resilient.simulation.doa_numba`."""
+def ahead_rows(*, build_missing: bool = False) -> DoaRows | None:
+    """The DoA rows built ahead of time for this machine (:mod:`.doa_ahead`), or None.
+
+    ``build_missing``: build them first if the cache has none (and no failed
+    build is recorded); a failure is logged, not raised. Loaded once per
+    process and cache folder (a miss is looked up again).
+    """
+    from . import doa_ahead
+
+    folder = doa_ahead.cache_dir()
+    if folder in _ahead_loaded:
+        return _ahead_loaded[folder]
+    fn = doa_ahead.load(folder)
+    if fn is None and build_missing and doa_ahead.status(folder)["state"] == "missing":
+        try:
+            if doa_ahead.build(folder) is not None:
+                fn = doa_ahead.load(folder)
+        except (RuntimeError, OSError) as exc:
+            _log.warning("compiled DoA rows not built (%s); the teams search on numpy", exc)
+    if fn is None:
+        return None
+    rows = _ahead_loaded[folder] = rows_of(fn)
+    return rows
+
+
+_ahead_loaded: dict[object, DoaRows] = {}
+
+
+def _jit_rows(*args):
+    # numba is imported on the first call only: choosing the kernel never loads it.
     from .doa_numba import doa_rows_compiled
 
-    c2 = config.doa_cap**2
-    rows_total, n = adj.shape
-    f64 = np.ascontiguousarray
-    if vj is None:
-        vj = np.full((rows_total, n), 2.0 * config.claim_sigma_m**2)
-    dummy = np.zeros((1, 2))
-    return doa_rows_compiled(
-        f64(dx, float), f64(dy, float), f64(tx, float), f64(ty, float), np.ascontiguousarray(adj),
-        sp is not None, dummy if sp is None else f64(sp, float),
-        rr is not None, dummy if rr is None else f64(rr, float), float(range_log_sigma**2), float(range_floor_m),
-        vi is not None, np.zeros(1) if vi is None else f64(vi, float), f64(vj, float),
-        float(c2), float(config.doa_margin * c2), float(config.doa_sigma_rad**2),
-        float(config.doa_min_separation_m**2) if config.doa_min_separation_m > 0.0 else 0.0,
-        int(config.doa_iterations), float(FIT_RIDGE),
-    )
+    return doa_rows_compiled(*args)
+
+
+#: numba's just-in-time rows (what a batch runs with numba installed).
+_compiled_rows = rows_of(_jit_rows)

@@ -1,10 +1,12 @@
 """A script's teams with the host's compiled DoA rows log exactly what the numpy search logs.
 
-``resilient run`` lends a script's teams numba's DoA rows with
-``RESILIENT_KERNEL=numba`` (:func:`resilient.simulation.kernels.lend_to_teams`;
-``auto`` keeps numpy in a dry run, where numba's load costs what it saves). A log is a
-function of the script and its seed alone: the five experiments and the
-golden team runs give the same bytes either way.
+``resilient run`` lends a script's teams compiled DoA rows
+(:func:`resilient.simulation.kernels.lend_to_teams`): by default, with numba
+installed, the rows built ahead of time (:mod:`resilient.simulation.doa_ahead`;
+the session's experiment runs use them), or numba's just-in-time rows where
+those cannot be built and ``RESILIENT_KERNEL=numba`` asks. A log is a function
+of the script and its seed alone: the five experiments and the golden team
+runs give the same bytes whichever rows ran.
 """
 
 from __future__ import annotations
@@ -24,38 +26,49 @@ from resilient.simulation import kernels
 from resilient.simulation.plant import run_model_loop
 
 needs_numba = pytest.mark.skipif(not kernels.numba_available(), reason="numba (the fast extra) not installed")
+#: Experiments also run with numba's just-in-time rows (the built rows run in all five).
+JIT_SCENARIOS = ("deception", "hybrid")
+
+
+def _run(name: str, out: Path, env: tuple[tuple[str, str], ...]) -> dict:
+    opts = runner.RunOptions(echo=False, figures=False, timeout_s=300.0,
+                             env=(("RESILIENT_DURATION_S", repr(TEST_DURATION_S)), *env))
+    return runner.summarize(runner.run_script(EXPERIMENTS_DIR / f"{name}.py", out, opts))
+
+
+def _same_log(a: dict, b: dict) -> list[str]:
+    return log_reader.differing_entries(log_reader.load_log(Path(a["out_dir"]) / a["log"]),
+                                        log_reader.load_log(Path(b["out_dir"]) / b["log"]))
 
 
 @needs_numba
-def test_the_five_experiments_log_the_same_bytes_with_numba_lent(experiment_runs: dict, tmp_path: Path) -> None:
-    # The session's runs searched on numpy (auto: a dry run does not lend numba); these lend it.
-    assert {experiment_runs[name]["doa_kernel"] for name in SCENARIOS} == {"numpy"}
-
-    def numba_run(name: str) -> dict:
-        opts = runner.RunOptions(echo=False, figures=False, timeout_s=300.0,
-                                 env=(("RESILIENT_DURATION_S", repr(TEST_DURATION_S)), ("RESILIENT_KERNEL", "numba")))
-        return runner.summarize(runner.run_script(EXPERIMENTS_DIR / f"{name}.py", tmp_path / name, opts))
-
+def test_the_five_experiments_log_the_same_bytes_whichever_rows_ran(experiment_runs: dict, tmp_path: Path) -> None:
+    # The session's runs (auto): the built rows, or numpy in a run that found another one building them.
+    used = {experiment_runs[name]["doa_kernel"] for name in SCENARIOS}
+    assert "numba-aot" in used and used <= {"numba-aot", "numpy"}
+    blocked = tmp_path / "a-file"
+    blocked.write_text("")
+    jobs = [(name, "numpy", (("RESILIENT_KERNEL", "numpy"),)) for name in SCENARIOS]
+    # No folder to build in: "numba" falls back to the just-in-time rows.
+    jobs += [(name, "numba", (("RESILIENT_KERNEL", "numba"), ("RESILIENT_CACHE_DIR", str(blocked / "c"))))
+             for name in JIT_SCENARIOS]
     with ThreadPoolExecutor(max_workers=2) as pool:
-        lent = dict(zip(SCENARIOS, pool.map(numba_run, SCENARIOS), strict=True))
-    for name in SCENARIOS:
-        assert lent[name]["doa_kernel"] == "numba"
-        numpy_log = log_reader.load_log(Path(experiment_runs[name]["out_dir"]) / experiment_runs[name]["log"])
-        compiled = log_reader.load_log(Path(lent[name]["out_dir"]) / lent[name]["log"])
-        assert log_reader.differing_entries(numpy_log, compiled) == [], name
+        runs = list(pool.map(lambda job: _run(job[0], tmp_path / f"{job[0]}-{job[1]}", job[2]), jobs))
+    for (name, kernel, _), summary in zip(jobs, runs, strict=True):
+        assert summary["doa_kernel"] == kernel, name
+        assert _same_log(experiment_runs[name], summary) == [], (name, kernel)
 
 
-def test_a_dry_run_lends_numba_only_when_asked(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_dry_run_lends_what_is_asked(monkeypatch: pytest.MonkeyPatch) -> None:
     try:
-        monkeypatch.delenv("RESILIENT_KERNEL", raising=False)
-        assert kernels.lend_to_teams() == "numpy" and host_kernels.doa_rows() is None
-        monkeypatch.setenv("RESILIENT_KERNEL", "auto")
-        assert kernels.lend_to_teams() == "numpy" and host_kernels.doa_rows() is None
         monkeypatch.setenv("RESILIENT_KERNEL", "numpy")
         assert kernels.lend_to_teams() == "numpy" and host_kernels.doa_rows() is None
-        if kernels.numba_available():
+        monkeypatch.setattr(kernels, "numba_available", lambda: False)
+        monkeypatch.delenv("RESILIENT_KERNEL", raising=False)
+        assert kernels.lend_to_teams() == "numpy" and host_kernels.doa_rows() is None  # auto, no numba
+        with pytest.raises(ValueError, match="RESILIENT_KERNEL"):
             monkeypatch.setenv("RESILIENT_KERNEL", "numba")
-            assert kernels.lend_to_teams() == "numba" and host_kernels.doa_rows() is not None
+            kernels.lend_to_teams()
     finally:
         host_kernels.install_doa_rows(None)
 
@@ -69,12 +82,20 @@ def _golden_run(defence: str, kind: str, seed: int) -> dict:
 
 
 @needs_numba
+@pytest.mark.parametrize("form", ["jit", "ahead"])
 @pytest.mark.parametrize(("defence", "kind", "seed"), [("switching", "hybrid", 3), ("wmsr", "deception", 4),
                                                        ("switching", "dos", 5)])
-def test_golden_team_runs_are_the_same_bytes_with_lent_rows(defence: str, kind: str, seed: int) -> None:
+def test_golden_team_runs_are_the_same_bytes_with_lent_rows(
+    defence: str, kind: str, seed: int, form: str, request: pytest.FixtureRequest
+) -> None:
     plain = _golden_run(defence, kind, seed)
     assert host_kernels.doa_rows() is None
-    rows = kernels.doa_rows("numba")
+    if form == "jit":
+        rows = kernels.doa_rows("numba")
+    else:
+        request.getfixturevalue("ahead_folder")
+        rows = kernels.ahead_rows()
+        assert rows is not None
     calls = []
 
     def counted(*args, **kwargs):
@@ -82,7 +103,6 @@ def test_golden_team_runs_are_the_same_bytes_with_lent_rows(defence: str, kind: 
         return rows(*args, **kwargs)
 
     try:
-        assert kernels.lend_to_teams("numba") == "numba" and host_kernels.doa_rows() is rows
         host_kernels.install_doa_rows(counted)
         compiled = _golden_run(defence, kind, seed)
     finally:

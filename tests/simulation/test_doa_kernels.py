@@ -1,5 +1,9 @@
 """The DoA evidence's implementations give the same bits: numpy's stacked and subset searches, the compiled rows.
 
+The compiled rows come in two forms, numba's just-in-time function and the same
+function built ahead of time (:mod:`resilient.simulation.doa_ahead`); each test
+of the compiled rows runs on both.
+
 Recorded steps (``data/doa_steps.npz``): the inputs of ``doa_evidence`` at steps of a batched
 ``simulate`` (N = 8, 12 runs and N = 24, 4 runs; mixed deception / DoS / hybrid attacks, our
 defence) and of the script loop (``Team``, N = 8), with the evidence and shifts the code before
@@ -20,7 +24,7 @@ import pytest
 from resilient.method.detection import config as detection_config
 from resilient.method.detection import doa
 from resilient.method.model import LTIModel
-from resilient.simulation import kernels
+from resilient.simulation import compiled_rows, doa_ahead, kernels
 
 DATA = Path(__file__).with_name("data") / "doa_steps.npz"
 CFG = detection_config.DetectionConfig()
@@ -28,6 +32,16 @@ HAVE_NUMBA = kernels.numba_available()
 #: The compiled rows, as simulate() passes them (None without numba: those tests are skipped).
 NUMBA = kernels.doa_rows("numba") if HAVE_NUMBA else None
 needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed (the 'fast' extra)")
+
+
+@pytest.fixture(params=["jit", "ahead"])
+def compiled(request):
+    """The compiled rows: numba's just-in-time function, or the module built ahead of time."""
+    if request.param == "jit":
+        return NUMBA
+    fn = doa_ahead.load(request.getfixturevalue("ahead_folder"))
+    assert fn is not None
+    return compiled_rows.rows_of(fn)
 
 
 def _recorded():
@@ -79,12 +93,12 @@ def test_stacked_and_subset_searches_give_the_same_bits(monkeypatch, stacked):
 
 
 @needs_numba
-def test_numba_matches_numpy_on_recorded_steps_and_their_variants():
+def test_numba_matches_numpy_on_recorded_steps_and_their_variants(compiled):
     n = 0
     for args, kw, want in _recorded():
-        assert _same(doa.doa_evidence(CFG, *args, **kw, rows=NUMBA), want)
+        assert _same(doa.doa_evidence(CFG, *args, **kw, rows=compiled), want)
         for cfg, a, k in _variants(args, kw):
-            assert _same(doa.doa_evidence(cfg, *a, **k, rows=NUMBA), doa.doa_evidence(cfg, *a, **k))
+            assert _same(doa.doa_evidence(cfg, *a, **k, rows=compiled), doa.doa_evidence(cfg, *a, **k))
             n += 1
     assert n >= 40
 
@@ -105,19 +119,19 @@ def _random_step(rng, b, n, liars):
 
 @needs_numba
 @pytest.mark.parametrize("n", [2, 5, 8, 13, 24])
-def test_numba_matches_numpy_on_random_steps(n):
+def test_numba_matches_numpy_on_random_steps(n, compiled):
     rng = np.random.default_rng(n)
     for trial in range(6):
         beta, claimed, adj, ranges, var, prev = _random_step(rng, 5, n, liars=int(rng.integers(0, n // 2 + 1)))
         cfg = dataclasses.replace(CFG, doa_model=("isolation", "legacy")[trial % 2], doa_iterations=trial % 4)
         kw = dict(ranges=ranges, claim_var=var) if trial % 3 else dict(claim_var=var)
         want = doa.doa_evidence(cfg, beta, claimed, adj, prev if trial % 2 else None, **kw)
-        got = doa.doa_evidence(cfg, beta, claimed, adj, prev if trial % 2 else None, **kw, rows=NUMBA)
+        got = doa.doa_evidence(cfg, beta, claimed, adj, prev if trial % 2 else None, **kw, rows=compiled)
         assert _same(got, want)
 
 
 @needs_numba
-def test_numba_matches_numpy_with_non_finite_inputs():
+def test_numba_matches_numpy_with_non_finite_inputs(compiled):
     # numpy's minimum / maximum propagate NaN: a NaN direction or an infinite range on a few pairs
     # gives the same numbers (NaN where numpy has NaN) from both kernels.
     for k, (args, kw, _) in enumerate(_recorded()):
@@ -129,7 +143,7 @@ def test_numba_matches_numpy_with_non_finite_inputs():
         kw2 = dict(kw, directions=(cos, sin), ranges=rr)
         with np.errstate(all="ignore"):
             x = doa.doa_evidence(CFG, *args, **kw2)
-            y = doa.doa_evidence(CFG, *args, **kw2, rows=NUMBA)
+            y = doa.doa_evidence(CFG, *args, **kw2, rows=compiled)
         assert np.array_equal(x[0], y[0], equal_nan=True) and np.array_equal(x[1], y[1], equal_nan=True)
 
 
