@@ -38,7 +38,10 @@ runs warm three ways, interleaved: the DoA rows on numpy
 just-in-time rows (``RESILIENT_KERNEL=numba`` with no cache folder to build in;
 numba's import and load inside the run's wall time); ``experiments_kernels``
 rows give the three medians, the ratios to numpy and whether the logs are
-the same bytes.
+the same bytes. With ``--floor`` each experiment runs warm once more with
+``Team.step`` timed inside the run (a driver wraps it): ``experiments_floor``
+rows give the wall time, the team step's share and the difference, what the
+dry run costs with a free team step.
 
 With ``--official PATH`` (the folder holding the official ``rps``) it also
 runs each official V2 example headless on the official simulator (with
@@ -51,7 +54,7 @@ with ``draw_idle`` made a no-op for the script's own figures (see that
 script's docstring). ``--official-exclude ekf`` leaves out examples whose
 path contains ``ekf``; ``--no-experiments`` runs only the examples.
 
-Run: ``python bench/dryrun.py [--quick] [--repeat N] [--no-reference] [--kernels] [--json PATH]
+Run: ``python bench/dryrun.py [--quick] [--repeat N] [--no-reference] [--kernels] [--floor] [--json PATH]
 [--official PATH [--official-python PY] [--official-only S ...] [--official-exclude S ...]]``;
 ``--json`` writes ``{"experiments": [{"script", "variant", "sim_time_s",
 "wall_time_s", "wall_time_s_cold", "wall_time_s_warm", "realtime_factor", ...}],
@@ -112,6 +115,88 @@ bc.create_uni_barrier_certificate_with_boundary = create_uni_barrier_certificate
 sys.argv = [{script!r}]
 runpy.run_path({script!r}, run_name="__main__")
 '''
+
+
+_FLOOR_DRIVER = '''\
+"""Run {script} with Team.step timed: what the dry run would cost with a free team step."""
+import json
+import runpy
+import sys
+import time
+
+sys.path.insert(0, {experiments!r})
+from resilient.method import team
+
+_step = team.Team.step
+_spent = [0.0, 0]
+
+
+def timed_step(self, *args, **kwargs):
+    t = time.perf_counter()
+    try:
+        return _step(self, *args, **kwargs)
+    finally:
+        _spent[0] += time.perf_counter() - t
+        _spent[1] += 1
+
+
+team.Team.step = timed_step
+sys.argv = [{script!r}]
+try:
+    runpy.run_path({script!r}, run_name="__main__")
+finally:
+    with open({out!r}, "w") as f:
+        json.dump({{"team_step_s": _spent[0], "team_steps": _spent[1]}}, f)
+'''
+
+
+def floor_runs(names: tuple[str, ...], tmp: Path, duration: float, repeat: int) -> list[dict]:
+    """Each experiment warm with ``Team.step`` timed inside the run: the wall time without it is the floor.
+
+    The floor of item 3 of issue 21 for any team step: what the interpreter,
+    the imports, the restored start-up, the sensor and attack layers, the
+    certificate, rps's ``step()`` and the log cost when the team step is free.
+    """
+    rows = []
+    for name in names:
+        script = ROOT / "experiments" / f"{name}.py"
+        cache = tmp / f"{name}-floor-cache"
+        _one(script, tmp / f"{name}-floor-prime", duration, cache)
+        samples = []
+        for i in range(repeat):
+            spent = tmp / f"{name}-floor-{i}.json"
+            driver = tmp / f"floor_{name}_{i}.py"
+            driver.write_text(_FLOOR_DRIVER.format(script=str(script), experiments=str(script.parent), out=str(spent)))
+            summary = _one(driver, tmp / f"{name}-floor-{i}", duration, cache)
+            team_s = json.loads(spent.read_text())["team_step_s"]
+            samples.append((summary["wall_time_s"], team_s, summary.get("doa_kernel")))
+        wall = statistics.median(w for w, _, _ in samples)
+        team_s = statistics.median(t for _, t, _ in samples)
+        rest = statistics.median(w - t for w, t, _ in samples)
+        rows.append({
+            "script": f"experiments/{name}.py",
+            "wall_time_s_warm": round(wall, 3),
+            "team_step_s": round(team_s, 3),
+            "floor_s": round(rest, 3),
+            "samples": [[round(w, 3), round(t, 3)] for w, t, _ in samples],
+            "doa_kernel": ", ".join(sorted({k or "none" for _, _, k in samples})),
+        })
+        print(f"  {name:<11s} floor {rest:.2f} s (wall {wall:.2f} s, Team.step {team_s:.2f} s)", file=sys.stderr)
+    return rows
+
+
+def _print_floor(rows: list[dict]) -> None:
+    print_table(
+        rows,
+        [
+            Column("script", "script"),
+            Column("wall_time_s_warm", "warm s", ".2f"),
+            Column("team_step_s", "Team.step s", ".2f"),
+            Column("floor_s", "warm s without it", ".2f"),
+            Column("doa_kernel", "DoA rows"),
+        ],
+        title="Each experiment warm, Team.step timed inside the run: the dry run's floor for a free team step",
+    )
 
 
 def _one(script: Path, out: Path, duration_s: float, cache: Path | None, env: tuple[tuple[str, str], ...] = ()) -> dict:
@@ -361,6 +446,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--kernels", action="store_true",
                         help="also run each experiment warm with the DoA rows on numpy, built ahead of time and "
                              "numba's JIT, interleaved, and compare wall times and logs")
+    parser.add_argument("--floor", action="store_true",
+                        help="also run each experiment warm with Team.step timed inside the run (the floor)")
     parser.add_argument("--no-experiments", action="store_true", help="skip the experiment dry runs")
     args = parser.parse_args(argv)
     duration = 10.0 if args.quick else args.duration
@@ -391,10 +478,13 @@ def main(argv: list[str] | None = None) -> int:
                     rows.append(_row(name, variant, runs))
                 print(f"  {name:<11s} {variant:<9s} wall {rows[-1]['wall_time_s']:.2f} s", file=sys.stderr)
         kernel_rows = kernel_comparison(names, tmp_path, duration, max(1, args.repeat)) if args.kernels else None
+        floor_rows = floor_runs(names, tmp_path, duration, max(1, args.repeat)) if args.floor else None
     if rows:
         _print_experiments(rows, duration)
     if kernel_rows:
         _print_kernels(kernel_rows)
+    if floor_rows:
+        _print_floor(floor_rows)
     examples = bundled = None
     if args.official is not None and names:
         bundled = official_experiments(names, args.official, args.official_python, duration, args.official_timeout)
@@ -411,6 +501,8 @@ def main(argv: list[str] | None = None) -> int:
             payload["experiments_official"] = bundled
         if kernel_rows is not None:
             payload["experiments_kernels"] = kernel_rows
+        if floor_rows is not None:
+            payload["experiments_floor"] = floor_rows
         payload["meta"] = {**environment(), "duration_s": duration, "repeat": args.repeat}
         atomic_write_text(args.json, json.dumps(payload, indent=2) + "\n")
     return 0

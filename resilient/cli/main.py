@@ -17,7 +17,7 @@ from collections.abc import Sequence
 __all__ = ["main", "build_parser", "SUBCOMMAND_MODULES"]
 
 #: Subcommand modules, in the order ``resilient --help`` lists them.
-SUBCOMMAND_MODULES = ("run", "check", "bundle", "report", "sweep")
+SUBCOMMAND_MODULES = ("run", "check", "bundle", "report", "sweep", "kernels")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -28,7 +28,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser: argparse.ArgumentParser = OneLineParser(
         prog="resilient",
-        description="Attack-resilient multi-robot consensus on the Robotarium: dry-run, check, bundle, report, sweep.",
+        description=(
+            "Attack-resilient multi-robot consensus on the Robotarium: dry-run, check, bundle, report, sweep, kernels."
+        ),
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     # Subparsers are made of the parent's class: their errors are one line too.

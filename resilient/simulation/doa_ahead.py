@@ -52,7 +52,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SCHEMA", "ENV_CACHE_DIR", "cache_dir", "build_key", "module_path", "status", "load", "build"]
+__all__ = ["SCHEMA", "ENV_CACHE_DIR", "cache_dir", "build_key", "module_path", "status", "load", "build", "clear"]
 
 #: Format marker of the records; a record with another one is never trusted.
 SCHEMA = "resilient-doa-rows-ahead/1"
@@ -285,6 +285,14 @@ def build(folder: Path | None = None) -> Path | None:
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
     return module_path(folder, key)
+
+
+def clear(folder: Path | None = None) -> None:
+    """Remove this machine's module and record from the cache (the next dry run builds them again)."""
+    folder = cache_dir() if folder is None else Path(folder)
+    key = build_key()
+    if folder is not None and key is not None:
+        _drop(folder, key)
 
 
 def _write_record(folder: Path, key: str, fields: dict[str, Any]) -> None:
