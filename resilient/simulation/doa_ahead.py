@@ -27,7 +27,9 @@ The cache (``RESILIENT_CACHE_DIR``, else ``<platform cache folder>/resilient-rob
   build in a temporary folder and rename, the module before its record;
 * a build that failed leaves a record saying so, and ``auto`` does not retry
   it on every run (:func:`build` does, when called);
-* a missing or read-only folder means no module (numpy), never an error.
+* a missing or read-only folder means no module (numpy), never an error;
+* at most :data:`MAX_BUILDS` builds stay (other versions met by the same
+  user: about 0.8 MB each); a build removes the oldest beyond them.
 """
 
 from __future__ import annotations
@@ -52,7 +54,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SCHEMA", "ENV_CACHE_DIR", "cache_dir", "build_key", "module_path", "status", "load", "build", "clear"]
+__all__ = [
+    "SCHEMA", "ENV_CACHE_DIR", "MAX_BUILDS", "cache_dir", "build_key", "module_path", "status", "load", "build",
+    "clear", "evict",
+]
 
 #: Format marker of the records; a record with another one is never trusted.
 SCHEMA = "resilient-doa-rows-ahead/1"
@@ -67,6 +72,8 @@ _SIGNATURE = (
     f"f8[::1], {_A2}, f8, f8, f8, f8, i8, f8)"
 )
 _LOCK_STALE_S = 600.0  # s: a build lock this old is a dead builder's
+#: Builds kept in the cache folder (one per numba / numpy / source version met); the oldest go first.
+MAX_BUILDS = 8
 _log = logging.getLogger(__name__)
 
 
@@ -161,7 +168,9 @@ def load(folder: Path | None = None) -> Callable[..., Any] | None:
 
     Sound: a record of this schema and key, a module with the recorded SHA-256
     that imports, and the same numbers as numpy's search on the self-check's
-    rows. A module that fails any of these is removed (it is rebuilt next time).
+    rows. A damaged module, or one that does not import, is removed (the next
+    dry run builds it again); one that fails the self-check is recorded as a
+    failed build (used by no dry run; an explicit :func:`build` tries again).
     """
     folder = cache_dir() if folder is None else Path(folder)
     key = build_key()
@@ -191,7 +200,10 @@ def load(folder: Path | None = None) -> Callable[..., Any] | None:
         _drop(folder, key)
         return None
     if not self_check(rows):
+        # Recorded as a failed build: no dry run uses or rebuilds it; `resilient kernels --build` tries again.
         _log.warning("compiled DoA rows at %s differ from numpy's on the self-check; not used", path)
+        with contextlib.suppress(OSError):
+            _write_record(folder, key, {"failed": "the built rows differ from numpy's search on the self-check"})
         return None
     return rows
 
@@ -284,7 +296,42 @@ def build(folder: Path | None = None) -> Path | None:
             _write_record(folder, key, record)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
+        evict(folder, keep=key)
     return module_path(folder, key)
+
+
+def evict(folder: Path, keep: str | None = None, most: int | None = None) -> None:
+    """Keep the ``most`` newest builds in ``folder`` (other versions of numba, numpy or the source); remove the rest.
+
+    ``keep``: a key never removed (the build just made). Also removes what a
+    killed build left (temporary folders and files over an hour old).
+    Nothing raises: a file that cannot be removed stays.
+    """
+    most = MAX_BUILDS if most is None else most
+    folder = Path(folder)
+    try:
+        entries = list(folder.iterdir())
+    except OSError:
+        return
+    now = time.time()
+    builds = []
+    for p in entries:
+        with contextlib.suppress(OSError):
+            if p.name.startswith(".doa-rows-") and not p.name.endswith(".lock") and now - p.stat().st_mtime > 3600:
+                if p.is_dir():  # a dead writer's leftovers
+                    shutil.rmtree(p)
+                else:
+                    p.unlink()
+            elif p.name.startswith("doa-rows-") and p.suffix == ".json":
+                builds.append((p.stat().st_mtime, p))
+    builds.sort(reverse=True)  # newest first
+    mine = None if keep is None else f"doa-rows-{keep[:32]}.json"
+    others = [record for _, record in builds if record.name != mine]
+    room = max(0, most - (mine is not None))
+    for record in others[room:]:
+        for p in folder.glob(record.name[: -len(".json")] + ".*"):
+            with contextlib.suppress(OSError):
+                p.unlink()
 
 
 def clear(folder: Path | None = None) -> None:

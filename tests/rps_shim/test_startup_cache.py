@@ -456,6 +456,9 @@ def test_restore_counts_as_use(cache, monkeypatch):
     (first,) = _entries(cache)
     os.utime(first, (time.time() - 1000,) * 2)
     _build(seed=1)
+    (second,) = [p for p in _entries(cache) if p != first]
+    # Older than now by more than the file system's clock tick (a coarse tick could tie it with the touch).
+    os.utime(second, (time.time() - 500,) * 2)
     assert _source(_build()) == "restored"  # touches the first entry
     size = first.stat().st_size
     _startup_cache.evict(cache, limit=int(1.5 * size))

@@ -135,6 +135,30 @@ def test_a_build_writes_module_and_record_atomically_and_loads(
     assert sorted(p.name for p in folder.iterdir()) == sorted([_module(folder).name, _record(folder).name])
 
 
+def test_a_build_keeps_the_newest_builds_and_clears_dead_leftovers(
+    ahead_folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(doa_ahead, "_compile", _fake_compile(ahead_folder))
+    folder = tmp_path / "cache"
+    folder.mkdir()
+    suffix = _module(folder).name.split(".", 1)[1]
+    old = time.time() - 7200
+    for k in range(doa_ahead.MAX_BUILDS + 2):  # builds of other versions, the oldest first
+        for name in (f"doa-rows-{k:032x}.json", f"doa-rows-{k:032x}.{suffix}"):
+            (folder / name).write_text("x")
+            os.utime(folder / name, (old + k, old + k))
+    dead, fresh = folder / ".doa-rows-build-dead", folder / ".doa-rows-build-fresh"
+    dead.mkdir()
+    fresh.mkdir()
+    os.utime(dead, (old, old))
+    assert doa_ahead.build(folder) == _module(folder)
+    records = sorted(p.name for p in folder.glob("doa-rows-*.json"))
+    others = [f"doa-rows-{k:032x}.json" for k in range(3, doa_ahead.MAX_BUILDS + 2)]  # the newest seven
+    assert records == sorted([_record(folder).name, *others])
+    assert len(list(folder.glob(f"doa-rows-*.{suffix}"))) == doa_ahead.MAX_BUILDS
+    assert not dead.exists() and fresh.exists()  # a running build's folder stays
+
+
 def test_a_build_in_progress_elsewhere_is_not_waited_for(
     ahead_folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -152,14 +176,19 @@ def test_a_build_in_progress_elsewhere_is_not_waited_for(
     assert not lock.exists()
 
 
+def _dry_run_cache(folder: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """``folder`` as the cache of a dry run with the default kernel choice (skips without numba)."""
+    if not kernels.numba_available():
+        pytest.skip("numba (the fast extra) not installed")
+    monkeypatch.setenv("RESILIENT_CACHE_DIR", str(folder))
+    monkeypatch.delenv("RESILIENT_KERNEL", raising=False)
+    return folder
+
+
 def test_a_failed_build_is_recorded_and_auto_does_not_retry_it(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
 ) -> None:
-    if not kernels.numba_available():
-        pytest.skip("numba (the fast extra) not installed")
-    folder = tmp_path / "cache"
-    monkeypatch.setenv("RESILIENT_CACHE_DIR", str(folder))
-    monkeypatch.delenv("RESILIENT_KERNEL", raising=False)
+    folder = _dry_run_cache(tmp_path / "cache", monkeypatch)
     calls = []
 
     def broken(out_dir: Path, file_name: str) -> None:
@@ -185,12 +214,9 @@ def test_a_failed_build_is_recorded_and_auto_does_not_retry_it(
 def test_a_cache_folder_that_cannot_be_made_means_numpy(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
 ) -> None:
-    if not kernels.numba_available():
-        pytest.skip("numba (the fast extra) not installed")
     blocker = tmp_path / "a-file"
     blocker.write_text("")
-    monkeypatch.setenv("RESILIENT_CACHE_DIR", str(blocker / "cache"))  # under a file: cannot be made
-    monkeypatch.delenv("RESILIENT_KERNEL", raising=False)
+    _dry_run_cache(blocker / "cache", monkeypatch)  # under a file: cannot be made
     try:
         with caplog.at_level(logging.WARNING):
             assert kernels.lend_to_teams() == "numpy"
@@ -217,3 +243,14 @@ def test_the_self_check_runs_the_full_search_and_sees_one_ulp(ahead_folder: Path
         return np.where(g > 0, np.nextafter(g, np.inf), g), shift
 
     assert not doa_ahead.self_check(off_by_one_ulp)
+
+
+def test_a_build_that_fails_the_self_check_is_recorded_as_failed(
+    ahead_folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    folder = _copy(ahead_folder, tmp_path / "cache")
+    monkeypatch.setattr(doa_ahead, "self_check", lambda rows: False)  # as if this machine computed other bits
+    assert doa_ahead.load(folder) is None
+    state = doa_ahead.status(folder)
+    assert state["state"] == "failed" and "self-check" in state["reason"]
+    assert doa_ahead.load(folder) is None  # and stays unused
