@@ -249,6 +249,8 @@ def run_script(
             proc.kill()
             proc.wait()
             raise
+        finally:
+            proc.stdout.close()  # our end of the pipe (left to the garbage collector, it warns)
         proc.wait()
     wall = time.perf_counter() - t0
     launch: dict[str, Any] = {}
@@ -287,26 +289,26 @@ def _pump(proc: subprocess.Popen, log: Any, echo: bool, deadline: float | None) 
 
     if proc.stdout is None:
         raise ValueError("proc: expected a process started with stdout=PIPE")
-    sel = selectors.DefaultSelector()
-    sel.register(proc.stdout, selectors.EVENT_READ)
     fd = proc.stdout.fileno()
-    while True:
-        timeout = None if deadline is None else max(0.0, deadline - time.perf_counter())
-        if deadline is not None and timeout == 0.0:
-            raise TimeoutError
-        if not sel.select(timeout):
-            continue
-        chunk = os.read(fd, 65536)
-        if not chunk:
-            return
-        log.write(chunk)
-        if echo:
-            try:
-                sys.stdout.buffer.write(chunk)
-                sys.stdout.flush()
-            except BrokenPipeError:
-                # Our reader went away: the script runs on and its output still goes to the log.
-                echo = False
+    with selectors.DefaultSelector() as sel:
+        sel.register(proc.stdout, selectors.EVENT_READ)
+        while True:
+            timeout = None if deadline is None else max(0.0, deadline - time.perf_counter())
+            if deadline is not None and timeout == 0.0:
+                raise TimeoutError
+            if not sel.select(timeout):
+                continue
+            chunk = os.read(fd, 65536)
+            if not chunk:
+                return
+            log.write(chunk)
+            if echo:
+                try:
+                    sys.stdout.buffer.write(chunk)
+                    sys.stdout.flush()
+                except BrokenPipeError:
+                    # Our reader went away: the script runs on and its output still goes to the log.
+                    echo = False
 
 
 # ----------------------------------------------------------------------------- summary

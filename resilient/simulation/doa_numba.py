@@ -108,6 +108,29 @@ def row_sum(a):
 
 
 @njit(cache=True, nogil=True)
+def _row_sums(a, nrows, n, acc, out):
+    # row_sum(a[r, :n]) of the first nrows rows into out, bit for bit. A block's eight
+    # accumulators are held as a row of acc, so that each eight terms take one vector add
+    # instead of eight scalar ones; the additions are the same, in the same order.
+    if n < 8 or n > _PW_BLOCK:
+        for r in range(nrows):
+            out[r] = row_sum(a[r, :n])
+        return
+    stop = n - n % 8
+    for r in range(nrows):
+        ar, ac = a[r], acc[r]
+        for k in range(8):
+            ac[k] = ar[k]
+        for i in range(8, stop, 8):
+            for k in range(8):
+                ac[k] += ar[i + k]
+        res = ((ac[0] + ac[1]) + (ac[2] + ac[3])) + ((ac[4] + ac[5]) + (ac[6] + ac[7]))
+        for i in range(stop, n):
+            res += ar[i]
+        out[r] = 0.0 + res
+
+
+@njit(cache=True, nogil=True)
 def _min(x, y):
     # np.minimum: NaN if either is NaN, else the second argument unless the first is smaller
     # (selects, not branches: the pair loops stay vectorisable).
@@ -129,44 +152,64 @@ _EPS, _ALONG, _W, _RQ, _S2RHAT, _CV, _USE_R, _RHAT, _ER = range(9)
 
 @njit(cache=True, nogil=True)
 def _cost(ax, ay, tx, ty, P, ranged, fl, c2, q, wr, tmp):
-    # J at (ax, ay) for one row; fills q and wr (the cost's terms and radial weights).
+    # J at (ax, ay) for one row; fills q and wr (the cost's terms and radial weights). tmp (3, >= n):
+    # the capped terms, then the sum's accumulators and its output (rows of their own: no aliasing).
     n = tx.shape[0]
-    for j in range(n):
-        e = P[_EPS, j] - ty[j] * ax
-        e = e + tx[j] * ay
-        qj = P[_W, j] * e
-        qj = qj * e
-        if ranged:
+    capped = tmp[0]
+    if ranged:
+        for j in range(n):
             al = P[_ALONG, j] + tx[j] * ax
             al = al + ty[j] * ay
             den = _max(al, P[_RQ, j])
             den = den * P[_S2RHAT, j]
             den = den + P[_CV, j]
-            wj = P[_USE_R, j] / den
+            wr[j] = P[_USE_R, j] / den
+        for j in range(n):
+            e = P[_EPS, j] - ty[j] * ax
+            e = e + tx[j] * ay
+            qj = P[_W, j] * e
+            qj = qj * e
+            al = P[_ALONG, j] + tx[j] * ax
+            al = al + ty[j] * ay
             t = _max(al, fl) - P[_RHAT, j]
             t = t * t
-            t = t * wj
-            qj = qj + t
-            wr[j] = wj
-        q[j] = qj
-        tmp[j] = _min(qj, c2)
-    return row_sum(tmp)
+            t = t * wr[j]
+            q[j] = qj + t
+        for j in range(n):
+            capped[j] = _min(q[j], c2)
+    else:
+        for j in range(n):
+            e = P[_EPS, j] - ty[j] * ax
+            e = e + tx[j] * ay
+            qj = P[_W, j] * e
+            qj = qj * e
+            q[j] = qj
+            capped[j] = _min(qj, c2)
+    _row_sums(tmp, 1, n, tmp[1:2], tmp[2])
+    return tmp[2, 0]
 
 
 @njit(cache=True, nogil=True)
 def _fit(mask_q, c2, all_in, wr, ridge, ranged, nrm, tx, ty, P, tmp, out):
     # Weighted least squares over the neighbours with q < c2 (or every entry with w >= 0 when
     # all_in): the five normal sums, then the radial ones, in the numpy path's order.
+    # One pass per output row: few arrays per loop, so that the compiler vectorises each
+    # (the same products as one pass would make; the inclusion weight m is row 10).
     n = tx.shape[0]
-    for j in range(n):
-        if all_in:
-            m = 1.0 if P[_W, j] >= 0.0 else 0.0
-        else:
-            m = 1.0 if mask_q[j] < c2 else 0.0
-        for k in range(5):
-            tmp[k, j] = nrm[k, j] * m
-        if ranged:
-            wrm = wr[j] * m
+    mrow = tmp[10]
+    if all_in:
+        for j in range(n):
+            mrow[j] = 1.0 if P[_W, j] >= 0.0 else 0.0
+    else:
+        for j in range(n):
+            mrow[j] = 1.0 if mask_q[j] < c2 else 0.0
+    for k in range(5):
+        row, src = tmp[k], nrm[k]
+        for j in range(n):
+            row[j] = src[j] * mrow[j]
+    if ranged:
+        for j in range(n):
+            wrm = wr[j] * mrow[j]
             p = wrm * tx[j]
             tmp[5, j] = p * tx[j]
             tmp[6, j] = p * ty[j]
@@ -174,17 +217,19 @@ def _fit(mask_q, c2, all_in, wr, ridge, ranged, nrm, tx, ty, P, tmp, out):
             wre = wrm * P[_ER, j]
             tmp[8, j] = wre * tx[j]
             tmp[9, j] = wre * ty[j]
-    m00 = row_sum(tmp[0]) + ridge
-    m01 = -row_sum(tmp[1])
-    m11 = row_sum(tmp[2]) + ridge
-    v0 = row_sum(tmp[3])
-    v1 = -row_sum(tmp[4])
+    sums = tmp[11]
+    _row_sums(tmp, 10 if ranged else 5, n, tmp[12:], sums)
+    m00 = sums[0] + ridge
+    m01 = -sums[1]
+    m11 = sums[2] + ridge
+    v0 = sums[3]
+    v1 = -sums[4]
     if ranged:
-        m00 = m00 + row_sum(tmp[5])
-        m01 = m01 + row_sum(tmp[6])
-        m11 = m11 + row_sum(tmp[7])
-        v0 = v0 - row_sum(tmp[8])
-        v1 = v1 - row_sum(tmp[9])
+        m00 = m00 + sums[5]
+        m01 = m01 + sums[6]
+        m11 = m11 + sums[7]
+        v0 = v0 - sums[8]
+        v1 = v1 - sums[9]
     det = m00 * m11 - m01 * m01
     out[0] = (m11 * v0 - m01 * v1) / det
     out[1] = (m00 * v1 - m01 * v0) / det
@@ -289,8 +334,8 @@ def doa_rows_compiled(
     nrm = np.empty((5, n))
     q0, wr0, qh, wrh = np.empty(n), np.zeros(n), np.empty(n), np.zeros(n)
     q, wr, q1, wr1 = np.empty(n), np.zeros(n), np.empty(n), np.zeros(n)
-    tmp = np.empty(n)
-    tmp10 = np.empty((10, n))
+    tmp = np.empty((3, max(n, 8)))
+    tmp10 = np.empty((22, max(n, 10)))  # 10 terms, the weights, the sums, 10 rows of accumulators
     a = np.empty(2)
     pre = np.zeros(3)
     rr_row = rr[0]

@@ -263,7 +263,8 @@ def test_run_survives_a_closed_stdout(tmp_path: Path) -> None:
     )
     proc.stdout.read(10)
     proc.stdout.close()
-    err = proc.stderr.read().decode()
+    with proc.stderr:
+        err = proc.stderr.read().decode()
     assert proc.wait(timeout=120) == 141
     assert "Traceback" not in err
     assert (out / "done.txt").read_text() == "yes"

@@ -104,7 +104,9 @@ def test_answers_are_rps_optima_and_a_failed_qp_warns_and_commands_zero(kernel):
         warnings.simplefilter("always")
         got = cert(dxu, poses, np.cos(poses[..., 2]), np.sin(poses[..., 2]))
     want, want_warnings = _rps_commands(dxu, poses)
-    assert [str(w.message) for w in caught] == want_warnings == [barrier.FAILED_MESSAGE]
+    # (A ResourceWarning is some earlier test's object collected meanwhile, not the certificate's.)
+    said = [str(w.message) for w in caught if not issubclass(w.category, ResourceWarning)]
+    assert said == want_warnings == [barrier.FAILED_MESSAGE]
     assert np.array_equal(got[2], np.zeros((n, 2))) and np.array_equal(want[2], np.zeros((n, 2)))
     assert np.abs(got - want).max() < 1e-10  # m/s and rad/s: the same optimum, other last bits
     assert cert.nact[2] == 0 and cert.nact[[0, 1, 3, 4, 5]].all()

@@ -206,6 +206,23 @@ def test_compiled_row_sum_is_numpys_bit_for_bit_for_every_length():
         assert all(_bits(row_sum(np.ascontiguousarray(x[k]))) == _bits(s[k]) for k in range(len(x))), n
 
 
+@needs_numba
+def test_the_fits_vectorised_row_sums_are_numpys_bit_for_bit_for_every_length():
+    # The fit's and the cost's sums hold a block's eight accumulators as one array (a vector add);
+    # the rows sit in a wider buffer, as in the kernel.
+    from resilient.simulation.doa_numba import _row_sums
+
+    rng = np.random.default_rng(3)
+    for n in list(range(1, 65)) + [127, 128, 129, 136, 300]:
+        x = _rows(rng, n, 60)
+        buf = np.full((60, n + 5), np.nan)
+        buf[:, :n] = x
+        out = np.empty(60)
+        _row_sums(buf, 60, n, np.empty((60, 8)), out)
+        s = x.sum(-1)
+        assert all(_bits(out[k]) == _bits(s[k]) for k in range(len(x))), n
+
+
 def test_negative_control_a_reassociated_sum_differs():
     # The comparisons above can fail: a left-to-right sum (what a naive loop or a reassociating
     # compiler gives) differs from numpy's in the last bits on many rows of 9 or more terms.
