@@ -116,18 +116,21 @@ def test_another_numba_or_source_is_another_key(monkeypatch: pytest.MonkeyPatch)
     assert doa_ahead.build_key() != key
 
 
-def _fake_compile(ahead_folder: Path):
-    def compile_(out_dir: Path, file_name: str) -> None:  # the session's module, as a compile would leave it
+def _compiling_by_copy(ahead_folder: Path, folder: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """``folder`` made, and builds into it that copy the session's module (as a compile would leave it)."""
+
+    def compile_(out_dir: Path, file_name: str) -> None:
         shutil.copy2(_module(ahead_folder), Path(out_dir) / file_name)
 
-    return compile_
+    monkeypatch.setattr(doa_ahead, "_compile", compile_)
+    folder.mkdir(parents=True)
+    return folder
 
 
 def test_a_build_writes_module_and_record_atomically_and_loads(
     ahead_folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(doa_ahead, "_compile", _fake_compile(ahead_folder))
-    folder = tmp_path / "new" / "cache"  # made by the build
+    folder = _compiling_by_copy(ahead_folder, tmp_path / "cache", monkeypatch) / "new"  # made by the build
     assert doa_ahead.status(folder)["state"] == "missing"
     assert doa_ahead.build(folder) == _module(folder)
     assert doa_ahead.status(folder)["state"] == "built"
@@ -138,9 +141,7 @@ def test_a_build_writes_module_and_record_atomically_and_loads(
 def test_a_build_keeps_the_newest_builds_and_clears_dead_leftovers(
     ahead_folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(doa_ahead, "_compile", _fake_compile(ahead_folder))
-    folder = tmp_path / "cache"
-    folder.mkdir()
+    folder = _compiling_by_copy(ahead_folder, tmp_path / "cache", monkeypatch)
     suffix = _module(folder).name.split(".", 1)[1]
     old = time.time() - 7200
     for k in range(doa_ahead.MAX_BUILDS + 2):  # builds of other versions, the oldest first
@@ -162,9 +163,7 @@ def test_a_build_keeps_the_newest_builds_and_clears_dead_leftovers(
 def test_a_build_in_progress_elsewhere_is_not_waited_for(
     ahead_folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(doa_ahead, "_compile", _fake_compile(ahead_folder))
-    folder = tmp_path / "cache"
-    folder.mkdir()
+    folder = _compiling_by_copy(ahead_folder, tmp_path / "cache", monkeypatch)
     key = doa_ahead.build_key()
     assert key is not None
     lock = folder / f".doa-rows-{key[:32]}.lock"
