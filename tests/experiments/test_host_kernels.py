@@ -26,8 +26,9 @@ from resilient.simulation import kernels
 from resilient.simulation.plant import run_model_loop
 
 needs_numba = pytest.mark.skipif(not kernels.numba_available(), reason="numba (the fast extra) not installed")
-#: Experiments also run with numba's just-in-time rows (the built rows run in all five).
-JIT_SCENARIOS = ("deception", "hybrid")
+#: Experiments also run with numba's just-in-time rows (the built rows run in all five; the
+#: golden team runs below check the just-in-time rows on three more cases).
+JIT_SCENARIOS = ("deception",)
 
 
 def _run(name: str, out: Path, env: tuple[tuple[str, str], ...]) -> dict:
