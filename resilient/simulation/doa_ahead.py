@@ -35,6 +35,7 @@ The cache (``RESILIENT_CACHE_DIR``, else ``<platform cache folder>/resilient-rob
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import importlib.machinery
 import importlib.util
@@ -88,6 +89,7 @@ def cache_dir(environ: Mapping[str, str] | None = None) -> Path | None:
     return default_cache_dir(env, app="resilient-robotarium")
 
 
+@functools.cache  # a process's versions and sources do not change; the lookups cost about 30 ms
 def build_key() -> str | None:
     """SHA-256 (hex) of everything the module's code depends on; None without numba (nothing to build with)."""
     from importlib.metadata import PackageNotFoundError, version

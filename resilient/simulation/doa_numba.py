@@ -169,6 +169,8 @@ def _cost(ax, ay, tx, ty, P, ranged, fl, c2, q, wr, tmp):
             e = e + tx[j] * ay
             qj = P[_W, j] * e
             qj = qj * e
+            # al again (the same bits) rather than kept from the loop above: a loop with fewer
+            # arrays is one the compiler vectorises, and that pays more than the recomputation.
             al = P[_ALONG, j] + tx[j] * ax
             al = al + ty[j] * ay
             t = _max(al, fl) - P[_RHAT, j]

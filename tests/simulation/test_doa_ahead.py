@@ -109,11 +109,18 @@ def test_another_numba_or_source_is_another_key(monkeypatch: pytest.MonkeyPatch)
 
     key = doa_ahead.build_key()
     real = md.version
-    monkeypatch.setattr(md, "version", lambda name: "0.0.1" if name == "numba" else real(name))
-    assert doa_ahead.build_key() not in (None, key)
-    monkeypatch.setattr(md, "version", real)
-    monkeypatch.setattr(doa_ahead, "_SIGNATURE", doa_ahead._SIGNATURE + " ")
-    assert doa_ahead.build_key() != key
+    try:  # the key is computed once per process: each change is looked at afresh
+        monkeypatch.setattr(md, "version", lambda name: "0.0.1" if name == "numba" else real(name))
+        doa_ahead.build_key.cache_clear()
+        assert doa_ahead.build_key() not in (None, key)
+        monkeypatch.setattr(md, "version", real)
+        monkeypatch.setattr(doa_ahead, "_SIGNATURE", doa_ahead._SIGNATURE + " ")
+        doa_ahead.build_key.cache_clear()
+        assert doa_ahead.build_key() != key
+    finally:
+        monkeypatch.undo()
+        doa_ahead.build_key.cache_clear()
+    assert doa_ahead.build_key() == key
 
 
 def _compiling_by_copy(ahead_folder: Path, folder: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
