@@ -42,11 +42,11 @@ def ahead_folder() -> Path:
     Built here unless a dry run of the session built them already (5-10 s, once);
     skips the test without numba (the fast extra).
     """
-    from resilient.simulation import doa_ahead, kernels
+    from resilient.simulation import doa_ahead, host_cache, kernels
 
     if not kernels.numba_available():
         pytest.skip("numba (the fast extra) not installed")
-    folder = doa_ahead.cache_dir()
+    folder = host_cache.cache_dir()
     assert folder is not None
     if doa_ahead.load(folder) is None:
         assert doa_ahead.build(folder) is not None

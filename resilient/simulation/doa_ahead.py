@@ -16,7 +16,7 @@ tests compare it with numpy bit for bit, and :func:`load` runs a self-check
 against numpy before it returns the rows, so a build that differed on some
 machine would never be used.
 
-The cache (``RESILIENT_CACHE_DIR``, else ``<platform cache folder>/resilient-robotarium``):
+The cache (:func:`resilient.simulation.host_cache.cache_dir`):
 
 * ``doa-rows-<key>.so`` (the platform's extension suffix) and its record
   ``doa-rows-<key>.json``; the key hashes the kernel's source, the export
@@ -49,21 +49,21 @@ import sysconfig
 import tempfile
 import time
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .host_cache import ENV_CACHE_DIR, cache_dir
+
 __all__ = [
-    "SCHEMA", "ENV_CACHE_DIR", "MAX_BUILDS", "cache_dir", "build_key", "module_path", "status", "load", "build",
+    "SCHEMA", "MAX_BUILDS", "build_key", "module_path", "status", "load", "build",
     "clear", "evict",
 ]
 
 #: Format marker of the records; a record with another one is never trusted.
 SCHEMA = "resilient-doa-rows-ahead/1"
-#: Environment variable that moves the cache folder.
-ENV_CACHE_DIR = "RESILIENT_CACHE_DIR"
 #: The extension's module name (its ``PyInit_`` symbol); the file name carries the key.
 _MODULE = "resilient_doa_rows_ahead"
 _A2 = "f8[:, ::1]"
@@ -76,17 +76,6 @@ _LOCK_STALE_S = 600.0  # s: a build lock this old is a dead builder's
 #: Builds kept in the cache folder (one per numba / numpy / source version met); the oldest go first.
 MAX_BUILDS = 8
 _log = logging.getLogger(__name__)
-
-
-def cache_dir(environ: Mapping[str, str] | None = None) -> Path | None:
-    """The folder of the built modules: ``RESILIENT_CACHE_DIR``, else the per-user cache folder; None if none."""
-    from rps._environment import default_cache_dir
-
-    env = os.environ if environ is None else environ
-    chosen = env.get(ENV_CACHE_DIR, "").strip()
-    if chosen:
-        return Path(chosen).expanduser().absolute()
-    return default_cache_dir(env, app="resilient-robotarium")
 
 
 @functools.cache  # a process's versions and sources do not change; the lookups cost about 30 ms

@@ -105,9 +105,9 @@ def ahead_rows(*, build_missing: bool = False) -> DoaRows | None:
     build is recorded); a failure is logged, not raised. Loaded once per
     process and cache folder (a miss is looked up again).
     """
-    from . import doa_ahead
+    from . import doa_ahead, host_cache
 
-    folder = doa_ahead.cache_dir()
+    folder = host_cache.cache_dir()
     if folder in _ahead_loaded:
         return _ahead_loaded[folder]
     fn = doa_ahead.load(folder)
