@@ -55,6 +55,7 @@ MODE_NAMES = {P0: "P0", P1: "P1", P2_LEADER: "P2-leader", P2_FOLLOWER: "P2-follo
 # Ages saturate here (int32 steps), far beyond any dwell, so they never overflow.
 _AGE_CAP = np.int32(1 << 30)
 _FLAG_TYPES = np.array([FLAG_DECEPTION, FLAG_DOS], dtype=np.int8)  # the two flag types, in table order
+_INT16_MAX = int(np.iinfo(np.int16).max)  # once: np.iinfo costs a few us a call, every step of an alarm
 
 
 @dataclass(frozen=True)
@@ -172,7 +173,7 @@ def supervise_kernel(dwell: int, state: SupervisorState, flags: np.ndarray, adja
         # int16 when the dwell allows it. A neighbour not heard gets a penalty of dwell + 1
         # added instead of a masked select (a plain add, several times faster).
         cap = dwell + 1
-        small = np.int16 if 2 * cap < np.iinfo(np.int16).max else np.int64
+        small = np.int16 if 2 * cap < _INT16_MAX else np.int64
         penalty = (~adjacency).astype(small) * small(cap)  # [i, j]: cap if i did not hear j
         vals = np.minimum(prev, cap).astype(small)  # (..., N, 2)
         if adjacency.ndim == 2:

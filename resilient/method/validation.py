@@ -79,7 +79,7 @@ def as_float_array(
         raise ValueError(f"{name}: expected {ndim} dimensions, got shape {arr.shape}")
     if min_ndim is not None and arr.ndim < min_ndim:
         raise ValueError(f"{name}: expected at least {min_ndim} dimensions, got shape {arr.shape}")
-    if shape is not None:
+    if shape is not None and arr.shape != tuple(shape):  # the exact match first: the per-step call's case
         if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape, strict=False)):
             want = "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"
             raise ValueError(f"{name}: expected shape {want}, got {arr.shape}")
