@@ -32,7 +32,10 @@ time, ours cold and warm, and the ratios.
 Every timed run uses what ``resilient run`` uses by default: with numba
 installed, the DoA rows built ahead of time (:mod:`resilient.simulation.doa_ahead`;
 the bench builds them first, untimed, as a first run on a machine would; each
-row's ``doa_kernel`` says what ran). With ``--kernels`` each experiment also
+row's ``doa_kernel`` says what ran), and the filter's Riccati solution
+remembered in the same cache folder (:mod:`resilient.simulation.dare_memo`:
+the five experiments share one model, so only a machine's first dry run
+solves it; a cold run here is the start-up drive computed). With ``--kernels`` each experiment also
 runs warm three ways, interleaved: the DoA rows on numpy
 (``RESILIENT_KERNEL=numpy``), built ahead of time (the default) and numba's
 just-in-time rows (``RESILIENT_KERNEL=numba`` with no cache folder to build in;

@@ -221,12 +221,17 @@ class LTIModel:
 
 @functools.lru_cache(maxsize=64)
 def _steady_state(model: LTIModel) -> SteadyState:
-    # scipy.linalg is imported here, not at module import, to keep `import resilient.method.model` light.
-    from scipy.linalg import solve_discrete_are
+    from . import host_kernels
 
     A, C, Q, R = model.A, model.C, model.Q, model.R
+    solve = host_kernels.dare_solver()
+    if solve is None:
+        # Imported here, not at module import: scipy.linalg costs 0.2-0.3 s (a host may lend a memo of it).
+        from scipy.linalg import solve_discrete_are
+
+        solve = solve_discrete_are
     # The filter DARE is the control DARE of the dual pair (A', C').
-    P = solve_discrete_are(A.T, C.T, Q, R)
+    P = np.asarray(solve(A.T, C.T, Q, R), dtype=np.float64)
     P = 0.5 * (P + P.T)
     S = C @ P @ C.T + R
     S = 0.5 * (S + S.T)

@@ -22,7 +22,11 @@ behaves as ``python SCRIPT`` would - the script's folder first on
   loaded): the same numbers, bit for bit. ``RESILIENT_KERNEL=numpy`` keeps
   numpy; ``numba`` lends numba's just-in-time rows where the built ones
   cannot be had (about 1 s of load a run). The summary's ``doa_kernel``
-  says which ran.
+  says which ran;
+* lends them scipy's solution of their filter's Riccati equation, remembered
+  in the host's cache folder (:mod:`resilient.simulation.dare_memo`: a run
+  whose model was solved before does not import ``scipy.linalg``, 0.2-0.3 s);
+  the summary's ``dare`` counts the solutions restored and solved.
 
 Environment of the subprocess (the ``rps`` contract): ``RPS_HEADLESS=1``
 (Agg canvas; figure objects kept) unless ``show``; ``RPS_SHOW_FIGURE``;
@@ -367,7 +371,9 @@ def summarize(result: RunResult, *, figures: bool = False) -> dict[str, Any]:
     ``steps``, ``wall_time_s``, ``source`` ``"computed"`` / ``"restored"`` /
     ``"skipped"``, ...), ``doa_kernel`` (``"numpy"``, ``"numba-aot"`` or ``"numba"``: the DoA
     rows the host lent the script's teams, :func:`resilient.simulation.kernels.lend_to_teams`;
-    the same numbers). With one of our logs, the keys of
+    the same numbers), ``dare`` (None without a cache folder, else ``{"restored": k, "solved": m}``:
+    the steady-state filters' Riccati equations read from the host's memo and solved by scipy,
+    :mod:`resilient.simulation.dare_memo`; the same numbers). With one of our logs, the keys of
     :func:`resilient.report.figures.summarize_log` are added (``consensus``,
     ``consensus_criterion``, ``time_to_consensus_s``, ``attacked``,
     ``detections``, ``false_alarms`` ...). With ``figures=True`` the report
@@ -384,6 +390,7 @@ def summarize(result: RunResult, *, figures: bool = False) -> dict[str, Any]:
         "exception_line": launch.get("exception_line"),
         "debug_called": launch.get("debug_called"),
         "doa_kernel": launch.get("doa_kernel"),
+        "dare": launch.get("dare"),
     }
     summary.update(_validation_part(result))
     summary["wall_time_s"] = round(result.wall_time_s, 4)
@@ -515,6 +522,10 @@ def _launch(argv: list[str]) -> int:
     except ValueError as exc:
         print(exc, file=sys.stderr)
         return 2
+    # And the filter's Riccati equation as scipy solved it before on this machine (no scipy.linalg import).
+    from resilient.simulation import dare_memo
+
+    memo = dare_memo.lend_to_teams()
     sys.argv = [script, *argv[1:]]
     sys.path[0] = os.path.dirname(script)
     code = 0
@@ -553,6 +564,7 @@ def _launch(argv: list[str]) -> int:
         "reports": reports,
         "hook_error": state.get("hook_error"),
         "doa_kernel": state.get("doa_kernel"),
+        "dare": None if memo is None else {"restored": memo.restored, "solved": memo.solved},
     }
     if report_path:
         try:

@@ -1,7 +1,7 @@
 """The host's per-user cache folder of ``resilient`` (what a dry run keeps between runs on one machine).
 
 One folder for every cache of the host side (the DoA rows built ahead of
-time, :mod:`.doa_ahead`).
+time, :mod:`.doa_ahead`, and the solved filter equations, :mod:`.dare_memo`).
 ``RESILIENT_CACHE_DIR`` moves it; else it is ``<platform cache
 folder>/resilient-robotarium``, by the rule rps's start-up cache follows
 (``rps._environment.default_cache_dir``). The testbed never reads it.
