@@ -35,7 +35,17 @@ the bench builds them first, untimed, as a first run on a machine would; each
 row's ``doa_kernel`` says what ran), and the filter's Riccati solution
 remembered in the same cache folder (:mod:`resilient.simulation.dare_memo`:
 the five experiments share one model, so only a machine's first dry run
-solves it; a cold run here is the start-up drive computed). With ``--kernels`` each experiment also
+solves it; a cold run here is the start-up drive computed).
+
+Bytecode: a default Python writes each module's bytecode (``__pycache__``)
+on its first import and reads it afterwards; where ``PYTHONDONTWRITEBYTECODE``
+is set (as on the development VM) nothing is written, and every run compiles
+our ~70 modules again, about 0.15 s a process (measured 2026-12-21). So that
+the numbers are what a user's default Python gives, the bench compiles our
+packages' bytecode first, untimed, as a first run would write it; with
+``--no-bytecode`` it removes it instead and times the runs without. The JSON's
+``meta.bytecode`` says which (``"compiled"`` or ``"none"``) and
+``meta.PYTHONDONTWRITEBYTECODE`` what the environment set. With ``--kernels`` each experiment also
 runs warm three ways, interleaved: the DoA rows on numpy
 (``RESILIENT_KERNEL=numpy``), built ahead of time (the default) and numba's
 just-in-time rows (``RESILIENT_KERNEL=numba`` with no cache folder to build in;
@@ -452,13 +462,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--floor", action="store_true",
                         help="also run each experiment warm with Team.step timed inside the run (the floor)")
     parser.add_argument("--no-experiments", action="store_true", help="skip the experiment dry runs")
+    parser.add_argument("--no-bytecode", action="store_true",
+                        help="remove our packages' bytecode and time without it (default: compile it first, "
+                             "as a default Python's first import writes it)")
     args = parser.parse_args(argv)
     duration = 10.0 if args.quick else args.duration
     names = () if args.no_experiments else tuple(args.only or EXPERIMENTS)
     variants = ["ours"] + ([] if args.no_reference or args.quick else ["reference"])
     rows = []
-    # What a first run on a machine does, untimed: build the DoA rows ahead of time (numba installed).
+    # What a first run on a machine does, untimed: build the DoA rows ahead of time (numba installed),
+    # and write our modules' bytecode (unless asked to time without it).
     kernels.ahead_rows(build_missing=True)
+    bytecode = _bytecode(compiled=not args.no_bytecode)
     with tempfile.TemporaryDirectory(prefix="bench-dryrun-") as tmp:
         tmp_path = Path(tmp)
         for name in names:
@@ -506,9 +521,29 @@ def main(argv: list[str] | None = None) -> int:
             payload["experiments_kernels"] = kernel_rows
         if floor_rows is not None:
             payload["experiments_floor"] = floor_rows
-        payload["meta"] = {**environment(), "duration_s": duration, "repeat": args.repeat}
+        payload["meta"] = {
+            **environment(), "duration_s": duration, "repeat": args.repeat, "bytecode": bytecode,
+            "PYTHONDONTWRITEBYTECODE": os.environ.get("PYTHONDONTWRITEBYTECODE"),
+        }
         atomic_write_text(args.json, json.dumps(payload, indent=2) + "\n")
     return 0
+
+
+#: Our code a dry run imports: the method, the simulator (``rps`` is built from ``rps_shim``), the scripts.
+_OURS = ("resilient", "rps_shim", "experiments")
+
+
+def _bytecode(*, compiled: bool) -> str:
+    """Our packages' bytecode as a default Python's first run leaves it (``"compiled"``), or removed (``"none"``)."""
+    import compileall
+
+    for folder in _OURS:
+        if compiled:
+            compileall.compile_dir(ROOT / folder, quiet=1)
+        else:
+            for path in (ROOT / folder).rglob("__pycache__/*.pyc"):
+                path.unlink(missing_ok=True)
+    return "compiled" if compiled else "none"
 
 
 def _print_experiments(rows: list[dict], duration: float) -> None:
