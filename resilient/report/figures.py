@@ -444,10 +444,14 @@ def draw_all(
     paths = []
     for name, draw in _FIGURES:
         fig = draw(log)
-        for fmt in formats:
+        for i, fmt in enumerate(formats):
             p = out / f"{stem}_{name}.{fmt}"
             fig.savefig(p, dpi=dpi)
             paths.append(p)
+            if i == 0:
+                # Laid out once, by the first format: the others reuse it (the layout cost as much as their draw,
+                # and moved the axes by under 1 % of the figure from one format to the next).
+                fig.set_layout_engine("none")
     return paths
 
 

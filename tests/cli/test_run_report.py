@@ -150,6 +150,34 @@ def test_report_cli_draws_png_and_pdf(tmp_path: Path, synthetic_log: Path, capsy
     assert entry["summary"]["consensus"] is True
 
 
+def test_every_format_of_a_panel_has_one_layout_with_nothing_outside_the_figure(
+    tmp_path: Path, synthetic_log: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    seen: dict[int, list] = {}
+    real = Figure.savefig
+
+    def recording(self, fname, *args, **kwargs):  # type: ignore[no-untyped-def]
+        out = real(self, fname, *args, **kwargs)
+        renderer = FigureCanvasAgg(self).get_renderer()
+        fig_box = self.bbox
+        for artist in [*self.axes, *self.legends]:
+            box = artist.get_tightbbox(renderer)
+            assert box.x0 >= fig_box.x0 - 1 and box.y0 >= fig_box.y0 - 1, (Path(fname).name, artist)
+            assert box.x1 <= fig_box.x1 + 1 and box.y1 <= fig_box.y1 + 1, (Path(fname).name, artist)
+        seen.setdefault(id(self), []).append((Path(fname).suffix, [a.get_position().bounds for a in self.axes]))
+        return out
+
+    monkeypatch.setattr(Figure, "savefig", recording)
+    paths = report.draw_all(log_reader.load_log(synthetic_log), tmp_path)
+    assert len(paths) == 8 and len(seen) == 4
+    for saves in seen.values():
+        assert [suffix for suffix, _ in saves] == [".png", ".pdf"]
+        assert saves[0][1] == saves[1][1]  # the PDF is laid out as the PNG was
+
+
 def test_report_cli_refuses_a_folder_without_logs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["report", str(tmp_path)]) == 1
     assert "no resilient log" in capsys.readouterr().err
