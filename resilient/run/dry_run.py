@@ -489,6 +489,20 @@ def _exception_line(exc: BaseException, script: str) -> int | None:
     return lines[-1] if lines else None
 
 
+def _lend_kernels(state: dict[str, Any]) -> Any:
+    """Lend the host's kernels to the script's teams (the same numbers); return the Riccati memo or None.
+
+    The compiled DoA rows when asked (``RESILIENT_KERNEL``; a bad value is a
+    ValueError), recorded in ``state["doa_kernel"]``, and the filter's Riccati
+    equation as scipy solved it before on this machine (no ``scipy.linalg`` import).
+    """
+    from resilient.simulation import dare_memo
+    from resilient.simulation.kernels import lend_to_teams
+
+    state["doa_kernel"] = lend_to_teams()
+    return dare_memo.lend_to_teams()
+
+
 def _launch(argv: list[str]) -> int:
     """Child side of :func:`run_script`: run the script as ``python SCRIPT`` would, with step counting."""
     import runpy
@@ -515,17 +529,10 @@ def _launch(argv: list[str]) -> int:
         except Exception as exc:  # rps missing or unusual: run without hooks
             state["hook_error"] = f"{type(exc).__name__}: {exc}"
     try:
-        # The host's compiled DoA rows for the script's teams when asked (the same numbers; RESILIENT_KERNEL).
-        from resilient.simulation.kernels import lend_to_teams
-
-        state["doa_kernel"] = lend_to_teams()
+        memo = _lend_kernels(state)
     except ValueError as exc:
         print(exc, file=sys.stderr)
         return 2
-    # And the filter's Riccati equation as scipy solved it before on this machine (no scipy.linalg import).
-    from resilient.simulation import dare_memo
-
-    memo = dare_memo.lend_to_teams()
     sys.argv = [script, *argv[1:]]
     sys.path[0] = os.path.dirname(script)
     code = 0
