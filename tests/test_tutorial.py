@@ -18,6 +18,7 @@ Then the outcomes the page describes are checked from the files it made.
 from __future__ import annotations
 
 import json
+import os
 import re
 import shlex
 import subprocess
@@ -54,8 +55,10 @@ def _edit(path: Path, body: str) -> None:
 def _command(line: str, cwd: Path) -> None:
     expected = re.search(r"\(exit status (\d+)\)", line)
     argv = shlex.split(line.split("#")[0])
+    # As a reader's: the start-up cache on (the default; the suite keeps it off), in a folder of the page's own.
+    env = dict(os.environ, RPS_STARTUP_CACHE="1", RPS_CACHE_DIR=str(cwd / ".rps-cache"))
     res = subprocess.run([sys.executable, "-m", "resilient.cli.main", *argv[1:]], cwd=cwd, capture_output=True,
-                         text=True, timeout=600)
+                         text=True, timeout=600, env=env)
     want = int(expected.group(1)) if expected else 0
     assert res.returncode == want, f"{line!r}: exit {res.returncode}\n{res.stdout[-2000:]}\n{res.stderr[-2000:]}"
 

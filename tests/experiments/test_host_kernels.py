@@ -53,11 +53,16 @@ def test_the_five_experiments_log_the_same_bytes_whichever_rows_ran(experiment_r
     # No folder to build in: "numba" falls back to the just-in-time rows.
     jobs += [(name, "numba", (("RESILIENT_KERNEL", "numba"), ("RESILIENT_CACHE_DIR", str(blocked / "c"))))
              for name in JIT_SCENARIOS]
+    # These runs restore the start-up drive (the five share one; the session's runs computed theirs), so the
+    # comparison also holds the start-up cache to the computed drive's logs.
+    startup = (("RPS_STARTUP_CACHE", "1"), ("RPS_CACHE_DIR", str(tmp_path / "startup")))
     with ThreadPoolExecutor(max_workers=2) as pool:
-        runs = list(pool.map(lambda job: _run(job[0], tmp_path / f"{job[0]}-{job[1]}", job[2]), jobs))
+        runs = list(pool.map(lambda job: _run(job[0], tmp_path / f"{job[0]}-{job[1]}", job[2] + startup), jobs))
     for (name, kernel, _), summary in zip(jobs, runs, strict=True):
         assert summary["doa_kernel"] == kernel, name
         assert _same_log(experiment_runs[name], summary) == [], (name, kernel)
+    restored = [s["startup"]["source"] for s in runs].count("restored")
+    assert restored >= len(runs) - 2  # the two threads' first runs compute it
 
 
 def test_a_dry_run_lends_what_is_asked(monkeypatch: pytest.MonkeyPatch) -> None:
