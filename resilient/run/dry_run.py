@@ -53,11 +53,14 @@ import time
 import traceback
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from resilient.method.config_io import atomic_write_text
 from resilient.method.constants import TIME_STEP
 from resilient.method.validation import check_bool, check_int, check_real
+
+if TYPE_CHECKING:  # the memo is imported when lent, in the child only
+    from resilient.simulation.dare_memo import DareMemo
 
 __all__ = [
     "RunOptions",
@@ -489,7 +492,7 @@ def _exception_line(exc: BaseException, script: str) -> int | None:
     return lines[-1] if lines else None
 
 
-def _lend_kernels(state: dict[str, Any]) -> Any:
+def _lend_kernels(state: dict[str, Any]) -> DareMemo | None:
     """Lend the host's kernels to the script's teams (the same numbers); return the Riccati memo or None.
 
     The compiled DoA rows when asked (``RESILIENT_KERNEL``; a bad value is a
