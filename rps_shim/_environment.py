@@ -38,6 +38,7 @@ from __future__ import annotations
 import os
 import sys
 import tempfile
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,6 +57,7 @@ __all__ = [
     "ENV_CACHE_DIR",
     "QP_BACKENDS",
     "default_cache_dir",
+    "cache_entries",
     "qp_backend",
     "DryRunSettings",
     "read_settings",
@@ -199,6 +201,36 @@ def default_cache_dir(environ: Mapping[str, str] | None = None, *, app: str = "r
         return Path(xdg) / app
     base = _home(env, "Library", "Caches") if sys.platform == "darwin" else _home(env, ".cache")
     return None if base is None else base / app
+
+
+def cache_entries(
+    folder: str | os.PathLike[str], prefix: str, suffix: str, *, stale_s: float = 3600.0
+) -> list[tuple[float, str, int]]:
+    """A cache's entries in ``folder``, as ``(mtime, path, bytes)``; the dead writers' temporary files removed.
+
+    Entries are the files ``<prefix>*<suffix>``; a writer's temporary file is
+    ``.<prefix>*.tmp`` (what an atomic write beside its entry leaves), removed
+    once older than ``stale_s`` seconds (its writer died). Other files are not
+    touched, so caches share a folder. A folder that cannot be read gives no
+    entries; a file gone meanwhile (another process evicting) is skipped.
+    """
+    now = time.time()
+    found = []
+    try:
+        with os.scandir(folder) as it:
+            for e in it:
+                try:
+                    if e.name.startswith(prefix) and e.name.endswith(suffix):
+                        st = e.stat()
+                        found.append((st.st_mtime, e.path, st.st_size))
+                    elif e.name.startswith("." + prefix) and e.name.endswith(".tmp"):
+                        if now - e.stat().st_mtime > stale_s:
+                            os.unlink(e.path)
+                except OSError:
+                    continue
+    except OSError:
+        return []
+    return found
 
 
 def _home(env: Mapping[str, str], *parts: str) -> Path | None:

@@ -246,29 +246,16 @@ def evict(folder: Path, limit: int | None = None) -> None:
     touched (``startup-*.npz``, and temporary files a dead writer left over an
     hour ago), so the folder may be shared.
     """
+    from rps._environment import cache_entries
+
     limit = MAX_CACHE_BYTES if limit is None else limit
-    now = time.time()
-    entries = []
-    try:
-        with os.scandir(folder) as it:
-            for e in it:
-                try:
-                    if e.name.startswith(_PREFIX) and e.name.endswith(_SUFFIX):
-                        st = e.stat()
-                        entries.append((st.st_mtime, e.name, st.st_size))
-                    elif e.name.startswith(_TMP_PREFIX) and e.name.endswith(_TMP_SUFFIX):
-                        if now - e.stat().st_mtime > _STALE_TMP_S:
-                            os.unlink(e.path)
-                except OSError:  # gone meanwhile (another process evicting), or not ours to remove
-                    continue
-    except OSError:
-        return
+    entries = cache_entries(folder, _PREFIX, _SUFFIX, stale_s=_STALE_TMP_S)
     total = sum(size for _, _, size in entries)
-    for _, name, size in sorted(entries):
+    for _, path, size in sorted(entries):
         if total <= limit:
             break
         with contextlib.suppress(OSError):
-            os.unlink(os.path.join(folder, name))
+            os.unlink(path)
         total -= size
 
 

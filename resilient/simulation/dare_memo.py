@@ -39,7 +39,6 @@ import logging
 import os
 import platform
 import sys
-import time
 from pathlib import Path
 from typing import IO, Any
 
@@ -185,23 +184,10 @@ def evict(folder: Path, most: int | None = None) -> None:
     Only this cache's files are touched (``dare-*.npz``, and the temporary
     files of a writer that died over an hour ago), so the folder is shared.
     """
+    from rps._environment import cache_entries
+
     most = MAX_ENTRIES if most is None else most
-    now = time.time()
-    entries = []
-    try:
-        with os.scandir(folder) as it:
-            for e in it:
-                try:
-                    if e.name.startswith(_PREFIX) and e.name.endswith(_SUFFIX):
-                        entries.append((e.stat().st_mtime, e.path))
-                    elif e.name.startswith("." + _PREFIX) and e.name.endswith(".tmp"):
-                        if now - e.stat().st_mtime > _STALE_TMP_S:
-                            os.unlink(e.path)
-                except OSError:  # gone meanwhile (another process evicting)
-                    continue
-    except OSError:
-        return
-    for _, path in sorted(entries, reverse=True)[most:]:
+    for _, path, _ in sorted(cache_entries(folder, _PREFIX, _SUFFIX, stale_s=_STALE_TMP_S), reverse=True)[most:]:
         with contextlib.suppress(OSError):
             os.unlink(path)
 
