@@ -29,6 +29,7 @@ from __future__ import annotations
 import difflib
 import inspect
 import json
+import math
 import time
 from typing import Any
 
@@ -505,8 +506,8 @@ class Robotarium(ARobotarium):
             verdict = "ok"
         compute: dict[str, float | None]
         if self._compute_s:
-            c = np.asarray(self._compute_s)
-            compute = {"median": float(np.median(c)), "p99": float(np.percentile(c, 99)), "max": float(c.max())}
+            c = np.sort(np.asarray(self._compute_s))
+            compute = {"median": _linear_quantile(c, 0.5), "p99": _linear_quantile(c, 0.99), "max": float(c[-1])}
         else:
             compute = {"median": None, "p99": None, "max": None}
         wall = 0.0
@@ -589,3 +590,19 @@ Robotarium.__init__.__signature__ = inspect.Signature(  # type: ignore[attr-defi
     [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD)]
     + [inspect.Parameter(name, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=d) for name, d in _PARAMETERS]
 )
+
+
+def _linear_quantile(ordered: np.ndarray, q: float) -> float:
+    """``np.quantile(ordered, q)`` (the default 'linear' method) of a sorted 1-D array, the same number.
+
+    Written out because numpy's quantile functions import ``numpy.ma`` for their NaN check
+    (14 ms, paid once at the end of a run); ``ordered`` holds no NaN (wall times).
+    """
+    n = ordered.size
+    virtual = (n - 1) * q
+    lo = min(int(math.floor(virtual)), n - 1)
+    hi = min(lo + 1, n - 1)
+    a, b = float(ordered[lo]), float(ordered[hi])
+    t = virtual - lo
+    d = b - a
+    return b - d * (1.0 - t) if t >= 0.5 else a + d * t

@@ -578,3 +578,31 @@ def test_same_seed_same_trajectory():
 
     for u, v in zip(trajectory(), trajectory(), strict=True):
         np.testing.assert_array_equal(u, v)
+
+
+def test_the_reports_step_statistics_are_numpys_quantiles() -> None:
+    # validation_report's median and p99 are written out (numpy's quantiles import numpy.ma): the same numbers.
+    rng = np.random.default_rng(3)
+    for n in (*range(1, 60), 1817, 1818):
+        c = np.sort(rng.random(n) * 1e-3)
+        assert robotarium._linear_quantile(c, 0.5) == np.median(c), n
+        assert robotarium._linear_quantile(c, 0.99) == np.percentile(c, 99), n
+
+
+def test_a_run_report_does_not_import_numpy_ma() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "import rps.robotarium as robotarium\n"
+        "r = robotarium.Robotarium(number_of_robots=2, show_figure=False)\n"
+        "for _ in range(5):\n"
+        "    r.get_poses(); r.step()\n"
+        "report = r.validation_report()\n"
+        "assert report['step_compute_s']['median'] is not None, report\n"
+        "print('numpy.ma' in sys.modules)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip().splitlines()[-1] == "False"
