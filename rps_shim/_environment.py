@@ -58,6 +58,7 @@ __all__ = [
     "QP_BACKENDS",
     "default_cache_dir",
     "cache_entries",
+    "installed_version",
     "qp_backend",
     "DryRunSettings",
     "read_settings",
@@ -231,6 +232,40 @@ def cache_entries(
     except OSError:
         return []
     return found
+
+
+def installed_version(name: str) -> str | None:
+    """The version of the installed distribution ``name``, or None where it is not installed.
+
+    Read from the name of its ``<name>-<version>.dist-info`` folder, the first
+    on ``sys.path`` (the one ``importlib.metadata`` finds first): a listing of
+    each path folder, about 1 ms, where ``importlib.metadata``'s import alone
+    costs 20-50 ms of every dry run. Where no such folder is found (an egg, a
+    zip), ``importlib.metadata`` decides.
+    """
+    import re
+
+    def canonical(project: str) -> str:
+        return re.sub(r"[-_.]+", "_", project).lower()
+
+    want = canonical(name)
+    for entry in sys.path:
+        try:
+            names = os.listdir(entry or ".")
+        except OSError:  # not a folder (a zip), or gone
+            continue
+        for folder in names:
+            if folder.endswith(".dist-info"):
+                project, _, version = folder[: -len(".dist-info")].rpartition("-")
+                if project and canonical(project) == want:
+                    return version
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as metadata_version
+
+    try:
+        return metadata_version(name)
+    except PackageNotFoundError:
+        return None
 
 
 def _home(env: Mapping[str, str], *parts: str) -> Path | None:

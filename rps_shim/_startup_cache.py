@@ -71,10 +71,10 @@ _log = logging.getLogger(__name__)
 # ----------------------------------------------------------------------------- what the key is made of
 def package_version() -> str:
     """The installed version of the distribution that ships rps, or ``"unknown"`` (a plain copy)."""
-    try:
-        from importlib.metadata import version
+    from rps._environment import installed_version
 
-        return version("resilient-robotarium")
+    try:
+        return installed_version("resilient-robotarium") or "unknown"
     except Exception:  # noqa: BLE001 - not installed as a distribution (a source checkout, a copied folder)
         return "unknown"
 

@@ -60,16 +60,14 @@ _STALE_TMP_S = 3600.0  # s: a temporary file this old is a dead writer's
 _log = logging.getLogger(__name__)
 
 
-@functools.cache  # a process's versions do not change; importlib.metadata's lookup costs milliseconds
+@functools.cache  # a process's versions do not change
 def _environment() -> dict[str, Any] | None:
     """What a solution depends on besides its arguments; None when scipy is not installed."""
-    from importlib.metadata import PackageNotFoundError, version
-
+    from rps._environment import installed_version
     from rps._numerics import numeric_class
 
-    try:
-        scipy_version = version("scipy")
-    except PackageNotFoundError:
+    scipy_version = installed_version("scipy")
+    if scipy_version is None:
         return None
     return {
         "schema": SCHEMA,

@@ -78,14 +78,13 @@ MAX_BUILDS = 8
 _log = logging.getLogger(__name__)
 
 
-@functools.cache  # a process's versions and sources do not change; the lookups cost about 30 ms
+@functools.cache  # a process's versions and sources do not change
 def build_key() -> str | None:
     """SHA-256 (hex) of everything the module's code depends on; None without numba (nothing to build with)."""
-    from importlib.metadata import PackageNotFoundError, version
+    from rps._environment import installed_version
 
-    try:
-        tools = {name: version(name) for name in ("numba", "llvmlite")}
-    except PackageNotFoundError:
+    tools = {name: installed_version(name) for name in ("numba", "llvmlite")}
+    if None in tools.values():
         return None
     source = Path(__file__).with_name("doa_numba.py").read_bytes()
     parts = {

@@ -489,3 +489,30 @@ def test_a_drive_that_shows_another_warning_is_not_stored(cache, monkeypatch):
         with pytest.warns(UserWarning, match="something the drive said"):
             assert _source(_build()) == "computed"
     assert not _entries(cache)
+
+
+def test_installed_versions_are_importlib_metadatas_without_importing_it(tmp_path: Path) -> None:
+    import importlib.metadata as md
+
+    for name in ("numpy", "scipy", "cvxopt", "pytest", "resilient-robotarium", "resilient_robotarium"):
+        assert _environment.installed_version(name) == md.version(name), name
+    assert _environment.installed_version("no-such-distribution-anywhere") is None
+    code = (
+        "import sys\n"
+        "from rps import _environment\n"
+        "assert _environment.installed_version('numpy')\n"
+        "print('importlib.metadata' in sys.modules)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "False"
+
+
+def test_a_distribution_without_a_dist_info_folder_is_found_by_importlib_metadata(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    egg = tmp_path / "site"
+    (egg / "oldstyle.egg-info").mkdir(parents=True)
+    (egg / "oldstyle.egg-info" / "PKG-INFO").write_text("Metadata-Version: 1.0\nName: oldstyle\nVersion: 3.1.4\n")
+    monkeypatch.syspath_prepend(str(egg))
+    assert _environment.installed_version("oldstyle") == "3.1.4"

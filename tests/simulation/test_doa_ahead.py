@@ -105,15 +105,15 @@ def test_a_record_of_another_key_is_a_miss(ahead_folder: Path, tmp_path: Path) -
 def test_another_numba_or_source_is_another_key(monkeypatch: pytest.MonkeyPatch) -> None:
     if not kernels.numba_available():
         pytest.skip("numba (the fast extra) not installed")
-    import importlib.metadata as md
+    from rps import _environment
 
     key = doa_ahead.build_key()
-    real = md.version
+    real = _environment.installed_version
     try:  # the key is computed once per process: each change is looked at afresh
-        monkeypatch.setattr(md, "version", lambda name: "0.0.1" if name == "numba" else real(name))
+        monkeypatch.setattr(_environment, "installed_version", lambda name: "0.0.1" if name == "numba" else real(name))
         doa_ahead.build_key.cache_clear()
         assert doa_ahead.build_key() not in (None, key)
-        monkeypatch.setattr(md, "version", real)
+        monkeypatch.setattr(_environment, "installed_version", real)
         monkeypatch.setattr(doa_ahead, "_SIGNATURE", doa_ahead._SIGNATURE + " ")
         doa_ahead.build_key.cache_clear()
         assert doa_ahead.build_key() != key

@@ -83,7 +83,9 @@ def _warm_start(R: SparseRows, up_hat: np.ndarray, S: np.ndarray, tol: np.ndarra
         viol = np.flatnonzero(s > tol)
         if rounds > _WARM_ROUNDS or len(viol) == 0:
             return S, L, lam, up, s, len(viol) == 0
-        S_try = np.concatenate([S, viol[~np.isin(viol, S)]])
+        in_s = np.zeros(b.shape[0], dtype=bool)  # a mask, not np.isin: its np.unique imports numpy.ma, and costs more
+        in_s[S] = True
+        S_try = np.concatenate([S, viol[~in_s[viol]]])
         act_try = R.active(S_try)
         L_try = _factor(act_try)
         if L_try is None:
