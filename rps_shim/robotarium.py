@@ -29,7 +29,6 @@ from __future__ import annotations
 import difflib
 import inspect
 import json
-import math
 import time
 from typing import Any
 
@@ -37,6 +36,7 @@ import numpy as np
 from rps import _environment, _startup_cache
 from rps._checks import check_bool, check_int, describe
 from rps._drawing import drop_idle_redraws
+from rps._quantiles import linear_quantile
 from rps.errors import ArgumentError, CallOrderError, RobotCountError
 from rps.robotarium_abc import ARobotarium
 from rps.utilities._range_sensors import as_obstacles
@@ -507,7 +507,7 @@ class Robotarium(ARobotarium):
         compute: dict[str, float | None]
         if self._compute_s:
             c = np.sort(np.asarray(self._compute_s))
-            compute = {"median": _linear_quantile(c, 0.5), "p99": _linear_quantile(c, 0.99), "max": float(c[-1])}
+            compute = {"median": linear_quantile(c, 0.5), "p99": linear_quantile(c, 0.99), "max": float(c[-1])}
         else:
             compute = {"median": None, "p99": None, "max": None}
         wall = 0.0
@@ -591,18 +591,3 @@ Robotarium.__init__.__signature__ = inspect.Signature(  # type: ignore[attr-defi
     + [inspect.Parameter(name, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=d) for name, d in _PARAMETERS]
 )
 
-
-def _linear_quantile(ordered: np.ndarray, q: float) -> float:
-    """``np.quantile(ordered, q)`` (the default 'linear' method) of a sorted 1-D array, the same number.
-
-    Written out because numpy's quantile functions import ``numpy.ma`` for their NaN check
-    (14 ms, paid once at the end of a run); ``ordered`` holds no NaN (wall times).
-    """
-    n = ordered.size
-    virtual = (n - 1) * q
-    lo = min(int(math.floor(virtual)), n - 1)
-    hi = min(lo + 1, n - 1)
-    a, b = float(ordered[lo]), float(ordered[hi])
-    t = virtual - lo
-    d = b - a
-    return b - d * (1.0 - t) if t >= 0.5 else a + d * t

@@ -12,6 +12,7 @@ import warnings
 import numpy as np
 import pytest
 import rps.robotarium as robotarium
+from rps._quantiles import linear_quantile
 from rps.errors import ArgumentError, CallOrderError, LegacyNameWarning, NonFiniteVelocityError
 
 OK = "No errors or warnings in your simulation!  Your script will run on the Robotarium!"
@@ -585,8 +586,8 @@ def test_the_reports_step_statistics_are_numpys_quantiles() -> None:
     rng = np.random.default_rng(3)
     for n in (*range(1, 60), 1817, 1818):
         c = np.sort(rng.random(n) * 1e-3)
-        assert robotarium._linear_quantile(c, 0.5) == np.median(c), n
-        assert robotarium._linear_quantile(c, 0.99) == np.percentile(c, 99), n
+        assert linear_quantile(c, 0.5) == np.median(c), n
+        assert linear_quantile(c, 0.99) == np.percentile(c, 99), n
 
 
 def test_a_run_report_does_not_import_numpy_ma() -> None:
