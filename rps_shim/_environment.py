@@ -35,6 +35,7 @@ never at import. Booleans accept ``0/1``, ``true/false``, ``yes/no``,
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import tempfile
@@ -238,27 +239,14 @@ def installed_version(name: str) -> str | None:
     """The version of the installed distribution ``name``, or None where it is not installed.
 
     Read from the name of its ``<name>-<version>.dist-info`` folder, the first
-    on ``sys.path`` (the one ``importlib.metadata`` finds first): a listing of
-    each path folder, about 1 ms, where ``importlib.metadata``'s import alone
-    costs 20-50 ms of every dry run. Where no such folder is found (an egg, a
-    zip), ``importlib.metadata`` decides.
+    on ``sys.path`` (the one ``importlib.metadata`` finds first): one listing
+    of the path's folders per process and path, about 1 ms, where
+    ``importlib.metadata``'s import alone costs 20-50 ms of every dry run.
+    Where no such folder is found (an egg, a zip), ``importlib.metadata`` decides.
     """
-    import re
-
-    def canonical(project: str) -> str:
-        return re.sub(r"[-_.]+", "_", project).lower()
-
-    want = canonical(name)
-    for entry in sys.path:
-        try:
-            names = os.listdir(entry or ".")
-        except OSError:  # not a folder (a zip), or gone
-            continue
-        for folder in names:
-            if folder.endswith(".dist-info"):
-                project, _, version = folder[: -len(".dist-info")].rpartition("-")
-                if project and canonical(project) == want:
-                    return version
+    found = _dist_info_versions(tuple(sys.path)).get(_canonical(name))
+    if found is not None:
+        return found
     from importlib.metadata import PackageNotFoundError
     from importlib.metadata import version as metadata_version
 
@@ -266,6 +254,29 @@ def installed_version(name: str) -> str | None:
         return metadata_version(name)
     except PackageNotFoundError:
         return None
+
+
+def _canonical(project: str) -> str:
+    import re
+
+    return re.sub(r"[-_.]+", "_", project).lower()
+
+
+@functools.lru_cache(maxsize=4)  # the rps and resilient keys ask for several names on one path
+def _dist_info_versions(path: tuple[str, ...]) -> dict[str, str]:
+    """Canonical project name -> version of every ``.dist-info`` folder on ``path``, the first one of each name."""
+    versions: dict[str, str] = {}
+    for entry in path:
+        try:
+            names = os.listdir(entry or ".")
+        except OSError:  # not a folder (a zip), or gone
+            continue
+        for folder in names:
+            if folder.endswith(".dist-info"):
+                project, _, version = folder[: -len(".dist-info")].rpartition("-")
+                if project:
+                    versions.setdefault(_canonical(project), version)
+    return versions
 
 
 def _home(env: Mapping[str, str], *parts: str) -> Path | None:

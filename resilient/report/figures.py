@@ -160,26 +160,23 @@ def _detections(log: Log, windows: np.ndarray) -> dict[str, Any]:
     # The same definitions on each window alone (its first flag, and the first flag of its type): the
     # windows of the attacked robots as a batch of one-robot runs, in one pass over the steps.
     rows = [row for robot in log.attacked for row in windows[windows[:, 0] == int(robot)]]
-    per_window = None
+    detections: dict[str, list[dict[str, Any]]] = {str(int(robot)): [] for robot in log.attacked}
     if rows:
         flags = np.stack([flag[:, int(row[0])] for row in rows], axis=1)[..., None]  # (T, windows, 1)
         kinds = np.stack([metrics.open_kinds_from_windows(np.array([[0, row[1], row[2], row[3]]]), 1, k_steps, dt)
                           for row in rows], axis=1)
         per_window = metrics.detection_outcome(flags, kinds, dt)
-    detections: dict[str, list[dict[str, Any]]] = {str(int(robot)): [] for robot in log.attacked}
-    for w, row in enumerate(rows):
-        kind = int(row[1])
-        assert per_window is not None
-        got = int(per_window.first_flag_type[w, 0])
-        detections[str(int(row[0]))].append(
-            {
-                "type": KIND_NAMES[kind],
-                "onset_s": round(float(row[2]), 3),
-                "detected_type": KIND_NAMES.get(got),
-                "correct": got == kind,
-                "delay_s": round(float(per_window.delay_s[w, 0]), 3) if per_window.detected[w, 0] else None,
-            }
-        )
+        for w, row in enumerate(rows):
+            kind, got = int(row[1]), int(per_window.first_flag_type[w, 0])
+            detections[str(int(row[0]))].append(
+                {
+                    "type": KIND_NAMES[kind],
+                    "onset_s": round(float(row[2]), 3),
+                    "detected_type": KIND_NAMES.get(got),
+                    "correct": got == kind,
+                    "delay_s": round(float(per_window.delay_s[w, 0]), 3) if per_window.detected[w, 0] else None,
+                }
+            )
     attacked = [int(r) for r in log.attacked]
     exposure = float(total.exposure_robot_min)
     return {
